@@ -1,0 +1,47 @@
+"""continuation: problem-agnostic numerical continuation in JAX.
+
+Solve and follow ``F(u, p) = 0`` for any smooth residual written in JAX:
+Newton's method, pseudo-arclength continuation with fold / branch-point
+detection (determinant and eigenvalue test functions), branch switching,
+two-parameter continuation of folds and pitchforks, and an HDF5 store.
+"""
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+
+from .branch import Branch, Point, SpecialPoint  # noqa: E402
+from .newton import NewtonResult, newton  # noqa: E402
+from .options import ContinuationOptions  # noqa: E402
+from .problem import Problem, ProblemError  # noqa: E402
+from .trace import BranchStart, ContinuationError, continue_branch, trace  # noqa: E402
+from .switch import switch  # noqa: E402
+from .join import trace_both  # noqa: E402
+from .locus import locus  # noqa: E402
+
+__all__ = [
+    "Branch",
+    "BranchStart",
+    "ContinuationError",
+    "ContinuationOptions",
+    "NewtonResult",
+    "Point",
+    "Problem",
+    "ProblemError",
+    "SpecialPoint",
+    "continue_branch",
+    "newton",
+    "trace",
+    "trace_both",
+    "switch",
+    "locus",
+    "load",
+]
+
+
+def load(path, name=None):
+    """Read branches from an HDF5 file (see :func:`continuation.store.load`)."""
+    from .store import load as _load
+
+    return _load(path, name)
+__version__ = "0.1.0"

@@ -1,0 +1,152 @@
+"""Compiled kernels of pseudo-arclength continuation for one (problem, parameter).
+
+Write ``z = (u, lam)`` in ``R^{n+1}``, with ``lam`` the continued parameter and
+``F_z = [F_u, F_lam]`` of shape ``(n, n+1)``. Around an accepted point with unit
+tangent ``t`` the corrector solves the bordered system
+
+    F(z) = 0,    t . (z - z_pred) = 0,            z_pred = z_a + ds t,
+
+by Newton's method on the ``(n+1) x (n+1)`` bordered Jacobian
+
+    B(z; t) = [[F_u, F_lam], [t^T]].
+
+At the converged point the same matrix gives the new tangent
+``t_new = B^{-1} e_{n+1} / |B^{-1} e_{n+1}|`` (oriented so that ``t . t_new > 0``),
+``sign(det B)`` and ``log|det B|`` (branch-point test), and, by shift-invert on
+its LU, the eigenvalues of ``B`` nearest zero (eigenvalue test). A fixed
+parameter value is imposed with the same corrector and ``t = e_{n+1}``.
+
+Every kernel is jitted once per problem and continued parameter; step sizes,
+tolerances and all parameter values are traced arguments.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from .linalg import det_sign_logabs, eigs_nearest_zero, lu_factor, lu_solve
+from .problem import Problem
+
+__all__ = ["Analysis", "Correction", "ContinuationKernels", "kernels_for"]
+
+
+class Correction(NamedTuple):
+    z: jax.Array  # (n+1,)
+    converged: jax.Array  # bool
+    iterations: jax.Array  # int
+    residual_norm: jax.Array  # max|F|
+
+
+class Analysis(NamedTuple):
+    tangent: jax.Array  # (n+1,) unit
+    det_sign: jax.Array  # sign det B(z; t_ref)
+    log_abs_det: jax.Array
+    eigenvalues: jax.Array  # (p,) complex, nearest zero first (NaN if not requested)
+    ritz_basis: jax.Array  # (n+1, p)
+    eig_residual: jax.Array  # (p,)
+    measures: dict
+
+
+class ContinuationKernels:
+    """Jitted functions for continuing ``problem`` in the parameter ``param``."""
+
+    def __init__(self, problem: Problem, param: str):
+        problem.check_param(param)
+        self.problem = problem
+        self.param = param
+        self.n = problem.n_unknowns
+        self.correct = jax.jit(self._correct)
+        self.analyse = jax.jit(self._analyse, static_argnames=("with_eigs",))
+        self.residual = jax.jit(self._residual)
+        self.jac_z = jax.jit(self._jac_z)
+
+    # -- pieces -----------------------------------------------------------------------
+    def params_at(self, z, pfixed):
+        p = dict(pfixed)
+        p[self.param] = z[-1]
+        return self.problem.with_free_params(z[:-1], p)
+
+    def _residual(self, z, pfixed):
+        p = dict(pfixed)
+        p[self.param] = z[-1]
+        return self.problem.residual(z[:-1], p)
+
+    def _jac_z(self, z, pfixed):
+        """``F_z = [F_u, F_lam]``, shape ``(n, n+1)``; ``F_lam`` by one forward JVP."""
+        u, lam = z[:-1], z[-1]
+
+        def f_of_lam(lam_):
+            p = dict(pfixed)
+            p[self.param] = lam_
+            return self.problem.residual(u, p)
+
+        p = dict(pfixed)
+        p[self.param] = lam
+        f_u = self.problem.jac_u(u, p)
+        _, f_lam = jax.jvp(f_of_lam, (lam,), (jnp.ones_like(lam),))
+        return jnp.concatenate([f_u, f_lam[:, None]], axis=1)
+
+    def _bordered(self, z, t_ref, pfixed):
+        return jnp.concatenate([self._jac_z(z, pfixed), t_ref[None, :]], axis=0)
+
+    # -- corrector --------------------------------------------------------------------
+    def _correct(self, z_pred, t_ref, pfixed, tol, max_iter, polish):
+        """Newton on ``[F(z); t_ref . (z - z_pred)] = 0`` from ``z_pred``.
+
+        Iterates until ``max|F| <= tol`` and then ``polish`` more updates (each
+        squares the error: located special points use one to sit far below
+        ``tol``); at least one update is always taken.
+        """
+
+        def resid(z):
+            return jnp.concatenate([self._residual(z, pfixed), (t_ref @ (z - z_pred))[None]])
+
+        def cond(state):
+            z, r, k, extra = state
+            return ((r > tol) | (extra < polish) | (k == 0)) & (k < max_iter) & jnp.isfinite(r)
+
+        def body(state):
+            z, r_old, k, extra = state
+            g = resid(z)
+            dz = jnp.linalg.solve(self._bordered(z, t_ref, pfixed), g)
+            # A singular B (exactly at a branch point) gives a non-finite update:
+            # keep the iterate, which then already satisfies the equations.
+            z = jnp.where(jnp.all(jnp.isfinite(dz)), z - dz, z)
+            r = jnp.max(jnp.abs(self._residual(z, pfixed)))
+            extra = jnp.where(r_old <= tol, extra + 1, extra)
+            return z, r, k + 1, extra
+
+        r0 = jnp.max(jnp.abs(self._residual(z_pred, pfixed)))
+        z, r, k, _ = jax.lax.while_loop(cond, body, (z_pred, r0, jnp.asarray(0), jnp.asarray(0)))
+        return Correction(z, (r <= tol) & jnp.all(jnp.isfinite(z)), k, r)
+
+    # -- analysis at an accepted point ------------------------------------------------
+    def _analyse(self, z, t_ref, pfixed, eig_start, eig_iters, with_eigs: bool = True):
+        b = self._bordered(z, t_ref, pfixed)
+        lu, piv = lu_factor(b)
+        rhs = jnp.zeros(self.n + 1).at[-1].set(1.0)
+        t = lu_solve((lu, piv), rhs)
+        t = t / jnp.linalg.norm(t)
+        sign, logabs = det_sign_logabs(lu, piv)
+        if with_eigs:
+            lam, q, res = eigs_nearest_zero(lu, piv, b, eig_start, eig_iters)
+        else:
+            p = eig_start.shape[1]
+            lam = jnp.full((p,), jnp.nan + 0j)
+            q, res = eig_start, jnp.full((p,), jnp.nan)
+        u = z[:-1]
+        measures = self.problem.eval_measures(u, self.params_at(z, pfixed))
+        return Analysis(t, sign, logabs, lam, q, res, measures)
+
+
+def kernels_for(problem: Problem, param: str) -> ContinuationKernels:
+    """The cached :class:`ContinuationKernels` of ``problem`` for ``param``."""
+    key = ("continuation", param)
+    k = problem._kernels.get(key)
+    if k is None:
+        k = ContinuationKernels(problem, param)
+        problem._kernels[key] = k
+    return k

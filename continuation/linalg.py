@@ -1,0 +1,88 @@
+"""Dense linear algebra shared by the corrector and the test functions.
+
+Everything here works on one LU factorisation ``P A = L U`` (LAPACK ``getrf``
+through :func:`jax.scipy.linalg.lu_factor`):
+
+* ``det_sign_logabs``: ``sign(det A)`` and ``log|det A|`` from the diagonal of
+  ``U`` and the parity of the row permutation — the branch-point test function
+  without overflow;
+* ``eigs_nearest_zero``: the ``k`` eigenvalues of ``A`` closest to zero by
+  shift-invert subspace iteration with ``A^{-1}`` applied through the same LU
+  (cost ``O(iters * k * n^2)``, against ``O(n^3)`` for a full eigensolve), with a
+  Rayleigh-Ritz step on the converged block.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+from jax.scipy.linalg import lu_factor, lu_solve
+
+__all__ = ["lu_factor", "lu_solve", "det_sign_logabs", "eigs_nearest_zero", "count_real_sides"]
+
+
+def det_sign_logabs(lu: jax.Array, piv: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """``(sign(det A), log|det A|)`` from ``lu_factor(A)``.
+
+    ``det A = (-1)^{#swaps} prod_i U_ii``; ``piv[i] != i`` marks a row swap.
+    A zero pivot gives sign 0 and ``log|det| = -inf``.
+    """
+    diag = jnp.diag(lu)
+    swaps = jnp.sum(piv != jnp.arange(piv.shape[0], dtype=piv.dtype))
+    parity = 1.0 - 2.0 * (swaps % 2)
+    sign = parity * jnp.prod(jnp.sign(diag))
+    return sign, jnp.sum(jnp.log(jnp.abs(diag)))
+
+
+def eigs_nearest_zero(lu: jax.Array, piv: jax.Array, a: jax.Array, x0: jax.Array, iters: int = 12):
+    """Eigenvalues of ``A`` nearest zero, by subspace iteration on ``A^{-1}``.
+
+    Args:
+        lu, piv: ``lu_factor(A)``, ``A`` of shape ``(n, n)``.
+        a: ``A`` itself, ``(n, n)`` (for the Rayleigh-Ritz projection).
+        x0: start block ``(n, p)``; a previous point's Ritz vectors make a warm start.
+        iters: number of block inverse iterations.
+
+    Returns:
+        ``(lam, vecs, resid)``: ``lam`` complex ``(p,)`` Ritz values of ``A``
+        sorted by modulus, ``vecs`` ``(n, p)`` an orthonormal basis of the
+        converged subspace (real), ``resid`` ``(p,)`` residual norms
+        ``|A y - lam y|`` of the Ritz vectors (accuracy indicator).
+
+    The dominant eigenvalues of ``A^{-1}`` are the reciprocals of those of
+    ``A`` nearest zero; the block converges like ``|lam_i / lam_{p+1}|^iters``.
+    """
+
+    def body(_, q):
+        z = lu_solve((lu, piv), q)
+        q, _ = jnp.linalg.qr(z)
+        return q
+
+    q, _ = jnp.linalg.qr(x0)
+    q = jax.lax.fori_loop(0, iters, body, q)
+    # Rayleigh-Ritz on A itself: small (p, p) eigenproblem q^T A q.
+    h = q.T @ (a @ q)
+    lam, w = jnp.linalg.eig(h)
+    order = jnp.argsort(jnp.abs(lam))
+    lam = lam[order]
+    w = w[:, order]
+    y = q.astype(lam.dtype) @ w
+    resid = jnp.linalg.norm(a.astype(lam.dtype) @ y - y * lam[None, :], axis=0)
+    return lam, q, resid
+
+
+def count_real_sides(lam, radius, imag_tol=1e-6):
+    """Numbers of real eigenvalues in ``(-radius, 0)`` and ``(0, radius)``.
+
+    An eigenvalue counts as real when ``|Im| <= imag_tol * |lam|`` (a double
+    real eigenvalue split by rounding into a complex pair still counts).
+    Host-side (NumPy) helper.
+    """
+    import numpy as np
+
+    lam = np.asarray(lam)
+    real = np.abs(lam.imag) <= imag_tol * np.abs(lam) + 1e-300
+    inside = np.abs(lam) < radius
+    neg = int(np.sum(real & inside & (lam.real < 0)))
+    pos = int(np.sum(real & inside & (lam.real > 0)))
+    return neg, pos

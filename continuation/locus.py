@@ -1,0 +1,154 @@
+"""Two-parameter continuation of folds and of symmetry-generic branch points.
+
+Minimally augmented systems (Govaerts): with fixed vectors ``b, c`` (the left
+and right null vectors of ``F_u`` at the start), the bordered matrix
+
+    M(u, lam) = [[F_u, b], [c^T, 0]],     M [v; g] = e_{n+1},     M^T [w; h] = e_{n+1}
+
+is nonsingular near the singular point and ``g(u, lam) = 0`` exactly when
+``F_u`` is singular. Its derivative needs no second bordered solve:
+``dg = -w^T (dF_u) v``, taken here as the gradient of ``w^T F_u(u, lam) v``
+(forward-over-reverse autodiff) with ``v, w`` held fixed.
+
+* **fold** of ``F(u, lam; eta) = 0``: unknowns ``(u, lam)``, equations
+  ``F = 0, g = 0``; continued in ``eta``.
+* **pitchfork** (a branch point that a symmetry makes generic): on the
+  symmetric branch ``F_u`` is singular too, but ``[F; g]`` has a singular
+  Jacobian there (its range misses the antisymmetric direction ``b``). The
+  system
+
+      F(u, lam) + delta b = 0,    g(u, lam) = 0,    c^T (u - u_0) = 0
+
+  in the unknowns ``(u, delta, lam)`` is regular when ``dg/dlam != 0`` along the
+  branch (transversal crossing); its solutions have ``delta = 0`` (recorded
+  as the measure ``delta``, which monitors the symmetry like the strips' ``mu``).
+
+Both systems are themselves :class:`continuation.Problem` s, traced by
+:func:`continuation.trace` in ``eta``; the first parameter is an unknown
+(``free_params``), so the store records both parameters at every point.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .branch import Branch
+from .problem import Problem, ProblemError, as_param_dict
+from .trace import trace
+
+__all__ = ["locus", "augmented_problem"]
+
+
+def _null_vectors(fu: np.ndarray):
+    uu, s, vt = np.linalg.svd(fu)
+    return vt[-1], uu[:, -1], s
+
+
+def augmented_problem(problem: Problem, param: str, kind: str, u_star, params: dict) -> Problem:
+    """The minimally augmented :class:`Problem` whose solutions are the folds
+    (``kind="fold"``) or pitchforks (``kind="bp"``) of ``problem`` in ``param``."""
+    if kind not in ("fold", "bp"):
+        raise ProblemError(f"a locus can follow a 'fold' or a 'bp' (pitchfork), not {kind!r}")
+    n = problem.n_unknowns
+    p_star = as_param_dict(problem.param_values(params))
+    fu = np.asarray(problem.jac_u(jnp.asarray(u_star), p_star))
+    c_vec, b_vec, s = _null_vectors(fu)
+    b = jnp.asarray(b_vec)
+    c = jnp.asarray(c_vec)
+    u0 = jnp.asarray(np.asarray(u_star, dtype=np.float64))
+    extra = 1 if kind == "bp" else 0
+    e_last = jnp.zeros(n + 1).at[-1].set(1.0)
+
+    def split(w, p):
+        u = w[:n]
+        q = dict(p)
+        q[param] = w[-1]
+        delta = w[n] if extra else None
+        return u, q, delta
+
+    def bordered(fu_):
+        m = jnp.block([[fu_, b[:, None]], [c[None, :], jnp.zeros((1, 1))]])
+        x = jnp.linalg.solve(m, e_last)
+        y = jnp.linalg.solve(m.T, e_last)
+        return x[:n], x[n], y[:n]
+
+    def residual(w, p):
+        u, q, delta = split(w, p)
+        f = problem.residual(u, q)
+        _, g, _ = bordered(problem.jac_u(u, q))
+        if extra:
+            return jnp.concatenate([f + delta * b, g[None], (c @ (u - u0))[None]])
+        return jnp.concatenate([f, g[None]])
+
+    def jacobian(w, p):
+        u, q, delta = split(w, p)
+        lam = w[-1]
+        fu_ = problem.jac_u(u, q)
+        v, _, wv = bordered(fu_)
+        v, wv = jax.lax.stop_gradient(v), jax.lax.stop_gradient(wv)
+
+        def f_of(u_, lam_):
+            q_ = dict(q)
+            q_[param] = lam_
+            return problem.residual(u_, q_)
+
+        _, f_lam = jax.jvp(lambda l_: f_of(u, l_), (lam,), (jnp.ones_like(lam),))
+
+        def s_of(u_, lam_):  # w^T F_u(u, lam) v
+            return wv @ jax.jvp(lambda y: f_of(y, lam_), (u_,), (v,))[1]
+
+        g_u, g_lam = jax.grad(s_of, argnums=(0, 1))(u, lam)
+        g_u, g_lam = -g_u, -g_lam
+        if extra:
+            top = jnp.concatenate([fu_, b[:, None], f_lam[:, None]], axis=1)
+            mid = jnp.concatenate([g_u, jnp.zeros(1), g_lam[None]])[None, :]
+            bot = jnp.concatenate([c, jnp.zeros(2)])[None, :]
+            return jnp.concatenate([top, mid, bot], axis=0)
+        top = jnp.concatenate([fu_, f_lam[:, None]], axis=1)
+        bot = jnp.concatenate([g_u, g_lam[None]])[None, :]
+        return jnp.concatenate([top, bot], axis=0)
+
+    measures = {}
+    for name, m in problem.measures.items():
+        measures[name] = (lambda m_: lambda w, p: m_(split(w, p)[0], split(w, p)[1]))(m)
+    if extra:
+        measures["delta"] = lambda w, p: w[n]
+    description = {"locus": kind, "param": param, "base": dict(problem.description)}
+    return Problem(
+        residual=residual,
+        n_unknowns=n + extra + 1,
+        params=dict(problem.params),
+        measures=measures,
+        units=dict(problem.units),
+        jacobian=jacobian,
+        description=description,
+        free_params=(param,),
+    )
+
+
+def locus(branch: Branch, label: str, param2: str, *, problem: Problem | None = None,
+          bounds=None, direction: int = 1, **trace_kwargs) -> Branch:
+    """Trace the locus of the special point ``label`` of ``branch`` in ``param2``.
+
+    The point must be a fold (``kind="fold"``) or a branch point of a
+    symmetric branch (``kind="bp"``, a pitchfork); the locus is a branch of the
+    augmented problem, whose parameters record both ``branch.param`` and ``param2``.
+    """
+    problem = problem or branch.problem
+    if problem is None:
+        raise ProblemError("locus needs the problem of the branch (pass problem=...)")
+    problem.check_param(param2)
+    if param2 == branch.param:
+        raise ProblemError(f"the second parameter must differ from the branch parameter {branch.param!r}")
+    sp = branch.find(label)
+    pt = branch.point(sp.index)
+    if sp.kind == "bp" and sp.multiplicity != 1:
+        raise ProblemError(f"{label} is a branch point of multiplicity {sp.multiplicity}; loci follow simple ones")
+    aug = augmented_problem(problem, branch.param, sp.kind, pt.u, dict(pt.params))
+    w0 = np.concatenate([pt.u, [0.0] if sp.kind == "bp" else [], [pt.params[branch.param]]])
+    out = trace(aug, w0, param2, params=dict(pt.params), bounds=bounds, direction=direction, **trace_kwargs)
+    out.parent = branch.name
+    out.parent_point = sp.index
+    return out

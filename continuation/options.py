@@ -1,0 +1,85 @@
+"""Options of pseudo-arclength continuation (a frozen dataclass, validated on creation)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from .problem import ProblemError
+
+__all__ = ["ContinuationOptions"]
+
+
+@dataclasses.dataclass(frozen=True)
+class ContinuationOptions:
+    """Settings of :func:`continuation.trace`.
+
+    Step control:
+        ds: first arclength step (in the Euclidean norm of ``(u, lam)``).
+        ds_min, ds_max: bounds on the step. The branch fails when the corrector
+            does not converge even at ``ds_min``.
+        growth, shrink: factors applied after an easy step (at most
+            ``easy_iterations`` Newton iterations) and after a rejected one.
+        max_turn: largest accepted angle (radians) between consecutive tangents;
+            a sharper turn is retried with a smaller step.
+        max_points: point limit (the branch then ends with status ``complete``).
+    Corrector:
+        tol: convergence threshold on ``max|F|``; max_iterations per correction.
+    Detection:
+        detect_folds: sign of the parameter component of the tangent.
+        detect_bps: sign of ``det B`` and the eigenvalue count of ``B``.
+        eigen_test: use the eigenvalue count (catches even numbers of
+            simultaneous crossings that leave ``det B`` unchanged).
+        n_eigs: size of the shift-invert block (eigenvalues nearest zero).
+        eig_iters: block inverse iterations per point (warm-started).
+        locate_tol: special points are located to
+            ``locate_tol * max(1, |lam|)`` in the parameter.
+        events: measure names whose zeros are located as ``event`` points.
+    """
+
+    ds: float = 0.02
+    ds_min: float = 1e-7
+    ds_max: float = 0.1
+    growth: float = 1.5
+    shrink: float = 0.5
+    easy_iterations: int = 3
+    max_turn: float = 0.6
+    max_points: int = 2000
+    tol: float = 1e-10
+    max_iterations: int = 10
+    detect_folds: bool = True
+    detect_bps: bool = True
+    eigen_test: bool = True
+    n_eigs: int = 8
+    eig_iters: int = 8
+    locate_tol: float = 1e-8
+    events: tuple[str, ...] = ()
+
+    def __post_init__(self):
+        for name in ("ds", "ds_min", "ds_max", "growth", "shrink", "max_turn", "tol", "locate_tol"):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+                raise ProblemError(f"option {name} must be a positive finite number, got {v!r}")
+        if not self.ds_min <= self.ds <= self.ds_max:
+            raise ProblemError(
+                f"options need ds_min <= ds <= ds_max, got ds_min={self.ds_min}, ds={self.ds}, ds_max={self.ds_max}"
+            )
+        if not 0 < self.shrink < 1 or self.growth < 1:
+            raise ProblemError(f"options need 0 < shrink < 1 <= growth, got shrink={self.shrink}, growth={self.growth}")
+        for name in ("max_points", "max_iterations", "n_eigs", "eig_iters", "easy_iterations"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or v < 1:
+                raise ProblemError(f"option {name} must be a positive integer, got {v!r}")
+        object.__setattr__(self, "events", tuple(self.events))
+
+    def replace(self, **changes) -> "ContinuationOptions":
+        unknown = set(changes) - {f.name for f in dataclasses.fields(self)}
+        if unknown:
+            valid = ", ".join(f.name for f in dataclasses.fields(self))
+            raise ProblemError(f"unknown continuation option(s) {sorted(unknown)}; valid options: {valid}")
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["events"] = list(self.events)
+        return d

@@ -1,0 +1,216 @@
+"""Branch switching at a located branch point.
+
+Let ``z0 = (u0, lam0)`` be a branch point on a branch with unit tangent ``t0``,
+``F_z = [F_u, F_lam]`` (``n x (n+1)``) its Jacobian. With ``m`` real eigenvalues
+of the bordered Jacobian crossing zero there (the multiplicity found by the
+detector), ``F_z`` has an ``(m+1)``-dimensional kernel ``N = span{t0, v_1..v_m}``
+and an ``m``-dimensional left kernel ``L`` (from the SVD of ``F_z``). A branch
+through ``z0`` leaves along ``d = c t0 + sum_j a_j v_j`` where the
+Lyapunov-Schmidt reduced equations vanish to leading order:
+
+* **simple branch point** (``m = 1``), the algebraic bifurcation equation
+  ``L^T F_zz[d, d] = 0``: with ``d = alpha t0 + beta v`` a quadratic form
+  ``[alpha beta] Q [alpha beta]^T = 0`` whose two real null directions are the
+  old branch and the new one (transcritical and pitchfork alike);
+* **double branch point** (``m = 2``), ``d = v(theta) + mu t0`` with
+  ``v(theta) = cos(theta) v_1 + sin(theta) v_2``. Quadratic case:
+  ``(1/2) L^T F_zz[v, v] + mu L^T F_zz[t0, v] = 0``. When the quadratic part
+  vanishes on the kernel (a symmetry, as in a ring), the cubic reduced
+  equations ``C(theta) + mu L^T F_zz[t0, v] = 0`` with
+  ``C = L^T (F_zz[v, w2] + (1/6) F_zzz[v, v, v])`` and ``F_z w2 = -(1/2)(I - L L^T) F_zz[v, v]``,
+  ``w2`` orthogonal to ``N``, hold at ``lam - lam0 = O(s^2)``. In both cases the
+  direction angles solve ``P(theta) x L^T F_zz[t0, v(theta)] = 0`` (2-D cross
+  product), found by sampling ``theta`` on ``[0, pi)`` and bisection.
+
+All derivatives are directional derivatives by nested :func:`jax.jvp`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .branch import Branch
+from .kernels import kernels_for
+from .problem import ProblemError, as_param_dict
+from .trace import BranchStart
+
+__all__ = ["switch", "branch_directions"]
+
+
+def _derivatives(kernels, pfixed):
+    """Jitted ``F_zz[v, w]`` and ``F_zzz[v, v, v]`` at ``z`` by nested forward JVPs."""
+    cache = kernels.problem._kernels.setdefault(("switch", kernels.param), {})
+    if not cache:
+        def d2(z, p, v, w):
+            f = lambda y: kernels._residual(y, p)
+            return jax.jvp(lambda y: jax.jvp(f, (y,), (v,))[1], (z,), (w,))[1]
+
+        def d3(z, p, v):
+            f = lambda y: kernels._residual(y, p)
+            first = lambda y: jax.jvp(f, (y,), (v,))[1]
+            second = lambda y: jax.jvp(first, (y,), (v,))[1]
+            return jax.jvp(second, (z,), (v,))[1]
+
+        cache["d2"] = jax.jit(d2)
+        cache["d3"] = jax.jit(d3)
+    return cache["d2"], cache["d3"]
+
+
+def _roots_on_half_circle(h, period_sign: float, samples: int = 720) -> list[float]:
+    """Zeros of a continuous ``h(theta)`` on ``[0, pi)`` with ``h(theta + pi) = period_sign * h(theta)``."""
+    thetas = (np.arange(samples) + 0.37) * math.pi / samples
+    values = np.array([h(t) for t in thetas])
+    ext_t = np.append(thetas, thetas[0] + math.pi)
+    ext_v = np.append(values, period_sign * values[0])
+    roots = []
+    for i in range(samples):
+        va, vb = ext_v[i], ext_v[i + 1]
+        if va == 0.0:
+            roots.append(ext_t[i])
+            continue
+        if va * vb < 0:
+            lo, hi, flo = ext_t[i], ext_t[i + 1], va
+            for _ in range(60):
+                mid = 0.5 * (lo + hi)
+                hm = h(mid) if mid < math.pi else period_sign * h(mid - math.pi)
+                if (hm > 0) == (flo > 0):
+                    lo, flo = mid, hm
+                else:
+                    hi = mid
+            roots.append(0.5 * (lo + hi) % math.pi)
+    return roots
+
+
+def branch_directions(problem, param: str, z0, t0, params: dict, multiplicity: int = 1):
+    """Directions ``d`` (unit, ``(n+1,)``) of the branches through ``z0`` other than ``t0``.
+
+    Returns a list of ``(direction, info)``; each direction stands for a line
+    (both ``d`` and ``-d`` leave along the same new branch).
+    """
+    k = kernels_for(problem, param)
+    pfixed = as_param_dict({kk: v for kk, v in params.items() if kk != param})
+    zj = jnp.asarray(z0)
+    fz = np.asarray(k.jac_z(zj, pfixed))
+    n = problem.n_unknowns
+    uu, s, vt = np.linalg.svd(fz, full_matrices=True)
+    m = int(multiplicity)
+    if m < 1 or m > 2:
+        raise ProblemError(f"branch switching supports kernels of dimension 1 or 2, got multiplicity {m}")
+    null = vt[n - m:].T  # (n+1, m+1): m small singular values plus the extra dimension
+    left = uu[:, n - m:]  # (n, m)
+    d2, d3 = _derivatives(k, pfixed)
+    t0 = np.asarray(t0, dtype=np.float64)
+    t0 = null @ (null.T @ t0)
+    t0 /= np.linalg.norm(t0)
+    # orthonormal complement of t0 inside the kernel
+    q, _ = np.linalg.qr(np.column_stack([t0, null]))
+    basis = q[:, 1 : m + 1]
+    D2 = lambda v, w: np.asarray(d2(zj, pfixed, jnp.asarray(v), jnp.asarray(w)))
+    info_common = {"singular_values": [float(x) for x in s[-(m + 1):]], "multiplicity": m}
+
+    if m == 1:
+        v = basis[:, 0]
+        c11 = float(left[:, 0] @ D2(t0, t0))
+        c12 = float(left[:, 0] @ D2(t0, v))
+        c22 = float(left[:, 0] @ D2(v, v))
+        qf = np.array([[c11, c12], [c12, c22]])
+        scale = max(abs(c11), abs(c12), abs(c22))
+        if scale == 0.0:
+            raise ProblemError("the bifurcation equation is degenerate (all second derivatives vanish)")
+        evals, evecs = np.linalg.eigh(qf)
+        if evals[0] * evals[1] > 0 and min(abs(evals)) > 1e-8 * scale:
+            raise ProblemError("the bifurcation equation has no real root: the point is isolated, no branch crosses here")
+        if min(abs(evals)) <= 1e-8 * scale:
+            # one null direction of the form is degenerate: it is the eigenvector of the zero eigenvalue
+            cands = [evecs[:, int(np.argmin(abs(evals)))]]
+        else:
+            r = math.sqrt(-evals[0] / evals[1])
+            cands = [evecs @ np.array([1.0, r]), evecs @ np.array([1.0, -r])]
+        # the new branch is the root farthest from the old tangent (alpha, beta) = (1, 0)
+        best = max(cands, key=lambda ab: abs(ab[1]) / np.linalg.norm(ab))
+        d = best[0] * t0 + best[1] * v
+        d /= np.linalg.norm(d)
+        return [(d, {**info_common, "abe": [c11, c12, c22]})]
+
+    # m == 2: directions in the plane of v1, v2 (plus a parameter drift along t0)
+    v1, v2 = basis[:, 0], basis[:, 1]
+    vth = lambda th: math.cos(th) * v1 + math.sin(th) * v2
+    coupling = lambda v: left.T @ D2(t0, v)
+    quad = lambda v: 0.5 * (left.T @ D2(v, v))
+    probe = np.linspace(0.1, math.pi - 0.1, 7)
+    qmax = max(np.linalg.norm(quad(vth(t))) for t in probe)
+    bmax = max(np.linalg.norm(coupling(vth(t))) for t in probe)
+    if bmax == 0.0:
+        raise ProblemError("the parameter does not unfold this branch point (L^T F_zz[t0, v] vanishes)")
+    symmetric = qmax <= 1e-6 * bmax
+    if symmetric:
+        # w2 = -pinv(F_z) (I - L L^T) (1/2) F_zz[v, v], orthogonal to the kernel
+        r = n - m
+        pinv = vt[:r].T @ np.diag(1.0 / s[:r]) @ uu[:, :r].T
+
+        def cubic(v):
+            f2 = D2(v, v)
+            f2 = f2 - left @ (left.T @ f2)
+            w2 = -0.5 * (pinv @ f2)
+            f3 = np.asarray(d3(zj, pfixed, jnp.asarray(v)))
+            return left.T @ (D2(v, w2) + f3 / 6.0)
+
+        # C is a cubic form in (cos, sin): fit its 4 coefficients per component once
+        fit_t = np.linspace(0.05, math.pi - 0.05, 8)
+        basis_fn = lambda th: np.array([math.cos(th) ** 3, math.cos(th) ** 2 * math.sin(th),
+                                        math.cos(th) * math.sin(th) ** 2, math.sin(th) ** 3])
+        a_mat = np.array([basis_fn(t) for t in fit_t])
+        vals = np.array([cubic(vth(t)) for t in fit_t])
+        coef, *_ = np.linalg.lstsq(a_mat, vals, rcond=None)
+        part = lambda th: basis_fn(th) @ coef
+        sign = 1.0  # cubic x linear: h(theta + pi) = h(theta)
+    else:
+        # quadratic form: fit its 3 coefficients per component
+        basis_fn = lambda th: np.array([math.cos(th) ** 2, math.cos(th) * math.sin(th), math.sin(th) ** 2])
+        fit_t = np.linspace(0.05, math.pi - 0.05, 6)
+        coef, *_ = np.linalg.lstsq(np.array([basis_fn(t) for t in fit_t]),
+                                   np.array([quad(vth(t)) for t in fit_t]), rcond=None)
+        part = lambda th: basis_fn(th) @ coef
+        sign = -1.0  # quadratic x linear: h(theta + pi) = -h(theta)
+    bmat = np.column_stack([coupling(v1), coupling(v2)])  # linear in (cos, sin)
+    cross = lambda th: float(np.cross(part(th), bmat @ np.array([math.cos(th), math.sin(th)])))
+    out = []
+    for th in _roots_on_half_circle(cross, sign):
+        bv = bmat @ np.array([math.cos(th), math.sin(th)])
+        mu = -float(part(th) @ bv) / float(bv @ bv)
+        d = vth(th) + (0.0 if symmetric else mu) * t0
+        d /= np.linalg.norm(d)
+        out.append((d, {**info_common, "theta": th, "mu": mu, "reduced": "cubic" if symmetric else "quadratic"}))
+    return out
+
+
+def switch(branch: Branch, label: str, *, problem=None) -> list[BranchStart]:
+    """Start points of the branches that cross ``branch`` at its branch point ``label``.
+
+    Args:
+        branch: a traced branch (with ``branch.problem`` set, or pass ``problem``).
+        label: label of a ``bp`` special point, e.g. ``"B1"``.
+
+    Returns:
+        One :class:`BranchStart` per new branch direction; ``start.reversed()``
+        leaves along the other half. Trace each with :func:`continuation.trace`
+        (or both halves at once with :func:`continuation.trace_both`).
+    """
+    problem = problem or branch.problem
+    if problem is None:
+        raise ProblemError("switch needs the problem of the branch (pass problem=...)")
+    sp = branch.find(label)
+    if sp.kind != "bp":
+        raise ProblemError(f"{label} is a {sp.kind} point, not a branch point; switching needs kind 'bp'")
+    pt = branch.point(sp.index)
+    z0 = np.concatenate([pt.u, [pt.params[branch.param]]])
+    dirs = branch_directions(problem, branch.param, z0, pt.tangent, dict(pt.params), sp.multiplicity)
+    return [
+        BranchStart(z=z0, direction=d, param=branch.param, params=dict(pt.params), parent=branch.name,
+                    parent_point=sp.index, label=label, on_branch=True, info=info)
+        for d, info in dirs
+    ]

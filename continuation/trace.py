@@ -1,0 +1,579 @@
+"""Pseudo-arclength continuation with detection and location of special points.
+
+Given an accepted point ``z_a`` with unit tangent ``t_a``, a step ``ds`` predicts
+``z_a + ds t_a`` and corrects on the hyperplane ``t_a . (z - z_pred) = 0``
+(see :mod:`continuation.kernels`). A step is rejected, and retried with
+``ds * shrink``, when the corrector fails or the tangent turns by more than
+``max_turn``; after an easy step ``ds`` grows by ``growth``.
+
+Test functions between consecutive points ``a, b``:
+
+* fold: ``t_lam`` (parameter component of the tangent) changes sign;
+* branch point: ``sign det B`` changes (an odd number of real eigenvalues of
+  the bordered Jacobian ``B`` crossed zero);
+* eigenvalue test: the numbers ``(N_-, N_+)`` of real eigenvalues of ``B`` in
+  ``(-r, 0)`` and ``(0, r)``, counted in a disc of radius ``r`` that both
+  points resolve. A crossing moves one eigenvalue from one side to the other
+  (``dN_- = -dN_+``); two crossings at once (a double branch point of a
+  symmetric problem) leave ``det B`` unchanged but change the counts by two.
+* events: a chosen measure changes sign.
+
+Location works on the family ``z(sigma)`` of corrections from ``z_a + sigma t_a``,
+``sigma in [0, sigma_b]``: Illinois (regula falsi) on ``t_lam`` for folds, on
+``sign(det B) exp(log|det B| - log|det B_a|)`` for an odd crossing, and
+bisection on the eigenvalue counts that splits an interval holding several
+crossings (two branch points closer than one step) until each piece holds one
+location, located to ``locate_tol * max(1, |lam|)``. An even crossing that never
+splits is a multiple branch point (``multiplicity`` = number of eigenvalues).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from typing import Any
+
+import jax.numpy as jnp
+import numpy as np
+
+from .branch import Branch, Point, SpecialPoint
+from .kernels import kernels_for
+from .newton import newton
+from .options import ContinuationOptions
+from .problem import Problem, ProblemError, as_param_dict
+
+__all__ = ["BranchStart", "trace", "continue_branch", "ContinuationError"]
+
+
+class ContinuationError(RuntimeError):
+    """A continuation that cannot start (e.g. the start point does not converge)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class BranchStart:
+    """A start point and direction for a new branch.
+
+    Attributes:
+        z: ``(n+1,)`` point ``(u, lam)`` on (or at the junction of) the branch.
+        direction: ``(n+1,)`` unit direction of the first step.
+        param: the continued parameter.
+        params: values of all parameters (the continued one is ``z[-1]``).
+        parent, parent_point: name of the branch it came from and the row there.
+        label: label of the special point it came from (e.g. ``"B1"``).
+        on_branch: whether ``z`` already solves ``F = 0`` (so it is recorded as
+            the first point) — true for switch points.
+        info: extra data (e.g. the reduced-equation solution that gave the direction).
+    """
+
+    z: np.ndarray
+    direction: np.ndarray
+    param: str
+    params: dict
+    parent: str | None = None
+    parent_point: int = -1
+    label: str = ""
+    on_branch: bool = True
+    info: dict = dataclasses.field(default_factory=dict)
+
+    def reversed(self) -> "BranchStart":
+        return dataclasses.replace(self, direction=-np.asarray(self.direction))
+
+
+@dataclasses.dataclass
+class _State:
+    """Host copy of one corrected point and its analysis."""
+
+    z: np.ndarray
+    t: np.ndarray
+    t_ref: np.ndarray
+    det_sign: float
+    log_abs_det: float
+    eigs: np.ndarray  # complex (p,)
+    ritz: Any  # device array (n+1, p), warm start for the next point
+    measures: dict
+    iterations: int
+    sigma: float = 0.0  # position along the location family
+
+    @property
+    def lam(self) -> float:
+        return float(self.z[-1])
+
+
+class _Tracer:
+    def __init__(self, problem: Problem, param: str, pfixed_values: dict, options: ContinuationOptions):
+        self.problem = problem
+        self.param = param
+        self.options = options
+        self.k = kernels_for(problem, param)
+        self.pfixed_values = {k: v for k, v in pfixed_values.items() if k != param}
+        self.pfixed = as_param_dict(self.pfixed_values)
+        self.n = problem.n_unknowns
+        self.p = min(options.n_eigs, self.n + 1)
+        self.tol = jnp.asarray(np.float64(options.tol))
+        self.max_iter = jnp.asarray(np.int32(options.max_iterations))
+        rng = np.random.default_rng(0)
+        self.eig_start = jnp.asarray(rng.standard_normal((self.n + 1, self.p)))
+        self.eig_iters = jnp.asarray(np.int32(options.eig_iters))
+        self.with_eigs = bool(options.detect_bps and options.eigen_test)
+
+    # -- evaluations ------------------------------------------------------------------
+    def correct(self, z_pred, t_ref, max_iter=None, polish=0):
+        c = self.k.correct(
+            jnp.asarray(z_pred), jnp.asarray(t_ref), self.pfixed, self.tol,
+            self.max_iter if max_iter is None else jnp.asarray(np.int32(max_iter)),
+            jnp.asarray(np.int32(polish)),
+        )
+        return np.asarray(c.z), bool(c.converged), int(c.iterations)
+
+    def analyse(self, z, t_ref, iterations=0, warm=None, sigma=0.0) -> _State:
+        start = self.eig_start if warm is None else warm
+        a = self.k.analyse(jnp.asarray(z), jnp.asarray(t_ref), self.pfixed, start, self.eig_iters, with_eigs=self.with_eigs)
+        t = np.asarray(a.tangent)
+        if not np.all(np.isfinite(t)):
+            # B is exactly singular (the point sits on a branch point): keep the reference direction
+            t = np.asarray(t_ref, dtype=np.float64) / np.linalg.norm(t_ref)
+        return _State(
+            z=np.asarray(z),
+            t=t,
+            t_ref=np.asarray(t_ref),
+            det_sign=float(a.det_sign),
+            log_abs_det=float(a.log_abs_det),
+            eigs=np.asarray(a.eigenvalues),
+            ritz=a.ritz_basis,
+            measures={k: float(v) for k, v in a.measures.items()},
+            iterations=iterations,
+            sigma=sigma,
+        )
+
+    def point_at(self, a: _State, sigma: float, polish: int = 0) -> _State | None:
+        """Correction from ``z_a + sigma t_a`` on the hyperplane through it normal to ``t_a``."""
+        z, ok, it = self.correct(a.z + sigma * a.t, a.t, polish=polish)
+        if not ok:
+            return None
+        return self.analyse(z, a.t, it, warm=a.ritz, sigma=sigma)
+
+    def point_at_param(self, a: _State, b: _State, value: float) -> _State | None:
+        """The point with ``lam = value`` between ``a`` and ``b`` (natural-parameter correction)."""
+        frac = (value - a.lam) / (b.lam - a.lam) if b.lam != a.lam else 1.0
+        z_pred = a.z + frac * (b.z - a.z)
+        z_pred[-1] = value
+        e = np.zeros(self.n + 1)
+        e[-1] = 1.0
+        z, ok, it = self.correct(z_pred, e, max_iter=2 * self.options.max_iterations, polish=1)
+        if not ok:
+            return None
+        return self.analyse(z, a.t, it, warm=a.ritz, sigma=float(a.t @ (z - a.z)))
+
+    # -- test functions ---------------------------------------------------------------
+    def trusted_moduli(self, s: _State) -> np.ndarray:
+        """Moduli of the eigenvalues of ``B`` that the shift-invert block resolves.
+
+        With the whole spectrum (``p = n + 1``) every eigenvalue is trusted; otherwise
+        the nearer half of the block, whose Ritz values converge fastest.
+        """
+        lam = s.eigs
+        if lam.size == 0 or not np.all(np.isfinite(lam)):
+            return np.zeros(0)
+        k = lam.size if self.p >= self.n + 1 else max(1, self.p // 2 + 1)
+        return np.abs(lam[:k])
+
+    def window(self, a: _State, b: _State) -> float:
+        """A counting radius ``r`` resolved at both points, placed in a spectral gap.
+
+        ``r`` must not exceed what either point resolves, and no eigenvalue of
+        either point may sit near the circle ``|lam| = r`` (an eigenvalue entering
+        or leaving the disc would otherwise look like a crossing). Among the gaps
+        between consecutive moduli of both points, the widest (in ratio) is used.
+        """
+        ma, mb = self.trusted_moduli(a), self.trusted_moduli(b)
+        if ma.size == 0 or mb.size == 0:
+            return 0.0
+        full = self.p >= self.n + 1
+        limit = math.inf if full else float(min(ma[-1], mb[-1]))
+        mods = np.sort(np.concatenate([ma, mb]))
+        mods = mods[mods < limit]
+        if mods.size == 0:
+            return limit
+        if full:
+            return float(mods[-1]) * 2.0
+        cand = np.concatenate([mods, [limit]])
+        ratios = cand[1:] / np.maximum(cand[:-1], 1e-300)
+        i = int(np.argmax(ratios))
+        return float(math.sqrt(cand[i] * cand[i + 1]))
+
+    def counts(self, s: _State, radius: float) -> tuple[int, int]:
+        lam = s.eigs
+        if lam.size == 0 or not np.all(np.isfinite(lam)):
+            return 0, 0
+        scale = float(np.max(np.abs(lam)))
+        real = np.abs(lam.imag) <= 1e-6 * np.abs(lam) + 1e-13 * (1.0 + scale)
+        inside = np.abs(lam) < radius
+        return int(np.sum(real & inside & (lam.real < 0))), int(np.sum(real & inside & (lam.real > 0)))
+
+    def crossings(self, a: _State, b: _State) -> int:
+        """Number of real eigenvalues of ``B`` that crossed zero between ``a`` and ``b``."""
+        det_changed = a.det_sign * b.det_sign < 0
+        c = 0
+        if self.with_eigs:
+            r = self.window(a, b)
+            na, pa = self.counts(a, r)
+            nb, pb = self.counts(b, r)
+            dn, dp = nb - na, pb - pa
+            if dn * dp < 0:
+                c = min(abs(dn), abs(dp))
+        if det_changed and c % 2 == 0:
+            c += 1  # the determinant's parity is exact; trust it over a truncated window
+        return c
+
+    def det_ratio(self, s: _State, ref: _State) -> float:
+        return s.det_sign * math.exp(max(min(s.log_abs_det - ref.log_abs_det, 700.0), -700.0))
+
+    # -- location ---------------------------------------------------------------------
+    def tolerance(self, s: _State) -> float:
+        return self.options.locate_tol * max(1.0, abs(s.lam))
+
+    def illinois(self, a: _State, lo: _State, hi: _State, f: Callable[[_State], float]) -> _State:
+        """Zero of ``f`` along ``z(sigma)`` between ``lo`` and ``hi`` (bracketing, Illinois)."""
+        f_lo, f_hi = f(lo), f(hi)
+        best = lo if abs(f_lo) < abs(f_hi) else hi
+        side = 0
+        for _ in range(100):
+            width = hi.sigma - lo.sigma
+            if abs(width) <= self.tolerance(best):
+                break
+            if f_hi == f_lo:
+                s = 0.5 * (lo.sigma + hi.sigma)
+            else:
+                s = hi.sigma - f_hi * (hi.sigma - lo.sigma) / (f_hi - f_lo)
+            # keep the estimate strictly inside; fall back to bisection near the ends
+            margin = 0.01 * abs(width)
+            if not (min(lo.sigma, hi.sigma) + margin < s < max(lo.sigma, hi.sigma) - margin):
+                s = 0.5 * (lo.sigma + hi.sigma)
+            m = self.point_at(a, s, polish=1)
+            if m is None:
+                break
+            f_m = f(m)
+            if abs(f_m) < abs(f(best)):
+                best = m
+            if f_m == 0.0:
+                return m
+            if (f_m > 0) == (f_hi > 0):
+                hi, f_hi = m, f_m
+                if side == 1:
+                    f_lo *= 0.5
+                side = 1
+            else:
+                lo, f_lo = m, f_m
+                if side == -1:
+                    f_hi *= 0.5
+                side = -1
+        return best
+
+    def locate_fold(self, a: _State, b: _State) -> _State:
+        return self.illinois(a, a, b, lambda s: float(s.t[-1]))
+
+    def locate_bps(self, a: _State, lo: _State, hi: _State, c: int, depth: int = 0) -> list[tuple[_State, int]]:
+        """Branch points between ``lo`` and ``hi`` holding ``c`` crossings in all."""
+        if c == 0:
+            return []
+        for _ in range(200):
+            odd = lo.det_sign * hi.det_sign < 0
+            if abs(hi.sigma - lo.sigma) <= self.tolerance(hi):
+                return [(self._finish_bp(a, lo, hi, odd), c)]
+            if odd and c == 1:
+                s = self.illinois(a, lo, hi, lambda s_: self.det_ratio(s_, a))
+                return [(s, 1)]
+            m = self.point_at(a, 0.5 * (lo.sigma + hi.sigma), polish=1)
+            if m is None:
+                return [(hi, c)]
+            if m.det_sign == 0.0:
+                return [(m, c)]  # B exactly singular: the midpoint is the branch point
+            cl, cr = self.crossings(lo, m), self.crossings(m, hi)
+            if cl > 0 and cr > 0 and depth < 40:
+                return self.locate_bps(a, lo, m, cl, depth + 1) + self.locate_bps(a, m, hi, cr, depth + 1)
+            if cl > 0:
+                hi, c = m, cl
+            elif cr > 0:
+                lo, c = m, cr
+            else:
+                # counts lost (window too small): keep the half where det changed, else the nearer zero
+                if lo.det_sign * m.det_sign < 0:
+                    hi = m
+                else:
+                    lo = m
+        return [(hi, c)]
+
+    def _finish_bp(self, a: _State, lo: _State, hi: _State, odd: bool) -> _State:
+        if odd:
+            f_lo, f_hi = self.det_ratio(lo, a), self.det_ratio(hi, a)
+            s = lo.sigma - f_lo * (hi.sigma - lo.sigma) / (f_hi - f_lo) if f_hi != f_lo else 0.5 * (lo.sigma + hi.sigma)
+        else:
+            s = 0.5 * (lo.sigma + hi.sigma)
+        m = self.point_at(a, s, polish=1)
+        return m if m is not None else hi
+
+    def locate_event(self, a: _State, b: _State, name: str) -> _State:
+        return self.illinois(a, a, b, lambda s: s.measures[name])
+
+
+def _params_of(problem: Problem, param: str, pfixed: dict, z: np.ndarray) -> dict[str, float]:
+    values = dict(pfixed)
+    values[param] = float(z[-1])
+    for i, name in enumerate(problem.free_params):
+        values[name] = float(z[problem.n_unknowns - len(problem.free_params) + i])
+    return {k: float(values[k]) for k in problem.params}
+
+
+def _tests_of(tr: _Tracer, s: _State, next_ds: float) -> dict[str, float]:
+    lam = s.eigs
+    nearest = float(lam[0].real) if lam.size and np.isfinite(lam[0]) else float("nan")
+    neg, pos = tr.counts(s, tr.window(s, s)) if tr.with_eigs else (-1, -1)
+    return {
+        "fold": float(s.t[-1]),
+        "det_sign": s.det_sign,
+        "log_abs_det": s.log_abs_det,
+        "eig_nearest": nearest,
+        "eig_neg": float(neg),
+        "eig_pos": float(pos),
+        "next_ds": float(next_ds),
+    }
+
+
+def trace(
+    problem: Problem,
+    start,
+    param: str | None = None,
+    *,
+    params: dict | None = None,
+    bounds: tuple[float, float] | None = None,
+    direction: int = 1,
+    options: ContinuationOptions | None = None,
+    callback: Callable[[Branch, int], Any] | None = None,
+    writer=None,
+    name: str | None = None,
+    stability: Callable[[np.ndarray, dict], int] | None = None,
+    **option_changes,
+) -> Branch:
+    """Trace a branch of ``F(u, p) = 0`` in the parameter ``param``.
+
+    Args:
+        problem: the :class:`Problem`.
+        start: an initial guess ``u0`` of shape ``(n,)`` (first corrected by
+            Newton at ``lam = params[param]``), or a :class:`BranchStart`
+            (e.g. from :func:`continuation.switch`).
+        param: the continued parameter (taken from ``start`` when it is a BranchStart).
+        params: values of the parameters (defaults: ``problem.params``).
+        bounds: ``(lo, hi)`` for the continued parameter; the branch ends
+            exactly on a bound with an ``end`` point.
+        direction: ``+1`` or ``-1``, sign of the first step in ``lam``
+            (ignored for a BranchStart, which carries its direction).
+        options: :class:`ContinuationOptions`; keyword arguments override fields.
+        callback: ``callback(branch, index)`` after every accepted point.
+        writer: an object with ``append(point)``, ``add_special(sp)``,
+            ``set_status(s)`` (e.g. :class:`continuation.store.BranchWriter`),
+            called as the branch grows so a killed run keeps what it had.
+        name: branch name.
+        stability: optional ``stability(u, params) -> int`` (number of unstable
+            directions) evaluated at every point.
+
+    Returns:
+        The :class:`Branch`, whose ``status`` is ``"complete"`` or ``"failed: <why>"``.
+    """
+    options = (options or ContinuationOptions()).replace(**option_changes) if option_changes else (options or ContinuationOptions())
+    if isinstance(start, BranchStart):
+        param = start.param
+        values = problem.param_values({k: v for k, v in start.params.items() if k in problem.params})
+        problem.check_param(param)
+    else:
+        if param is None:
+            raise ProblemError("trace needs the name of the continued parameter")
+        problem.check_param(param)
+        values = problem.param_values(params)
+        if direction not in (1, -1):
+            raise ProblemError(f"direction must be +1 or -1, got {direction!r}")
+    for ev in options.events:
+        if ev not in problem.measures:
+            raise ProblemError(f"event measure {ev!r} is not a measure of this problem; measures: {', '.join(problem.measures)}")
+    lo, hi = bounds if bounds is not None else (-math.inf, math.inf)
+    if not (lo < hi) or math.isnan(lo) or math.isnan(hi):
+        raise ProblemError(f"bounds must satisfy lo < hi, got {bounds!r}")
+
+    tr = _Tracer(problem, param, values, options)
+    branch = Branch(
+        param,
+        tuple(problem.params),
+        tuple(problem.measures),
+        problem.n_unknowns,
+        name=name,
+        description=problem.description,
+        units=problem.units,
+        options={**options.to_dict(), "bounds": [lo, hi]},
+        parent=start.parent if isinstance(start, BranchStart) else None,
+        parent_point=start.parent_point if isinstance(start, BranchStart) else -1,
+        problem=problem,
+    )
+
+    # -- first point --------------------------------------------------------------------
+    n = problem.n_unknowns
+    if isinstance(start, BranchStart):
+        z0 = np.asarray(start.z, dtype=np.float64)
+        d = np.asarray(start.direction, dtype=np.float64)
+        d = d / np.linalg.norm(d)
+        if not start.on_branch:
+            z0, ok, _ = tr.correct(z0, d)
+            if not ok:
+                raise ContinuationError("the start point of the branch did not converge")
+        first = tr.analyse(z0, d)
+        # At a branch point B is singular; orient the first step by the given direction.
+        first.t = d
+        skip_first_detection = True
+    else:
+        u0 = np.asarray(start, dtype=np.float64)
+        if u0.shape != (n,):
+            raise ProblemError(f"start has shape {u0.shape}, the problem has {n} unknowns")
+        res = newton(problem, u0, values, tol=options.tol, max_iter=50)
+        if not bool(res.converged):
+            raise ContinuationError(
+                f"Newton did not converge at the start ({param}={values[param]:.6g}): "
+                f"max|F| = {float(res.residual_norm):.3e} after {int(res.iterations)} iterations"
+            )
+        z0 = np.concatenate([np.asarray(res.u), [values[param]]])
+        e = np.zeros(n + 1)
+        e[-1] = float(direction)
+        first = tr.analyse(z0, e)
+        if first.t[-1] * direction < 0:
+            first.t = -first.t
+        skip_first_detection = False
+    return _run(tr, branch, first, options.ds, (lo, hi), callback, writer, stability, skip_first_detection)
+
+
+def continue_branch(problem: Problem, branch: Branch, *, writer=None, callback=None, stability=None, **option_changes) -> Branch:
+    """Continue an interrupted ``branch`` (``status == "running"``) from its last point.
+
+    The last point, its tangent and the step the run would have taken next are
+    read from the branch, so the new points are those an uninterrupted run
+    would have produced. Points are appended to ``branch`` (and ``writer``).
+    """
+    if len(branch) == 0:
+        raise ContinuationError(f"branch {branch.name!r} has no points to resume from")
+    opts = dict(branch.options)
+    bounds = tuple(opts.pop("bounds", (-math.inf, math.inf)))
+    opts["events"] = tuple(opts.get("events", ()))
+    options = ContinuationOptions(**{k: v for k, v in opts.items() if k in {f.name for f in dataclasses.fields(ContinuationOptions)}})
+    if option_changes:
+        options = options.replace(**option_changes)
+    last = branch.point(len(branch) - 1)
+    tr = _Tracer(problem, branch.param, dict(last.params), options)
+    z = np.concatenate([last.u, [last.params[branch.param]]])
+    state = tr.analyse(z, np.asarray(last.tangent))
+    state.t = np.asarray(last.tangent)
+    ds = float(last.tests.get("next_ds", options.ds))
+    branch.problem = problem
+    return _run(tr, branch, state, ds, bounds, callback, writer, stability, skip_first_detection=False, append_first=False)
+
+
+def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, writer, stability,
+         skip_first_detection: bool, append_first: bool = True) -> Branch:
+    problem, param, options = tr.problem, tr.param, tr.options
+    lo, hi = bounds
+    counters = {"fold": sum(1 for s in branch.special if s.kind == "fold"),
+                "bp": sum(1 for s in branch.special if s.kind == "bp"),
+                "event": sum(1 for s in branch.special if s.kind == "event")}
+    prefix = {"fold": "F", "bp": "B", "event": "E"}
+
+    def record(s: _State, step: float, next_ds: float) -> int:
+        u = s.z[:-1]
+        pv = _params_of(problem, param, tr.pfixed_values, s.z)
+        st = -1
+        if stability is not None:
+            st = int(stability(u, pv))
+        point = Point(u=u.copy(), params=pv, measures=dict(s.measures), tangent=s.t.copy(), step=float(step),
+                      tests=_tests_of(tr, s, next_ds), stability=st)
+        index = branch.append(point)
+        if writer is not None:
+            writer.append(point)
+        if callback is not None:
+            callback(branch, index)
+        return index
+
+    def special(kind: str, s: _State, step: float, next_ds: float, multiplicity: int = 1, info=None, label=None,
+                index=None):
+        if label is None:
+            counters[kind] += 1
+            label = f"{prefix[kind]}{counters[kind]}"
+        if index is None:
+            index = record(s, step, next_ds)
+        sp = SpecialPoint(kind=kind, label=label, index=index, params=branch.point(index).params,
+                          measures=dict(s.measures), multiplicity=multiplicity, info=dict(info or {}))
+        branch.add_special(sp)
+        if writer is not None:
+            writer.add_special(sp)
+        return sp
+
+    def finish(status: str):
+        branch.status = status
+        if writer is not None:
+            writer.set_status(status)
+        return branch
+
+    if append_first:
+        if not (lo <= a.lam <= hi):
+            return finish(f"failed: the start {param}={a.lam:.6g} lies outside the bounds [{lo:.6g}, {hi:.6g}]")
+        record(a, 0.0, ds)
+    cos_max = math.cos(options.max_turn)
+    while True:
+        if len(branch) >= options.max_points:
+            special("end", a, 0.0, ds, label="END", info={"reason": "max_points"}, index=len(branch) - 1)
+            return finish("complete")
+        b = tr.point_at(a, ds)
+        turn_ok = b is not None and float(a.t @ b.t) >= cos_max
+        if b is None or (not turn_ok and ds > options.ds_min):
+            if ds <= options.ds_min * (1 + 1e-12):
+                why = "corrector did not converge" if b is None else "tangent turned too sharply"
+                return finish(f"failed: {why} at the minimum step ds={options.ds_min:g} from {param}={a.lam:.10g}")
+            ds = max(ds * options.shrink, options.ds_min)
+            continue
+        # -- a bound crossed: end exactly on it -------------------------------------------
+        end_value = None
+        if b.lam > hi and a.lam <= hi:
+            end_value = hi
+        elif b.lam < lo and a.lam >= lo:
+            end_value = lo
+        if end_value is not None:
+            e = tr.point_at_param(a, b, end_value)
+            if e is None:
+                ds = max(ds * options.shrink, options.ds_min)
+                if ds <= options.ds_min * (1 + 1e-12):
+                    return finish(f"failed: could not land on the bound {param}={end_value:g}")
+                continue
+            b = e
+        # -- special points between a and b -------------------------------------------------
+        found: list[tuple[float, str, _State, int]] = []
+        a = dataclasses.replace(a, sigma=0.0)  # location families are parametrised from a
+        if not skip_first_detection:
+            if options.detect_folds and a.t[-1] * b.t[-1] < 0:
+                s = tr.locate_fold(a, b)
+                found.append((s.sigma, "fold", s, 1))
+            if options.detect_bps:
+                c = tr.crossings(a, b)
+                if c > 0:
+                    for s, m in tr.locate_bps(a, a, b, c):
+                        found.append((s.sigma, "bp", s, m))
+            for ev in options.events:
+                if a.measures[ev] * b.measures[ev] < 0:
+                    s = tr.locate_event(a, b, ev)
+                    found.append((s.sigma, "event", s, 1))
+        skip_first_detection = False
+        next_ds = min(ds * options.growth, options.ds_max) if b.iterations <= options.easy_iterations else ds
+        for sigma, kind, s, mult in sorted(found, key=lambda x: x[0]):
+            info = {"sigma": sigma, "bracket": [a.lam, b.lam]}
+            if kind == "bp":
+                info["det_changes"] = bool(mult % 2 == 1)
+            special(kind, s, sigma, ds, multiplicity=mult, info=info)
+        if end_value is not None:
+            special("end", b, float(b.sigma), ds, label="END", info={"reason": "bound"})
+            return finish("complete")
+        record(b, ds, next_ds)
+        a = b
+        ds = next_ds
