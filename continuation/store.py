@@ -608,7 +608,7 @@ class BranchWriter:
         if resume:
             self._resume()
         else:
-            self._create(_initial, created=getattr(_initial, "created", None))
+            self._create(_initial, force=force, created=getattr(_initial, "created", None))
 
     # -- sessions -----------------------------------------------------------------------
     def _session(self):
@@ -625,7 +625,7 @@ class BranchWriter:
             )
         return branches[self.name]
 
-    def _create(self, initial: Branch | None, created: str | None) -> None:
+    def _create(self, initial: Branch | None, *, force: bool, created: str | None) -> None:
         meta, name, path = self._meta, self.name, self.path
         points = list(initial.points) if initial is not None else []
         specials = list(initial.special) if initial is not None else []

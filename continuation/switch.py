@@ -177,7 +177,9 @@ def branch_directions(problem, param: str, z0, t0, params: dict, multiplicity: i
         part = lambda th: basis_fn(th) @ coef
         sign = -1.0  # quadratic x linear: h(theta + pi) = -h(theta)
     bmat = np.column_stack([coupling(v1), coupling(v2)])  # linear in (cos, sin)
-    cross = lambda th: float(np.cross(part(th), bmat @ np.array([math.cos(th), math.sin(th)])))
+    def cross(th):  # 2-D cross product P(theta) x B v(theta)
+        a, b = part(th), bmat @ np.array([math.cos(th), math.sin(th)])
+        return float(a[0] * b[1] - a[1] * b[0])
     out = []
     for th in _roots_on_half_circle(cross, sign):
         bv = bmat @ np.array([math.cos(th), math.sin(th)])

@@ -1,0 +1,235 @@
+"""The continuation engine on textbook problems with known answers."""
+
+import math
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import continuation as C
+from continuation.problem import ProblemError
+
+
+def scalar_problem(f, params, measures=None):
+    return C.Problem(lambda u, p: jnp.array([f(u[0], p)]), 1, params,
+                     measures=measures or {"x": lambda u, p: u[0]})
+
+
+def test_newton_does_not_recompile_for_new_parameter_values():
+    traces = []
+
+    def residual(u, p):
+        traces.append(1)  # runs at trace time only
+        return u**3 - p["lam"]
+
+    prob = C.Problem(residual, 3, {"lam": 1.0})
+    r1 = C.newton(prob, np.ones(3), {"lam": 2.0})
+    n_after_first = len(traces)
+    r2 = C.newton(prob, np.ones(3), {"lam": 5.0})
+    r3 = C.newton(prob, np.ones(3) * 2, {"lam": 0.3})
+    assert len(traces) == n_after_first
+    assert bool(r1.converged) and bool(r2.converged) and bool(r3.converged)
+    np.testing.assert_allclose(np.asarray(r2.u), 5.0 ** (1 / 3), rtol=1e-12)
+    assert int(r3.iterations) > 0
+
+
+def test_continuation_does_not_recompile_for_new_fixed_parameters():
+    traces = []
+
+    def f(x, p):
+        traces.append(1)
+        return x**2 - p["lam"] + p["mu"]
+
+    prob = scalar_problem(f, {"lam": 1.0, "mu": 0.0})
+    C.trace(prob, np.array([1.0]), "lam", params={"lam": 1.0, "mu": 0.0}, bounds=(0.5, 2.0))
+    n = len(traces)
+    C.trace(prob, np.array([1.0]), "lam", params={"lam": 1.5, "mu": 0.5}, bounds=(0.9, 2.0))
+    assert len(traces) == n
+
+
+def test_fold_normal_form_located():
+    prob = scalar_problem(lambda x, p: x**2 - p["lam"], {"lam": 1.0})
+    b = C.trace(prob, np.array([1.0]), "lam", bounds=(-1.0, 2.0), direction=-1, locate_tol=1e-12, tol=1e-12)
+    folds = b.specials("fold")
+    assert len(folds) == 1 and folds[0].label == "F1"
+    assert abs(folds[0].params["lam"]) < 1e-10
+    assert abs(folds[0].measures["x"]) < 1e-5
+    assert b.specials("bp") == []
+    assert b.status == "complete"
+    assert b.params["lam"][-1] == pytest.approx(2.0, abs=1e-14)  # ends exactly on the bound
+    x, lam = b.measures["x"], b.params["lam"]
+    assert np.max(np.abs(x**2 - lam)) < 1e-12
+
+
+def test_pitchfork_located_and_switched():
+    prob = scalar_problem(lambda x, p: p["lam"] * x - x**3, {"lam": -1.0})
+    b = C.trace(prob, np.array([0.0]), "lam", bounds=(-1.0, 1.0), locate_tol=1e-12, tol=1e-12, name="trivial")
+    bps = b.specials("bp")
+    assert [s.label for s in bps] == ["B1"]
+    assert abs(bps[0].params["lam"]) < 1e-10
+    assert bps[0].multiplicity == 1
+    starts = C.switch(b, "B1")
+    assert len(starts) == 1
+    up = C.trace(prob, starts[0], bounds=(-1.0, 1.0), tol=1e-12)
+    down = C.trace(prob, starts[0].reversed(), bounds=(-1.0, 1.0), tol=1e-12)
+    for half, sign in ((up, np.sign(up.measures["x"][-1])), (down, np.sign(down.measures["x"][-1]))):
+        x, lam = half.measures["x"], half.params["lam"]
+        np.testing.assert_allclose(x, sign * np.sqrt(lam), atol=1e-10)
+        assert half.params["lam"][-1] == pytest.approx(1.0, abs=1e-12)
+    assert np.sign(up.measures["x"][-1]) == -np.sign(down.measures["x"][-1])
+    both = C.trace_both(prob, starts[0], bounds=(-1.0, 1.0), tol=1e-12)
+    assert both.measures["x"].min() == pytest.approx(-1.0, abs=1e-10)
+    assert both.measures["x"].max() == pytest.approx(1.0, abs=1e-10)
+    assert both.parent == "trivial" and both.parent_point == bps[0].index
+
+
+def test_transcritical_switch_follows_other_branch():
+    prob = scalar_problem(lambda x, p: p["lam"] * x - x**2, {"lam": -1.0})
+    b = C.trace(prob, np.array([0.0]), "lam", bounds=(-1.0, 1.0), locate_tol=1e-12, tol=1e-12)
+    (bp,) = b.specials("bp")
+    assert abs(bp.params["lam"]) < 1e-10
+    (start,) = C.switch(b, bp.label)
+    other = C.trace_both(prob, start, bounds=(-1.0, 1.0), tol=1e-12)
+    x, lam = other.measures["x"], other.params["lam"]
+    np.testing.assert_allclose(x, lam, atol=1e-10)  # the branch x = lam, not x = 0
+    assert lam.min() == pytest.approx(-1.0, abs=1e-12) and lam.max() == pytest.approx(1.0, abs=1e-12)
+
+
+def chebyshev_bratu(n):
+    """Bratu ``u'' + lam exp(u) = 0`` on (0, 1), u(0) = u(1) = 0, by Chebyshev
+    collocation at ``n`` interior Gauss-Lobatto points (spectral accuracy)."""
+    k = np.arange(n + 2)
+    x = np.cos(np.pi * k / (n + 1))  # [-1, 1]
+    c = np.ones(n + 2)
+    c[0] = c[-1] = 2.0
+    c *= (-1.0) ** k
+    dx = x[:, None] - x[None, :]
+    d = np.outer(c, 1.0 / c) / (dx + np.eye(n + 2))
+    d -= np.diag(d.sum(axis=1))
+    d2 = (d @ d)[1:-1, 1:-1] * 4.0  # map [-1, 1] -> [0, 1]: d/dx = 2 d/dxi
+    d2 = jnp.asarray(d2)
+    mid = int(np.argmin(np.abs(x[1:-1])))
+    return C.Problem(
+        lambda u, p: d2 @ u + p["lam"] * jnp.exp(u), n, {"lam": 0.0},
+        measures={"u_mid": lambda u, p: u[mid]},
+    )
+
+
+def test_bratu_fold():
+    # Chebyshev collocation with 31 interior points: the discretisation error of
+    # lambda* is below 1e-12, so the comparison tests the fold location itself.
+    prob = chebyshev_bratu(31)
+    b = C.trace(prob, np.zeros(31), "lam", params={"lam": 0.0}, bounds=(0.0, 3.6), ds=0.1, ds_max=0.3,
+                max_points=200, tol=1e-11)
+    folds = b.specials("fold")
+    assert len(folds) == 1
+    lam_star = 3.513830719125161
+    assert abs(folds[0].params["lam"] - lam_star) / lam_star < 1e-6
+    assert folds[0].measures["u_mid"] == pytest.approx(1.186842168634389, rel=1e-4)
+    assert b.specials("bp") == []  # the continuous problem has no branch point
+
+
+def two_bp_problem(gap):
+    def f(u, p):
+        x, y = u
+        lam = p["lam"]
+        return jnp.array([lam * x - x**3, (lam - gap) * y - y**3])
+
+    return C.Problem(f, 2, {"lam": -1.0}, measures={"x": lambda u, p: u[0], "y": lambda u, p: u[1]})
+
+
+def test_two_branch_points_within_one_step_are_both_located():
+    gap = 1e-3
+    prob = two_bp_problem(gap)
+    # fixed large steps: the step from -0.0375 to 0.0625 contains both branch points
+    b = C.trace(prob, np.zeros(2), "lam", params={"lam": -1.0}, bounds=(-1.0, 1.0), ds=0.1, ds_min=0.1,
+                ds_max=0.1, locate_tol=1e-11, tol=1e-12)
+    bps = b.specials("bp")
+    assert [s.label for s in bps] == ["B1", "B2"]
+    assert abs(bps[0].params["lam"] - 0.0) < 1e-10
+    assert abs(bps[1].params["lam"] - gap) < 1e-10
+    assert all(s.multiplicity == 1 for s in bps)
+    # both fall between the same pair of accepted points: the step really jumped over both
+    assert bps[0].info["bracket"] == bps[1].info["bracket"]
+    # their determinant sign changes cancel across that step
+    i0 = bps[0].index - 1
+    assert b.tests["det_sign"][i0] == b.tests["det_sign"][bps[1].index + 1]
+
+
+def symmetric_double_bp_problem():
+    def f(u, p):
+        x, y = u
+        lam = p["lam"]
+        return jnp.array([lam * x - x**3 - 2 * x * y**2, lam * y - y**3 - 2 * y * x**2])
+
+    return C.Problem(f, 2, {"lam": -1.0}, measures={"x": lambda u, p: u[0], "y": lambda u, p: u[1]})
+
+
+def test_double_branch_point_missed_by_determinant_found_by_eigenvalues():
+    prob = symmetric_double_bp_problem()
+    det_only = C.trace(prob, np.zeros(2), "lam", bounds=(-1.0, 1.0), eigen_test=False)
+    assert det_only.specials("bp") == []
+    assert np.all(det_only.tests["det_sign"] == det_only.tests["det_sign"][0])
+
+    b = C.trace(prob, np.zeros(2), "lam", bounds=(-1.0, 1.0), locate_tol=1e-12, tol=1e-12)
+    (bp,) = b.specials("bp")
+    assert bp.multiplicity == 2
+    assert abs(bp.params["lam"]) < 1e-10
+    starts = C.switch(b, bp.label)
+    assert len(starts) == 4  # the two axes and the two diagonals
+    kinds = set()
+    for start in starts:
+        br = C.trace_both(prob, start, bounds=(-1.0, 1.0), tol=1e-12)
+        x, y, lam = br.measures["x"], br.measures["y"], br.params["lam"]
+        assert br.status == "complete"
+        if np.max(np.abs(y)) < 1e-8:
+            np.testing.assert_allclose(x**2, lam, atol=1e-10)
+            kinds.add("x-axis")
+        elif np.max(np.abs(x)) < 1e-8:
+            np.testing.assert_allclose(y**2, lam, atol=1e-10)
+            kinds.add("y-axis")
+        else:
+            np.testing.assert_allclose(np.abs(x), np.abs(y), atol=1e-10)
+            np.testing.assert_allclose(3 * x**2, lam, atol=1e-10)
+            kinds.add("diagonal+" if np.sign(x[-1]) == np.sign(y[-1]) else "diagonal-")
+    assert kinds == {"x-axis", "y-axis", "diagonal+", "diagonal-"}
+
+
+def test_cusp_fold_locus():
+    prob = C.Problem(lambda u, p: jnp.array([u[0] ** 3 - p["lam"] * u[0] - p["mu"]]), 1, {"lam": 3.0, "mu": 0.1},
+                     measures={"x": lambda u, p: u[0]})
+    b = C.trace(prob, np.array([-1.7]), "lam", bounds=(-1.0, 3.0), direction=-1, locate_tol=1e-12, tol=1e-13)
+    (fold,) = b.specials("fold")
+    assert fold.params["lam"] == pytest.approx(3 * (0.05) ** (2 / 3), rel=1e-10)
+    loc = C.locus(b, "F1", "mu", bounds=(0.01, 0.5), tol=1e-13)
+    lam, mu = loc.params["lam"], loc.params["mu"]
+    assert loc.status == "complete" and len(loc) > 5
+    assert mu.max() == pytest.approx(0.5, abs=1e-12)
+    np.testing.assert_allclose(27 * mu**2, 4 * lam**3, atol=1e-8)
+
+
+def test_failure_keeps_points_and_says_why():
+    # x = sqrt(1 - lam) ends at lam = 1, where F is not defined beyond: the corrector must fail
+    prob = scalar_problem(lambda x, p: x - jnp.sqrt(1.0 - p["lam"]), {"lam": 0.0})
+    b = C.trace(prob, np.array([1.0]), "lam", bounds=(-1.0, 2.0), ds_min=1e-4)
+    assert b.status.startswith("failed: ")
+    assert "minimum step" in b.status
+    assert len(b) > 3
+    lam = b.params["lam"]
+    assert np.all(lam < 1.0) and lam.max() > 0.9
+    np.testing.assert_allclose(b.measures["x"], np.sqrt(1 - lam), atol=1e-9)
+
+
+def test_point_limit_and_bad_options():
+    prob = scalar_problem(lambda x, p: x - p["lam"], {"lam": 0.0})
+    b = C.trace(prob, np.array([0.0]), "lam", max_points=7, ds=0.01, ds_max=0.01)
+    assert len(b) == 7 and b.status == "complete"
+    assert b.special[-1].kind == "end" and b.special[-1].info["reason"] == "max_points"
+    with pytest.raises(ProblemError, match="unknown parameter 'nope'"):
+        C.trace(prob, np.array([0.0]), "nope")
+    with pytest.raises(ProblemError, match="unknown continuation option"):
+        C.trace(prob, np.array([0.0]), "lam", step_size=0.1)
+    with pytest.raises(ProblemError, match="ds_min <= ds <= ds_max"):
+        C.trace(prob, np.array([0.0]), "lam", ds=1.0, ds_max=0.1)
+    with pytest.raises(ProblemError, match="non-finite"):
+        C.Problem(lambda u, p: u, 1, {"lam": math.nan})
