@@ -1,0 +1,100 @@
+"""Engine benchmark: pseudo-arclength continuation of the 1-D Bratu problem.
+
+    u'' + lam exp(u) = 0 on (0, 1),  u(0) = u(1) = 0,
+
+second-order finite differences on n interior points, traced from lam = 0
+around the fold (lam* = 3.513830719125161) to lam = 1 on the upper branch.
+Prints, for n = 100 and n = 400: compile time (first run minus a warm run),
+median wall time of repeated warm runs, points per second, Newton iterations
+per point, the located fold and its error against lam* (the O(h^2)
+discretisation error dominates), and the cost of the eigenvalue test per point
+(the same trace with eigen_test off).
+
+Run:  python benchmarks/engine.py [--repeat 5]
+"""
+
+import argparse
+import statistics
+import time
+
+import jax.numpy as jnp
+import numpy as np
+
+import continuation as C
+
+LAM_STAR = 3.513830719125161
+
+
+def bratu_fd(n):
+    h = 1.0 / (n + 1)
+
+    def residual(u, p):
+        up = jnp.concatenate([u[1:], jnp.zeros(1)])
+        um = jnp.concatenate([jnp.zeros(1), u[:-1]])
+        return (up - 2 * u + um) / h**2 + p["lam"] * jnp.exp(u)
+
+    mid = n // 2
+    return C.Problem(residual, n, {"lam": 0.0}, measures={"u_mid": lambda u, p: u[mid]})
+
+
+def run(prob, n, eigen_test):
+    b = C.trace(prob, np.zeros(n), "lam", params={"lam": 0.5}, bounds=(0.5, 4.0), ds=0.1, ds_max=0.5,
+                max_points=400, eigen_test=eigen_test, tol=1e-10)
+    # stop criterion: the branch returns to lam = 0 (lower bound) after the fold
+    return b
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--repeat", type=int, default=5)
+    args = ap.parse_args()
+    print(f"{'n':>5} {'compile s':>10} {'run s':>8} {'points':>7} {'pts/s':>8} {'newton/pt':>10} "
+          f"{'fold lam':>14} {'|err|':>9} {'eig cost/pt ms':>15}")
+    for n in (100, 400):
+        prob = bratu_fd(n)
+        t0 = time.perf_counter()
+        b = run(prob, n, True)
+        first = time.perf_counter() - t0
+        times = []
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            b = run(prob, n, True)
+            times.append(time.perf_counter() - t0)
+        warm = statistics.median(times)
+        run(prob, n, False)
+        times_no = []
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            run(prob, n, False)
+            times_no.append(time.perf_counter() - t0)
+        no_eig = statistics.median(times_no)
+        fold = b.specials("fold")[0].params["lam"]
+        pts = len(b)
+        newton_pt = _newton_per_point(prob, n)
+        print(f"{n:>5} {first - warm:>10.2f} {warm:>8.3f} {pts:>7d} {pts / warm:>8.1f} {newton_pt:>10.2f} "
+              f"{fold:>14.10f} {abs(fold - LAM_STAR):>9.2e} {1e3 * (warm - no_eig) / pts:>15.3f}")
+
+
+def _newton_per_point(prob, n):
+    """Mean corrector iterations per accepted point, counted through a callback."""
+    from continuation.kernels import kernels_for
+
+    k = kernels_for(prob, "lam")
+    original = k.correct
+    counts = []
+
+    def counting(*a):
+        c = original(*a)
+        counts.append(int(c.iterations))
+        return c
+
+    k.correct = counting
+    try:
+        b = run(prob, n, True)
+    finally:
+        k.correct = original
+    return sum(counts) / len(b)
+
+
+if __name__ == "__main__":
+    main()
