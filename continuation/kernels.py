@@ -46,6 +46,7 @@ class Analysis(NamedTuple):
     log_abs_det: jax.Array
     eigenvalues: jax.Array  # (p,) complex, nearest zero first (NaN if not requested)
     ritz_basis: jax.Array  # (n+1, p)
+    eigenvectors: jax.Array  # (n+1, p) complex unit Ritz vectors
     eig_residual: jax.Array  # (p,)
     measures: dict
 
@@ -132,14 +133,15 @@ class ContinuationKernels:
         t = t / jnp.linalg.norm(t)
         sign, logabs = det_sign_logabs(lu, piv)
         if with_eigs:
-            lam, q, res = eigs_nearest_zero(lu, piv, b, eig_start, eig_iters)
+            lam, q, y, res = eigs_nearest_zero(lu, piv, b, eig_start, eig_iters)
         else:
             p = eig_start.shape[1]
             lam = jnp.full((p,), jnp.nan + 0j)
             q, res = eig_start, jnp.full((p,), jnp.nan)
+            y = q.astype(lam.dtype)
         u = z[:-1]
         measures = self.problem.eval_measures(u, self.params_at(z, pfixed))
-        return Analysis(t, sign, logabs, lam, q, res, measures)
+        return Analysis(t, sign, logabs, lam, q, y, res, measures)
 
 
 def kernels_for(problem: Problem, param: str) -> ContinuationKernels:

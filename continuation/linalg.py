@@ -44,10 +44,11 @@ def eigs_nearest_zero(lu: jax.Array, piv: jax.Array, a: jax.Array, x0: jax.Array
         iters: number of block inverse iterations.
 
     Returns:
-        ``(lam, vecs, resid)``: ``lam`` complex ``(p,)`` Ritz values of ``A``
-        sorted by modulus, ``vecs`` ``(n, p)`` an orthonormal basis of the
-        converged subspace (real), ``resid`` ``(p,)`` residual norms
-        ``|A y - lam y|`` of the Ritz vectors (accuracy indicator).
+        ``(lam, q, y, resid)``: ``lam`` complex ``(p,)`` Ritz values of ``A``
+        sorted by modulus, ``q`` ``(n, p)`` an orthonormal basis of the
+        converged subspace (real; the next point's warm start), ``y`` ``(n, p)``
+        complex unit Ritz vectors in the order of ``lam``, ``resid`` ``(p,)``
+        residual norms ``|A y - lam y|`` (accuracy indicator).
 
     The dominant eigenvalues of ``A^{-1}`` are the reciprocals of those of
     ``A`` nearest zero; the block converges like ``|lam_i / lam_{p+1}|^iters``.
@@ -67,8 +68,9 @@ def eigs_nearest_zero(lu: jax.Array, piv: jax.Array, a: jax.Array, x0: jax.Array
     lam = lam[order]
     w = w[:, order]
     y = q.astype(lam.dtype) @ w
+    y = y / jnp.linalg.norm(y, axis=0, keepdims=True)
     resid = jnp.linalg.norm(a.astype(lam.dtype) @ y - y * lam[None, :], axis=0)
-    return lam, q, resid
+    return lam, q, y, resid
 
 
 def count_real_sides(lam, radius, imag_tol=1e-6):

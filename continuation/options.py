@@ -35,6 +35,10 @@ class ContinuationOptions:
         locate_tol: special points are located to
             ``locate_tol * max(1, |lam|)`` in the parameter.
         events: measure names whose zeros are located as ``event`` points.
+        det_dip: a step across which ``log|det B|`` changes by more than this
+            is searched inside for pairs of branch points (see ``scan_bps``).
+        det_refine_points, det_refine_depth: interior samples per refinement
+            and levels of refinement.
     """
 
     ds: float = 0.02
@@ -54,9 +58,12 @@ class ContinuationOptions:
     eig_iters: int = 8
     locate_tol: float = 1e-8
     events: tuple[str, ...] = ()
+    det_dip: float = 2.3
+    det_refine_points: int = 4
+    det_refine_depth: int = 3
 
     def __post_init__(self):
-        for name in ("ds", "ds_min", "ds_max", "growth", "shrink", "max_turn", "tol", "locate_tol"):
+        for name in ("ds", "ds_min", "ds_max", "growth", "shrink", "max_turn", "tol", "locate_tol", "det_dip"):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
                 raise ProblemError(f"option {name} must be a positive finite number, got {v!r}")
@@ -66,7 +73,8 @@ class ContinuationOptions:
             )
         if not 0 < self.shrink < 1 or self.growth < 1:
             raise ProblemError(f"options need 0 < shrink < 1 <= growth, got shrink={self.shrink}, growth={self.growth}")
-        for name in ("max_points", "max_iterations", "n_eigs", "eig_iters", "easy_iterations"):
+        for name in ("max_points", "max_iterations", "n_eigs", "eig_iters", "easy_iterations", "det_refine_points",
+                     "det_refine_depth"):
             v = getattr(self, name)
             if not isinstance(v, int) or v < 1:
                 raise ProblemError(f"option {name} must be a positive integer, got {v!r}")

@@ -90,6 +90,7 @@ class _State:
     det_sign: float
     log_abs_det: float
     eigs: np.ndarray  # complex (p,)
+    eigvecs: np.ndarray  # complex (n+1, p) unit Ritz vectors
     ritz: Any  # device array (n+1, p), warm start for the next point
     measures: dict
     iterations: int
@@ -140,6 +141,7 @@ class _Tracer:
             det_sign=float(a.det_sign),
             log_abs_det=float(a.log_abs_det),
             eigs=np.asarray(a.eigenvalues),
+            eigvecs=np.asarray(a.eigenvectors),
             ritz=a.ritz_basis,
             measures={k: float(v) for k, v in a.measures.items()},
             iterations=iterations,
@@ -211,6 +213,49 @@ class _Tracer:
         inside = np.abs(lam) < radius
         return int(np.sum(real & inside & (lam.real < 0))), int(np.sum(real & inside & (lam.real > 0)))
 
+    def real_modes(self, s: _State):
+        """Trusted real eigenvalues of ``B`` at ``s`` and their eigenvectors made real."""
+        lam = s.eigs
+        if lam.size == 0 or not np.all(np.isfinite(lam)):
+            return np.zeros(0), np.zeros((self.n + 1, 0))
+        k = lam.size if self.p >= self.n + 1 else max(1, self.p // 2 + 1)
+        lam, vec = lam[:k], s.eigvecs[:, :k]
+        scale = float(np.max(np.abs(lam)))
+        real = np.abs(lam.imag) <= 1e-6 * np.abs(lam) + 1e-13 * (1.0 + scale)
+        lam, vec = lam[real].real, vec[:, real]
+        if vec.shape[1]:
+            pivot = vec[np.argmax(np.abs(vec), axis=0), np.arange(vec.shape[1])]
+            vec = (vec * np.conj(pivot / np.abs(pivot))).real
+            vec /= np.linalg.norm(vec, axis=0, keepdims=True)
+        return lam, vec
+
+    def matched_crossings(self, a: _State, b: _State) -> int:
+        """Sign changes of eigenvalues matched by eigenvector overlap between ``a`` and ``b``.
+
+        Counts catch crossings in one direction; two eigenvalues crossing in
+        opposite directions within one step leave both the counts and
+        ``sign det B`` unchanged, and only following each eigenvalue by its
+        eigenvector shows them. Pairs are matched greedily by ``|v_a . v_b|``
+        (at least 0.6).
+        """
+        la, va = self.real_modes(a)
+        lb, vb = self.real_modes(b)
+        if la.size == 0 or lb.size == 0:
+            return 0
+        overlap = np.abs(va.T @ vb)
+        used_a, used_b, c = set(), set(), 0
+        for flat in np.argsort(-overlap, axis=None):
+            i, j = np.unravel_index(flat, overlap.shape)
+            if overlap[i, j] < 0.6:
+                break
+            if i in used_a or j in used_b:
+                continue
+            used_a.add(i)
+            used_b.add(j)
+            if la[i] * lb[j] < 0:
+                c += 1
+        return c
+
     def crossings(self, a: _State, b: _State) -> int:
         """Number of real eigenvalues of ``B`` that crossed zero between ``a`` and ``b``."""
         det_changed = a.det_sign * b.det_sign < 0
@@ -222,6 +267,7 @@ class _Tracer:
             dn, dp = nb - na, pb - pa
             if dn * dp < 0:
                 c = min(abs(dn), abs(dp))
+            c = max(c, self.matched_crossings(a, b))
         if det_changed and c % 2 == 0:
             c += 1  # the determinant's parity is exact; trust it over a truncated window
         return c
@@ -303,6 +349,33 @@ class _Tracer:
                 else:
                     lo = m
         return [(hi, c)]
+
+    def scan_bps(self, a: _State, lo: _State, hi: _State, depth: int) -> list[tuple[_State, int]]:
+        """Branch points between ``lo`` and ``hi``, looking inside steep determinant dips.
+
+        Two branch points closer together than the step, whose eigenvalues
+        cross in opposite directions, change neither ``sign det B`` nor the
+        eigenvalue counts at the ends; but ``log|det B|`` falls steeply into the
+        pair and rises out of it. An interval across which ``log|det B|`` moves
+        by more than ``det_dip`` is sampled at ``det_refine_points`` interior
+        points and each piece examined again (``depth`` levels).
+        """
+        c = self.crossings(lo, hi)
+        if c > 0:
+            return self.locate_bps(a, lo, hi, c)
+        if depth <= 0 or abs(hi.log_abs_det - lo.log_abs_det) <= self.options.det_dip:
+            return []
+        m = self.options.det_refine_points
+        pieces = [lo]
+        for sigma in np.linspace(lo.sigma, hi.sigma, m + 2)[1:-1]:
+            s = self.point_at(a, float(sigma), polish=1)
+            if s is not None:
+                pieces.append(s)
+        pieces.append(hi)
+        out = []
+        for left, right in zip(pieces[:-1], pieces[1:]):
+            out += self.scan_bps(a, left, right, depth - 1)
+        return out
 
     def _finish_bp(self, a: _State, lo: _State, hi: _State, odd: bool) -> _State:
         if odd:
@@ -556,10 +629,8 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
                 s = tr.locate_fold(a, b)
                 found.append((s.sigma, "fold", s, 1))
             if options.detect_bps:
-                c = tr.crossings(a, b)
-                if c > 0:
-                    for s, m in tr.locate_bps(a, a, b, c):
-                        found.append((s.sigma, "bp", s, m))
+                for s, m in tr.scan_bps(a, a, b, options.det_refine_depth):
+                    found.append((s.sigma, "bp", s, m))
             for ev in options.events:
                 if a.measures[ev] * b.measures[ev] < 0:
                     s = tr.locate_event(a, b, ev)

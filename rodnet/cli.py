@@ -1,0 +1,453 @@
+"""The ``rodnet`` command line.
+
+Angles are degrees here and in ``info``; files store radians. Every error a
+person can cause (a bad option, a missing or foreign file, a missing branch,
+an ill-posed network) ends with one line on stderr and exit status 2 — never a
+traceback — and no existing file is replaced without ``--force``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+
+__all__ = ["main"]
+
+EXIT_USAGE = 2
+
+
+class CliError(Exception):
+    """An error to report in one line."""
+
+
+def _finite(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return v
+
+
+def _positive(text: str) -> float:
+    v = _finite(text)
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f"must be positive, got {text}")
+    return v
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text}")
+    return v
+
+
+def _add_scene_options(p):
+    p.add_argument("--w-over-t", type=_positive, default=None, help="aspect ratio w/t of the strips' cross section")
+    p.add_argument("--a", type=_positive, default=None, help="rigidity ratio EI1/GJ (with --b, instead of --w-over-t)")
+    p.add_argument("--b", type=_positive, default=None, help="rigidity ratio EI2/GJ")
+    p.add_argument("--segments", type=_positive_int, default=None, help="shooting segments per strip")
+    p.add_argument("--steps", type=_positive_int, default=None, help="Runge-Kutta steps per segment")
+
+
+def _scene_kwargs(args) -> dict:
+    kw = {"w_over_t": args.w_over_t, "a": args.a, "b": args.b, "segments": args.segments, "steps": args.steps}
+    if (args.a is None) != (args.b is None):
+        raise CliError("give both --a and --b, or neither")
+    if args.a is not None and args.w_over_t is not None:
+        raise CliError("give either --w-over-t or --a/--b, not both")
+    return kw
+
+
+def _to_internal(problem, name: str, value: float) -> float:
+    return math.radians(value) if problem.units.get(name, "") == "rad" else value
+
+
+def _to_display(units: dict, name: str, value: float) -> float:
+    return math.degrees(value) if units.get(name, "") == "rad" else value
+
+
+def _refuse_clobber(path: str, force: bool, what: str = "output file"):
+    if os.path.exists(path) and not force:
+        raise CliError(f"{what} {path} exists; pass --force to replace it or choose another name")
+
+
+# -- commands ---------------------------------------------------------------------------------
+def cmd_trace(args) -> int:
+    from rodnet.registry import build_scene
+    from rodnet.study import trace_tree
+
+    scene = build_scene(args.scene, **_scene_kwargs(args))
+    problem = scene.problem
+    if args.param not in problem.params:
+        raise CliError(f"--param {args.param!r} is not a parameter of {args.scene}; it has: {', '.join(problem.params)}")
+    _check_out(args.out, args.force, args.branch)
+    a = _to_internal(problem, args.param, getattr(args, "from"))
+    b = _to_internal(problem, args.param, args.to)
+    branches = trace_tree(scene, args.param, a, b, path=args.out, name=args.branch, switch=args.switch,
+                          depth=args.depth, force=args.force, log=lambda m: print(m, file=sys.stderr))
+    _print_specials(branches)
+    return 0 if all(not br.status.startswith("failed") for br in branches) else 1
+
+
+def _check_out(path: str, force: bool, branch: str):
+    """An existing file may gain branches, but an existing branch is never replaced without --force."""
+    if os.path.exists(path):
+        from continuation.store import list_branches
+
+        names = list_branches(path)  # StoreError for a foreign or broken file
+        if branch in names and not force:
+            raise CliError(f"branch {branch!r} already exists in {path}; pass --force to replace it or use --branch")
+
+
+def _print_specials(branches, stream=None):
+    stream = stream or sys.stdout
+    rows = []
+    for br in branches:
+        for sp in br.special:
+            if sp.kind == "end":
+                continue
+            x = _to_display(br.units, br.param, sp.params[br.param])
+            ms = {k: _to_display(br.units, k, v) for k, v in sp.measures.items()}
+            rows.append((br.name, sp.label, sp.kind, sp.multiplicity, br.param, x, ms))
+    if not rows:
+        print("no special points", file=stream)
+        return
+    mnames = [k for k in rows[0][6] if k in ("alpha", "epsilon", "theta")] or list(rows[0][6])[:3]
+    head = f"{'branch':<18} {'label':<6} {'kind':<5} {'mult':>4} {'param':<8} {'value':>14} " + " ".join(f"{m:>12}" for m in mnames)
+    print(head, file=stream)
+    for name, label, kind, mult, param, x, ms in rows:
+        unit = "deg" if br.units.get(param, "") == "rad" else ""
+        print(f"{name:<18} {label:<6} {kind:<5} {mult:>4} {param + ('/' + unit if unit else ''):<8} {x:>14.8f} "
+              + " ".join(f"{ms.get(m, float('nan')):>12.6f}" for m in mnames), file=stream)
+
+
+def _load_all(path):
+    from continuation.store import load
+
+    return load(path)
+
+
+def _load_one(path, name):
+    from continuation.store import load
+
+    return load(path, name)
+
+
+def cmd_info(args) -> int:
+    branches = _load_all(args.file)
+    out = {"branches": []}
+    for name, br in branches.items():
+        specials = []
+        for sp in br.special:
+            specials.append({
+                "kind": sp.kind, "label": sp.label, "index": sp.index, "multiplicity": sp.multiplicity,
+                "params": {k: _to_display(br.units, k, v) for k, v in sp.params.items()},
+                "measures": {k: _to_display(br.units, k, v) for k, v in sp.measures.items()},
+            })
+        stab = br.stability
+        out["branches"].append({
+            "name": name, "param": br.param, "points": len(br), "status": br.status,
+            "parent": br.parent or None, "parent_point": br.parent_point,
+            "range": [_to_display(br.units, br.param, float(v)) for v in
+                      ((br.params[br.param].min(), br.params[br.param].max()) if len(br) else (math.nan, math.nan))],
+            "stability_known": int((stab >= 0).sum()),
+            "special": specials,
+        })
+    if args.json:
+        json.dump(out, sys.stdout, indent=1)
+        sys.stdout.write("\n")
+        return 0
+    for b in out["branches"]:
+        parent = f"  parent {b['parent']}[{b['parent_point']}]" if b["parent"] else ""
+        lo, hi = b["range"]
+        print(f"{b['name']}: {b['points']} points, {b['param']} in [{lo:.6g}, {hi:.6g}], {b['status']}{parent}")
+        for sp in b["special"]:
+            value = sp["params"][b["param"]]
+            extra = f" x{sp['multiplicity']}" if sp["kind"] == "bp" and sp["multiplicity"] > 1 else ""
+            print(f"   {sp['label']:<6} {sp['kind']:<5}{extra:<3} {b['param']} = {value:.8g}")
+    return 0
+
+
+def cmd_plot(args) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from rodnet.plot import diagram
+
+    _refuse_clobber(args.out, args.force)
+    branches = _load_all(args.file)
+    names = args.branch or list(branches)
+    missing = [n for n in names if n not in branches]
+    if missing:
+        raise CliError(f"{args.file} has no branch {missing[0]!r}; it has: {', '.join(branches)}")
+    sel = [branches[n] for n in names]
+    for name in (args.x, args.y):
+        try:
+            sel[0].values(name)
+        except KeyError as error:
+            raise CliError(str(error.args[0])) from None
+    fig, ax = plt.subplots(figsize=(5.5, 4.2))
+    diagram(sel, args.x, args.y, ax=ax)
+    fig.tight_layout()
+    fig.savefig(args.out, dpi=130)
+    print(f"wrote {args.out}")
+    return 0
+
+
+def _point_at(branch, at: str):
+    """Row of ``branch`` for ``--at LABEL`` or ``--at NAME=VALUE`` (nearest point; degrees for angles)."""
+    import numpy as np
+
+    if "=" not in at:
+        return branch.find(at).index, None
+    name, _, value = at.partition("=")
+    try:
+        v = float(value)
+    except ValueError:
+        raise CliError(f"--at {at!r}: {value!r} is not a number") from None
+    vals = branch.values(name)
+    v_int = math.radians(v) if branch.units.get(name, "") == "rad" else v
+    i = int(np.argmin(np.abs(vals - v_int)))
+    return i, (name, v_int)
+
+
+def cmd_render(args) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    import continuation as C
+    from rodnet.registry import scene_from_description
+    from rodnet.render import render_shape
+
+    _refuse_clobber(args.out, args.force)
+    br = _load_one(args.file, args.branch)
+    index, target = _point_at(br, args.at)
+    scene = scene_from_description(br.description)
+    pt = br.point(index)
+    u, params = pt.u, dict(pt.params)
+    if target is not None and target[0] in params and target[0] == br.param:
+        # solve exactly at the requested parameter value, from the nearest stored point
+        trial = dict(params)
+        trial[target[0]] = target[1]
+        res = C.newton(scene.problem, u, trial)
+        if bool(res.converged):
+            u, params = np.asarray(res.u), trial
+    fig = plt.figure(figsize=(5, 5))
+    ax = fig.add_subplot(projection="3d")
+    title = ", ".join(f"{k}={_to_display(br.units, k, v):.4g}" for k, v in params.items())
+    render_shape(scene, u, params, ax=ax, title=f"{br.name}: {title}")
+    fig.savefig(args.out, dpi=130)
+    print(f"wrote {args.out}")
+    return 0
+
+
+def cmd_locus(args) -> int:
+    import continuation as C
+    from continuation.store import BranchWriter
+    from rodnet.registry import scene_from_description
+    from rodnet.study import DEFAULT_OPTIONS, Progress
+
+    br = _load_one(args.file, args.branch)
+    scene = scene_from_description(br.description)
+    problem = scene.problem
+    br.problem = problem
+    if args.param2 not in problem.params:
+        raise CliError(f"--param2 {args.param2!r} is not a parameter of this scene; it has: {', '.join(problem.params)}")
+    sp = br.find(args.point)
+    a = _to_internal(problem, args.param2, getattr(args, "from"))
+    b = _to_internal(problem, args.param2, args.to)
+    out = args.out or args.file
+    name = args.name or f"{br.name}-{args.point}-locus"
+    _check_out(out, args.force, name)
+    start_v = sp.params[args.param2]
+    lo, hi = sorted((a, b))
+    branches = []
+    for direction in (1, -1):
+        opts = {k: v for k, v in DEFAULT_OPTIONS.items()}
+        part = C.locus(br, args.point, args.param2, bounds=(lo, hi), direction=direction,
+                       callback=Progress(args.param2, problem.units.get(args.param2, "")), **opts)
+        branches.append(part)
+    from continuation.join import join_halves
+
+    joined = join_halves(branches[1], branches[0], name=name)
+    joined.parent, joined.parent_point = br.name, sp.index
+    joined.save(out, name, force=args.force)
+    p1 = br.param
+    print(f"locus of {br.name}:{args.point} in ({p1}, {args.param2}): {len(joined)} points, {joined.status} "
+          f"(started at {args.param2}={_to_display(problem.units, args.param2, start_v):.6g}) -> {out}:{name}")
+    return 0
+
+
+def cmd_resume(args) -> int:
+    import continuation as C
+    from continuation.store import open_for_resume
+    from rodnet.registry import scene_from_description
+    from rodnet.study import Progress
+
+    branch, writer = open_for_resume(args.file, args.branch)
+    try:
+        if branch.status == "complete":
+            print(f"branch {args.branch!r} is complete ({len(branch)} points); nothing to resume")
+            return 0
+        scene = scene_from_description(branch.description)
+        C.continue_branch(scene.problem, branch, writer=writer,
+                          callback=Progress(branch.param, branch.units.get(branch.param, "")))
+    finally:
+        writer.close()
+    print(f"{args.branch}: {len(branch)} points, {branch.status}")
+    return 0
+
+
+def cmd_demo(args) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from rodnet.plot import diagram
+    from rodnet.registry import build_scene
+    from rodnet.render import render_shape
+    from rodnet.study import trace_tree
+
+    os.makedirs(args.out, exist_ok=True)
+    h5 = os.path.join(args.out, "bigon.h5")
+    png = os.path.join(args.out, "bigon.png")
+    for path in (h5, png):
+        _refuse_clobber(path, args.force)
+    if args.force and os.path.exists(h5):
+        os.remove(h5)
+    t0 = time.perf_counter()
+    scene = build_scene("bigon", w_over_t=2.0)
+    branches = trace_tree(scene, "gamma", math.radians(1.0), math.radians(180.0), path=h5, name="planar",
+                          switch="all", depth=1, log=lambda m: print(m, file=sys.stderr))
+    elapsed = time.perf_counter() - t0
+    fig = plt.figure(figsize=(11, 7.5))
+    ax1 = fig.add_subplot(2, 3, (1, 2))
+    ax2 = fig.add_subplot(2, 3, 3)
+    diagram(branches, "gamma", "alpha", ax=ax1)
+    diagram(branches, "gamma", "epsilon", ax=ax2, legend=False)
+    ax1.set_title("bigon, w/t = 2: tangent angle")
+    ax2.set_title("elastic energy")
+    shown = []
+    primary = branches[0]
+    i30 = int(np.argmin(np.abs(primary.params["gamma"] - math.radians(30))))
+    shown.append((primary, i30))
+    for child in branches[1:3]:
+        g = child.params["gamma"]
+        i = int(np.argmax(np.where(child.measures["alpha"] > 0, g, -np.inf)))  # alpha > 0 half, largest gamma
+        shown.append((child, i))
+    for k, (br, i) in enumerate(shown):
+        ax = fig.add_subplot(2, 3, 4 + k, projection="3d")
+        pt = br.point(i)
+        render_shape(scene, pt.u, pt.params, ax=ax,
+                     title=f"{br.name} at γ = {math.degrees(pt.params['gamma']):.1f}°")
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    _print_specials(branches)
+    print(f"traced {sum(len(b) for b in branches)} points on {len(branches)} branches in {elapsed:.1f} s; "
+          f"wrote {h5} and {png}")
+    return 0
+
+
+# -- parser -----------------------------------------------------------------------------------
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="rodnet", description="Continuation of equilibria of elastic strip networks.")
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("demo", help="the w/t = 2 bigon diagram -> bigon.h5, bigon.png")
+    p.add_argument("--out", default=".", help="output directory (default: current)")
+    p.add_argument("--force", action="store_true", help="replace existing bigon.h5 / bigon.png")
+    p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser("trace", help="trace a branch of a scene, optionally switching at branch points")
+    p.add_argument("scene", choices=["bigon"], help="scene to build")
+    _add_scene_options(p)
+    p.add_argument("--param", default="gamma", help="continued parameter (default gamma)")
+    p.add_argument("--from", type=_finite, required=True, help="start value (degrees for angles)")
+    p.add_argument("--to", type=_finite, required=True, help="end value (degrees for angles)")
+    p.add_argument("--switch", choices=["none", "first", "all"], default="none")
+    p.add_argument("--depth", type=_positive_int, default=1, help="levels of branch switching")
+    p.add_argument("--out", required=True, help="HDF5 file (created or extended)")
+    p.add_argument("--branch", default="main", help="name of the primary branch")
+    p.add_argument("--force", action="store_true", help="replace branches of the same name")
+    p.set_defaults(func=cmd_trace)
+
+    p = sub.add_parser("info", help="branches, status and special points of a file")
+    p.add_argument("file")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_info)
+
+    p = sub.add_parser("plot", help="bifurcation diagram of stored branches")
+    p.add_argument("file")
+    p.add_argument("--x", default="gamma")
+    p.add_argument("--y", default="alpha")
+    p.add_argument("--branch", action="append", help="branch to draw (repeatable; default all)")
+    p.add_argument("--out", required=True)
+    p.add_argument("--force", action="store_true")
+    p.set_defaults(func=cmd_plot)
+
+    p = sub.add_parser("render", help="3-D rendering of a stored equilibrium")
+    p.add_argument("file")
+    p.add_argument("--branch", required=True)
+    p.add_argument("--at", required=True, help="a special point label (B1) or NAME=VALUE (gamma=90, degrees)")
+    p.add_argument("--out", required=True)
+    p.add_argument("--force", action="store_true")
+    p.set_defaults(func=cmd_render)
+
+    p = sub.add_parser("locus", help="two-parameter continuation of a fold or pitchfork")
+    p.add_argument("file")
+    p.add_argument("--branch", required=True)
+    p.add_argument("--point", required=True, help="label of the special point, e.g. B1")
+    p.add_argument("--param2", required=True, help="second parameter, e.g. w_over_t")
+    p.add_argument("--from", type=_finite, required=True)
+    p.add_argument("--to", type=_finite, required=True)
+    p.add_argument("--out", default=None, help="file for the locus (default: the input file)")
+    p.add_argument("--name", default=None, help="locus branch name (default <branch>-<point>-locus)")
+    p.add_argument("--force", action="store_true")
+    p.set_defaults(func=cmd_locus)
+
+    p = sub.add_parser("resume", help="continue an interrupted branch from its file")
+    p.add_argument("file")
+    p.add_argument("--branch", required=True)
+    p.set_defaults(func=cmd_resume)
+    return ap
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    from continuation.problem import ProblemError
+    from continuation.store import StoreError
+    from continuation.trace import ContinuationError
+
+    known = (CliError, ProblemError, StoreError, ContinuationError, ValueError, KeyError, FileNotFoundError)
+    try:
+        return args.func(args)
+    except known as error:
+        message = error.args[0] if isinstance(error, KeyError) and error.args else str(error)
+        print(f"rodnet {args.command}: error: {message}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print(f"rodnet {args.command}: interrupted; stored points are kept (rodnet resume continues a branch)",
+              file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

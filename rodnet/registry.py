@@ -1,0 +1,49 @@
+"""Scenes by name: build one from command-line options or from a stored description.
+
+A branch file stores, with each branch, the JSON description of the problem
+(``{"scene": "bigon", "w_over_t": 2.0, "segments": 4, ...}``); the scene is
+rebuilt from it to render, resume or continue a locus, so a file is
+self-contained.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+__all__ = ["SCENES", "build_scene", "scene_from_description", "SceneError"]
+
+
+class SceneError(ValueError):
+    """An unknown scene or a scene option that cannot be used."""
+
+
+def _bigon(**options):
+    from rodnet.scenes.bigon import bigon
+
+    return bigon(**options)
+
+
+SCENES = {"bigon": _bigon}
+
+
+def build_scene(name: str, **options: Any):
+    """Build the scene ``name`` with keyword ``options`` (``None`` values dropped)."""
+    if name not in SCENES:
+        raise SceneError(f"unknown scene {name!r}; available scenes: {', '.join(sorted(SCENES))}")
+    options = {k: v for k, v in options.items() if v is not None}
+    try:
+        return SCENES[name](**options)
+    except TypeError as error:
+        raise SceneError(f"scene {name!r} does not take these options: {error}") from None
+
+
+def scene_from_description(description: Mapping[str, Any]):
+    """Rebuild the scene that produced a branch from its stored description."""
+    desc = dict(description)
+    if "locus" in desc:
+        desc = dict(desc["base"])
+    name = desc.pop("scene", None)
+    if name is None:
+        raise SceneError("the branch's problem description names no scene; it was not made by rodnet")
+    return build_scene(name, **desc)
