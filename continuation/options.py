@@ -58,7 +58,7 @@ class ContinuationOptions:
     eig_iters: int = 8
     locate_tol: float = 1e-8
     events: tuple[str, ...] = ()
-    det_dip: float = 2.3
+    det_dip: float = 1.0
     det_refine_points: int = 4
     det_refine_depth: int = 3
 

@@ -694,7 +694,7 @@ class BranchWriter:
                         f"cannot resume branch {name!r} in {path}: the stored branch has {key} {stored[key]!r} "
                         f"but the resumed one has {value!r}"
                     )
-            if json.loads(meta.problem_json) != stored["problem"]:
+            if meta.problem_json != _decode(g.attrs["problem"]) and json.loads(meta.problem_json) != stored["problem"]:
                 raise StoreError(
                     f"cannot resume branch {name!r} in {path}: it was traced for a different problem "
                     "(stored description differs); resume it with the stored problem or trace a new branch"
@@ -988,7 +988,7 @@ def load(path, name: str | None = None) -> Branch | dict[str, Branch]:
     with _open(path, "r") as f:
         branches = f["branches"]
         if name is not None:
-            if name not in branches or name.startswith(_HIDDEN_PREFIX):
+            if not isinstance(name, str) or name not in _visible(branches):
                 raise _no_branch(path, name, branches)
             return _read_branch(branches[name], path, name)
         return {k: _read_branch(branches[k], path, k) for k in _visible(branches)}

@@ -424,6 +424,8 @@ def trace(
     options: ContinuationOptions | None = None,
     callback: Callable[[Branch, int], Any] | None = None,
     writer=None,
+    path=None,
+    force: bool = False,
     name: str | None = None,
     stability: Callable[[np.ndarray, dict], int] | None = None,
     **option_changes,
@@ -446,7 +448,10 @@ def trace(
         writer: an object with ``append(point)``, ``add_special(sp)``,
             ``set_status(s)`` (e.g. :class:`continuation.store.BranchWriter`),
             called as the branch grows so a killed run keeps what it had.
-        name: branch name.
+        path: an HDF5 file to stream the branch into as ``/branches/<name>``
+            (with its options, so :func:`continue_branch` can resume it);
+            an existing branch of that name is refused unless ``force``.
+        name: branch name (required with ``path``).
         stability: optional ``stability(u, params) -> int`` (number of unstable
             directions) evaluated at every point.
 
@@ -487,7 +492,25 @@ def trace(
         problem=problem,
     )
 
-    # -- first point --------------------------------------------------------------------
+    if path is not None:
+        if writer is not None:
+            raise ProblemError("give either path or writer, not both")
+        if not name:
+            raise ProblemError("streaming a branch to a file needs a branch name")
+        from .store import BranchWriter
+
+        writer = BranchWriter(path, name, branch, force=force)
+        try:
+            return _start_and_run(tr, branch, problem, start, values, param, direction, options, (lo, hi),
+                                  callback, writer, stability)
+        finally:
+            writer.close()
+    return _start_and_run(tr, branch, problem, start, values, param, direction, options, (lo, hi),
+                          callback, writer, stability)
+
+
+def _start_and_run(tr, branch, problem, start, values, param, direction, options, bounds, callback, writer,
+                   stability) -> Branch:
     n = problem.n_unknowns
     if isinstance(start, BranchStart):
         z0 = np.asarray(start.z, dtype=np.float64)
@@ -518,7 +541,7 @@ def trace(
         if first.t[-1] * direction < 0:
             first.t = -first.t
         skip_first_detection = False
-    return _run(tr, branch, first, options.ds, (lo, hi), callback, writer, stability, skip_first_detection)
+    return _run(tr, branch, first, options.ds, bounds, callback, writer, stability, skip_first_detection)
 
 
 def continue_branch(problem: Problem, branch: Branch, *, writer=None, callback=None, stability=None, **option_changes) -> Branch:

@@ -18,7 +18,6 @@ from collections.abc import Callable
 import numpy as np
 
 import continuation as C
-from continuation.store import BranchWriter, StoreError
 
 __all__ = ["Progress", "trace_tree", "scene_options_for"]
 
@@ -58,19 +57,6 @@ class Progress:
         if self.enabled:
             self.stream.write(f"\r{branch.name}: {len(branch)} points, {branch.status}".ljust(70) + "\n")
             self.stream.flush()
-
-
-def _trace_streamed(problem, start, *, path, name, force, progress, **kwargs) -> C.Branch:
-    meta = C.Branch(kwargs.get("param") or getattr(start, "param", None), tuple(problem.params),
-                    tuple(problem.measures), problem.n_unknowns, name=name, description=problem.description,
-                    units=problem.units)
-    writer = BranchWriter(path, name, meta, force=force) if path is not None else None
-    try:
-        br = C.trace(problem, start, writer=writer, callback=progress, name=name, **kwargs)
-    finally:
-        if writer is not None:
-            writer.close()
-    return br
 
 
 def trace_tree(
@@ -115,9 +101,8 @@ def trace_tree(
     u0 = scene.start(start_value) if "start" in dir(scene) else None
     units = problem.units.get(param, "")
     bar = Progress(param, units, enabled=progress)
-    primary = _trace_streamed(problem, np.asarray(u0), path=path, name=name, force=force, progress=bar,
-                              param=param, params=values, bounds=(lo, hi), direction=direction,
-                              stability=stability, **opts)
+    primary = C.trace(problem, np.asarray(u0), param, path=path, name=name, force=force, callback=bar,
+                      params=values, bounds=(lo, hi), direction=direction, stability=stability, **opts)
     bar.done(primary)
     out = [primary]
     frontier = [primary]
