@@ -351,20 +351,20 @@ class _Tracer:
         return [(hi, c)]
 
     def scan_bps(self, a: _State, lo: _State, hi: _State, depth: int) -> list[tuple[_State, int]]:
-        """Branch points between ``lo`` and ``hi``, looking inside steep determinant dips.
+        """Branch points between ``lo`` and ``hi`` from the end-point tests."""
+        c = self.crossings(lo, hi)
+        return self.locate_bps(a, lo, hi, c) if c > 0 else []
+
+    def refine_dip(self, a: _State, lo: _State, hi: _State, depth: int) -> list[tuple[_State, int]]:
+        """Branch points hidden in an interval beside a ``log|det B|`` dip.
 
         Two branch points closer together than the step, whose eigenvalues
         cross in opposite directions, change neither ``sign det B`` nor the
-        eigenvalue counts at the ends; but ``log|det B|`` falls steeply into the
-        pair and rises out of it. An interval across which ``log|det B|`` moves
-        by more than ``det_dip`` is sampled at ``det_refine_points`` interior
-        points and each piece examined again (``depth`` levels).
+        eigenvalue counts at the ends. The interval is sampled at
+        ``det_refine_points`` interior points; each piece is tested again, and
+        a piece that still holds a dip (an interior sample lower than both of
+        its neighbours by ``det_dip``) is refined further, ``depth`` levels.
         """
-        c = self.crossings(lo, hi)
-        if c > 0:
-            return self.locate_bps(a, lo, hi, c)
-        if depth <= 0 or abs(hi.log_abs_det - lo.log_abs_det) <= self.options.det_dip:
-            return []
         m = self.options.det_refine_points
         pieces = [lo]
         for sigma in np.linspace(lo.sigma, hi.sigma, m + 2)[1:-1]:
@@ -373,8 +373,15 @@ class _Tracer:
                 pieces.append(s)
         pieces.append(hi)
         out = []
-        for left, right in zip(pieces[:-1], pieces[1:]):
-            out += self.scan_bps(a, left, right, depth - 1)
+        for i, (left, right) in enumerate(zip(pieces[:-1], pieces[1:])):
+            found = self.scan_bps(a, left, right, 0)
+            out += found
+        if not out and depth > 1:
+            lds = [p.log_abs_det for p in pieces]
+            for i in range(1, len(pieces) - 1):
+                if lds[i] < lds[i - 1] - self.options.det_dip * 0.25 and lds[i] < lds[i + 1] - self.options.det_dip * 0.25:
+                    out += self.refine_dip(a, pieces[i - 1], pieces[i], depth - 1)
+                    out += self.refine_dip(a, pieces[i], pieces[i + 1], depth - 1)
         return out
 
     def _finish_bp(self, a: _State, lo: _State, hi: _State, odd: bool) -> _State:
@@ -571,6 +578,14 @@ def continue_branch(problem: Problem, branch: Branch, *, writer=None, callback=N
 
 def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, writer, stability,
          skip_first_detection: bool, append_first: bool = True) -> Branch:
+    """The continuation loop.
+
+    A point is written once its successor is known (one point of delay): a
+    local minimum of ``log|det B|`` at a point deeper than ``det_dip`` on both
+    sides marks a likely pair of nearby branch points whose crossings cancel,
+    and both intervals beside it are searched (``scan_bps``) before the point
+    and the special points before it are written in order.
+    """
     problem, param, options = tr.problem, tr.param, tr.options
     lo, hi = bounds
     counters = {"fold": sum(1 for s in branch.special if s.kind == "fold"),
@@ -613,24 +628,57 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
             writer.set_status(status)
         return branch
 
+    def detect(a0: _State, b: _State) -> list:
+        """Special points strictly between ``a0`` (sigma = 0) and ``b``, sorted along the step."""
+        found = []
+        if options.detect_folds and a0.t[-1] * b.t[-1] < 0:
+            s_ = tr.locate_fold(a0, b)
+            found.append((s_.sigma, "fold", s_, 1))
+        if options.detect_bps:
+            for s_, m in tr.scan_bps(a0, a0, b, options.det_refine_depth):
+                found.append((s_.sigma, "bp", s_, m))
+        for ev in options.events:
+            if a0.measures[ev] * b.measures[ev] < 0:
+                s_ = tr.locate_event(a0, b, ev)
+                found.append((s_.sigma, "event", s_, 1))
+        return sorted(found, key=lambda x: x[0])
+
+    def write_specials(found, bracket, ds_used):
+        for sigma, kind, s_, mult in found:
+            info = {"sigma": sigma, "bracket": bracket}
+            if kind == "bp":
+                info["det_changes"] = bool(mult % 2 == 1)
+            special(kind, s_, sigma, ds_used, multiplicity=mult, info=info)
+
+    def has_bp(found):
+        return any(k == "bp" for _, k, _, _ in found)
+
     if append_first:
         if not (lo <= a.lam <= hi):
             return finish(f"failed: the start {param}={a.lam:.6g} lies outside the bounds [{lo:.6g}, {hi:.6g}]")
         record(a, 0.0, ds)
     cos_max = math.cos(options.max_turn)
+    # pending: the accepted point not yet written, with what lies between its predecessor and it
+    prev: _State | None = None  # written predecessor of `a` (sigma family from prev reaches a)
+    pending = None  # (found, bracket, step, next_ds) of `a` when `a` is not yet written
     while True:
-        if len(branch) >= options.max_points:
+        if len(branch) + (1 if pending else 0) >= options.max_points:
+            if pending:
+                write_specials(*pending[:2], pending[2])
+                record(a, pending[2], pending[3])
             special("end", a, 0.0, ds, label="END", info={"reason": "max_points"}, index=len(branch) - 1)
             return finish("complete")
         b = tr.point_at(a, ds)
         turn_ok = b is not None and float(a.t @ b.t) >= cos_max
         if b is None or (not turn_ok and ds > options.ds_min):
             if ds <= options.ds_min * (1 + 1e-12):
+                if pending:
+                    write_specials(*pending[:2], pending[2])
+                    record(a, pending[2], pending[3])
                 why = "corrector did not converge" if b is None else "tangent turned too sharply"
                 return finish(f"failed: {why} at the minimum step ds={options.ds_min:g} from {param}={a.lam:.10g}")
             ds = max(ds * options.shrink, options.ds_min)
             continue
-        # -- a bound crossed: end exactly on it -------------------------------------------
         end_value = None
         if b.lam > hi and a.lam <= hi:
             end_value = hi
@@ -641,33 +689,36 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
             if e is None:
                 ds = max(ds * options.shrink, options.ds_min)
                 if ds <= options.ds_min * (1 + 1e-12):
+                    if pending:
+                        write_specials(*pending[:2], pending[2])
+                        record(a, pending[2], pending[3])
                     return finish(f"failed: could not land on the bound {param}={end_value:g}")
                 continue
             b = e
-        # -- special points between a and b -------------------------------------------------
-        found: list[tuple[float, str, _State, int]] = []
-        a = dataclasses.replace(a, sigma=0.0)  # location families are parametrised from a
-        if not skip_first_detection:
-            if options.detect_folds and a.t[-1] * b.t[-1] < 0:
-                s = tr.locate_fold(a, b)
-                found.append((s.sigma, "fold", s, 1))
-            if options.detect_bps:
-                for s, m in tr.scan_bps(a, a, b, options.det_refine_depth):
-                    found.append((s.sigma, "bp", s, m))
-            for ev in options.events:
-                if a.measures[ev] * b.measures[ev] < 0:
-                    s = tr.locate_event(a, b, ev)
-                    found.append((s.sigma, "event", s, 1))
+        a0 = dataclasses.replace(a, sigma=0.0)  # location families are parametrised from a
+        found_ab = [] if skip_first_detection else detect(a0, b)
         skip_first_detection = False
         next_ds = min(ds * options.growth, options.ds_max) if b.iterations <= options.easy_iterations else ds
-        for sigma, kind, s, mult in sorted(found, key=lambda x: x[0]):
-            info = {"sigma": sigma, "bracket": [a.lam, b.lam]}
-            if kind == "bp":
-                info["det_changes"] = bool(mult % 2 == 1)
-            special(kind, s, sigma, ds, multiplicity=mult, info=info)
+        if pending is not None:
+            found_pa, bracket_pa, step_pa, next_pa = pending
+            # a local minimum of log|det B| at `a`: search both sides for a hidden pair
+            dip = options.det_dip
+            if (options.detect_bps and prev is not None and not has_bp(found_pa) and not has_bp(found_ab)
+                    and a.log_abs_det < prev.log_abs_det - dip and a.log_abs_det < b.log_abs_det - dip):
+                p0 = dataclasses.replace(prev, sigma=0.0)
+                extra = [(s_.sigma, "bp", s_, m) for s_, m in
+                         tr.refine_dip(p0, p0, a, options.det_refine_depth)]
+                found_pa = sorted(found_pa + extra, key=lambda x: x[0])
+                extra = [(s_.sigma, "bp", s_, m) for s_, m in
+                         tr.refine_dip(a0, a0, b, options.det_refine_depth)]
+                found_ab = sorted(found_ab + extra, key=lambda x: x[0])
+            write_specials(found_pa, bracket_pa, step_pa)
+            record(a, step_pa, next_pa)
         if end_value is not None:
+            write_specials(found_ab, [a.lam, b.lam], ds)
             special("end", b, float(b.sigma), ds, label="END", info={"reason": "bound"})
             return finish("complete")
-        record(b, ds, next_ds)
+        prev = a
+        pending = (found_ab, [a.lam, b.lam], ds, next_ds)
         a = b
         ds = next_ds
