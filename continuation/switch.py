@@ -38,7 +38,7 @@ from .kernels import kernels_for
 from .problem import ProblemError, as_param_dict
 from .trace import BranchStart
 
-__all__ = ["switch", "branch_directions"]
+__all__ = ["switch", "branch_directions", "kernel"]
 
 
 def _derivatives(kernels, pfixed):
@@ -216,3 +216,29 @@ def switch(branch: Branch, label: str, *, problem=None) -> list[BranchStart]:
                     parent_point=sp.index, label=label, on_branch=True, info=info)
         for d, info in dirs
     ]
+
+
+def kernel(branch: Branch, label: str, *, problem=None) -> np.ndarray:
+    """Kernel directions of ``F_z`` at the branch point ``label`` other than the branch tangent.
+
+    Returns ``(n+1, m)`` orthonormal columns, ``m`` the multiplicity; they span
+    the bifurcating directions (a problem uses them to classify a branch point
+    by the symmetry of its mode).
+    """
+    problem = problem or branch.problem
+    if problem is None:
+        raise ProblemError("kernel needs the problem of the branch (pass problem=...)")
+    sp = branch.find(label)
+    pt = branch.point(sp.index)
+    k = kernels_for(problem, branch.param)
+    pfixed = as_param_dict({kk: v for kk, v in pt.params.items() if kk != branch.param})
+    z0 = np.concatenate([pt.u, [pt.params[branch.param]]])
+    fz = np.asarray(k.jac_z(jnp.asarray(z0), pfixed))
+    n = problem.n_unknowns
+    m = max(1, int(sp.multiplicity))
+    _, _, vt = np.linalg.svd(fz, full_matrices=True)
+    null = vt[n - m:].T
+    t0 = null @ (null.T @ np.asarray(pt.tangent))
+    t0 /= np.linalg.norm(t0)
+    q, _ = np.linalg.qr(np.column_stack([t0, null]))
+    return q[:, 1 : m + 1]

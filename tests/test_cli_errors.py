@@ -1,0 +1,108 @@
+"""Bad input at the command line: one clear line on stderr, exit status 2, no traceback, no clobbering."""
+
+import os
+import subprocess
+import sys
+
+import h5py
+import numpy as np
+import pytest
+
+import continuation as C
+from engine_problems import S_CURVE_OPTIONS, s_curve
+
+
+def run(*args, cwd=None):
+    proc = subprocess.run([sys.executable, "-m", "rodnet.cli", *args], capture_output=True, text=True, cwd=cwd,
+                          timeout=300)
+    return proc.returncode, proc.stdout, proc.stderr
+
+
+def assert_one_line_error(code, err, *needles):
+    assert code == 2, err
+    lines = [l for l in err.strip().splitlines() if l.strip()]
+    assert len(lines) == 1, err
+    assert "Traceback" not in err
+    for needle in needles:
+        assert needle in lines[0], lines[0]
+
+
+@pytest.fixture(scope="module")
+def good_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("cli") / "s.h5"
+    b = C.trace(s_curve(), np.array([-1.5]), "lam", **S_CURVE_OPTIONS)
+    b.save(path, "s")
+    return path
+
+
+@pytest.mark.parametrize("value, needle", [("0", "must be positive"), ("-2", "must be positive"),
+                                           ("nan", "not a finite number"), ("inf", "not a finite number")])
+def test_bad_w_over_t(tmp_path, value, needle):
+    code, _, err = run("trace", "bigon", "--w-over-t", value, "--from", "1", "--to", "10", "--out",
+                       str(tmp_path / "x.h5"))
+    assert code == 2 and needle in err and "Traceback" not in err
+    assert not (tmp_path / "x.h5").exists()
+
+
+def test_info_missing_file(tmp_path):
+    code, _, err = run("info", str(tmp_path / "nope.h5"))
+    assert_one_line_error(code, err, "nope.h5", "does not exist")
+
+
+def test_info_foreign_file(tmp_path):
+    path = tmp_path / "foreign.h5"
+    with h5py.File(path, "w") as f:
+        f["data"] = np.arange(3)
+    code, _, err = run("info", str(path))
+    assert_one_line_error(code, err, "foreign.h5", "not a rodnet branch file")
+
+
+def test_info_truncated_file(tmp_path, good_file):
+    data = good_file.read_bytes()
+    path = tmp_path / "cut.h5"
+    path.write_bytes(data[: len(data) // 2])
+    code, _, err = run("info", str(path))
+    assert_one_line_error(code, err, "cut.h5")
+
+
+def test_info_text_file(tmp_path):
+    path = tmp_path / "notes.h5"
+    path.write_text("not hdf5")
+    code, _, err = run("info", str(path))
+    assert_one_line_error(code, err, "notes.h5")
+
+
+def test_missing_branch(tmp_path, good_file):
+    code, _, err = run("render", str(good_file), "--branch", "nope", "--at", "lam=0", "--out", str(tmp_path / "r.png"))
+    assert_one_line_error(code, err, "nope", "s")
+    code, _, err = run("plot", str(good_file), "--branch", "nope", "--x", "lam", "--y", "x", "--out",
+                       str(tmp_path / "p.png"))
+    assert_one_line_error(code, err, "nope")
+
+
+def test_plot_and_no_clobber(tmp_path, good_file):
+    out = tmp_path / "p.png"
+    code, outp, err = run("plot", str(good_file), "--x", "lam", "--y", "x", "--out", str(out))
+    assert code == 0, err
+    size = out.stat().st_size
+    assert size > 1000
+    code, _, err = run("plot", str(good_file), "--x", "lam", "--y", "x", "--out", str(out))
+    assert_one_line_error(code, err, "exists", "--force")
+    assert out.stat().st_size == size
+    code, _, err = run("plot", str(good_file), "--x", "lam", "--y", "nosuch", "--out", str(tmp_path / "q.png"))
+    assert_one_line_error(code, err, "nosuch")
+
+
+def test_info_text_and_json(good_file):
+    code, out, err = run("info", str(good_file))
+    assert code == 0, err
+    assert "s: " in out and "F1" in out and "F2" in out
+    code, out, err = run("info", str(good_file), "--json")
+    import json
+
+    data = json.loads(out)
+    (b,) = data["branches"]
+    assert b["name"] == "s" and b["points"] > 50 and b["status"] == "complete"
+    folds = [s for s in b["special"] if s["kind"] == "fold"]
+    assert len(folds) == 2
+    assert folds[0]["params"]["lam"] == pytest.approx(2 / (3 * 3**0.5), abs=1e-7)
