@@ -698,6 +698,14 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
         a0 = dataclasses.replace(a, sigma=0.0)  # location families are parametrised from a
         found_ab = [] if skip_first_detection else detect(a0, b)
         skip_first_detection = False
+        # A fold on a bound (a branch symmetric about the bound, e.g. the bigon at 180 deg)
+        # ends the branch there rather than turning it back inside the bounds.
+        for f in found_ab:
+            if f[1] == "fold" and any(abs(f[2].lam - v) <= 10 * tr.tolerance(f[2]) for v in (lo, hi)):
+                found_ab = [g for g in found_ab if g[0] < f[0]]
+                b = f[2]
+                end_value = min((lo, hi), key=lambda v: abs(v - b.lam))
+                break
         next_ds = min(ds * options.growth, options.ds_max) if b.iterations <= options.easy_iterations else ds
         if pending is not None:
             found_pa, bracket_pa, step_pa, next_pa = pending

@@ -346,12 +346,11 @@ def cmd_demo(args) -> int:
     ax2.set_title("elastic energy")
     shown = []
     primary = branches[0]
-    i30 = int(np.argmin(np.abs(primary.params["gamma"] - math.radians(30))))
-    shown.append((primary, i30))
-    for child in branches[1:3]:
-        g = child.params["gamma"]
-        i = int(np.argmax(np.where(child.measures["alpha"] > 0, g, -np.inf)))  # alpha > 0 half, largest gamma
-        shown.append((child, i))
+    for br, target in ((primary, 30.0), *((child, at) for child, at in zip(branches[1:3], (90.0, 120.0)))):
+        g = np.degrees(br.params["gamma"])
+        half = br.measures["alpha"] >= 0  # the alpha >= 0 half of a switched branch
+        i = int(np.argmin(np.where(half, np.abs(g - target), np.inf)))
+        shown.append((br, i))
     for k, (br, i) in enumerate(shown):
         ax = fig.add_subplot(2, 3, 4 + k, projection="3d")
         pt = br.point(i)

@@ -1,0 +1,25 @@
+"""Scene builders: each returns a :class:`rodnet.scenes.scene.Scene`.
+
+``SCENES`` maps a scene name to its builder; :func:`from_description` rebuilds a
+scene from ``Problem.description`` (the JSON stored with each branch).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+from rodnet.scenes.bigon import bigon
+from rodnet.scenes.scene import Scene
+
+__all__ = ["Scene", "bigon", "SCENES", "from_description"]
+
+SCENES = {"bigon": bigon}
+
+
+def from_description(description: Mapping) -> Scene:
+    """The scene described by ``description`` (``{"scene": name, **builder settings}``)."""
+    settings = dict(description)
+    name = settings.pop("scene", None)
+    if name not in SCENES:
+        raise ValueError(f"unknown scene {name!r}; known: {', '.join(sorted(SCENES))}")
+    return SCENES[name](**settings)

@@ -1,0 +1,236 @@
+r"""Multiple shooting for a strip network, with a structured Jacobian.
+
+Each of the ``K`` strips is cut into ``M`` equal segments
+``[m/M, (m+1)/M]``, ``m = 0..M-1``. Unknown vector ``u`` (float64, length
+``n = 13 K M + K + n_node``), in this order:
+
+1. ``Y[k, m, :]`` -- the 13 states at the start of segment ``m`` of strip ``k``,
+   flattened C-order from shape ``(K, M, 13)`` (index ``(k M + m) 13 + i``);
+2. ``mu[k]`` -- the dummy parameter of strip ``k`` (index ``13 K M + k``);
+3. the nodes' own unknowns (e.g. Euler angles) in node order
+   (index ``13 K M + K + j``, names ``Network.node_unknown_names()``).
+
+Residual ``F(u, p)`` (same length ``n``), in this order:
+
+1. continuity ``Phi_{k,m-1}(Y[k, m-1], mu_k) - Y[k, m]`` for ``m = 1..M-1``,
+   flattened from ``(K, M-1, 13)``;
+2. the node conditions ``G(Y[:, 0, :], Phi_{:, M-1}, node_u, p)``
+   (:meth:`rodnet.network.Network.node_conditions`), ``14 K + n_node`` rows.
+
+``Phi_{k,m}`` is the fixed-step flow map of segment ``m`` of strip ``k``
+(:class:`rodnet.integrate.Integrator`); all ``K M`` segments are integrated in
+one ``vmap``-ped call. The structured Jacobian ``F_u`` is assembled from the
+per-segment flow Jacobians ``[dPhi/dY | dPhi/dmu]`` (``13 x 14`` each: 14
+forward-mode tangents per segment through the same Runge--Kutta steps,
+:meth:`rodnet.integrate.Integrator.flow_and_jacobian`) and ``jax.jacfwd`` of
+the node conditions ``G`` alone (no integration):
+
+* continuity rows of ``(k, m)``: ``dPhi/dY`` at columns of ``Y[k, m-1]``,
+  ``dPhi/dmu`` at column ``mu_k``, ``-I`` at columns of ``Y[k, m]``;
+* node rows: ``dG/dY0`` at columns ``Y[k, 0]``, ``dG/dY1 . dPhi_{k,M-1}/dY`` at
+  columns ``Y[k, M-1]``, ``dG/dY1 . dPhi_{k,M-1}/dmu`` at column ``mu_k``,
+  ``dG/dnode`` at the node columns.
+
+Parameters stay in ``p`` (traced); nothing continuous is static.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from rodnet.integrate import Integrator
+from rodnet.network import Network, NetworkError
+from rodnet.strip import N_STATES, StripParams, energy_density, rhs, rhs_with_energy
+
+__all__ = ["Shooting"]
+
+NS = N_STATES
+
+
+def _repeat(sp: StripParams, M: int) -> StripParams:
+    return jax.tree_util.tree_map(lambda v: jnp.repeat(v, M, axis=0), sp)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Shooting:
+    """The multiple-shooting system of a :class:`Network`.
+
+    Attributes:
+        network: the validated network.
+        segments: ``M`` segments per strip (default 4).
+        integrator: fixed-step settings (default Dopri8, 8 steps per segment).
+    """
+
+    network: Network
+    segments: int = 4
+    integrator: Integrator = Integrator()
+
+    def __post_init__(self):
+        if not isinstance(self.segments, (int, np.integer)) or isinstance(self.segments, bool) or self.segments < 1:
+            raise NetworkError(f"segments per strip must be a positive integer, got {self.segments!r}")
+        object.__setattr__(self, "segments", int(self.segments))
+        K, M = self.network.n_strips, self.segments
+        n = NS * K * M + K + self.network.n_node_unknowns
+        n_eq = NS * K * (M - 1) + self.network.n_conditions
+        if n != n_eq:  # cannot happen for a validated network; kept as a guard
+            raise NetworkError(f"{n} unknowns but {n_eq} equations")
+        object.__setattr__(self, "n_unknowns", n)
+        self._build_indices()
+
+    # -- layout -----------------------------------------------------------------------
+    @property
+    def K(self) -> int:
+        return self.network.n_strips
+
+    @property
+    def M(self) -> int:
+        return self.segments
+
+    @property
+    def n_states(self) -> int:
+        return NS * self.K * self.M
+
+    def unpack(self, u):
+        """``u -> (Y (K, M, 13), mu (K,), node_u (n_node,))``."""
+        K, M, ny = self.K, self.M, self.n_states
+        return u[:ny].reshape(K, M, NS), u[ny : ny + K], u[ny + K :]
+
+    def pack(self, Y, mu, node_u):
+        """Inverse of :meth:`unpack`."""
+        return jnp.concatenate([jnp.reshape(Y, (-1,)), jnp.reshape(mu, (-1,)), jnp.reshape(node_u, (-1,))]).astype(
+            jnp.float64
+        )
+
+    def unknown_labels(self) -> list[str]:
+        """A label per entry of ``u``, e.g. ``"strip 1 seg 0 k2"``, ``"mu 2"``, ``"B.psi"``."""
+        from rodnet.strip import STATE_NAMES
+
+        out = [
+            f"strip {s.name} seg {m} {STATE_NAMES[i]}"
+            for s in self.network.strips
+            for m in range(self.M)
+            for i in range(NS)
+        ]
+        out += [f"mu {s.name}" for s in self.network.strips]
+        return out + list(self.network.node_unknown_names())
+
+    def _build_indices(self):
+        K, M, n = self.K, self.M, self.n_unknowns
+        colY = np.arange(NS * K * M).reshape(K, M, NS)
+        colmu = NS * K * M + np.arange(K)
+        colnode = NS * K * M + K + np.arange(self.network.n_node_unknowns)
+        rows_c = np.arange(NS * K * (M - 1)).reshape(K, M - 1, NS)
+        object.__setattr__(self, "_colY", colY)
+        object.__setattr__(self, "_colmu", colmu)
+        object.__setattr__(self, "_colnode", colnode)
+        object.__setattr__(self, "_rows_c", rows_c)
+        s = np.arange(M + 1, dtype=np.float64) / M
+        object.__setattr__(self, "_s0", np.tile(s[:-1], K))
+        object.__setattr__(self, "_s1", np.tile(s[1:], K))
+
+    # -- pieces ---------------------------------------------------------------------
+    def strip_params(self, p) -> StripParams:
+        return self.network.strip_params(p)
+
+    def _segment_inputs(self, u, p):
+        Y, mu, node_u = self.unpack(u)
+        sp = self.strip_params(p)
+        return Y, mu, node_u, sp, Y.reshape(-1, NS), jnp.repeat(mu, self.M), _repeat(sp, self.M)
+
+    def segment_ends(self, u, p):
+        """``Phi`` of every segment, shape ``(K, M, 13)`` (states at segment ends)."""
+        Y, mu, node_u, sp, Ys, mus, sps = self._segment_inputs(u, p)
+        Y1 = self.integrator.flows(rhs, Ys, mus, jnp.asarray(self._s0), jnp.asarray(self._s1), sps)
+        return Y1.reshape(self.K, self.M, NS)
+
+    def end_states(self, u, p):
+        """States at the ``0`` and ``1`` ends of every strip: ``(Y0 (K, 13), Y1 (K, 13))``."""
+        Y = self.unpack(u)[0]
+        return Y[:, 0], self.segment_ends(u, p)[:, -1]
+
+    def _assemble_residual(self, Y, Yend, node_u, p, sp):
+        cont = (Yend[:, :-1] - Y[:, 1:]).reshape(-1)
+        G = self.network.node_conditions(Y[:, 0], Yend[:, -1], node_u, p, sp)
+        return jnp.concatenate([cont, G])
+
+    # -- residual and Jacobian ----------------------------------------------------------
+    def residual(self, u, p):
+        """``F(u, p)``, float64 ``(n,)``."""
+        Y, mu, node_u, sp, Ys, mus, sps = self._segment_inputs(u, p)
+        Y1 = self.integrator.flows(rhs, Ys, mus, jnp.asarray(self._s0), jnp.asarray(self._s1), sps)
+        return self._assemble_residual(Y, Y1.reshape(self.K, self.M, NS), node_u, p, sp)
+
+    def residual_and_jacobian(self, u, p):
+        """``(F (n,), F_u (n, n))`` from one integration with 14 tangents per segment."""
+        K, M, n = self.K, self.M, self.n_unknowns
+        Y, mu, node_u, sp, Ys, mus, sps = self._segment_inputs(u, p)
+        Y1, J = self.integrator.flows_and_jacobians(
+            rhs, Ys, mus, jnp.asarray(self._s0), jnp.asarray(self._s1), sps
+        )
+        Y1 = Y1.reshape(K, M, NS)
+        J = J.reshape(K, M, NS, NS + 1)
+        Jy, Jmu = J[..., :NS], J[..., NS]
+        F = self._assemble_residual(Y, Y1, node_u, p, sp)
+
+        # continuity rows
+        nc = NS * K * (M - 1)
+        Fc = jnp.zeros((nc, n))
+        if M > 1:
+            rows = self._rows_c  # (K, M-1, NS)
+            Fc = Fc.at[rows[..., :, None], self._colY[:, :-1, None, :]].set(Jy[:, :-1])
+            Fc = Fc.at[rows, np.broadcast_to(self._colmu[:, None, None], rows.shape)].set(Jmu[:, :-1])
+            Fc = Fc.at[rows, self._colY[:, 1:]].set(-1.0)
+
+        # node rows: jacfwd of G alone
+        def G(Y0, Ye, nu):
+            return self.network.node_conditions(Y0, Ye, nu, p, sp)
+
+        G0, G1, Gn = jax.jacfwd(G, argnums=(0, 1, 2))(Y[:, 0], Y1[:, -1], node_u)
+        ng = G0.shape[0]
+        Fg = jnp.zeros((ng, n))
+        Fg = Fg.at[:, self._colY[:, 0]].add(G0)  # (ng, K, NS)
+        Fg = Fg.at[:, self._colY[:, -1]].add(jnp.einsum("gki,kij->gkj", G1, Jy[:, -1]))
+        Fg = Fg.at[:, self._colmu].add(jnp.einsum("gki,ki->gk", G1, Jmu[:, -1]))
+        if Gn.shape[1]:
+            Fg = Fg.at[:, self._colnode].add(Gn)
+        return F, jnp.concatenate([Fc, Fg], axis=0)
+
+    def jacobian(self, u, p):
+        """The structured ``F_u(u, p)``, float64 ``(n, n)``."""
+        return self.residual_and_jacobian(u, p)[1]
+
+    # -- measures helpers (integrate only; never part of the residual) --------------------
+    def strip_energies(self, u, p):
+        """``0.5 int_0^1 (a (k1-k1n)^2 + b (k2-k2n)^2 + (tau-taun)^2) ds`` per strip, ``(K,)``,
+        by integrating a quadrature state alongside each segment (same steps)."""
+        Y, mu, node_u, sp, Ys, mus, sps = self._segment_inputs(u, p)
+        Ye = jnp.concatenate([Ys, jnp.zeros((Ys.shape[0], 1))], axis=1)
+        out = self.integrator.flows(rhs_with_energy, Ye, mus, jnp.asarray(self._s0), jnp.asarray(self._s1), sps)
+        return out[:, NS].reshape(self.K, self.M).sum(axis=1)
+
+    def sample(self, u, p, s):
+        """States at the arc lengths ``s`` (``(n_s,)`` in ``[0, 1]``) of every strip,
+        ``(K, n_s, 13)``: each from the start of its segment with the integrator's steps."""
+        Y, mu, node_u, sp, *_ = self._segment_inputs(u, p)
+        s = jnp.asarray(s, dtype=jnp.float64)
+        m = jnp.clip(jnp.floor(s * self.M).astype(jnp.int32), 0, self.M - 1)
+        s0 = m / self.M
+
+        def one_strip(Yk, muk, spk):
+            return jax.vmap(lambda mi, a, b: self.integrator.flow(rhs, Yk[mi], muk, a, b, spk))(m, s0, s)
+
+        return jax.vmap(one_strip)(Y, mu, sp)
+
+    def energy_density_samples(self, u, p, s):
+        """Energy density at ``s`` per strip, ``(K, n_s)``."""
+        ys = self.sample(u, p, s)
+        sp = jax.tree_util.tree_map(lambda v: v[:, None], self.strip_params(p))
+        return energy_density(ys, sp)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"segments": self.segments, "integrator": self.integrator.to_json(), "network": self.network.to_json()}
