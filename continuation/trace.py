@@ -280,30 +280,33 @@ class _Tracer:
         return self.options.locate_tol * max(1.0, abs(s.lam))
 
     def illinois(self, a: _State, lo: _State, hi: _State, f: Callable[[_State], float]) -> _State:
-        """Zero of ``f`` along ``z(sigma)`` between ``lo`` and ``hi`` (bracketing, Illinois)."""
+        """Zero of ``f`` along ``z(sigma)`` between ``lo`` and ``hi`` (bracketing, Illinois).
+
+        Regula falsi whose retained end has its value halved when it is kept
+        twice (superlinear, never leaves the bracket). Stops when the bracket
+        or the last move of the estimate is below the location tolerance;
+        returns the evaluated point with the smallest ``|f|``.
+        """
         f_lo, f_hi = f(lo), f(hi)
-        best = lo if abs(f_lo) < abs(f_hi) else hi
+        best, f_best = (lo, f_lo) if abs(f_lo) < abs(f_hi) else (hi, f_hi)
         side = 0
-        for _ in range(100):
-            width = hi.sigma - lo.sigma
-            if abs(width) <= self.tolerance(best):
+        s_prev = None
+        for _ in range(80):
+            tol = self.tolerance(best)
+            if abs(hi.sigma - lo.sigma) <= tol:
                 break
-            if f_hi == f_lo:
-                s = 0.5 * (lo.sigma + hi.sigma)
-            else:
-                s = hi.sigma - f_hi * (hi.sigma - lo.sigma) / (f_hi - f_lo)
-            # keep the estimate strictly inside; fall back to bisection near the ends
-            margin = 0.01 * abs(width)
-            if not (min(lo.sigma, hi.sigma) + margin < s < max(lo.sigma, hi.sigma) - margin):
+            s = hi.sigma - f_hi * (hi.sigma - lo.sigma) / (f_hi - f_lo) if f_hi != f_lo else 0.5 * (lo.sigma + hi.sigma)
+            if not (min(lo.sigma, hi.sigma) < s < max(lo.sigma, hi.sigma)):
                 s = 0.5 * (lo.sigma + hi.sigma)
             m = self.point_at(a, s, polish=1)
             if m is None:
                 break
             f_m = f(m)
-            if abs(f_m) < abs(f(best)):
-                best = m
-            if f_m == 0.0:
-                return m
+            if abs(f_m) <= abs(f_best):
+                best, f_best = m, f_m
+            if f_m == 0.0 or (s_prev is not None and abs(s - s_prev) <= 0.5 * tol):
+                break
+            s_prev = s
             if (f_m > 0) == (f_hi > 0):
                 hi, f_hi = m, f_m
                 if side == 1:
@@ -668,7 +671,8 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
                 record(a, pending[2], pending[3])
             special("end", a, 0.0, ds, label="END", info={"reason": "max_points"}, index=len(branch) - 1)
             return finish("complete")
-        b = tr.point_at(a, ds)
+        # next to a branch point the Jacobian is nearly singular: polish the first step off it
+        b = tr.point_at(a, ds, polish=1 if skip_first_detection else 0)
         turn_ok = b is not None and float(a.t @ b.t) >= cos_max
         if b is None or (not turn_ok and ds > options.ds_min):
             if ds <= options.ds_min * (1 + 1e-12):
