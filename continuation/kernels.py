@@ -10,11 +10,12 @@ by Newton's method on the ``(n+1) x (n+1)`` bordered Jacobian
 
     B(z; t) = [[F_u, F_lam], [t^T]].
 
-At the converged point the same matrix gives the new tangent
+The LU of the last bordered matrix of the corrector then gives the new tangent
 ``t_new = B^{-1} e_{n+1} / |B^{-1} e_{n+1}|`` (oriented so that ``t . t_new > 0``),
-``sign(det B)`` and ``log|det B|`` (branch-point test), and, by shift-invert on
-its LU, the eigenvalues of ``B`` nearest zero (eigenvalue test). A fixed
-parameter value is imposed with the same corrector and ``t = e_{n+1}``.
+``sign(det B)`` and ``log|det B|`` (branch-point test), and, by shift-invert,
+the eigenvalues of ``B`` nearest zero (eigenvalue test) — one kernel, one
+Jacobian per Newton iteration and none more. A fixed parameter value is
+imposed with the same kernel and ``t = e_{n+1}``.
 
 Every kernel is jitted once per problem and continued parameter; step sizes,
 tolerances and all parameter values are traced arguments.
@@ -27,7 +28,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from .linalg import det_sign_logabs, eigs_nearest_zero, lu_factor, lu_solve
+from .linalg import det_sign_logabs, eigs_nearest_zero, lu_factor, lu_solve, smallest_singular_triplets
 from .problem import Problem
 
 __all__ = ["Analysis", "Correction", "ContinuationKernels", "kernels_for"]
@@ -48,6 +49,9 @@ class Analysis(NamedTuple):
     ritz_basis: jax.Array  # (n+1, p)
     eigenvectors: jax.Array  # (n+1, p) complex unit Ritz vectors
     eig_residual: jax.Array  # (p,)
+    singular_values: jax.Array  # (p,) smallest singular values of B, ascending
+    left_singular: jax.Array  # (n+1, p)
+    right_singular: jax.Array  # (n+1, p)
     measures: dict
 
 
@@ -59,8 +63,7 @@ class ContinuationKernels:
         self.problem = problem
         self.param = param
         self.n = problem.n_unknowns
-        self.correct = jax.jit(self._correct)
-        self.analyse = jax.jit(self._analyse, static_argnames=("with_eigs",))
+        self.step = jax.jit(self._step, static_argnames=("with_eigs",))
         self.residual = jax.jit(self._residual)
         self.jac_z = jax.jit(self._jac_z)
 
@@ -93,44 +96,58 @@ class ContinuationKernels:
     def _bordered(self, z, t_ref, pfixed):
         return jnp.concatenate([self._jac_z(z, pfixed), t_ref[None, :]], axis=0)
 
-    # -- corrector --------------------------------------------------------------------
-    def _correct(self, z_pred, t_ref, pfixed, tol, max_iter, polish):
-        """Newton on ``[F(z); t_ref . (z - z_pred)] = 0`` from ``z_pred``.
+    # -- corrector and analysis in one kernel -----------------------------------------------
+    def _step(self, z_pred, t_row, t_orient, pfixed, tol, max_iter, polish, eig_start, sing_start, eig_iters,
+              with_eigs: bool = True):
+        """Correct ``z_pred`` on the hyperplane ``t_row . (z - z_pred) = 0``, then analyse the point.
 
-        Iterates until ``max|F| <= tol`` and then ``polish`` more updates (each
-        squares the error: located special points use one to sit far below
-        ``tol``); at least one update is always taken.
+        Newton iterates ``z <- z - B(z)^{-1} [F(z); t_row . (z - z_pred)]`` until
+        ``max|F| <= tol`` and ``polish`` further updates (at least one update).
+        The LU of the *last* bordered matrix (at the iterate before the final
+        update, within the last Newton step of the result) gives, without a
+        further Jacobian:
+
+        * the tangent ``t = s B^{-1} e_{n+1} / |B^{-1} e_{n+1}|`` with ``s = +-1``
+          chosen so that ``t . t_orient > 0``;
+        * ``sign det [F_z; t^T] = s sign det B`` (``det [F_z; v^T] = (v . t) det [F_z; t^T]``
+          for unit kernel vectors ``t``, and ``t_row . B^{-1} e_{n+1} = 1``) and ``log|det B|``;
+        * the eigenvalues of ``B`` nearest zero by shift-invert on the same LU;
+        * its smallest singular triplets (followed from point to point, their
+          sign flips mark crossings that eigenvalue pairs hide).
+
+        Returns ``(Correction, Analysis)``.
         """
+        n1 = self.n + 1
 
         def resid(z):
-            return jnp.concatenate([self._residual(z, pfixed), (t_ref @ (z - z_pred))[None]])
+            return jnp.concatenate([self._residual(z, pfixed), (t_row @ (z - z_pred))[None]])
 
         def cond(state):
-            z, r, k, extra = state
+            z, r, k, extra, _, _, _ = state
             return ((r > tol) | (extra < polish) | (k == 0)) & (k < max_iter) & jnp.isfinite(r)
 
         def body(state):
-            z, r_old, k, extra = state
-            g = resid(z)
-            dz = jnp.linalg.solve(self._bordered(z, t_ref, pfixed), g)
+            z, r_old, k, extra, _, _, _ = state
+            b = self._bordered(z, t_row, pfixed)
+            lu, piv = lu_factor(b)
+            dz = lu_solve((lu, piv), resid(z))
             # A singular B (exactly at a branch point) gives a non-finite update:
             # keep the iterate, which then already satisfies the equations.
             z = jnp.where(jnp.all(jnp.isfinite(dz)), z - dz, z)
             r = jnp.max(jnp.abs(self._residual(z, pfixed)))
             extra = jnp.where(r_old <= tol, extra + 1, extra)
-            return z, r, k + 1, extra
+            return z, r, k + 1, extra, b, lu, piv
 
         r0 = jnp.max(jnp.abs(self._residual(z_pred, pfixed)))
-        z, r, k, _ = jax.lax.while_loop(cond, body, (z_pred, r0, jnp.asarray(0), jnp.asarray(0)))
-        return Correction(z, (r <= tol) & jnp.all(jnp.isfinite(z)), k, r)
+        eye = jnp.eye(n1)
+        init = (z_pred, r0, jnp.asarray(0), jnp.asarray(0), eye, eye, jnp.arange(n1, dtype=jnp.int32))
+        z, r, k, _, b, lu, piv = jax.lax.while_loop(cond, body, init)
+        correction = Correction(z, (r <= tol) & jnp.all(jnp.isfinite(z)), k, r)
 
-    # -- analysis at an accepted point ------------------------------------------------
-    def _analyse(self, z, t_ref, pfixed, eig_start, eig_iters, with_eigs: bool = True):
-        b = self._bordered(z, t_ref, pfixed)
-        lu, piv = lu_factor(b)
-        rhs = jnp.zeros(self.n + 1).at[-1].set(1.0)
-        t = lu_solve((lu, piv), rhs)
-        t = t / jnp.linalg.norm(t)
+        x = lu_solve((lu, piv), jnp.zeros(n1).at[-1].set(1.0))
+        t = x / jnp.linalg.norm(x)
+        s = jnp.where(t @ t_orient < 0, -1.0, 1.0)
+        t = s * t
         sign, logabs = det_sign_logabs(lu, piv)
         if with_eigs:
             lam, q, y, res = eigs_nearest_zero(lu, piv, b, eig_start, eig_iters)
@@ -139,9 +156,12 @@ class ContinuationKernels:
             lam = jnp.full((p,), jnp.nan + 0j)
             q, res = eig_start, jnp.full((p,), jnp.nan)
             y = q.astype(lam.dtype)
-        u = z[:-1]
-        measures = self.problem.eval_measures(u, self.params_at(z, pfixed))
-        return Analysis(t, sign, logabs, lam, q, y, res, measures)
+        if with_eigs:
+            sv, su, svv = smallest_singular_triplets(lu, piv, sing_start, eig_iters)
+        else:
+            sv, su, svv = jnp.full((eig_start.shape[1],), jnp.nan), sing_start, sing_start
+        measures = self.problem.eval_measures(z[:-1], self.params_at(z, pfixed))
+        return correction, Analysis(t, s * sign, logabs, lam, q, y, res, sv, su, svv, measures)
 
 
 def kernels_for(problem: Problem, param: str) -> ContinuationKernels:

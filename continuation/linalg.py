@@ -18,7 +18,8 @@ import jax
 import jax.numpy as jnp
 from jax.scipy.linalg import lu_factor, lu_solve
 
-__all__ = ["lu_factor", "lu_solve", "det_sign_logabs", "eigs_nearest_zero", "count_real_sides"]
+__all__ = ["lu_factor", "lu_solve", "det_sign_logabs", "eigs_nearest_zero", "count_real_sides",
+           "smallest_singular_triplets"]
 
 
 def det_sign_logabs(lu: jax.Array, piv: jax.Array) -> tuple[jax.Array, jax.Array]:
@@ -88,3 +89,34 @@ def count_real_sides(lam, radius, imag_tol=1e-6):
     neg = int(np.sum(real & inside & (lam.real < 0)))
     pos = int(np.sum(real & inside & (lam.real > 0)))
     return neg, pos
+
+
+def smallest_singular_triplets(lu: jax.Array, piv: jax.Array, x0: jax.Array, iters: int = 8):
+    """The ``p`` smallest singular triplets of ``A`` through its LU.
+
+    Subspace iteration with ``(A^T A)^{-1} = A^{-1} A^{-T}`` (two solves with the
+    same factors per vector and iteration), then an SVD of the thin
+    ``W = A^{-1} Q``: for ``A = U S V^T``, ``A^{-1} = V S^{-1} U^T``, so
+    ``W = U_w S_w V_w^T`` gives ``sigma = 1 / S_w``, right singular vectors
+    ``v = U_w`` and left singular vectors ``u = Q V_w``. Singular vectors of a
+    real matrix are real, so they can be followed from point to point even
+    where the eigenvalues of a non-normal ``A`` form complex pairs.
+
+    Args:
+        x0: ``(n, p)`` start block (warm start: the previous ``u`` basis).
+
+    Returns:
+        ``(sigma (p,), u (n, p), v (n, p))``, ``sigma`` ascending.
+    """
+
+    def body(_, q):
+        z = lu_solve((lu, piv), lu_solve((lu, piv), q, trans=1))
+        q, _ = jnp.linalg.qr(z)
+        return q
+
+    q, _ = jnp.linalg.qr(x0)
+    q = jax.lax.fori_loop(0, iters, body, q)
+    w = lu_solve((lu, piv), q)
+    uw, sw, vwt = jnp.linalg.svd(w, full_matrices=False)
+    sigma = 1.0 / sw  # ascending, as sw is descending
+    return sigma, q @ vwt.T, uw

@@ -39,7 +39,6 @@ import numpy as np
 
 from .branch import Branch, Point, SpecialPoint
 from .kernels import kernels_for
-from .newton import newton
 from .options import ContinuationOptions
 from .problem import Problem, ProblemError, as_param_dict
 
@@ -91,6 +90,9 @@ class _State:
     log_abs_det: float
     eigs: np.ndarray  # complex (p,)
     eigvecs: np.ndarray  # complex (n+1, p) unit Ritz vectors
+    sing: np.ndarray  # (p,) smallest singular values of B
+    sing_u: Any  # (n+1, p) left singular vectors (device; warm start)
+    sing_v: np.ndarray  # (n+1, p) right singular vectors
     ritz: Any  # device array (n+1, p), warm start for the next point
     measures: dict
     iterations: int
@@ -119,41 +121,45 @@ class _Tracer:
         self.with_eigs = bool(options.detect_bps and options.eigen_test)
 
     # -- evaluations ------------------------------------------------------------------
-    def correct(self, z_pred, t_ref, max_iter=None, polish=0):
-        c = self.k.correct(
-            jnp.asarray(z_pred), jnp.asarray(t_ref), self.pfixed, self.tol,
+    def evaluate(self, z_pred, t_row, t_orient, *, max_iter=None, polish=0, warm=None, sigma=0.0) -> _State | None:
+        """Correct ``z_pred`` on the hyperplane normal to ``t_row`` and analyse it (``None`` if it fails)."""
+        c, a = self.k.step(
+            jnp.asarray(z_pred, dtype=jnp.float64), jnp.asarray(t_row, dtype=jnp.float64),
+            jnp.asarray(t_orient, dtype=jnp.float64), self.pfixed, self.tol,
             self.max_iter if max_iter is None else jnp.asarray(np.int32(max_iter)),
-            jnp.asarray(np.int32(polish)),
+            jnp.asarray(np.int32(polish)), self.eig_start if warm is None else warm[0],
+            self.eig_start if warm is None else warm[1], self.eig_iters,
+            with_eigs=self.with_eigs,
         )
-        return np.asarray(c.z), bool(c.converged), int(c.iterations)
-
-    def analyse(self, z, t_ref, iterations=0, warm=None, sigma=0.0) -> _State:
-        start = self.eig_start if warm is None else warm
-        a = self.k.analyse(jnp.asarray(z), jnp.asarray(t_ref), self.pfixed, start, self.eig_iters, with_eigs=self.with_eigs)
+        if not bool(c.converged):
+            return None
         t = np.asarray(a.tangent)
         if not np.all(np.isfinite(t)):
-            # B is exactly singular (the point sits on a branch point): keep the reference direction
-            t = np.asarray(t_ref, dtype=np.float64) / np.linalg.norm(t_ref)
+            # B is exactly singular (the point sits on a branch point): keep the orientation direction
+            t = np.asarray(t_orient, dtype=np.float64) / np.linalg.norm(t_orient)
         return _State(
-            z=np.asarray(z),
+            z=np.asarray(c.z),
             t=t,
-            t_ref=np.asarray(t_ref),
+            t_ref=np.asarray(t_row),
             det_sign=float(a.det_sign),
             log_abs_det=float(a.log_abs_det),
             eigs=np.asarray(a.eigenvalues),
             eigvecs=np.asarray(a.eigenvectors),
+            sing=np.asarray(a.singular_values),
+            sing_u=a.left_singular,
+            sing_v=np.asarray(a.right_singular),
             ritz=a.ritz_basis,
             measures={k: float(v) for k, v in a.measures.items()},
-            iterations=iterations,
+            iterations=int(c.iterations),
             sigma=sigma,
         )
 
+    def residual_norm(self, z) -> float:
+        return float(np.max(np.abs(np.asarray(self.k.residual(jnp.asarray(z), self.pfixed)))))
+
     def point_at(self, a: _State, sigma: float, polish: int = 0) -> _State | None:
         """Correction from ``z_a + sigma t_a`` on the hyperplane through it normal to ``t_a``."""
-        z, ok, it = self.correct(a.z + sigma * a.t, a.t, polish=polish)
-        if not ok:
-            return None
-        return self.analyse(z, a.t, it, warm=a.ritz, sigma=sigma)
+        return self.evaluate(a.z + sigma * a.t, a.t, a.t, polish=polish, warm=(a.ritz, a.sing_u), sigma=sigma)
 
     def point_at_param(self, a: _State, b: _State, value: float) -> _State | None:
         """The point with ``lam = value`` between ``a`` and ``b`` (natural-parameter correction)."""
@@ -162,10 +168,11 @@ class _Tracer:
         z_pred[-1] = value
         e = np.zeros(self.n + 1)
         e[-1] = 1.0
-        z, ok, it = self.correct(z_pred, e, max_iter=2 * self.options.max_iterations, polish=1)
-        if not ok:
+        landed = self.evaluate(z_pred, e, a.t, max_iter=2 * self.options.max_iterations, polish=1, warm=(a.ritz, a.sing_u))
+        if landed is None:
             return None
-        return self.analyse(z, a.t, it, warm=a.ritz, sigma=float(a.t @ (z - a.z)))
+        # analyse with the same bordering row as the other points of this step
+        return self.evaluate(landed.z, a.t, a.t, warm=(a.ritz, a.sing_u), sigma=float(a.t @ (landed.z - a.z)))
 
     # -- test functions ---------------------------------------------------------------
     def trusted_moduli(self, s: _State) -> np.ndarray:
@@ -256,6 +263,36 @@ class _Tracer:
                 c += 1
         return c
 
+    def singular_flips(self, a: _State, b: _State) -> int:
+        """Zero crossings of singular values of ``B`` followed by their vectors.
+
+        Along a path the analytic SVD ``B = U S V^T`` has singular values that
+        pass through zero where ``B`` is singular; a computed SVD returns
+        ``|sigma|`` and flips one of the two vectors instead. Triplets of ``a``
+        and ``b`` are matched by ``|v_a . v_b|`` (at least 0.6, with the left
+        vectors agreeing too); a matched pair with ``sign(u_a . u_b) sign(v_a . v_b) < 0``
+        crossed zero. Unlike eigenvalues these vectors are real and robust, so
+        two nearby crossings in opposite directions are both seen.
+        """
+        if a.sing.size == 0 or not (np.all(np.isfinite(a.sing)) and np.all(np.isfinite(b.sing))):
+            return 0
+        k = max(1, a.sing.size // 2 + 1)  # the better converged half of the block
+        ua, va = np.asarray(a.sing_u)[:, :k], a.sing_v[:, :k]
+        ub, vb = np.asarray(b.sing_u)[:, :k], b.sing_v[:, :k]
+        ov, ou = va.T @ vb, ua.T @ ub
+        used_a, used_b, c = set(), set(), 0
+        for flat in np.argsort(-np.abs(ov), axis=None):
+            i, j = np.unravel_index(flat, ov.shape)
+            if abs(ov[i, j]) < 0.6:
+                break
+            if i in used_a or j in used_b or abs(ou[i, j]) < 0.6:
+                continue
+            used_a.add(i)
+            used_b.add(j)
+            if ov[i, j] * ou[i, j] < 0:
+                c += 1
+        return c
+
     def crossings(self, a: _State, b: _State) -> int:
         """Number of real eigenvalues of ``B`` that crossed zero between ``a`` and ``b``."""
         det_changed = a.det_sign * b.det_sign < 0
@@ -267,7 +304,7 @@ class _Tracer:
             dn, dp = nb - na, pb - pa
             if dn * dp < 0:
                 c = min(abs(dn), abs(dp))
-            c = max(c, self.matched_crossings(a, b))
+            c = max(c, self.matched_crossings(a, b), self.singular_flips(a, b))
         if det_changed and c % 2 == 0:
             c += 1  # the determinant's parity is exact; trust it over a truncated window
         return c
@@ -526,11 +563,9 @@ def _start_and_run(tr, branch, problem, start, values, param, direction, options
         z0 = np.asarray(start.z, dtype=np.float64)
         d = np.asarray(start.direction, dtype=np.float64)
         d = d / np.linalg.norm(d)
-        if not start.on_branch:
-            z0, ok, _ = tr.correct(z0, d)
-            if not ok:
-                raise ContinuationError("the start point of the branch did not converge")
-        first = tr.analyse(z0, d)
+        first = tr.evaluate(z0, d, d, max_iter=50)
+        if first is None:
+            raise ContinuationError("the start point of the branch did not converge")
         # At a branch point B is singular; orient the first step by the given direction.
         first.t = d
         skip_first_detection = True
@@ -538,18 +573,21 @@ def _start_and_run(tr, branch, problem, start, values, param, direction, options
         u0 = np.asarray(start, dtype=np.float64)
         if u0.shape != (n,):
             raise ProblemError(f"start has shape {u0.shape}, the problem has {n} unknowns")
-        res = newton(problem, u0, values, tol=options.tol, max_iter=50)
-        if not bool(res.converged):
+        # Newton at fixed lam is the corrector with the hyperplane lam = lam0 (one compiled kernel)
+        e_lam = np.zeros(n + 1)
+        e_lam[-1] = 1.0
+        z_start = np.concatenate([u0, [values[param]]])
+        first = tr.evaluate(z_start, e_lam, float(direction) * e_lam, max_iter=50)
+        if first is None:
             raise ContinuationError(
                 f"Newton did not converge at the start ({param}={values[param]:.6g}): "
-                f"max|F| = {float(res.residual_norm):.3e} after {int(res.iterations)} iterations"
+                f"max|F| = {tr.residual_norm(z_start):.3e} at the initial guess"
             )
-        z0 = np.concatenate([np.asarray(res.u), [values[param]]])
-        e = np.zeros(n + 1)
-        e[-1] = float(direction)
-        first = tr.analyse(z0, e)
-        if first.t[-1] * direction < 0:
-            first.t = -first.t
+        # re-analyse bordered by its own tangent, as every later point is (eigenvalue counts compare)
+        again = tr.evaluate(first.z, first.t, first.t)
+        if again is not None:
+            again.z = first.z  # the point itself stays exactly on lam = lam0
+            first = again
         skip_first_detection = False
     return _run(tr, branch, first, options.ds, bounds, callback, writer, stability, skip_first_detection)
 
@@ -572,7 +610,9 @@ def continue_branch(problem: Problem, branch: Branch, *, writer=None, callback=N
     last = branch.point(len(branch) - 1)
     tr = _Tracer(problem, branch.param, dict(last.params), options)
     z = np.concatenate([last.u, [last.params[branch.param]]])
-    state = tr.analyse(z, np.asarray(last.tangent))
+    state = tr.evaluate(z, np.asarray(last.tangent), np.asarray(last.tangent))
+    if state is None:
+        raise ContinuationError(f"the last stored point of branch {branch.name!r} no longer solves the problem")
     state.t = np.asarray(last.tangent)
     ds = float(last.tests.get("next_ds", options.ds))
     branch.problem = problem

@@ -14,9 +14,33 @@ Modules, one concept each:
 Everything is float64; angles are radians inside.
 """
 
+import os
+
 import jax
 
 jax.config.update("jax_enable_x64", True)
+
+
+def _enable_compilation_cache() -> None:
+    """JAX's persistent compilation cache in a user cache directory.
+
+    A scene compiles its residual, Jacobian and continuation kernels once per
+    problem structure (seconds); the cache lets a new process reuse them.
+    ``RODNET_JAX_CACHE=off`` disables it; ``RODNET_JAX_CACHE=DIR`` moves it.
+    """
+    setting = os.environ.get("RODNET_JAX_CACHE", "")
+    if setting.lower() in ("off", "0", "no"):
+        return
+    path = setting or os.path.join(os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "rodnet", "jax")
+    try:
+        os.makedirs(path, exist_ok=True)
+        jax.config.update("jax_compilation_cache_dir", path)
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+    except (OSError, AttributeError):  # a read-only home or an older JAX: run without the cache
+        pass
+
+
+_enable_compilation_cache()
 
 __all__ = ["__version__"]
 __version__ = "0.1.0"

@@ -233,3 +233,23 @@ def test_point_limit_and_bad_options():
         C.trace(prob, np.array([0.0]), "lam", ds=1.0, ds_max=0.1)
     with pytest.raises(ProblemError, match="non-finite"):
         C.Problem(lambda u, p: u, 1, {"lam": math.nan})
+
+
+def test_two_branch_points_crossing_in_opposite_directions_are_both_located():
+    # eigenvalues lam (up through 0) and gap - lam (down through gap): within one step the
+    # determinant sign and the eigenvalue counts are unchanged; the singular triplets flip
+    gap = 1e-3
+
+    def f(u, p):
+        x, y = u
+        lam = p["lam"]
+        return jnp.array([lam * x - x**3, (gap - lam) * y + y**3])
+
+    prob = C.Problem(f, 2, {"lam": -1.0})
+    b = C.trace(prob, np.zeros(2), "lam", params={"lam": -1.0}, bounds=(-1.0, 1.0), ds=0.1, ds_min=0.1,
+                ds_max=0.1, locate_tol=1e-11, tol=1e-12, det_dip=50.0)  # no dip refinement: the test alone
+    bps = b.specials("bp")
+    assert [s.label for s in bps] == ["B1", "B2"]
+    assert abs(bps[0].params["lam"]) < 1e-10
+    assert abs(bps[1].params["lam"] - gap) < 1e-10
+    assert bps[0].info["bracket"] == bps[1].info["bracket"]
