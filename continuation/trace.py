@@ -90,6 +90,7 @@ class _State:
     log_abs_det: float
     eigs: np.ndarray  # complex (p,)
     eigvecs: np.ndarray  # complex (n+1, p) unit Ritz vectors
+    eig_resid: np.ndarray  # (p,) |B y - lam y| of each Ritz pair
     sing: np.ndarray  # (p,) smallest singular values of B
     sing_u: Any  # (n+1, p) left singular vectors (device; warm start)
     sing_v: np.ndarray  # (n+1, p) right singular vectors
@@ -145,6 +146,7 @@ class _Tracer:
             log_abs_det=float(a.log_abs_det),
             eigs=np.asarray(a.eigenvalues),
             eigvecs=np.asarray(a.eigenvectors),
+            eig_resid=np.asarray(a.eig_residual),
             sing=np.asarray(a.singular_values),
             sing_u=a.left_singular,
             sing_v=np.asarray(a.right_singular),
@@ -175,17 +177,26 @@ class _Tracer:
         return self.evaluate(landed.z, a.t, a.t, warm=(a.ritz, a.sing_u), sigma=float(a.t @ (landed.z - a.z)))
 
     # -- test functions ---------------------------------------------------------------
-    def trusted_moduli(self, s: _State) -> np.ndarray:
-        """Moduli of the eigenvalues of ``B`` that the shift-invert block resolves.
+    def trusted(self, s: _State) -> int:
+        """How many of the Ritz values nearest zero are converged (sorted by modulus).
 
-        With the whole spectrum (``p = n + 1``) every eigenvalue is trusted; otherwise
-        the nearer half of the block, whose Ritz values converge fastest.
+        With the whole spectrum (``p = n + 1``) every eigenvalue; otherwise the
+        leading run of the nearer half of the block whose residuals
+        ``|B y - lam y|`` are below a tenth of ``|lam|`` (so the sign of a real
+        ``lam`` is certain): an unconverged Ritz value must never be counted.
         """
         lam = s.eigs
         if lam.size == 0 or not np.all(np.isfinite(lam)):
-            return np.zeros(0)
-        k = lam.size if self.p >= self.n + 1 else max(1, self.p // 2 + 1)
-        return np.abs(lam[:k])
+            return 0
+        if self.p >= self.n + 1:
+            return lam.size
+        k = max(1, self.p // 2 + 1)
+        ok = s.eig_resid[:k] <= 0.1 * np.abs(lam[:k])
+        return int(np.argmin(ok)) if not np.all(ok) else k
+
+    def trusted_moduli(self, s: _State) -> np.ndarray:
+        """Moduli of the converged eigenvalues of ``B`` nearest zero (see :meth:`trusted`)."""
+        return np.abs(s.eigs[: self.trusted(s)])
 
     def window(self, a: _State, b: _State) -> float:
         """A counting radius ``r`` resolved at both points, placed in a spectral gap.
@@ -212,8 +223,8 @@ class _Tracer:
         return float(math.sqrt(cand[i] * cand[i + 1]))
 
     def counts(self, s: _State, radius: float) -> tuple[int, int]:
-        lam = s.eigs
-        if lam.size == 0 or not np.all(np.isfinite(lam)):
+        lam = s.eigs[: self.trusted(s)]
+        if lam.size == 0:
             return 0, 0
         scale = float(np.max(np.abs(lam)))
         real = np.abs(lam.imag) <= 1e-6 * np.abs(lam) + 1e-13 * (1.0 + scale)
@@ -223,9 +234,9 @@ class _Tracer:
     def real_modes(self, s: _State):
         """Trusted real eigenvalues of ``B`` at ``s`` and their eigenvectors made real."""
         lam = s.eigs
-        if lam.size == 0 or not np.all(np.isfinite(lam)):
+        k = self.trusted(s)
+        if k == 0:
             return np.zeros(0), np.zeros((self.n + 1, 0))
-        k = lam.size if self.p >= self.n + 1 else max(1, self.p // 2 + 1)
         lam, vec = lam[:k], s.eigvecs[:, :k]
         scale = float(np.max(np.abs(lam)))
         real = np.abs(lam.imag) <= 1e-6 * np.abs(lam) + 1e-13 * (1.0 + scale)
