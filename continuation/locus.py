@@ -35,10 +35,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from .branch import Branch
-from .problem import Problem, ProblemError, as_param_dict
+from .problem import Problem, ProblemError
 from .trace import trace
 
-__all__ = ["locus", "augmented_problem"]
+__all__ = ["locus", "augmented_problem", "locus_data"]
 
 
 def _null_vectors(fu: np.ndarray):
@@ -46,29 +46,37 @@ def _null_vectors(fu: np.ndarray):
     return vt[-1], uu[:, -1], s
 
 
-def augmented_problem(problem: Problem, param: str, kind: str, u_star, params: dict) -> Problem:
+LOCUS_DATA = ("locus_b", "locus_c", "locus_u0")
+
+
+def augmented_problem(problem: Problem, param: str, kind: str) -> Problem:
     """The minimally augmented :class:`Problem` whose solutions are the folds
-    (``kind="fold"``) or pitchforks (``kind="bp"``) of ``problem`` in ``param``."""
+    (``kind="fold"``) or pitchforks (``kind="bp"``) of ``problem`` in ``param``.
+
+    The bordering vectors ``b, c`` and the reference ``u_0`` are *data* of the
+    problem (``locus_b``, ``locus_c``, ``locus_u0``), traced inputs: one
+    compiled set of kernels serves every locus of the same base problem and
+    kind (cached on the base problem).
+    """
     if kind not in ("fold", "bp"):
         raise ProblemError(f"a locus can follow a 'fold' or a 'bp' (pitchfork), not {kind!r}")
+    key = ("locus", param, kind)
+    cached = problem._kernels.get(key)
+    if cached is not None:
+        return cached
     n = problem.n_unknowns
-    p_star = as_param_dict(problem.param_values(params))
-    fu = np.asarray(problem.jac_u(jnp.asarray(u_star), p_star))
-    c_vec, b_vec, s = _null_vectors(fu)
-    b = jnp.asarray(b_vec)
-    c = jnp.asarray(c_vec)
-    u0 = jnp.asarray(np.asarray(u_star, dtype=np.float64))
     extra = 1 if kind == "bp" else 0
     e_last = jnp.zeros(n + 1).at[-1].set(1.0)
 
     def split(w, p):
         u = w[:n]
-        q = dict(p)
+        q = {k: v for k, v in p.items() if k not in LOCUS_DATA}
         q[param] = w[-1]
         delta = w[n] if extra else None
         return u, q, delta
 
-    def bordered(fu_):
+    def bordered(fu_, p):
+        b, c = p["locus_b"], p["locus_c"]
         m = jnp.block([[fu_, b[:, None]], [c[None, :], jnp.zeros((1, 1))]])
         x = jnp.linalg.solve(m, e_last)
         y = jnp.linalg.solve(m.T, e_last)
@@ -77,16 +85,16 @@ def augmented_problem(problem: Problem, param: str, kind: str, u_star, params: d
     def residual(w, p):
         u, q, delta = split(w, p)
         f = problem.residual(u, q)
-        _, g, _ = bordered(problem.jac_u(u, q))
+        _, g, _ = bordered(problem.jac_u(u, q), p)
         if extra:
-            return jnp.concatenate([f + delta * b, g[None], (c @ (u - u0))[None]])
+            return jnp.concatenate([f + delta * p["locus_b"], g[None], (p["locus_c"] @ (u - p["locus_u0"]))[None]])
         return jnp.concatenate([f, g[None]])
 
     def jacobian(w, p):
         u, q, delta = split(w, p)
         lam = w[-1]
         fu_ = problem.jac_u(u, q)
-        v, _, wv = bordered(fu_)
+        v, _, wv = bordered(fu_, p)
         v, wv = jax.lax.stop_gradient(v), jax.lax.stop_gradient(wv)
 
         def f_of(u_, lam_):
@@ -102,9 +110,9 @@ def augmented_problem(problem: Problem, param: str, kind: str, u_star, params: d
         g_u, g_lam = jax.grad(s_of, argnums=(0, 1))(u, lam)
         g_u, g_lam = -g_u, -g_lam
         if extra:
-            top = jnp.concatenate([fu_, b[:, None], f_lam[:, None]], axis=1)
+            top = jnp.concatenate([fu_, p["locus_b"][:, None], f_lam[:, None]], axis=1)
             mid = jnp.concatenate([g_u, jnp.zeros(1), g_lam[None]])[None, :]
-            bot = jnp.concatenate([c, jnp.zeros(2)])[None, :]
+            bot = jnp.concatenate([p["locus_c"], jnp.zeros(2)])[None, :]
             return jnp.concatenate([top, mid, bot], axis=0)
         top = jnp.concatenate([fu_, f_lam[:, None]], axis=1)
         bot = jnp.concatenate([g_u, g_lam[None]])[None, :]
@@ -112,11 +120,12 @@ def augmented_problem(problem: Problem, param: str, kind: str, u_star, params: d
 
     measures = {}
     for name, m in problem.measures.items():
-        measures[name] = (lambda m_: lambda w, p: m_(split(w, p)[0], split(w, p)[1]))(m)
+        measures[name] = (lambda m_: lambda w, p: m_(*split(w, p)[:2]))(m)
     if extra:
         measures["delta"] = lambda w, p: w[n]
     description = {"locus": kind, "param": param, "base": dict(problem.description)}
-    return Problem(
+    zeros = np.zeros(n)
+    aug = Problem(
         residual=residual,
         n_unknowns=n + extra + 1,
         params=dict(problem.params),
@@ -125,7 +134,18 @@ def augmented_problem(problem: Problem, param: str, kind: str, u_star, params: d
         jacobian=jacobian,
         description=description,
         free_params=(param,),
+        data={"locus_b": zeros, "locus_c": zeros, "locus_u0": zeros},
     )
+    problem._kernels[key] = aug
+    return aug
+
+
+def locus_data(problem: Problem, u_star, params: dict) -> dict:
+    """Bordering vectors at a singular point: ``b`` the left and ``c`` the right null
+    vector of ``F_u`` (smallest singular pair), and ``u_0 = u_star``."""
+    fu = np.asarray(problem.jac_u(jnp.asarray(u_star), problem.inputs(problem.param_values(params))))
+    c_vec, b_vec, _ = _null_vectors(fu)
+    return {"locus_b": b_vec, "locus_c": c_vec, "locus_u0": np.asarray(u_star, dtype=np.float64)}
 
 
 def locus(branch: Branch, label: str, param2: str, *, problem: Problem | None = None,
@@ -146,9 +166,14 @@ def locus(branch: Branch, label: str, param2: str, *, problem: Problem | None = 
     pt = branch.point(sp.index)
     if sp.kind == "bp" and sp.multiplicity != 1:
         raise ProblemError(f"{label} is a branch point of multiplicity {sp.multiplicity}; loci follow simple ones")
-    aug = augmented_problem(problem, branch.param, sp.kind, pt.u, dict(pt.params))
+    aug = augmented_problem(problem, branch.param, sp.kind)
+    data = locus_data(problem, pt.u, dict(pt.params))
     w0 = np.concatenate([pt.u, [0.0] if sp.kind == "bp" else [], [pt.params[branch.param]]])
-    out = trace(aug, w0, param2, params=dict(pt.params), bounds=bounds, direction=direction, **trace_kwargs)
+    # Branch points of the augmented system are not the interest of a locus (and cost a
+    # bordered eigen-analysis of the augmented Jacobian at every point): off unless asked.
+    trace_kwargs.setdefault("detect_bps", False)
+    out = trace(aug, w0, param2, params=dict(pt.params), bounds=bounds, direction=direction, data=data,
+                **trace_kwargs)
     out.parent = branch.name
     out.parent_point = sp.index
     return out

@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .problem import Problem, as_param_dict
+from .problem import Problem
 
 __all__ = ["NewtonResult", "newton", "newton_kernel"]
 
@@ -76,7 +76,7 @@ def newton(problem: Problem, u0, params=None, *, tol: float = 1e-10, max_iter: i
         tol: convergence threshold on ``max|F|``.
         max_iter: iteration limit.
     """
-    p = as_param_dict(problem.param_values(params))
+    p = problem.inputs(problem.param_values(params))
     u0 = jnp.asarray(np.asarray(u0, dtype=np.float64))
     if u0.shape != (problem.n_unknowns,):
         raise ValueError(f"u0 has shape {u0.shape}, the problem has {problem.n_unknowns} unknowns")

@@ -12,6 +12,10 @@ A :class:`Problem` holds
   shooting Jacobian assembled from per-segment flow maps). It must be derived
   by autodiff inside the problem; it is never a hand-derived formula. Without
   it, ``F_u = jax.jacfwd(residual)``.
+* ``data``: named arrays the residual reads from ``p`` like parameters but
+  that are never continued or recorded per point (e.g. the bordering vectors
+  of a minimally augmented system). They are traced inputs, so new values
+  reuse the compiled kernels;
 * ``description``: a JSON-able dict naming the problem and its settings. It is
   stored with each branch so that a branch can be rebuilt and resumed, and is
   compared on resume.
@@ -81,6 +85,7 @@ class Problem:
     jacobian: Callable[[jax.Array, dict], jax.Array] | None = None
     description: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     free_params: tuple[str, ...] = ()
+    data: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     # Compiled kernels, one set per continued parameter (never part of equality).
     _kernels: dict = dataclasses.field(default_factory=dict, repr=False, compare=False)
 
@@ -95,6 +100,9 @@ class Problem:
         clash = set(self.params) & set(self.measures)
         if clash:
             raise ProblemError(f"names used both as parameter and measure: {sorted(clash)}")
+        for name in self.data:
+            if name in self.params or name in self.measures:
+                raise ProblemError(f"data name {name!r} is also a parameter or measure name")
         for name in self.free_params:
             if name not in self.params:
                 raise ProblemError(f"free parameter {name!r} is not among the parameters {sorted(self.params)}")
@@ -124,6 +132,21 @@ class Problem:
                 raise ProblemError(f"parameter {k!r} must be finite, got {v!r}")
             values[k] = v
         return values
+
+    def inputs(self, values: Mapping[str, float], data: Mapping[str, Any] | None = None) -> dict:
+        """The ``p`` the residual receives: float64 scalars for ``values`` plus the data arrays.
+
+        ``data`` overrides entries of ``self.data`` (same names and shapes).
+        """
+        arrays = dict(self.data)
+        for k, v in (data or {}).items():
+            if k not in arrays:
+                raise ProblemError(f"unknown data {k!r}; this problem has data {sorted(arrays) or 'none'}")
+            arrays[k] = v
+        out = as_param_dict(values)
+        for k, v in arrays.items():
+            out[k] = jnp.asarray(np.asarray(v, dtype=np.float64))
+        return out
 
     def with_free_params(self, u: jax.Array, p: Mapping[str, jax.Array]) -> dict:
         """``p`` with each free parameter replaced by its entry at the end of ``u``."""

@@ -35,7 +35,7 @@ import numpy as np
 
 from .branch import Branch
 from .kernels import kernels_for
-from .problem import ProblemError, as_param_dict
+from .problem import ProblemError
 from .trace import BranchStart
 
 __all__ = ["switch", "branch_directions", "kernel"]
@@ -92,7 +92,7 @@ def branch_directions(problem, param: str, z0, t0, params: dict, multiplicity: i
     (both ``d`` and ``-d`` leave along the same new branch).
     """
     k = kernels_for(problem, param)
-    pfixed = as_param_dict({kk: v for kk, v in params.items() if kk != param})
+    pfixed = problem.inputs({kk: v for kk, v in params.items() if kk != param})
     zj = jnp.asarray(z0)
     fz = np.asarray(k.jac_z(zj, pfixed))
     n = problem.n_unknowns
@@ -231,7 +231,7 @@ def kernel(branch: Branch, label: str, *, problem=None) -> np.ndarray:
     sp = branch.find(label)
     pt = branch.point(sp.index)
     k = kernels_for(problem, branch.param)
-    pfixed = as_param_dict({kk: v for kk, v in pt.params.items() if kk != branch.param})
+    pfixed = problem.inputs({kk: v for kk, v in pt.params.items() if kk != branch.param})
     z0 = np.concatenate([pt.u, [pt.params[branch.param]]])
     fz = np.asarray(k.jac_z(jnp.asarray(z0), pfixed))
     n = problem.n_unknowns

@@ -40,7 +40,7 @@ import numpy as np
 from .branch import Branch, Point, SpecialPoint
 from .kernels import kernels_for
 from .options import ContinuationOptions
-from .problem import Problem, ProblemError, as_param_dict
+from .problem import Problem, ProblemError
 
 __all__ = ["BranchStart", "trace", "continue_branch", "ContinuationError"]
 
@@ -105,13 +105,14 @@ class _State:
 
 
 class _Tracer:
-    def __init__(self, problem: Problem, param: str, pfixed_values: dict, options: ContinuationOptions):
+    def __init__(self, problem: Problem, param: str, pfixed_values: dict, options: ContinuationOptions,
+                 data: dict | None = None):
         self.problem = problem
         self.param = param
         self.options = options
         self.k = kernels_for(problem, param)
         self.pfixed_values = {k: v for k, v in pfixed_values.items() if k != param}
-        self.pfixed = as_param_dict(self.pfixed_values)
+        self.pfixed = problem.inputs(self.pfixed_values, data)
         self.n = problem.n_unknowns
         self.p = min(options.n_eigs, self.n + 1)
         self.tol = jnp.asarray(np.float64(options.tol))
@@ -486,6 +487,7 @@ def trace(
     force: bool = False,
     name: str | None = None,
     stability: Callable[[np.ndarray, dict], int] | None = None,
+    data: dict | None = None,
     **option_changes,
 ) -> Branch:
     """Trace a branch of ``F(u, p) = 0`` in the parameter ``param``.
@@ -512,6 +514,8 @@ def trace(
         name: branch name (required with ``path``).
         stability: optional ``stability(u, params) -> int`` (number of unstable
             directions) evaluated at every point.
+        data: values of the problem's ``data`` arrays for this branch (stored
+            with the branch options so a resume uses the same).
 
     Returns:
         The :class:`Branch`, whose ``status`` is ``"complete"`` or ``"failed: <why>"``.
@@ -535,7 +539,8 @@ def trace(
     if not (lo < hi) or math.isnan(lo) or math.isnan(hi):
         raise ProblemError(f"bounds must satisfy lo < hi, got {bounds!r}")
 
-    tr = _Tracer(problem, param, values, options)
+    tr = _Tracer(problem, param, values, options, data)
+    stored_data = {k: np.asarray(v, dtype=np.float64).tolist() for k, v in (data or {}).items()}
     branch = Branch(
         param,
         tuple(problem.params),
@@ -544,7 +549,7 @@ def trace(
         name=name,
         description=problem.description,
         units=problem.units,
-        options={**options.to_dict(), "bounds": [lo, hi]},
+        options={**options.to_dict(), "bounds": [lo, hi], **({"data": stored_data} if stored_data else {})},
         parent=start.parent if isinstance(start, BranchStart) else None,
         parent_point=start.parent_point if isinstance(start, BranchStart) else -1,
         problem=problem,
@@ -614,12 +619,13 @@ def continue_branch(problem: Problem, branch: Branch, *, writer=None, callback=N
         raise ContinuationError(f"branch {branch.name!r} has no points to resume from")
     opts = dict(branch.options)
     bounds = tuple(opts.pop("bounds", (-math.inf, math.inf)))
+    data = opts.pop("data", None)
     opts["events"] = tuple(opts.get("events", ()))
     options = ContinuationOptions(**{k: v for k, v in opts.items() if k in {f.name for f in dataclasses.fields(ContinuationOptions)}})
     if option_changes:
         options = options.replace(**option_changes)
     last = branch.point(len(branch) - 1)
-    tr = _Tracer(problem, branch.param, dict(last.params), options)
+    tr = _Tracer(problem, branch.param, dict(last.params), options, data)
     z = np.concatenate([last.u, [last.params[branch.param]]])
     state = tr.evaluate(z, np.asarray(last.tangent), np.asarray(last.tangent))
     if state is None:
