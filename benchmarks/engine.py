@@ -96,5 +96,36 @@ def _newton_per_point(prob, n):
     return sum(counts) / len(b)
 
 
+def eigen_cost(sizes=(400, 1600, 3200), repeat=5):
+    """Cost of one continuation point (corrector + analysis) with and without the
+    eigenvalue/singular-triplet tests, at the sizes where the dense LU dominates."""
+    import jax
+
+    from continuation.kernels import kernels_for
+
+    print()
+    print(f"{'n':>5} {'point ms (tests on)':>20} {'point ms (det only)':>20} {'test share':>11}")
+    for n in sizes:
+        prob = bratu_fd(n)
+        k = kernels_for(prob, "lam")
+        z = jnp.zeros(n + 1).at[-1].set(1.0)
+        t = jnp.zeros(n + 1).at[-1].set(1.0)
+        x0 = jnp.asarray(np.random.default_rng(0).standard_normal((n + 1, 8)))
+        args = (z, t, t, {}, jnp.asarray(1e-10), jnp.asarray(np.int32(10)), jnp.asarray(np.int32(0)), x0, x0,
+                jnp.asarray(np.int32(8)))
+        times = {}
+        for flag in (True, False):
+            jax.block_until_ready(k.step(*args, with_eigs=flag))
+            ts = []
+            for _ in range(repeat):
+                t0 = time.perf_counter()
+                jax.block_until_ready(k.step(*args, with_eigs=flag))
+                ts.append(time.perf_counter() - t0)
+            times[flag] = statistics.median(ts)
+        share = (times[True] - times[False]) / times[True]
+        print(f"{n:>5} {1e3 * times[True]:>20.2f} {1e3 * times[False]:>20.2f} {100 * share:>10.1f}%")
+
+
 if __name__ == "__main__":
     main()
+    eigen_cost()

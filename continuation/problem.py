@@ -73,6 +73,11 @@ class Problem:
             entries of ``u`` instead of being fixed (used by two-parameter
             continuation, where the first parameter becomes an unknown).
             Their values in ``p`` are ignored by the residual.
+        data: named arrays passed in ``p`` (see the module docstring).
+        describe_kernel: optional ``describe_kernel(u, params, kernel) -> dict``
+            called at every located branch point with the kernel directions
+            ``(n+1, m)`` (from the SVD of ``F_z``); its JSON-able result is stored
+            in the special point's ``info`` (e.g. the symmetry of the mode).
     """
 
     residual: Callable[[jax.Array, dict], jax.Array]
@@ -86,6 +91,7 @@ class Problem:
     description: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     free_params: tuple[str, ...] = ()
     data: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+    describe_kernel: Callable[[Any, dict, Any], Mapping[str, Any]] | None = None
     # Compiled kernels, one set per continued parameter (never part of equality).
     _kernels: dict = dataclasses.field(default_factory=dict, repr=False, compare=False)
 

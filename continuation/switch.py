@@ -38,7 +38,7 @@ from .kernels import kernels_for
 from .problem import ProblemError
 from .trace import BranchStart
 
-__all__ = ["switch", "branch_directions", "kernel"]
+__all__ = ["switch", "branch_directions", "kernel", "kernel_at"]
 
 
 def _derivatives(kernels, pfixed):
@@ -218,6 +218,20 @@ def switch(branch: Branch, label: str, *, problem=None) -> list[BranchStart]:
     ]
 
 
+def kernel_at(problem, param: str, z0, t0, pfixed: dict, multiplicity: int) -> np.ndarray:
+    """Kernel directions of ``F_z(z0)`` orthogonal to the branch tangent ``t0``: ``(n+1, m)``."""
+    k = kernels_for(problem, param)
+    fz = np.asarray(k.jac_z(jnp.asarray(z0), pfixed))
+    n = problem.n_unknowns
+    m = max(1, int(multiplicity))
+    _, _, vt = np.linalg.svd(fz, full_matrices=True)
+    null = vt[n - m:].T
+    t = null @ (null.T @ np.asarray(t0, dtype=np.float64))
+    t /= np.linalg.norm(t)
+    q, _ = np.linalg.qr(np.column_stack([t, null]))
+    return q[:, 1 : m + 1]
+
+
 def kernel(branch: Branch, label: str, *, problem=None) -> np.ndarray:
     """Kernel directions of ``F_z`` at the branch point ``label`` other than the branch tangent.
 
@@ -230,15 +244,6 @@ def kernel(branch: Branch, label: str, *, problem=None) -> np.ndarray:
         raise ProblemError("kernel needs the problem of the branch (pass problem=...)")
     sp = branch.find(label)
     pt = branch.point(sp.index)
-    k = kernels_for(problem, branch.param)
     pfixed = problem.inputs({kk: v for kk, v in pt.params.items() if kk != branch.param})
     z0 = np.concatenate([pt.u, [pt.params[branch.param]]])
-    fz = np.asarray(k.jac_z(jnp.asarray(z0), pfixed))
-    n = problem.n_unknowns
-    m = max(1, int(sp.multiplicity))
-    _, _, vt = np.linalg.svd(fz, full_matrices=True)
-    null = vt[n - m:].T
-    t0 = null @ (null.T @ np.asarray(pt.tangent))
-    t0 /= np.linalg.norm(t0)
-    q, _ = np.linalg.qr(np.column_stack([t0, null]))
-    return q[:, 1 : m + 1]
+    return kernel_at(problem, branch.param, z0, pt.tangent, pfixed, sp.multiplicity)

@@ -675,6 +675,14 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
             label = f"{prefix[kind]}{counters[kind]}"
         if index is None:
             index = record(s, step, next_ds)
+        if kind == "bp" and problem.describe_kernel is not None:
+            from .switch import kernel_at
+
+            try:
+                vecs = kernel_at(problem, param, s.z, s.t, tr.pfixed, multiplicity)
+                info = {**(info or {}), **dict(problem.describe_kernel(s.z[:-1], branch.point(index).params, vecs))}
+            except Exception as error:  # a description is optional: never lose the point for it
+                info = {**(info or {}), "mode": f"undescribed ({type(error).__name__}: {error})"}
         sp = SpecialPoint(kind=kind, label=label, index=index, params=branch.point(index).params,
                           measures=dict(s.measures), multiplicity=multiplicity, info=dict(info or {}))
         branch.add_special(sp)

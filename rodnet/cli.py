@@ -118,17 +118,18 @@ def _print_specials(branches, stream=None):
                 continue
             x = _to_display(br.units, br.param, sp.params[br.param])
             ms = {k: _to_display(br.units, k, v) for k, v in sp.measures.items()}
-            rows.append((br.name, sp.label, sp.kind, sp.multiplicity, br.param, x, ms))
+            rows.append((br.name, sp.label, sp.kind, sp.multiplicity, br.param, x, ms, sp.info.get("mode", "")))
     if not rows:
         print("no special points", file=stream)
         return
     mnames = [k for k in rows[0][6] if k in ("alpha", "epsilon", "theta")] or list(rows[0][6])[:3]
-    head = f"{'branch':<18} {'label':<6} {'kind':<5} {'mult':>4} {'param':<8} {'value':>14} " + " ".join(f"{m:>12}" for m in mnames)
+    head = (f"{'branch':<18} {'label':<6} {'kind':<5} {'mult':>4} {'param':<10} {'value':>14} "
+            + " ".join(f"{m:>12}" for m in mnames) + "  mode")
     print(head, file=stream)
-    for name, label, kind, mult, param, x, ms in rows:
-        unit = "deg" if br.units.get(param, "") == "rad" else ""
-        print(f"{name:<18} {label:<6} {kind:<5} {mult:>4} {param + ('/' + unit if unit else ''):<8} {x:>14.8f} "
-              + " ".join(f"{ms.get(m, float('nan')):>12.6f}" for m in mnames), file=stream)
+    for name, label, kind, mult, param, x, ms, mode in rows:
+        unit = "deg" if branches[0].units.get(param, "") == "rad" else ""
+        print(f"{name:<18} {label:<6} {kind:<5} {mult:>4} {param + ('/' + unit if unit else ''):<10} {x:>14.8f} "
+              + " ".join(f"{ms.get(m, float('nan')):>12.6f}" for m in mnames) + f"  {mode}", file=stream)
 
 
 def _load_all(path):

@@ -94,3 +94,14 @@ def test_info_json(demo, capsys):
     assert set(b1) >= {"kind", "label", "index", "params", "measures"}
     assert b1["kind"] == "bp"
     assert b1["params"]["gamma"] == pytest.approx(45.5, abs=0.05)  # degrees in info
+
+
+def test_branch_points_classified_by_kernel_symmetry(branches):
+    planar = branches["planar"]
+    bps = planar.specials("bp")
+    for sp in bps:
+        assert sp.info["plane"] == "out-of-plane"
+        assert sp.info["parity_residual"] < 1e-6
+    # the close pairs belong to different symmetry classes (their crossings cancel in det B)
+    parities = [sp.info["mirror_parity"] for sp in bps[:5]]
+    assert parities == ["symmetric", "symmetric", "antisymmetric", "symmetric", "antisymmetric"]
