@@ -8,6 +8,7 @@ self-contained.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping
 from typing import Any
 
@@ -27,15 +28,26 @@ def _bigon(**options):
 SCENES = {"bigon": _bigon}
 
 
+_BUILT: dict = {}
+
+
 def build_scene(name: str, **options: Any):
-    """Build the scene ``name`` with keyword ``options`` (``None`` values dropped)."""
+    """Build the scene ``name`` with keyword ``options`` (``None`` values dropped).
+
+    Scenes are cached per process by name and options: a scene's compiled
+    kernels live on its problem, so asking again for the same scene (another
+    command in a notebook, a locus after a trace) reuses them.
+    """
     if name not in SCENES:
         raise SceneError(f"unknown scene {name!r}; available scenes: {', '.join(sorted(SCENES))}")
     options = {k: v for k, v in options.items() if v is not None}
     try:
-        return SCENES[name](**options)
+        scene = SCENES[name](**options)  # cheap: nothing is compiled until a kernel runs
     except TypeError as error:
         raise SceneError(f"scene {name!r} does not take these options: {error}") from None
+    # identical descriptions are the same scene, however the options were spelled
+    key = json.dumps(scene.problem.description, sort_keys=True)
+    return _BUILT.setdefault(key, scene)
 
 
 def scene_from_description(description: Mapping[str, Any]):
