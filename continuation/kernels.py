@@ -119,29 +119,29 @@ class ContinuationKernels:
         """
         n1 = self.n + 1
 
-        def resid(z):
-            return jnp.concatenate([self._residual(z, pfixed), (t_row @ (z - z_pred))[None]])
-
+        # The state carries F(z) so each iterate's residual is evaluated once.
         def cond(state):
-            z, r, k, extra, _, _, _ = state
+            z, f, k, extra, _, _, _ = state
+            r = jnp.max(jnp.abs(f))
             return ((r > tol) | (extra < polish) | (k == 0)) & (k < max_iter) & jnp.isfinite(r)
 
         def body(state):
-            z, r_old, k, extra, _, _, _ = state
+            z, f, k, extra, _, _, _ = state
+            converged_before = jnp.max(jnp.abs(f)) <= tol
             b = self._bordered(z, t_row, pfixed)
             lu, piv = lu_factor(b)
-            dz = lu_solve((lu, piv), resid(z))
+            dz = lu_solve((lu, piv), jnp.concatenate([f, (t_row @ (z - z_pred))[None]]))
             # A singular B (exactly at a branch point) gives a non-finite update:
             # keep the iterate, which then already satisfies the equations.
             z = jnp.where(jnp.all(jnp.isfinite(dz)), z - dz, z)
-            r = jnp.max(jnp.abs(self._residual(z, pfixed)))
-            extra = jnp.where(r_old <= tol, extra + 1, extra)
-            return z, r, k + 1, extra, b, lu, piv
+            extra = jnp.where(converged_before, extra + 1, extra)
+            return z, self._residual(z, pfixed), k + 1, extra, b, lu, piv
 
-        r0 = jnp.max(jnp.abs(self._residual(z_pred, pfixed)))
         eye = jnp.eye(n1)
-        init = (z_pred, r0, jnp.asarray(0), jnp.asarray(0), eye, eye, jnp.arange(n1, dtype=jnp.int32))
-        z, r, k, _, b, lu, piv = jax.lax.while_loop(cond, body, init)
+        init = (z_pred, self._residual(z_pred, pfixed), jnp.asarray(0), jnp.asarray(0), eye, eye,
+                jnp.arange(n1, dtype=jnp.int32))
+        z, f, k, _, b, lu, piv = jax.lax.while_loop(cond, body, init)
+        r = jnp.max(jnp.abs(f))
         correction = Correction(z, (r <= tol) & jnp.all(jnp.isfinite(z)), k, r)
 
         x = lu_solve((lu, piv), jnp.zeros(n1).at[-1].set(1.0))
