@@ -275,7 +275,7 @@ class _Tracer:
                 c += 1
         return c
 
-    def singular_flips(self, a: _State, b: _State) -> int:
+    def singular_match(self, a: _State, b: _State) -> tuple[int, bool]:
         """Zero crossings of singular values of ``B`` followed by their vectors.
 
         Along a path the analytic SVD ``B = U S V^T`` has singular values that
@@ -285,9 +285,13 @@ class _Tracer:
         vectors agreeing too); a matched pair with ``sign(u_a . u_b) sign(v_a . v_b) < 0``
         crossed zero. Unlike eigenvalues these vectors are real and robust, so
         two nearby crossings in opposite directions are both seen.
+
+        Returns ``(crossings, resolved)``; ``resolved`` is false when one of the
+        trusted smallest triplets of ``a`` found no partner at ``b`` (the step is
+        too long for the test to follow them, see :meth:`scan_bps`).
         """
         if a.sing.size == 0 or not (np.all(np.isfinite(a.sing)) and np.all(np.isfinite(b.sing))):
-            return 0
+            return 0, True
         k = max(1, a.sing.size // 2 + 1)  # the better converged half of the block
         ua, va = np.asarray(a.sing_u)[:, :k], a.sing_v[:, :k]
         ub, vb = np.asarray(b.sing_u)[:, :k], b.sing_v[:, :k]
@@ -303,7 +307,11 @@ class _Tracer:
             used_b.add(j)
             if ov[i, j] * ou[i, j] < 0:
                 c += 1
-        return c
+        resolved = all(i in used_a for i in range(k))
+        return c, resolved
+
+    def singular_flips(self, a: _State, b: _State) -> int:
+        return self.singular_match(a, b)[0]
 
     def crossings(self, a: _State, b: _State) -> int:
         """Number of real eigenvalues of ``B`` that crossed zero between ``a`` and ``b``."""
@@ -316,7 +324,9 @@ class _Tracer:
             dn, dp = nb - na, pb - pa
             if dn * dp < 0:
                 c = min(abs(dn), abs(dp))
-            c = max(c, self.matched_crossings(a, b), self.singular_flips(a, b))
+            # (eigenvector-matched sign changes are not used: a real eigenvalue of the
+            # non-normal B can change sign through a complex pair without B turning singular)
+            c = max(c, self.singular_flips(a, b))
         if det_changed and c % 2 == 0:
             c += 1  # the determinant's parity is exact; trust it over a truncated window
         return c
@@ -403,9 +413,33 @@ class _Tracer:
         return [(hi, c)]
 
     def scan_bps(self, a: _State, lo: _State, hi: _State, depth: int) -> list[tuple[_State, int]]:
-        """Branch points between ``lo`` and ``hi`` from the end-point tests."""
+        """Branch points between ``lo`` and ``hi``.
+
+        When the end-point tests see no crossing but the smallest singular
+        triplets could not be followed across the interval (their vectors turned
+        too far), the interval is halved and both halves examined, ``depth``
+        levels: a step too long for the test functions is never trusted.
+        """
         c = self.crossings(lo, hi)
-        return self.locate_bps(a, lo, hi, c) if c > 0 else []
+        if c > 0:
+            return self.locate_bps(a, lo, hi, c)
+        if depth <= 0 or not self.with_eigs or self.singular_match(lo, hi)[1]:
+            return []
+        m = self.point_at(a, 0.5 * (lo.sigma + hi.sigma))
+        if m is None:
+            return []
+        return self.scan_bps(a, lo, m, depth - 1) + self.scan_bps(a, m, hi, depth - 1)
+
+    def genuine(self, s: _State, a: _State, b: _State) -> bool:
+        """A located branch point must make ``B`` (nearly) singular.
+
+        Its smallest singular value must be below a tenth of the larger of those
+        at the ends of the step; otherwise the detection was spurious and is dropped.
+        """
+        if not self.with_eigs or s.sing.size == 0 or not np.isfinite(s.sing[0]):
+            return True
+        ends = max(float(a.sing[0]), float(b.sing[0]))
+        return s.det_sign == 0.0 or float(s.sing[0]) <= 0.1 * ends
 
     def refine_dip(self, a: _State, lo: _State, hi: _State, depth: int) -> list[tuple[_State, int]]:
         """Branch points hidden in an interval beside a ``log|det B|`` dip.
@@ -704,7 +738,8 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
             found.append((s_.sigma, "fold", s_, 1))
         if options.detect_bps:
             for s_, m in tr.scan_bps(a0, a0, b, options.det_refine_depth):
-                found.append((s_.sigma, "bp", s_, m))
+                if tr.genuine(s_, a0, b):
+                    found.append((s_.sigma, "bp", s_, m))
         for ev in options.events:
             if a0.measures[ev] * b.measures[ev] < 0:
                 s_ = tr.locate_event(a0, b, ev)
@@ -738,13 +773,16 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
             return finish("complete")
         # next to a branch point the Jacobian is nearly singular: polish the first step off it
         b = tr.point_at(a, ds, polish=1 if skip_first_detection else 0)
-        turn_ok = b is not None and float(a.t @ b.t) >= cos_max
+        # A step is accepted only if the tangent turned less than max_turn and the test
+        # functions are resolved: the smallest singular triplets of B can be followed.
+        turn_ok = (b is not None and float(a.t @ b.t) >= cos_max
+                   and (skip_first_detection or not tr.with_eigs or tr.singular_match(a, b)[1]))
         if b is None or (not turn_ok and ds > options.ds_min):
             if ds <= options.ds_min * (1 + 1e-12):
                 if pending:
                     write_specials(*pending[:2], pending[2])
                     record(a, pending[2], pending[3])
-                why = "corrector did not converge" if b is None else "tangent turned too sharply"
+                why = "corrector did not converge" if b is None else "tangent or test functions turned too sharply"
                 return finish(f"failed: {why} at the minimum step ds={options.ds_min:g} from {param}={a.lam:.10g}")
             ds = max(ds * options.shrink, options.ds_min)
             continue
