@@ -22,7 +22,7 @@ import continuation as C
 __all__ = ["Progress", "trace_tree", "scene_options_for"]
 
 # Continuation settings that work for the strip scenes (steps in the norm of (u, gamma)).
-DEFAULT_OPTIONS = dict(ds=0.05, ds_min=1e-6, ds_max=0.5, tol=1e-10, max_points=1500, locate_tol=1e-8)
+DEFAULT_OPTIONS = dict(ds=0.05, ds_min=1e-6, ds_max=0.5, tol=1e-12, max_points=1500, locate_tol=1e-8)
 
 
 def scene_options_for(scene) -> dict:
