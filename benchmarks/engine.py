@@ -76,23 +76,23 @@ def main():
 
 
 def _newton_per_point(prob, n):
-    """Mean corrector iterations per accepted point, counted through a callback."""
+    """Mean Newton iterations per accepted point, counted on the step kernel's results."""
     from continuation.kernels import kernels_for
 
     k = kernels_for(prob, "lam")
-    original = k.correct
+    original = k.step
     counts = []
 
-    def counting(*a):
-        c = original(*a)
+    def counting(*a, **kw):
+        c, an = original(*a, **kw)
         counts.append(int(c.iterations))
-        return c
+        return c, an
 
-    k.correct = counting
+    k.step = counting
     try:
         b = run(prob, n, True)
     finally:
-        k.correct = original
+        k.step = original
     return sum(counts) / len(b)
 
 
