@@ -616,6 +616,10 @@ def _start_and_run(tr, branch, problem, start, values, param, direction, options
         first = tr.evaluate(z0, d, d, max_iter=50)
         if first is None:
             raise ContinuationError("the start point of the branch did not converge")
+        if start.on_branch:
+            # z0 is the located branch point; [F_z; d^T] is singular there (its kernel holds the
+            # parent's tangent), so Newton would drift along the parent branch: keep z0 itself.
+            first.z = z0
         # At a branch point B is singular; orient the first step by the given direction.
         first.t = d
         skip_first_detection = True

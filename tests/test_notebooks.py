@@ -1,0 +1,43 @@
+"""Every notebook in ``notebooks/`` runs from top to bottom without a cell error.
+
+Each notebook is executed with nbclient in a fresh ``python3`` kernel, with a
+temporary directory as its working directory (so nothing is written into the
+repository), a per-cell timeout of 600 s, and errors not allowed: the first
+failing cell raises ``CellExecutionError`` with its traceback. The notebooks
+hold their own checks (``assert`` s on the paper's printed numbers), so a
+regression in what they reproduce fails here too.
+
+``notebooks/01_bigon.ipynb`` takes about 2-3 minutes on a 2-core machine.
+"""
+
+from __future__ import annotations
+
+import pathlib
+
+import pytest
+
+nbformat = pytest.importorskip("nbformat")
+nbclient = pytest.importorskip("nbclient")
+
+NOTEBOOK_DIR = pathlib.Path(__file__).resolve().parents[1] / "notebooks"
+NOTEBOOKS = sorted(NOTEBOOK_DIR.glob("*.ipynb"))
+CELL_TIMEOUT_S = 600
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
+def test_notebook_executes(path: pathlib.Path, tmp_path: pathlib.Path):
+    nb = nbformat.read(path, as_version=4)
+    client = nbclient.NotebookClient(
+        nb,
+        kernel_name="python3",
+        timeout=CELL_TIMEOUT_S,
+        allow_errors=False,
+        resources={"metadata": {"path": str(tmp_path)}},
+    )
+    client.execute()
+    errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []) if o.output_type == "error"]
+    assert not errors, f"{path.name}: {errors[0].ename}: {errors[0].evalue}"
+
+
+def test_there_are_notebooks():
+    assert NOTEBOOKS, f"no notebooks found in {NOTEBOOK_DIR}"
