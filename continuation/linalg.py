@@ -18,8 +18,7 @@ import jax
 import jax.numpy as jnp
 from jax.scipy.linalg import lu_factor, lu_solve
 
-__all__ = ["lu_factor", "lu_solve", "det_sign_logabs", "eigs_nearest_zero", "count_real_sides",
-           "smallest_singular_triplets"]
+__all__ = ["lu_factor", "lu_solve", "det_sign_logabs", "eigs_nearest_zero", "smallest_singular_triplets"]
 
 
 def det_sign_logabs(lu: jax.Array, piv: jax.Array) -> tuple[jax.Array, jax.Array]:
@@ -72,23 +71,6 @@ def eigs_nearest_zero(lu: jax.Array, piv: jax.Array, a: jax.Array, x0: jax.Array
     y = y / jnp.linalg.norm(y, axis=0, keepdims=True)
     resid = jnp.linalg.norm(a.astype(lam.dtype) @ y - y * lam[None, :], axis=0)
     return lam, q, y, resid
-
-
-def count_real_sides(lam, radius, imag_tol=1e-6):
-    """Numbers of real eigenvalues in ``(-radius, 0)`` and ``(0, radius)``.
-
-    An eigenvalue counts as real when ``|Im| <= imag_tol * |lam|`` (a double
-    real eigenvalue split by rounding into a complex pair still counts).
-    Host-side (NumPy) helper.
-    """
-    import numpy as np
-
-    lam = np.asarray(lam)
-    real = np.abs(lam.imag) <= imag_tol * np.abs(lam) + 1e-300
-    inside = np.abs(lam) < radius
-    neg = int(np.sum(real & inside & (lam.real < 0)))
-    pos = int(np.sum(real & inside & (lam.real > 0)))
-    return neg, pos
 
 
 def smallest_singular_triplets(lu: jax.Array, piv: jax.Array, x0: jax.Array, iters: int = 8):

@@ -16,7 +16,19 @@ Test functions between consecutive points ``a, b``:
   points resolve. A crossing moves one eigenvalue from one side to the other
   (``dN_- = -dN_+``); two crossings at once (a double branch point of a
   symmetric problem) leave ``det B`` unchanged but change the counts by two.
+* singular triplets: the smallest singular triplets ``(sigma, u, v)`` of ``B``,
+  followed by their vectors; ``sign(u_a . u_b) sign(v_a . v_b) < 0`` marks a
+  singular value of the analytic SVD passing through zero. This sees two
+  branch points within one step whose eigenvalues cross in *opposite*
+  directions (det and counts unchanged), and it is immune to the complex
+  pairs that the eigenvalues of a non-normal ``B`` form near zero. A step is
+  accepted only if these triplets can be followed across it;
+* a local minimum of ``log|det B|`` deeper than ``det_dip`` on both sides is
+  searched inside (``refine_dip``);
 * events: a chosen measure changes sign.
+
+A located branch point is kept only if ``B`` is nearly singular there (its
+smallest singular value below a tenth of those at the step's ends).
 
 Location works on the family ``z(sigma)`` of corrections from ``z_a + sigma t_a``,
 ``sigma in [0, sigma_b]``: Illinois (regula falsi) on ``t_lam`` for folds, on
@@ -231,49 +243,6 @@ class _Tracer:
         real = np.abs(lam.imag) <= 1e-6 * np.abs(lam) + 1e-13 * (1.0 + scale)
         inside = np.abs(lam) < radius
         return int(np.sum(real & inside & (lam.real < 0))), int(np.sum(real & inside & (lam.real > 0)))
-
-    def real_modes(self, s: _State):
-        """Trusted real eigenvalues of ``B`` at ``s`` and their eigenvectors made real."""
-        lam = s.eigs
-        k = self.trusted(s)
-        if k == 0:
-            return np.zeros(0), np.zeros((self.n + 1, 0))
-        lam, vec = lam[:k], s.eigvecs[:, :k]
-        scale = float(np.max(np.abs(lam)))
-        real = np.abs(lam.imag) <= 1e-6 * np.abs(lam) + 1e-13 * (1.0 + scale)
-        lam, vec = lam[real].real, vec[:, real]
-        if vec.shape[1]:
-            pivot = vec[np.argmax(np.abs(vec), axis=0), np.arange(vec.shape[1])]
-            vec = (vec * np.conj(pivot / np.abs(pivot))).real
-            vec /= np.linalg.norm(vec, axis=0, keepdims=True)
-        return lam, vec
-
-    def matched_crossings(self, a: _State, b: _State) -> int:
-        """Sign changes of eigenvalues matched by eigenvector overlap between ``a`` and ``b``.
-
-        Counts catch crossings in one direction; two eigenvalues crossing in
-        opposite directions within one step leave both the counts and
-        ``sign det B`` unchanged, and only following each eigenvalue by its
-        eigenvector shows them. Pairs are matched greedily by ``|v_a . v_b|``
-        (at least 0.6).
-        """
-        la, va = self.real_modes(a)
-        lb, vb = self.real_modes(b)
-        if la.size == 0 or lb.size == 0:
-            return 0
-        overlap = np.abs(va.T @ vb)
-        used_a, used_b, c = set(), set(), 0
-        for flat in np.argsort(-overlap, axis=None):
-            i, j = np.unravel_index(flat, overlap.shape)
-            if overlap[i, j] < 0.6:
-                break
-            if i in used_a or j in used_b:
-                continue
-            used_a.add(i)
-            used_b.add(j)
-            if la[i] * lb[j] < 0:
-                c += 1
-        return c
 
     def singular_match(self, a: _State, b: _State) -> tuple[int, bool]:
         """Zero crossings of singular values of ``B`` followed by their vectors.
