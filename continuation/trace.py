@@ -97,7 +97,6 @@ class _State:
 
     z: np.ndarray
     t: np.ndarray
-    t_ref: np.ndarray
     det_sign: float
     log_abs_det: float
     eigs: np.ndarray  # complex (p,)
@@ -154,7 +153,6 @@ class _Tracer:
         return _State(
             z=np.asarray(c.z),
             t=t,
-            t_ref=np.asarray(t_row),
             det_sign=float(a.det_sign),
             log_abs_det=float(a.log_abs_det),
             eigs=np.asarray(a.eigenvalues),
@@ -428,9 +426,8 @@ class _Tracer:
                 pieces.append(s)
         pieces.append(hi)
         out = []
-        for i, (left, right) in enumerate(zip(pieces[:-1], pieces[1:])):
-            found = self.scan_bps(a, left, right, 0)
-            out += found
+        for left, right in zip(pieces[:-1], pieces[1:]):
+            out += self.scan_bps(a, left, right, 0)
         if not out and depth > 1:
             lds = [p.log_abs_det for p in pieces]
             for i in range(1, len(pieces) - 1):
@@ -795,10 +792,10 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
                     and a.log_abs_det < prev.log_abs_det - dip and a.log_abs_det < b.log_abs_det - dip):
                 p0 = dataclasses.replace(prev, sigma=0.0)
                 extra = [(s_.sigma, "bp", s_, m) for s_, m in
-                         tr.refine_dip(p0, p0, a, options.det_refine_depth)]
+                         tr.refine_dip(p0, p0, a, options.det_refine_depth) if tr.genuine(s_, p0, a)]
                 found_pa = sorted(found_pa + extra, key=lambda x: x[0])
                 extra = [(s_.sigma, "bp", s_, m) for s_, m in
-                         tr.refine_dip(a0, a0, b, options.det_refine_depth)]
+                         tr.refine_dip(a0, a0, b, options.det_refine_depth) if tr.genuine(s_, a0, b)]
                 found_ab = sorted(found_ab + extra, key=lambda x: x[0])
             write_specials(found_pa, bracket_pa, step_pa)
             record(a, step_pa, next_pa)
