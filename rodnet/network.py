@@ -83,21 +83,36 @@ class NetworkError(ValueError):
 # ----------------------------------------------------------------------------- ends
 @dataclasses.dataclass(frozen=True)
 class Attach:
-    """The ``end`` (0 or 1) of strip ``strip`` at a node, at ``angle`` about the shared normal."""
+    """The ``end`` (0 or 1) of strip ``strip`` at a node, at ``angle`` about the shared normal.
+
+    ``qsign`` (+1 or -1) is the sign with which the strip's quaternion meets the
+    node's: the node conditions use ``qsign * q_strip``. Both signs describe the same
+    rotation, but the quaternion field along a strip path is continuous, so where a
+    closed loop of strips has turned its frames by an odd multiple of ``2 pi``
+    (a ring closing at its clamp) the arriving quaternion is ``-q``; ``qsign = -1``
+    there keeps the conditions smooth and satisfiable.
+    """
 
     strip: str
     end: int
     angle: Expr = Expr()
+    qsign: int = 1
 
-    def __init__(self, strip: str, end: int, angle: ExprLike = 0.0):
+    def __init__(self, strip: str, end: int, angle: ExprLike = 0.0, qsign: int = 1):
         if end not in (0, 1) or isinstance(end, bool):
             raise NetworkError(f"strip {strip!r}: an end is 0 or 1, got {end!r}")
+        if qsign not in (1, -1) or isinstance(qsign, bool):
+            raise NetworkError(f"strip {strip!r}: qsign is +1 or -1, got {qsign!r}")
         object.__setattr__(self, "strip", str(strip))
         object.__setattr__(self, "end", int(end))
         object.__setattr__(self, "angle", as_expr(angle))
+        object.__setattr__(self, "qsign", int(qsign))
 
     def to_json(self) -> dict:
-        return {"strip": self.strip, "end": self.end, "angle": self.angle.to_json()}
+        out = {"strip": self.strip, "end": self.end, "angle": self.angle.to_json()}
+        if self.qsign != 1:
+            out["qsign"] = self.qsign
+        return out
 
 
 class EndData(NamedTuple):
@@ -503,7 +518,7 @@ class Network:
             sel = (np.asarray(es), np.asarray(ks))
             ends = EndData(
                 x=Yend[sel][:, SLICE_X],
-                q=Yend[sel][:, SLICE_Q],
+                q=Yend[sel][:, SLICE_Q] * jnp.asarray([float(att.qsign) for att in node.ends])[:, None],
                 force=F[sel],
                 moment=Mo[sel],
                 sign=jnp.asarray([1.0 if e == 0 else -1.0 for e in es]),
@@ -540,7 +555,7 @@ class Network:
                 Node(
                     n["name"],
                     _kind_from_json(n["kind"]),
-                    tuple(Attach(a["strip"], a["end"], a.get("angle", 0.0)) for a in n["ends"]),
+                    tuple(Attach(a["strip"], a["end"], a.get("angle", 0.0), a.get("qsign", 1)) for a in n["ends"]),
                 )
                 for n in obj["nodes"]
             ]

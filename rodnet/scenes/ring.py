@@ -1,0 +1,327 @@
+r"""Bigon rings (paper section 6): ``n`` bigon cells in series, closed into a loop.
+
+Kinematics (paper Fig. bigonRingKinematics; where the figure is not available
+as text our choices are stated):
+
+* Nodes ``"1" .. "n"``; node ``"n"`` is clamped at the origin with the identity
+  frame (shared normal ``d2 = -y``, width direction ``d1 = z``, chain direction
+  ``d3 = x``); nodes ``"1" .. "n-1"`` are free rigid with three Euler angles each
+  (3-1-2, eq. eulerparameter), the frame of the node's chain direction: ``d3`` is
+  the bisector of the node's two tangents.
+* Cell ``i`` (``1 <= i <= n``) joins node ``i-1`` (node ``0`` is node ``n``) to node
+  ``i`` with strips ``2i-1`` and ``2i``; each leaves node ``i-1`` by its ``0`` end
+  and enters node ``i`` by its ``1`` end. Angles about the shared normal:
+  strip ``2i-1`` at ``+gamma/2`` (``0`` end) and ``-gamma/2`` (``1`` end), strip
+  ``2i`` at ``-gamma/2`` and ``+gamma/2``, as in the single bigon. At each node the
+  four strips then make two continuous tangents (strip ``2i`` enters at
+  ``+gamma/2`` and strip ``2i+1`` leaves at ``+gamma/2``), as the paper states.
+
+Unknowns: ``14`` per strip (``28 n``) and ``3 (n-1)`` Euler angles, ``31 n - 3`` in
+all before segmenting; conditions ``28`` at the clamp and ``31`` at each free node.
+
+A planar ring lies in the ``x-y`` plane (the plane of the chain direction and the
+normal): the strips' normals point radially and their widths along ``z``, so
+the ring is a band and its cells bulge radially, inward (``I``) or outward
+(``O``), or take the S shape of the bigon's second mode (``S``).
+
+Exact states used as starts:
+
+* the doubly covered circle at ``gamma = 0``: every strip an arc with
+  ``k1 = 2 pi / n``, ``k2 = tau = 0``, ``N = 0`` (radius ``n / 2 pi``). At
+  ``gamma = 0`` ``F_u`` is singular (the bigon's self-stress mode, in each cell),
+  so :func:`circle_guess` is a guess for small ``gamma > 0`` (arcs with the bigon's
+  in-plane curvature ``k2 = -+gamma`` added) that Newton corrects;
+* the three-loop spherical state (``n`` even), exact at every ``gamma``: every
+  strip a great semicircle of the sphere of radius ``1/pi`` through the origin
+  and ``(0, 2/pi, 0)``, ``k1 = pi``, ``k2 = tau = 0``, ``N = 0``; even nodes sit at
+  the origin with the identity frame, odd nodes at ``(0, 2/pi, 0)`` with the frame
+  turned by ``pi`` about ``z`` (Euler angles ``(pi, 0, 0)``), independently of
+  ``gamma`` and ``w/t``.
+
+Applied moments (for building states, and as loads in their own right): with
+``load_pattern`` (a tuple of ``n`` signs, one per cell) node ``j`` carries the
+moment ``load * c_j e_z`` with ``c_j = s_j - s_{j+1}`` (``s_i`` the sign of cell
+``i``; ``c_n`` is absorbed by the clamp). A cell with sign ``+1`` is bent by the
+pair ``+load e_z`` at its first node and ``-load e_z`` at its second; the pair is
+self-equilibrated, so the clamp reaction vanishes.
+
+Measures: ``epsilon`` (total normalised elastic energy
+``0.5 sum_i int (a k1^2 + b k2^2 + tau^2) ds``), ``psi_<n-1>``, ``theta_<n-1>``,
+``phi_<n-1>`` (the Euler angles of node ``n-1``, e.g. ``theta_5`` for ``n = 6`` and
+``theta_14`` for ``n = 15``: a nonzero ``theta`` means out of plane), ``z_max``
+(largest ``|z|`` of any node: 0 for a planar ring) and ``mu_max``.
+The overcurvature ``n alpha / 180 deg`` needs the tangent angle ``alpha`` of the
+*isolated* bigon at the same ``gamma`` and ``w/t``; it is not a function of the
+ring's state and is computed by :func:`rodnet.scenes.overcurvature.overcurvature`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from continuation.problem import Problem
+from rodnet.integrate import Integrator
+from rodnet.material import AspectRatio, Rigidities, rigidity_ratios
+from rodnet.network import Attach, Clamped, FreeRigid, Network, NetworkError, Node, Strip
+from rodnet.params import Expr
+from rodnet.rotations import about_d2, axis_angle, quat_mul, rotation_matrix
+from rodnet.scenes.scene import Scene
+from rodnet.shooting import Shooting
+
+__all__ = ["ring", "ring_network", "arc_states", "cell_signs", "CELL_KINDS"]
+
+CELL_KINDS = {"I": 0, "O": 1, "S": 2}
+"""Cell letters of a ring pattern: inward, outward, S (bigon second mode)."""
+
+
+def cell_signs(cells: str) -> tuple[int, ...]:
+    """Load signs per cell for building a pattern: ``I -> 0`` (no load), ``O -> +1``, ``S -> 0``.
+
+    ``O`` cells are bent outward by a moment pair (see the module docstring);
+    ``S`` cells are made by the S homotopy of :mod:`rodnet.scenes.ring_states`.
+    """
+    return tuple(1 if c == "O" else 0 for c in cells)
+
+
+def check_cells(cells: str, n: int | None = None) -> str:
+    """Validate a cell pattern (a string of ``I``, ``O``, ``S``), returning it upper-cased."""
+    if not isinstance(cells, str) or not cells:
+        raise ValueError(f"a cell pattern is a string of I, O, S such as 'IIIIIO', got {cells!r}")
+    cells = cells.upper()
+    bad = sorted(set(cells) - set(CELL_KINDS))
+    if bad:
+        raise ValueError(f"cell pattern {cells!r}: unknown letters {bad}; use I (inward), O (outward), S")
+    if n is not None and len(cells) != n:
+        raise ValueError(f"cell pattern {cells!r} has {len(cells)} cells but the ring has n = {n}")
+    return cells
+
+
+def ring_network(n: int, material, *, load_pattern: tuple[int, ...] | None = None,
+                 load_param: str = "load", gravity: bool = False) -> Network:
+    """The :class:`Network` of an ``n``-cell bigon ring (see the module docstring)."""
+    if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n < 2:
+        raise NetworkError(f"a bigon ring needs an integer number of cells n >= 2, got {n!r}")
+    n = int(n)
+    half, mhalf = Expr(coef=0.5, param="gamma"), Expr(coef=-0.5, param="gamma")
+    strips = tuple(Strip(str(k), material, 1.0) for k in range(1, 2 * n + 1))
+    coef = [0.0] * (n + 1)  # coef[j]: moment multiplier at node j (1..n)
+    if load_pattern is not None:
+        if len(load_pattern) != n:
+            raise NetworkError(f"load pattern has {len(load_pattern)} entries for {n} cells")
+        for i, s in enumerate(load_pattern, start=1):
+            coef[i - 1 if i > 1 else n] += float(s)  # +s at the cell's first node
+            coef[i] -= float(s)  # -s at its second node
+    nodes = []
+    for j in range(1, n + 1):
+        arriving, leaving = j, j + 1 if j < n else 1  # cells entering / leaving node j
+        # the frames turn by 2 pi (times the number of loops, odd for the states
+        # built here) around the ring: the arriving quaternions at the clamp are -q
+        qs = -1 if j == n else 1
+        ends = (
+            Attach(str(2 * arriving - 1), 1, mhalf, qs),
+            Attach(str(2 * arriving), 1, half, qs),
+            Attach(str(2 * leaving - 1), 0, half),
+            Attach(str(2 * leaving), 0, mhalf),
+        )
+        if j == n:
+            kind = Clamped()
+        elif load_pattern is not None and coef[j] != 0.0:
+            kind = FreeRigid(moment=(0.0, 0.0, Expr(coef=coef[j], param=load_param)))
+        else:
+            kind = FreeRigid()
+        nodes.append(Node(str(j), kind, ends))
+    return Network(tuple(nodes), strips, gravity=Expr(coef=1.0, param="g") if gravity else None)
+
+
+def arc_states(q0, x0, curvature, s):
+    r"""States of an unloaded strip of constant body curvature, ``(n_s, 13)`` float64.
+
+    With ``(k1, k2, tau) = curvature`` the frame turns about the fixed body axis
+    ``omega = (tau, -k2, k1)`` (components on ``e1, e2, e3``; ``d3 = R e1``,
+    ``d2 = -R e2``, ``d1 = R e3``): ``q(s) = q0 (x) q_axis(omega/|omega|, |omega| s)``
+    and ``x(s) = x0 + R0 int_0^s R_omega(sigma) e1 d sigma`` in closed form. ``N = 0``.
+    Such an arc is an equilibrium only for special curvatures (a principal axis); it
+    is used as a start or a guess.
+    """
+    q0 = jnp.asarray(q0, dtype=jnp.float64)
+    x0 = jnp.asarray(x0, dtype=jnp.float64)
+    k1, k2, tau = (jnp.asarray(c, dtype=jnp.float64) for c in curvature)
+    s = jnp.asarray(s, dtype=jnp.float64)
+    omega = jnp.stack([tau, -k2, k1])
+    w = jnp.linalg.norm(omega)
+    safe_w = jnp.where(w > 1e-300, w, 1.0)
+    axis = jnp.where(w > 1e-300, omega / safe_w, jnp.array([0.0, 0.0, 1.0]))
+    q = quat_mul(jnp.broadcast_to(q0, s.shape + (4,)), jax.vmap(lambda si: axis_angle(axis, w * si))(s))
+    e1 = jnp.array([1.0, 0.0, 0.0])
+    par = axis[0] * axis  # (a . e1) a
+    perp = e1 - par
+    cross = jnp.cross(axis, e1)
+    ws = w * s
+    # int_0^s cos(w t) dt = s sinc(ws), int_0^s sin(w t) dt = s (1 - cos ws)/(ws)
+    sinc = jnp.sinc(ws / jnp.pi)
+    half = 0.5 * ws
+    versine = s * jnp.sinc(half / jnp.pi) * jnp.sin(half)  # (1 - cos ws)/w = 2 sin^2(ws/2)/w
+    local = s[:, None] * par + (s * sinc)[:, None] * perp + versine[:, None] * cross
+    R0 = rotation_matrix(q0)
+    x = x0 + local @ R0.T
+    zeros = jnp.zeros(s.shape)
+    curv = jnp.stack([jnp.broadcast_to(k1, s.shape), jnp.broadcast_to(k2, s.shape), jnp.broadcast_to(tau, s.shape)], axis=1)
+    return jnp.concatenate([jnp.stack([zeros, zeros, zeros], axis=1), curv, q, x], axis=1)
+
+
+def ring(
+    n: int = 6,
+    w_over_t: float = 8.0,
+    *,
+    a: float | None = None,
+    b: float | None = None,
+    segments: int = 2,
+    steps: int = 8,
+    solver: str = "dopri8",
+    method: str = "tableau",
+    gamma: float = math.radians(2.0),
+    load_cells: str | None = None,
+    gravity: bool = False,
+) -> Scene:
+    """Build the ``n``-cell bigon ring scene.
+
+    Args:
+        n: number of cells ``N_b`` (>= 2); ``2 n`` strips of length 1.
+        w_over_t: aspect ratio (parameter ``w_over_t``) unless ``a`` and ``b`` are given.
+        a, b: rigidity ratios given directly (both or neither; parameters ``a``, ``b``).
+        segments: shooting segments per strip (default 2).
+        steps: Runge--Kutta steps per segment (default 8).
+        solver, method: see :class:`rodnet.integrate.Integrator`.
+        gamma: default value of ``gamma`` (rad).
+        load_cells: a cell pattern whose ``O`` cells get the applied moment pairs
+            of parameter ``load`` (see the module docstring); ``None``: no loads are
+            compiled.
+        gravity: compile the gravity load ``-g z`` per unit length (parameter ``g``).
+
+    Returns:
+        A :class:`Scene` with parameters ``gamma`` (rad), ``w_over_t`` (or ``a``, ``b``)
+        and, when compiled, ``load`` and ``g``; ``start(gamma, state="circle" |
+        "three-loop")`` gives the circle guess or the exact three-loop state.
+    """
+    if (a is None) != (b is None):
+        raise ValueError("give both a and b, or neither")
+    if not math.isfinite(float(gamma)):
+        raise ValueError(f"gamma must be finite, got {gamma!r}")
+    if a is not None:
+        a, b = rigidity_ratios(a=a, b=b)
+        material = Rigidities("a", "b")
+        params = {"gamma": float(gamma), "a": a, "b": b}
+        rig = {"a": a, "b": b}
+    else:
+        rigidity_ratios(w_over_t)
+        material = AspectRatio("w_over_t")
+        params = {"gamma": float(gamma), "w_over_t": float(w_over_t)}
+        rig = {"w_over_t": float(w_over_t)}
+    load_pattern = None
+    if load_cells is not None:
+        load_pattern = cell_signs(check_cells(load_cells, n))
+        params["load"] = 0.0
+    if gravity:
+        params["g"] = 0.0
+    network = ring_network(n, material, load_pattern=load_pattern, gravity=gravity)
+    network.check_params(params)
+    shooting = Shooting(network, segments, Integrator(solver, steps, method))
+    K, M = shooting.K, shooting.M
+    s_starts = jnp.arange(M, dtype=jnp.float64) / M
+    last = network.node_unknown_offset[network.node_index(str(n - 1))]
+
+    def circle_guess(g):
+        """Arcs of the doubly covered circle with the bigon's in-plane curvature ``-+gamma``."""
+        g = jnp.asarray(g, dtype=jnp.float64)
+        c = 2.0 * jnp.pi / n
+        R = n / (2.0 * jnp.pi)
+        Y = []
+        for i in range(1, n + 1):
+            phi0 = c * (i - 1)  # node i-1 on the circle, centre (0, R, 0)
+            x0 = jnp.array([R * jnp.sin(phi0), R * (1.0 - jnp.cos(phi0)), 0.0])
+            qn = axis_angle(jnp.array([0.0, 0.0, 1.0]), phi0)
+            for sign in (1.0, -1.0):
+                q0 = quat_mul(qn, about_d2(sign * 0.5 * g))
+                Y.append(arc_states(q0, x0, (c, -sign * g, 0.0), s_starts))
+        # node j's frame: turned by c j about z, i.e. Euler angles (c j, 0, 0), the
+        # angle kept unwrapped so the quaternions follow the strips continuously
+        node_u = jnp.stack([jnp.array([c * j, 0.0, 0.0]) for j in range(1, n)]).reshape(-1)
+        return shooting.pack(jnp.stack(Y), jnp.zeros(K), node_u)
+
+    def three_loop(g):
+        """The exact spherical three-loop state (``n`` even), any ``gamma``."""
+        if n % 2:
+            raise ValueError(f"the three-loop (spherical) state needs an even number of cells, got n = {n}")
+        g = jnp.asarray(g, dtype=jnp.float64)
+        far = jnp.array([0.0, 2.0 / jnp.pi, 0.0])
+        Y = []
+        for i in range(1, n + 1):
+            # node i-1 turned by pi (i-1) about z (the quaternion sign kept continuous)
+            qn = axis_angle(jnp.array([0.0, 0.0, 1.0]), jnp.pi * (i - 1))
+            x0 = far if (i - 1) % 2 else jnp.zeros(3)
+            for sign in (1.0, -1.0):
+                q0 = quat_mul(qn, about_d2(sign * 0.5 * g))
+                Y.append(arc_states(q0, x0, (jnp.pi, 0.0, 0.0), s_starts))
+        # node j: turned by pi j about z (even nodes at the origin, odd ones opposite)
+        node_u = jnp.stack([jnp.array([jnp.pi * j, 0.0, 0.0]) for j in range(1, n)]).reshape(-1)
+        return shooting.pack(jnp.stack(Y), jnp.zeros(K), node_u)
+
+    def start(gamma_value, state: str = "circle"):
+        """``u0`` float64 ``(n_unknowns,)``: ``state="circle"`` (a guess near the doubly
+        covered circle, for small ``gamma``; correct it with Newton) or ``"three-loop"`` (exact)."""
+        if state == "circle":
+            return circle_guess(gamma_value)
+        if state == "three-loop":
+            return three_loop(gamma_value)
+        raise ValueError(f"unknown start state {state!r}; use 'circle' or 'three-loop'")
+
+    def epsilon(u, p):
+        return jnp.sum(shooting.strip_energies(u, p))
+
+    def node_angle(j):
+        return lambda u, p: shooting.unpack(u)[2][last + j]
+
+    def z_max(u, p):
+        Y = shooting.unpack(u)[0]
+        return jnp.max(jnp.abs(Y[:, 0, 12]))
+
+    def mu_max(u, p):
+        return jnp.max(jnp.abs(shooting.unpack(u)[1]))
+
+    tag = str(n - 1)
+    measures = {
+        "epsilon": epsilon,
+        f"psi_{tag}": node_angle(0),
+        f"theta_{tag}": node_angle(1),
+        f"phi_{tag}": node_angle(2),
+        "z_max": z_max,
+        "mu_max": mu_max,
+    }
+    units = {"gamma": "rad", f"psi_{tag}": "rad", f"theta_{tag}": "rad", f"phi_{tag}": "rad"}
+    description = {
+        "scene": "ring",
+        "n": int(n),
+        **rig,
+        "segments": shooting.segments,
+        "steps": shooting.integrator.steps,
+        "solver": shooting.integrator.solver,
+        "method": shooting.integrator.method,
+    }
+    if load_cells is not None:
+        description["load_cells"] = check_cells(load_cells, n)
+    if gravity:
+        description["gravity"] = True
+    problem = Problem(
+        residual=shooting.residual,
+        n_unknowns=shooting.n_unknowns,
+        params=params,
+        measures=measures,
+        units=units,
+        jacobian=shooting.jacobian,
+        description=description,
+    )
+    return Scene("ring", problem, shooting, start)
