@@ -23,6 +23,18 @@ is nonsingular near the singular point and ``g(u, lam) = 0`` exactly when
   branch (transversal crossing); its solutions have ``delta = 0`` (recorded
   as the measure ``delta``, which monitors the symmetry like the strips' ``mu``).
 
+* **double branch point** held by a symmetry (multiplicity ``m = 2``: a
+  2-dimensional irreducible representation, e.g. the 3-fold rotation of a
+  ring folded into three loops): bordering with the ``m`` left and right null
+  vectors ``B, C`` (``n x m``) gives the ``m x m`` Schur block ``G``,
+  ``[[F_u, B], [C^T, 0]] [V; G] = [0; I_m]``, and ``G = 0`` exactly when
+  ``dim ker F_u = m``. The symmetry makes ``G = g I_m`` on the symmetric branch
+  (the ``m`` crossing eigenvalues move together), so the single test function
+  ``g = tr G / m`` (derivative ``dg = -(1/m) sum_k w_k^T (dF_u) v_k``) with the
+  unfolding ``F + B delta = 0``, ``C^T (u - u_0) = 0`` (``delta`` in ``R^m``) is a
+  regular system of ``n + m + 1`` equations in ``(u, delta, lam)``. The
+  measure ``g_split = |G - g I|_max`` records how well the symmetry holds.
+
 Both systems are themselves :class:`continuation.Problem` s, traced by
 :func:`continuation.trace` in ``eta``; the first parameter is an unknown
 (``free_params``), so the store records both parameters at every point.
@@ -41,53 +53,69 @@ from .trace import trace
 __all__ = ["locus", "augmented_problem", "locus_data"]
 
 
-def _null_vectors(fu: np.ndarray):
+def _null_vectors(fu: np.ndarray, m: int = 1):
+    """Right and left null vectors of ``fu`` (its ``m`` smallest singular pairs) and all singular values."""
     uu, s, vt = np.linalg.svd(fu)
-    return vt[-1], uu[:, -1], s
+    if m == 1:
+        return vt[-1], uu[:, -1], s
+    return vt[-m:][::-1].T.copy(), uu[:, -m:][:, ::-1].copy(), s
 
 
 LOCUS_DATA = ("locus_b", "locus_c", "locus_u0")
 
 
-def augmented_problem(problem: Problem, param: str, kind: str) -> Problem:
+def augmented_problem(problem: Problem, param: str, kind: str, multiplicity: int = 1) -> Problem:
     """The minimally augmented :class:`Problem` whose solutions are the folds
-    (``kind="fold"``) or pitchforks (``kind="bp"``) of ``problem`` in ``param``.
+    (``kind="fold"``) or pitchforks (``kind="bp"``) of ``problem`` in ``param``;
+    with ``multiplicity=2`` the branch points of multiplicity 2 that a symmetry
+    keeps double (see the module docstring).
 
-    The bordering vectors ``b, c`` and the reference ``u_0`` are *data* of the
-    problem (``locus_b``, ``locus_c``, ``locus_u0``), traced inputs: one
-    compiled set of kernels serves every locus of the same base problem and
-    kind (cached on the base problem).
+    The bordering vectors ``b, c`` (``(n,)``, or ``(n, m)`` for ``m > 1``) and the
+    reference ``u_0`` are *data* of the problem (``locus_b``, ``locus_c``,
+    ``locus_u0``), traced inputs: one compiled set of kernels serves every locus
+    of the same base problem, kind and multiplicity (cached on the base problem).
     """
     if kind not in ("fold", "bp"):
         raise ProblemError(f"a locus can follow a 'fold' or a 'bp' (pitchfork), not {kind!r}")
-    key = ("locus", param, kind)
+    m = int(multiplicity)
+    if m not in (1, 2) or (kind == "fold" and m != 1):
+        raise ProblemError(
+            f"a locus follows a fold, a simple branch point or a symmetric double one; got {kind!r} of multiplicity {multiplicity!r}"
+        )
+    key = ("locus", param, kind) if m == 1 else ("locus", param, kind, m)
     cached = problem._kernels.get(key)
     if cached is not None:
         return cached
     n = problem.n_unknowns
-    extra = 1 if kind == "bp" else 0
-    e_last = jnp.zeros(n + 1).at[-1].set(1.0)
+    extra = m if kind == "bp" else 0
+    rhs = jnp.zeros((n + m, m)).at[n:, :].set(jnp.eye(m))
 
     def split(w, p):
         u = w[:n]
         q = {k: v for k, v in p.items() if k not in LOCUS_DATA}
         q[param] = w[-1]
-        delta = w[n] if extra else None
+        delta = w[n : n + extra] if extra else None
         return u, q, delta
 
+    def borders(p):
+        return p["locus_b"].reshape(n, m), p["locus_c"].reshape(n, m)
+
     def bordered(fu_, p):
-        b, c = p["locus_b"], p["locus_c"]
-        m = jnp.block([[fu_, b[:, None]], [c[None, :], jnp.zeros((1, 1))]])
-        x = jnp.linalg.solve(m, e_last)
-        y = jnp.linalg.solve(m.T, e_last)
-        return x[:n], x[n], y[:n]
+        """``V (n, m)``, ``G (m, m)``, ``W (n, m)`` of the bordered solves."""
+        b, c = borders(p)
+        mat = jnp.block([[fu_, b], [c.T, jnp.zeros((m, m))]])
+        x = jnp.linalg.solve(mat, rhs)
+        y = jnp.linalg.solve(mat.T, rhs)
+        return x[:n], x[n:], y[:n]
 
     def residual(w, p):
         u, q, delta = split(w, p)
         f = problem.residual(u, q)
-        _, g, _ = bordered(problem.jac_u(u, q), p)
+        _, G, _ = bordered(problem.jac_u(u, q), p)
+        g = jnp.trace(G) / m
         if extra:
-            return jnp.concatenate([f + delta * p["locus_b"], g[None], (p["locus_c"] @ (u - p["locus_u0"]))[None]])
+            b, c = borders(p)
+            return jnp.concatenate([f + b @ delta, g[None], c.T @ (u - p["locus_u0"])])
         return jnp.concatenate([f, g[None]])
 
     def jacobian(w, p):
@@ -104,27 +132,42 @@ def augmented_problem(problem: Problem, param: str, kind: str) -> Problem:
 
         _, f_lam = jax.jvp(lambda l_: f_of(u, l_), (lam,), (jnp.ones_like(lam),))
 
-        def s_of(u_, lam_):  # w^T F_u(u, lam) v
-            return wv @ jax.jvp(lambda y: f_of(y, lam_), (u_,), (v,))[1]
+        def s_of(u_, lam_):  # (1/m) sum_k w_k^T F_u(u, lam) v_k
+            tot = 0.0
+            for k in range(m):
+                tot = tot + wv[:, k] @ jax.jvp(lambda y: f_of(y, lam_), (u_,), (v[:, k],))[1]
+            return tot / m
 
         g_u, g_lam = jax.grad(s_of, argnums=(0, 1))(u, lam)
         g_u, g_lam = -g_u, -g_lam
         if extra:
-            top = jnp.concatenate([fu_, p["locus_b"][:, None], f_lam[:, None]], axis=1)
-            mid = jnp.concatenate([g_u, jnp.zeros(1), g_lam[None]])[None, :]
-            bot = jnp.concatenate([p["locus_c"], jnp.zeros(2)])[None, :]
+            b, c = borders(p)
+            top = jnp.concatenate([fu_, b, f_lam[:, None]], axis=1)
+            mid = jnp.concatenate([g_u, jnp.zeros(m), g_lam[None]])[None, :]
+            bot = jnp.concatenate([c.T, jnp.zeros((m, m + 1))], axis=1)
             return jnp.concatenate([top, mid, bot], axis=0)
         top = jnp.concatenate([fu_, f_lam[:, None]], axis=1)
         bot = jnp.concatenate([g_u, g_lam[None]])[None, :]
         return jnp.concatenate([top, bot], axis=0)
 
     measures = {}
-    for name, m in problem.measures.items():
-        measures[name] = (lambda m_: lambda w, p: m_(*split(w, p)[:2]))(m)
-    if extra:
+    for name, meas in problem.measures.items():
+        measures[name] = (lambda m_: lambda w, p: m_(*split(w, p)[:2]))(meas)
+    if extra == 1:
         measures["delta"] = lambda w, p: w[n]
+    elif extra:
+        measures["delta"] = lambda w, p: jnp.max(jnp.abs(w[n : n + extra]))
+
+        def g_split(w, p):
+            u, q, _ = split(w, p)
+            _, G, _ = bordered(problem.jac_u(u, q), p)
+            return jnp.max(jnp.abs(G - jnp.trace(G) / m * jnp.eye(m)))
+
+        measures["g_split"] = g_split
     description = {"locus": kind, "param": param, "base": dict(problem.description)}
-    zeros = np.zeros(n)
+    if m > 1:
+        description["multiplicity"] = m
+    shape = (n,) if m == 1 else (n, m)
     aug = Problem(
         residual=residual,
         n_unknowns=n + extra + 1,
@@ -134,17 +177,18 @@ def augmented_problem(problem: Problem, param: str, kind: str) -> Problem:
         jacobian=jacobian,
         description=description,
         free_params=(param,),
-        data={"locus_b": zeros, "locus_c": zeros, "locus_u0": zeros},
+        data={"locus_b": np.zeros(shape), "locus_c": np.zeros(shape), "locus_u0": np.zeros(n)},
     )
     problem._kernels[key] = aug
     return aug
 
 
-def locus_data(problem: Problem, u_star, params: dict) -> dict:
+def locus_data(problem: Problem, u_star, params: dict, multiplicity: int = 1) -> dict:
     """Bordering vectors at a singular point: ``b`` the left and ``c`` the right null
-    vector of ``F_u`` (smallest singular pair), and ``u_0 = u_star``."""
+    vector(s) of ``F_u`` (its ``multiplicity`` smallest singular pairs; ``(n,)`` for 1,
+    ``(n, m)`` otherwise), and ``u_0 = u_star``."""
     fu = np.asarray(problem.jac_u(jnp.asarray(u_star), problem.inputs(problem.param_values(params))))
-    c_vec, b_vec, _ = _null_vectors(fu)
+    c_vec, b_vec, _ = _null_vectors(fu, multiplicity)
     return {"locus_b": b_vec, "locus_c": c_vec, "locus_u0": np.asarray(u_star, dtype=np.float64)}
 
 
@@ -164,11 +208,12 @@ def locus(branch: Branch, label: str, param2: str, *, problem: Problem | None = 
         raise ProblemError(f"the second parameter must differ from the branch parameter {branch.param!r}")
     sp = branch.find(label)
     pt = branch.point(sp.index)
-    if sp.kind == "bp" and sp.multiplicity != 1:
-        raise ProblemError(f"{label} is a branch point of multiplicity {sp.multiplicity}; loci follow simple ones")
-    aug = augmented_problem(problem, branch.param, sp.kind)
-    data = locus_data(problem, pt.u, dict(pt.params))
-    w0 = np.concatenate([pt.u, [0.0] if sp.kind == "bp" else [], [pt.params[branch.param]]])
+    m = sp.multiplicity if sp.kind == "bp" else 1
+    if m > 2:
+        raise ProblemError(f"{label} is a branch point of multiplicity {m}; loci follow simple and double ones")
+    aug = augmented_problem(problem, branch.param, sp.kind, m)
+    data = locus_data(problem, pt.u, dict(pt.params), m)
+    w0 = np.concatenate([pt.u, np.zeros(m) if sp.kind == "bp" else [], [pt.params[branch.param]]])
     # Branch points of the augmented system are not the interest of a locus (and cost a
     # bordered eigen-analysis of the augmented Jacobian at every point): off unless asked.
     trace_kwargs.setdefault("detect_bps", False)

@@ -397,6 +397,25 @@ class _Tracer:
             return []
         return self.scan_bps(a, lo, m, depth - 1) + self.scan_bps(a, m, hi, depth - 1)
 
+    def sv_multiplicity(self, s: _State) -> int | None:
+        """Dimension of the kernel of ``B`` at a located branch point, from its singular values.
+
+        The number of smallest singular values below the widest gap (ratio) among the
+        first half of the computed ones, if that gap exceeds ``1e3``; else ``None``.
+        At a branch point of multiplicity ``m`` the bordered matrix ``B`` has an
+        ``m``-dimensional kernel; the eigenvalue counts can miss one of two
+        eigenvalues that cross together (a double point held by a symmetry).
+        """
+        if not self.with_eigs or s.sing.size < 2:
+            return None
+        sv = np.sort(np.asarray(s.sing, dtype=np.float64))
+        if not np.all(np.isfinite(sv)):
+            return None
+        k_max = max(1, sv.size // 2)
+        ratios = sv[1 : k_max + 1] / np.maximum(sv[:k_max], 1e-300)
+        k = int(np.argmax(ratios))
+        return k + 1 if ratios[k] >= 1e3 else None
+
     def genuine(self, s: _State, a: _State, b: _State) -> bool:
         """A located branch point must make ``B`` (nearly) singular.
 
@@ -721,6 +740,12 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
             info = {"sigma": sigma, "bracket": bracket}
             if kind == "bp":
                 info["det_changes"] = bool(mult % 2 == 1)
+                m_sv = tr.sv_multiplicity(s_)
+                if m_sv is not None and m_sv != mult:
+                    # the kernel of B is what a multiplicity means; counts that disagree
+                    # (a pair crossing together, one of them unresolved) are overruled
+                    info["counted_multiplicity"] = mult
+                    mult = m_sv
             special(kind, s_, sigma, ds_used, multiplicity=mult, info=info)
 
     def has_bp(found):

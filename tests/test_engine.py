@@ -253,3 +253,24 @@ def test_two_branch_points_crossing_in_opposite_directions_are_both_located():
     assert abs(bps[0].params["lam"]) < 1e-10
     assert abs(bps[1].params["lam"] - gap) < 1e-10
     assert bps[0].info["bracket"] == bps[1].info["bracket"]
+
+
+def test_double_branch_point_locus_held_by_symmetry():
+    # (lam - mu^2 - mu) x - x^3 - 2 x y^2 = 0, same with x <-> y: the swap x <-> y and the sign
+    # flips keep the branch point at the origin double, at lam = mu^2 + mu for every mu
+    def f(u, p):
+        x, y = u
+        c = p["lam"] - p["mu"] ** 2 - p["mu"]
+        return jnp.array([c * x - x**3 - 2 * x * y**2, c * y - y**3 - 2 * y * x**2])
+
+    prob = C.Problem(f, 2, {"lam": -0.5, "mu": 0.0}, measures={"x": lambda u, p: u[0]})
+    b = C.trace(prob, np.zeros(2), "lam", bounds=(-0.5, 0.5), locate_tol=1e-12, tol=1e-12)
+    (bp,) = b.specials("bp")
+    assert bp.multiplicity == 2
+    loc = C.locus(b, bp.label, "mu", bounds=(0.0, 0.8), tol=1e-12)
+    lam, mu = loc.params["lam"], loc.params["mu"]
+    assert loc.status == "complete" and len(loc) > 5
+    assert mu.max() == pytest.approx(0.8, abs=1e-12)
+    np.testing.assert_allclose(lam, mu**2 + mu, atol=1e-10)
+    assert np.max(np.abs(loc.measures["delta"])) < 1e-12
+    assert np.max(loc.measures["g_split"]) < 1e-10  # the symmetry keeps G = g I

@@ -325,3 +325,35 @@ def ring(
         description=description,
     )
     return Scene("ring", problem, shooting, start)
+
+
+
+def cell_curvatures(scene: Scene, u, p, s=(0.25, 0.5, 0.75)) -> np.ndarray:
+    r"""Easy-axis curvature ``k1`` of every cell at ``s``, mean of its two strips, ``(n, len(s))``.
+
+    ``k1`` (bending about the width direction ``d1``) is positive where a strip
+    turns towards ``-d2``; on the doubly covered circle ``k1 = 2 pi / n > 0``
+    everywhere, the cell turning towards the ring's inside. A cell bent inward
+    (``I``) keeps ``k1 > 0`` at its middle, one bent outward (``O``) has ``k1 < 0``
+    there, and an S-shaped cell (``S``, the bigon's second mode) has ``k1`` of
+    opposite signs at ``s = 1/4`` and ``3/4``.
+    """
+    s = jnp.asarray(np.asarray(s, dtype=np.float64))
+    ys = np.asarray(scene.jitted("sample")(jnp.asarray(u, dtype=jnp.float64), p, s))
+    k1 = ys[..., 3]  # (K, n_s)
+    return 0.5 * (k1[0::2] + k1[1::2])
+
+
+def cell_pattern(scene: Scene, u, p, *, s_ratio: float = 0.25) -> str:
+    """The ``I``/``O``/``S`` letter of every cell from :func:`cell_curvatures`.
+
+    ``S`` when ``k1(1/4) k1(3/4) < 0`` and ``|k1(1/2)|`` is below ``s_ratio`` times
+    ``|k1(1/4) - k1(3/4)|``; otherwise ``I`` (``k1(1/2) > 0``) or ``O``.
+    """
+    out = []
+    for k25, k50, k75 in cell_curvatures(scene, u, p):
+        if k25 * k75 < 0 and abs(k50) < s_ratio * abs(k25 - k75):
+            out.append("S")
+        else:
+            out.append("I" if k50 > 0 else "O")
+    return "".join(out)
