@@ -17,7 +17,7 @@ from .problem import Problem, ProblemError  # noqa: E402
 from .trace import BranchStart, ContinuationError, continue_branch, trace  # noqa: E402
 from .switch import switch  # noqa: E402
 from .join import trace_both  # noqa: E402
-from .locus import locus  # noqa: E402
+from .locus import locus, locus_values  # noqa: E402
 
 __all__ = [
     "Branch",
@@ -35,6 +35,7 @@ __all__ = [
     "trace_both",
     "switch",
     "locus",
+    "locus_values",
     "load",
 ]
 

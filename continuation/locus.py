@@ -7,8 +7,10 @@ and right null vectors of ``F_u`` at the start), the bordered matrix
 
 is nonsingular near the singular point and ``g(u, lam) = 0`` exactly when
 ``F_u`` is singular. Its derivative needs no second bordered solve:
-``dg = -w^T (dF_u) v``, taken here as the gradient of ``w^T F_u(u, lam) v``
-(forward-over-reverse autodiff) with ``v, w`` held fixed.
+``dg = -w^T (dF_u) v`` with ``v, w`` held fixed; since second derivatives are
+symmetric, ``g_u = -w^T dJ_v`` with ``dJ_v = d/de F_u(u + e v)``, one forward-mode
+derivative of the (structured) Jacobian -- no reverse pass through the
+integrator, which keeps compilation light.
 
 * **fold** of ``F(u, lam; eta) = 0``: unknowns ``(u, lam)``, equations
   ``F = 0, g = 0``; continued in ``eta``.
@@ -50,7 +52,7 @@ from .branch import Branch
 from .problem import Problem, ProblemError
 from .trace import trace
 
-__all__ = ["locus", "augmented_problem", "locus_data"]
+__all__ = ["locus", "locus_values", "augmented_problem", "locus_data"]
 
 
 def _null_vectors(fu: np.ndarray, m: int = 1):
@@ -130,16 +132,21 @@ def augmented_problem(problem: Problem, param: str, kind: str, multiplicity: int
             q_[param] = lam_
             return problem.residual(u_, q_)
 
+        def jac_of(u_, lam_):
+            q_ = dict(q)
+            q_[param] = lam_
+            return problem.jac_u(u_, q_)
+
         _, f_lam = jax.jvp(lambda l_: f_of(u, l_), (lam,), (jnp.ones_like(lam),))
 
-        def s_of(u_, lam_):  # (1/m) sum_k w_k^T F_u(u, lam) v_k
-            tot = 0.0
-            for k in range(m):
-                tot = tot + wv[:, k] @ jax.jvp(lambda y: f_of(y, lam_), (u_,), (v[:, k],))[1]
-            return tot / m
-
-        g_u, g_lam = jax.grad(s_of, argnums=(0, 1))(u, lam)
-        g_u, g_lam = -g_u, -g_lam
+        # dJ_k = d/de F_u(u + e v_k) (k < m) and d/de F_u(u, lam + e): forward mode over the
+        # (structured) Jacobian, no reverse pass. By the symmetry of second derivatives
+        # g_u = -(1/m) sum_k w_k^T dJ_k and g_lam = -(1/m) sum_k w_k^T dJ_lam v_k.
+        tan_u = jnp.concatenate([v.T, jnp.zeros((1, n))], axis=0)
+        tan_l = jnp.concatenate([jnp.zeros(m), jnp.ones(1)])
+        dJ = jax.vmap(lambda tu, tl: jax.jvp(jac_of, (u, lam), (tu, tl))[1])(tan_u, tan_l)
+        g_u = -jnp.einsum("ik,kij->j", wv, dJ[:m]) / m
+        g_lam = -jnp.einsum("ik,ij,jk->", wv, dJ[m], v) / m
         if extra:
             b, c = borders(p)
             top = jnp.concatenate([fu_, b, f_lam[:, None]], axis=1)
@@ -221,4 +228,49 @@ def locus(branch: Branch, label: str, param2: str, *, problem: Problem | None = 
                 **trace_kwargs)
     out.parent = branch.name
     out.parent_point = sp.index
+    return out
+
+
+def locus_values(branch: Branch, label: str, param2: str, values, *, problem: Problem | None = None,
+                 **trace_kwargs) -> list:
+    """The special point ``label`` of ``branch`` followed in ``param2`` to each of ``values``.
+
+    ``values`` are visited in the given order (sort them outward from the
+    branch's own ``param2`` value, e.g. ``[12, 16, 20]`` and then ``[4, 2, 1]``
+    from 8: each call starts from the branch's point). Each leg is a locus
+    from the previous value to the next, ending exactly on it, with the
+    bordering vectors renewed at the leg's start (so they never grow stale far
+    from where they were computed). Returns one ``Point`` of the augmented
+    problem per value (its ``params`` hold both parameters); raises
+    :class:`ContinuationError` if a leg does not reach its value.
+    """
+    from .trace import ContinuationError
+
+    problem = problem or branch.problem
+    if problem is None:
+        raise ProblemError("locus needs the problem of the branch (pass problem=...)")
+    sp = branch.find(label)
+    pt = branch.point(sp.index)
+    m = sp.multiplicity if sp.kind == "bp" else 1
+    aug = augmented_problem(problem, branch.param, sp.kind, m)
+    n = problem.n_unknowns
+    trace_kwargs.setdefault("detect_bps", False)
+    u, params = np.asarray(pt.u), dict(pt.params)
+    out = []
+    for value in values:
+        value = float(value)
+        cur = float(params[param2])
+        if value == cur:
+            out.append(pt if not out else out[-1])
+            continue
+        w = np.concatenate([u, np.zeros(m) if sp.kind == "bp" else [], [params[branch.param]]])
+        leg = trace(aug, w, param2, params=params, bounds=(min(cur, value), max(cur, value)),
+                    direction=1 if value > cur else -1, data=locus_data(problem, u, params, m), **trace_kwargs)
+        last = leg.point(len(leg) - 1)
+        if abs(last.params[param2] - value) > 1e-9 * max(1.0, abs(value)):
+            raise ContinuationError(
+                f"the locus of {label} stopped at {param2} = {last.params[param2]:.10g} before {value:.10g} ({leg.status})"
+            )
+        out.append(last)
+        u, params = np.asarray(last.u[:n]), dict(last.params)
     return out

@@ -1,0 +1,86 @@
+"""The bigon ring (paper section 6): kinematics, exact states, the 6-ring's three-loop pitchfork."""
+
+import math
+
+import numpy as np
+import pytest
+
+import continuation as C
+from continuation.newton import newton
+from continuation.problem import as_param_dict
+from rodnet.network import NetworkError
+from rodnet.scenes.ring import cell_pattern, ring, ring_network
+from rodnet.material import AspectRatio
+from rodnet.study import DEFAULT_OPTIONS
+
+
+@pytest.fixture(scope="module")
+def ring6():
+    return ring(6, 8.0)
+
+
+def test_ring_counts_unknowns_like_the_paper():
+    for n in (2, 6, 15):
+        net = ring_network(n, AspectRatio("w_over_t"))
+        # 14 per strip (28 n) + 3 Euler angles per free node: 31 n - 3 (paper section 6.1)
+        assert 14 * net.n_strips + net.n_node_unknowns == 31 * n - 3
+        counts = {c["node"]: (c["unknowns"], c["conditions"]) for c in net.counts()}
+        assert counts[str(n)] == (28, 28) and counts["1"] == (31, 31)
+    with pytest.raises(NetworkError, match="n >= 2"):
+        ring_network(1, AspectRatio("w_over_t"))
+
+
+def test_three_loop_state_is_exact_and_spherical(ring6):
+    P = ring6.problem
+    for gdeg in (1.0, 45.0, 90.0, 179.0):
+        g = math.radians(gdeg)
+        u = ring6.start(g, "three-loop")
+        p = as_param_dict(P.param_values({"gamma": g}))
+        assert float(np.max(np.abs(np.asarray(P.residual(u, p))))) <= 1e-12
+        X, _ = ring6.centerlines(u, p, 17)
+        # every centerline point on the sphere of radius 1/pi centred at (0, 1/pi, 0)
+        r = np.linalg.norm(X - np.array([0.0, 1.0 / math.pi, 0.0]), axis=-1)
+        np.testing.assert_allclose(r, 1.0 / math.pi, atol=1e-12)
+    with pytest.raises(ValueError, match="even number"):
+        ring(5, 8.0).start(0.5, "three-loop")
+
+
+def test_three_loop_branch_and_its_double_pitchfork(ring6):
+    """k1 = pi, k2 = tau = 0 along the branch, constant energy; pitchfork '0' (paper 48.46 deg) is double."""
+    P = ring6.problem
+    g0, g1 = math.radians(40.0), math.radians(56.0)
+    b = C.trace(P, ring6.start(g0, "three-loop"), "gamma", params={"gamma": g0, "w_over_t": 8.0},
+                bounds=(g0, g1), name="three-loop", **DEFAULT_OPTIONS)
+    assert b.status == "complete"
+    (bp,) = b.specials("bp")
+    # the three loops' 3-fold symmetry keeps it double: the determinant does not change sign
+    assert bp.multiplicity == 2
+    assert math.degrees(bp.params["gamma"]) == pytest.approx(48.4704, abs=5e-4)
+    sh = ring6.shooting
+    for i in range(0, len(b), 5):
+        pt = b.point(i)
+        Y = np.asarray(sh.sample(pt.u, as_param_dict(pt.params), np.linspace(0, 1, 9)))
+        np.testing.assert_allclose(Y[..., 3], math.pi, atol=1e-10)
+        np.testing.assert_allclose(Y[..., 4:6], 0.0, atol=1e-10)
+    eps = b.measures["epsilon"]
+    assert np.ptp(eps) < 1e-10
+    a = P.param_values({})  # epsilon = 0.5 * 12 * a * pi^2
+    from rodnet.material import rigidity_ratios
+
+    assert eps[0] == pytest.approx(6 * rigidity_ratios(8.0)[0] * math.pi**2, rel=1e-10)
+
+
+def test_all_inward_ring_has_no_branch_point_up_to_180(ring6):
+    P = ring6.problem
+    g0 = math.radians(2.0)
+    r = newton(P, ring6.start(g0, "circle"), P.param_values({"gamma": g0}), tol=1e-12, max_iter=30)
+    assert bool(r.converged)
+    b = C.trace(P, np.asarray(r.u), "gamma", params={"gamma": g0, "w_over_t": 8.0}, bounds=(g0, math.pi),
+                name="IIIIII", **DEFAULT_OPTIONS)
+    assert b.status == "complete" and b.params["gamma"][-1] == pytest.approx(math.pi, abs=1e-12)
+    assert b.specials("bp") == [] and b.specials("fold") == []
+    assert np.max(np.abs(b.measures["theta_5"])) < 1e-10 and np.max(b.measures["z_max"]) < 1e-10
+    assert np.max(b.measures["mu_max"]) < 1e-12
+    for i in (0, len(b) // 2, len(b) - 1):
+        pt = b.point(i)
+        assert cell_pattern(ring6, pt.u, as_param_dict(pt.params)) == "IIIIII"
