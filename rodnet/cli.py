@@ -86,7 +86,14 @@ def cmd_trace(args) -> int:
     from rodnet.registry import build_scene
     from rodnet.study import trace_tree
 
-    scene = build_scene(args.scene, **_scene_kwargs(args))
+    kw = _scene_kwargs(args)
+    if args.scene == "ring":
+        kw.update(n=args.n if args.n is not None else 6, cells=args.cells)
+        if kw["cells"] is None:
+            kw["cells"] = "I" * kw["n"]
+    elif args.n is not None or args.cells is not None:
+        raise CliError(f"--n and --cells are options of the ring scene, not of {args.scene}")
+    scene = build_scene(args.scene, **kw)
     problem = scene.problem
     if args.param not in problem.params:
         raise CliError(f"--param {args.param!r} is not a parameter of {args.scene}; it has: {', '.join(problem.params)}")
@@ -376,7 +383,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("trace", help="trace a branch of a scene, optionally switching at branch points")
-    p.add_argument("scene", choices=["bigon"], help="scene to build")
+    p.add_argument("scene", choices=["bigon", "ring"], help="scene to build")
+    p.add_argument("--n", type=_positive_int, default=None, help="ring: number of bigon cells (default 6)")
+    p.add_argument("--cells", default=None,
+                   help="ring: the state, a pattern of I, O (e.g. IIIIIO) or three-loop (default all I)")
     _add_scene_options(p)
     p.add_argument("--param", default="gamma", help="continued parameter (default gamma)")
     p.add_argument("--from", type=_finite, required=True, help="start value (degrees for angles)")

@@ -9,7 +9,8 @@ stable state (``gamma`` at or below its first branch point ``B1``), and beyond
 
 It is a property of the single bigon, not of the ring's state, so it is computed
 here by continuation of :func:`rodnet.scenes.bigon.bigon`: the planar branch
-from 1 deg to ``gamma`` with branch-point detection, and, when ``B1`` lies below
+from 1 deg (or from a quarter of the thin-strip estimate ``pi sqrt(a) / b`` of
+``B1`` when that is smaller) to 180 deg with branch-point detection, and, when ``B1`` lies below
 ``gamma``, the buckled branch switched at ``B1`` and traced to exactly ``gamma``
 (its end point). The planar branch to ``B1`` is cached per ``(w/t, settings)``.
 """
@@ -32,10 +33,15 @@ def _bigon_b1(w_over_t: float, segments: int, steps: int):
     from rodnet.scenes.bigon import bigon
     from rodnet.study import DEFAULT_OPTIONS
 
+    from rodnet.material import rigidity_ratios
+
     key = (float(w_over_t), int(segments), int(steps))
     if key not in _B1_CACHE:
         scene = bigon(float(w_over_t), segments=segments, steps=steps)
-        g0, g1 = math.radians(1.0), math.pi
+        # start below B1: 1 deg, or a quarter of the thin-strip estimate pi sqrt(a) / b
+        # of B1 when that is smaller (w/t = 20: B1 ~ 0.54 deg)
+        a, b = rigidity_ratios(float(w_over_t))
+        g0, g1 = min(math.radians(1.0), 0.25 * math.pi * math.sqrt(a) / b), math.pi
         planar = C.trace(scene.problem, scene.start(g0), "gamma",
                          params={"gamma": g0, "w_over_t": float(w_over_t)}, bounds=(g0, g1),
                          name="planar", **{**DEFAULT_OPTIONS, "max_points": 400})

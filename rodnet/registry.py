@@ -25,7 +25,13 @@ def _bigon(**options):
     return bigon(**options)
 
 
-SCENES = {"bigon": _bigon}
+def _ring(**options):
+    from rodnet.scenes.ring import ring
+
+    return ring(**options)
+
+
+SCENES = {"bigon": _bigon, "ring": _ring}
 
 
 _BUILT: dict = {}
@@ -45,8 +51,9 @@ def build_scene(name: str, **options: Any):
         scene = SCENES[name](**options)  # cheap: nothing is compiled until a kernel runs
     except TypeError as error:
         raise SceneError(f"scene {name!r} does not take these options: {error}") from None
-    # identical descriptions are the same scene, however the options were spelled
-    key = json.dumps(scene.problem.description, sort_keys=True)
+    # identical descriptions are the same scene, however the options were spelled (a ring's
+    # named state only changes its start, so it is part of the key)
+    key = json.dumps([scene.problem.description, options.get("cells")], sort_keys=True)
     return _BUILT.setdefault(key, scene)
 
 

@@ -226,6 +226,17 @@ class Shooting:
 
         return jax.vmap(one_strip)(Y, mu, sp)
 
+    def resample(self, u, p, target: "Shooting"):
+        """``u`` carried to ``target``, the same network with other segments or steps:
+        the states at ``target``'s segment starts sampled from this solution, the
+        ``mu`` and node unknowns copied. A start for Newton in ``target`` (a
+        refinement study), float64 ``(target.n_unknowns,)``."""
+        if target.network.to_json() != self.network.to_json():
+            raise NetworkError("resample needs the same network in both shooting systems")
+        Y, mu, node_u = self.unpack(jnp.asarray(u, dtype=jnp.float64))
+        s = jnp.arange(target.M, dtype=jnp.float64) / target.M
+        return target.pack(self.sample(u, p, s), mu, node_u)
+
     def energy_density_samples(self, u, p, s):
         """Energy density at ``s`` per strip, ``(K, n_s)``."""
         ys = self.sample(u, p, s)

@@ -10,7 +10,7 @@ from continuation.newton import newton
 from continuation.problem import as_param_dict
 from rodnet.network import NetworkError
 from rodnet.scenes.ring import cell_pattern, ring, ring_network
-from rodnet.material import AspectRatio
+from rodnet.material import AspectRatio, rigidity_ratios
 from rodnet.study import DEFAULT_OPTIONS
 
 
@@ -64,9 +64,7 @@ def test_three_loop_branch_and_its_double_pitchfork(ring6):
         np.testing.assert_allclose(Y[..., 4:6], 0.0, atol=1e-10)
     eps = b.measures["epsilon"]
     assert np.ptp(eps) < 1e-10
-    a = P.param_values({})  # epsilon = 0.5 * 12 * a * pi^2
-    from rodnet.material import rigidity_ratios
-
+    # epsilon = 0.5 * 12 strips * a * pi^2
     assert eps[0] == pytest.approx(6 * rigidity_ratios(8.0)[0] * math.pi**2, rel=1e-10)
 
 

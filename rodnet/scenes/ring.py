@@ -57,6 +57,7 @@ ring's state and is computed by :func:`rodnet.scenes.overcurvature.overcurvature
 
 from __future__ import annotations
 
+import functools
 import math
 
 import jax
@@ -177,6 +178,51 @@ def ring(
     n: int = 6,
     w_over_t: float = 8.0,
     *,
+    a: float | None = None,
+    b: float | None = None,
+    segments: int = 2,
+    steps: int = 8,
+    solver: str = "dopri8",
+    method: str = "tableau",
+    gamma: float = math.radians(2.0),
+    load_cells: str | None = None,
+    gravity: bool = False,
+    cells: str | None = None,
+) -> Scene:
+    """Build the ``n``-cell bigon ring scene (see :func:`_ring_core` for the arguments).
+
+    Scenes of the same structure share one :class:`Problem` (and so its compiled
+    kernels); ``cells`` only chooses what ``start(gamma)`` builds: ``None`` keeps
+    ``start(gamma, state)`` with ``state`` ``"circle"`` (a guess) or
+    ``"three-loop"`` (exact); a name (``"IIIIIO"``, ``"three-loop"``, ...) makes
+    ``start(gamma)`` return that state at ``gamma``, built by
+    :func:`rodnet.scenes.ring_states.build_state`.
+    """
+    core = _ring_core(int(n) if isinstance(n, (int, np.integer)) and not isinstance(n, bool) else n,
+                      None if w_over_t is None else float(w_over_t), a, b, segments, steps, solver, method,
+                      float(gamma), load_cells, bool(gravity))
+    if cells is None:
+        return core
+    if cells != "three-loop" and cells not in ("T2", "T3"):
+        cells = check_cells(cells, core.shooting.K // 2)
+
+    def start(gamma_value, state: str | None = None):
+        """``cells`` at ``gamma_value`` (rad), or ``state`` as for the core scene."""
+        if state is not None:
+            return core.start(gamma_value, state)
+        from rodnet.scenes.ring_states import build_state
+
+        kw = {"a": a, "b": b, "w_over_t": None} if a is not None else {"w_over_t": w_over_t}
+        return jnp.asarray(build_state(core.shooting.K // 2, cells, float(gamma_value), segments=segments,
+                                       steps=steps, **kw))
+
+    return Scene("ring", core.problem, core.shooting, start)
+
+
+@functools.lru_cache(maxsize=64)
+def _ring_core(
+    n: int = 6,
+    w_over_t: float = 8.0,
     a: float | None = None,
     b: float | None = None,
     segments: int = 2,

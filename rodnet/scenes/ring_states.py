@@ -1,0 +1,115 @@
+r"""Named states of a bigon ring, built automatically (paper section 7).
+
+* ``"three-loop"``: the exact spherical state (:func:`rodnet.scenes.ring.ring`).
+* all ``I`` (``"IIIIII"``): continuous from the doubly covered circle; Newton
+  from the circle guess at ``gamma = 2 deg`` (``F_u`` is singular at
+  ``gamma = 0``), then continued in ``gamma``.
+* patterns of ``I`` and ``O`` (``"IIIIIO"``, ``"IOIOIO"``, ...): the paper's
+  route, made automatic. On the near-circle at ``gamma_a = 2 deg`` a moment pair
+  ``+-load e_z`` is applied across every ``O`` cell (it bends that stretch of
+  the ring outward, :func:`rodnet.scenes.ring.ring_network`), ``load`` is raised
+  to ``L``; ``gamma`` is raised to ``gamma_b`` under the load, so each loaded
+  cell buckles outward as it opens; the load is released at ``gamma_b``. Every
+  stage is a continuation, so folds on the way are followed. The result is
+  accepted only if :func:`rodnet.scenes.ring.cell_pattern` reads the asked
+  pattern; otherwise the next ``(L, gamma_b)`` of a short list is tried.
+  Finally the state is continued in ``gamma`` to the asked angle.
+
+``S`` cells and the twisted states ``T2``, ``T3`` need other loads (a transverse
+force couple, a twist); they are not built here yet and are refused with a
+message saying so.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+import continuation as C
+from continuation.newton import newton
+from continuation.problem import as_param_dict
+from rodnet.scenes.ring import cell_pattern, check_cells, ring
+
+__all__ = ["build_state", "RingStateError", "BUILD_TRIES"]
+
+BUILD_TRIES = ((4.0, 60.0), (4.0, 120.0), (6.0, 150.0), (2.5, 90.0))
+"""``(load L, gamma_b deg)`` tried in turn for an I/O pattern."""
+
+GAMMA_A = math.radians(2.0)
+
+
+class RingStateError(C.ContinuationError):
+    """A named ring state could not be reached."""
+
+
+def _opts():
+    from rodnet.study import DEFAULT_OPTIONS
+
+    return {**DEFAULT_OPTIONS, "max_points": 400}
+
+
+def _end(branch, param, value, what):
+    last = branch.point(len(branch) - 1)
+    if abs(last.params[param] - value) > 1e-9 * max(1.0, abs(value)):
+        raise RingStateError(f"{what}: stopped at {param} = {last.params[param]:.6g} ({branch.status})")
+    return np.asarray(last.u)
+
+
+def _continue(scene, u, params, param, target, what):
+    """Continue ``u`` (at ``params``) in ``param`` to exactly ``target``; the end state."""
+    cur = float(params[param])
+    if cur == target:
+        return np.asarray(u)
+    b = C.trace(scene.problem, np.asarray(u), param, params=params, bounds=(min(cur, target), max(cur, target)),
+                direction=1 if target > cur else -1, name=what, detect_bps=False, **_opts())
+    return _end(b, param, target, what)
+
+
+def all_inward(scene, gamma: float, rig: dict) -> np.ndarray:
+    """The all-``I`` state at ``gamma`` (rad), from the circle guess at 2 deg."""
+    g_a = min(float(gamma), GAMMA_A)
+    r = newton(scene.problem, scene.start(g_a, "circle"), scene.problem.param_values({**rig, "gamma": g_a}),
+               tol=1e-12, max_iter=40)
+    if not bool(r.converged):
+        raise RingStateError(f"Newton did not converge from the circle guess at gamma = {math.degrees(g_a):.3g} deg")
+    return _continue(scene, r.u, {**rig, "gamma": g_a}, "gamma", float(gamma), "all-I state")
+
+
+def build_state(n: int, cells: str, gamma: float, *, w_over_t: float | None = 8.0, a=None, b=None,
+                segments: int = 2, steps: int = 8, tries=BUILD_TRIES) -> np.ndarray:
+    """The ring state named ``cells`` at ``gamma`` (rad), ``u`` float64 for ``ring(n, ...)``.
+
+    Raises:
+        ValueError: a malformed name, or ``S``/``T`` states (not built yet).
+        RingStateError: no homotopy reached the pattern, or it does not extend to ``gamma``.
+    """
+    rig = {"a": a, "b": b} if a is not None else {"w_over_t": w_over_t}
+    kw = dict(segments=segments, steps=steps, **({"a": a, "b": b} if a is not None else {"w_over_t": w_over_t}))
+    scene = ring(n, **kw)
+    if cells == "three-loop":
+        return np.asarray(scene.start(gamma, "three-loop"))
+    if cells in ("T2", "T3"):
+        raise ValueError(f"the twisted state {cells} is not built automatically yet; available: I/O patterns and 'three-loop'")
+    cells = check_cells(cells, n)
+    if "S" in cells:
+        raise ValueError(f"pattern {cells!r}: S cells are not built automatically yet; use I and O cells")
+    if set(cells) == {"I"}:
+        return all_inward(scene, gamma, rig)
+    loaded = ring(n, load_cells=cells, **kw)
+    u_a = all_inward(scene, GAMMA_A, rig)
+    reached = []
+    for load, gamma_b_deg in tries:
+        gamma_b = math.radians(gamma_b_deg)
+        try:
+            u = _continue(loaded, u_a, {**rig, "gamma": GAMMA_A, "load": 0.0}, "load", load, "apply load")
+            u = _continue(loaded, u, {**rig, "gamma": GAMMA_A, "load": load}, "gamma", gamma_b, "open under load")
+            u = _continue(loaded, u, {**rig, "gamma": gamma_b, "load": load}, "load", 0.0, "release load")
+        except C.ContinuationError as error:
+            reached.append(f"L={load:g}, {gamma_b_deg:g} deg: {error}")
+            continue
+        got = cell_pattern(scene, u, as_param_dict(scene.problem.param_values({**rig, "gamma": gamma_b})))
+        if got == cells:
+            return _continue(scene, u, {**rig, "gamma": gamma_b}, "gamma", float(gamma), f"state {cells}")
+        reached.append(f"L={load:g}, {gamma_b_deg:g} deg: reached {got}")
+    raise RingStateError(f"could not build the ring state {cells}: " + "; ".join(reached))
