@@ -25,7 +25,13 @@ def _bigon(**options):
     return bigon(**options)
 
 
-SCENES = {"bigon": _bigon}
+def _column(**options):
+    from rodnet.scenes.column import column
+
+    return column(**options)
+
+
+SCENES = {"bigon": _bigon, "column": _column}
 
 
 _BUILT: dict = {}

@@ -9,11 +9,12 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 from rodnet.scenes.bigon import bigon
+from rodnet.scenes.column import column
 from rodnet.scenes.scene import Scene
 
-__all__ = ["Scene", "bigon", "SCENES", "from_description"]
+__all__ = ["Scene", "bigon", "column", "SCENES", "from_description"]
 
-SCENES = {"bigon": bigon}
+SCENES = {"bigon": bigon, "column": column}
 
 
 def from_description(description: Mapping) -> Scene:
