@@ -488,6 +488,7 @@ def trace(
     name: str | None = None,
     stability: Callable[[np.ndarray, dict], int] | None = None,
     data: dict | None = None,
+    stability_every: int = 1,
     **option_changes,
 ) -> Branch:
     """Trace a branch of ``F(u, p) = 0`` in the parameter ``param``.
@@ -513,7 +514,11 @@ def trace(
             an existing branch of that name is refused unless ``force``.
         name: branch name (required with ``path``).
         stability: optional ``stability(u, params) -> int`` (number of unstable
-            directions) evaluated at every point.
+            directions, ``-1`` unknown) evaluated at every ``stability_every``-th
+            point, at every special point and at the points on both sides of
+            each one (so a change of stability is bracketed by its special
+            point); other points store ``-1``.
+        stability_every: ``k >= 1`` (see ``stability``).
         data: values of the problem's ``data`` arrays for this branch (stored
             with the branch options so a resume uses the same).
 
@@ -538,6 +543,7 @@ def trace(
     lo, hi = bounds if bounds is not None else (-math.inf, math.inf)
     if not (lo < hi) or math.isnan(lo) or math.isnan(hi):
         raise ProblemError(f"bounds must satisfy lo < hi, got {bounds!r}")
+    stability = _every(stability, stability_every)
 
     tr = _Tracer(problem, param, values, options, data)
     stored_data = {k: np.asarray(v, dtype=np.float64).tolist() for k, v in (data or {}).items()}
@@ -612,7 +618,17 @@ def _start_and_run(tr, branch, problem, start, values, param, direction, options
     return _run(tr, branch, first, options.ds, bounds, callback, writer, stability, skip_first_detection)
 
 
-def continue_branch(problem: Problem, branch: Branch, *, writer=None, callback=None, stability=None, **option_changes) -> Branch:
+def _every(stability, every):
+    """``stability`` tagged with its spacing ``every`` (checked), or ``None``."""
+    if not isinstance(every, int) or isinstance(every, bool) or every < 1:
+        raise ProblemError(f"stability_every must be a positive integer, got {every!r}")
+    if stability is None:
+        return None
+    return (stability, every)
+
+
+def continue_branch(problem: Problem, branch: Branch, *, writer=None, callback=None, stability=None,
+                    stability_every: int = 1, **option_changes) -> Branch:
     """Continue an interrupted ``branch`` (``status == "running"``) from its last point.
 
     The last point, its tangent and the step the run would have taken next are
@@ -637,6 +653,7 @@ def continue_branch(problem: Problem, branch: Branch, *, writer=None, callback=N
     state.t = np.asarray(last.tangent)
     ds = float(last.tests.get("next_ds", options.ds))
     branch.problem = problem
+    stability = _every(stability, stability_every)
     return _run(tr, branch, state, ds, bounds, callback, writer, stability, skip_first_detection=False, append_first=False)
 
 
@@ -657,12 +674,16 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
                 "event": sum(1 for s in branch.special if s.kind == "event")}
     prefix = {"fold": "F", "bp": "B", "event": "E"}
 
-    def record(s: _State, step: float, next_ds: float) -> int:
+    stab_fn, stab_every = stability if stability is not None else (None, 1)
+    stab_next = [False]  # the point after a special point is always evaluated
+
+    def record(s: _State, step: float, next_ds: float, force_stability: bool = False) -> int:
         u = s.z[:-1]
         pv = _params_of(problem, param, tr.pfixed_values, s.z)
         st = -1
-        if stability is not None:
-            st = int(stability(u, pv))
+        if stab_fn is not None and (force_stability or stab_next[0] or len(branch) % stab_every == 0):
+            st = int(stab_fn(u, pv))
+            stab_next[0] = False
         point = Point(u=u.copy(), params=pv, measures=dict(s.measures), tangent=s.t.copy(), step=float(step),
                       tests=_tests_of(tr, s, next_ds), stability=st)
         index = branch.append(point)
@@ -677,8 +698,24 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
         if label is None:
             counters[kind] += 1
             label = f"{prefix[kind]}{counters[kind]}"
+        if stab_fn is not None:
+            # both sides of a special point: the point before it (if not yet known) and the next one
+            before = len(branch) - 1 if index is None else index - 1
+            if before >= 0 and branch.point(before).stability < 0:
+                pt = branch.point(before)
+                st = int(stab_fn(pt.u, dict(pt.params)))
+                branch.set_stability(before, st)
+                if writer is not None:
+                    writer.set_stability(before, st)
+            if index is not None and branch.point(index).stability < 0:
+                pt = branch.point(index)
+                st = int(stab_fn(pt.u, dict(pt.params)))
+                branch.set_stability(index, st)
+                if writer is not None:
+                    writer.set_stability(index, st)
         if index is None:
-            index = record(s, step, next_ds)
+            index = record(s, step, next_ds, force_stability=True)
+        stab_next[0] = stab_fn is not None
         if kind == "bp" and problem.describe_kernel is not None:
             from .switch import kernel_at
 

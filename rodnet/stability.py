@@ -112,10 +112,10 @@ __all__ = [
     "DEFAULT_ELEMENTS",
 ]
 
-DEFAULT_ELEMENTS = 64
-"""Elements per strip of the discrete second variation (the index is converged at
-this resolution for the bigon's planar branch away from a few 1e-3 deg of its
-branch points; see ``benchmarks/stability.py``)."""
+DEFAULT_ELEMENTS = (32, 64)
+"""Elements per strip of the discrete second variation: two resolutions, whose
+Richardson extrapolation gives the index (eigenvalue errors ``O(h^4)``; see
+``benchmarks/stability.py``)."""
 
 
 class StabilityError(ValueError):
@@ -128,7 +128,9 @@ class StabilityResult:
     """Index and lowest eigenvalues of the second variation at one equilibrium.
 
     Attributes:
-        index: number of eigenvalues ``< -zero_tol`` at the finest resolution.
+        index: number of eigenvalues ``< -zero_tol``: of the Richardson-extrapolated
+            eigenvalues when the two finest resolutions are ``n/2`` and ``n`` (the
+            default), else of the finest resolution.
         eigenvalues: ``(m,)`` float64, the lowest eigenvalues ``omega`` (ascending), finest resolution.
         modes: ``(m, K, n+1, 3)`` rotation fields ``theta`` of the eigenvectors (Cartesian),
             ``W``-normalised.
@@ -137,7 +139,8 @@ class StabilityResult:
         elements: ``n``, elements per strip of the finest resolution.
         refinement: ``((n_j, eigenvalues_j), ...)`` for every resolution computed, coarse to fine.
         extrapolated: Richardson extrapolation of the two finest resolutions, ``(m,)``, or ``None``.
-        indices: index at every resolution (same order as ``refinement``).
+        indices: index of the raw eigenvalues at every resolution (same order as
+            ``refinement``); they differ from ``index`` only next to a zero eigenvalue.
         multiplier_residual: ``|grad V - J^T lambda| / |grad V|`` at the finest resolution
             (``0/0`` is reported as 0).
         null_dim: dimension of the admissible space (``ker J``) at the finest resolution.
@@ -163,8 +166,8 @@ class StabilityResult:
 
     @property
     def converged(self) -> bool:
-        """True when every resolution computed gives the same index."""
-        return len(set(self.indices)) == 1
+        """True when every resolution computed (and the extrapolation) gives the same index."""
+        return len(set(self.indices) | {self.index}) == 1
 
     @property
     def lowest(self) -> float:
@@ -402,7 +405,6 @@ def _solve(scene, u, p, n: int, n_modes: int, zero_tol: float, want_modes: bool)
     A = Z.T @ H @ Z
     B = (Z.T * Wd) @ Z
     m = min(n_modes, Z.shape[1])
-    lo, hi = 0, Z.shape[1] - 1
     # all eigenvalues are needed for the index; the pencil is small (a few thousand at most)
     w, y = scipy.linalg.eigh(A, B)
     index = int(np.sum(w < -zero_tol))
@@ -412,8 +414,7 @@ def _solve(scene, u, p, n: int, n_modes: int, zero_tol: float, want_modes: bool)
         theta = dz[:, : model.n_theta].reshape(m, model.K, n + 1, 3)
         disps = np.asarray(disp(jnp.asarray(dz), qj, xj, p))
         modes = theta
-    del lo, hi
-    return dict(s=s, eig=w[:m], index=index, modes=modes, disps=disps, resid=resid, null_dim=Z.shape[1])
+    return dict(s=s, eig=w[:m], all=w, index=index, modes=modes, disps=disps, resid=resid, null_dim=Z.shape[1])
 
 
 def _point(point, params):
@@ -451,7 +452,8 @@ def stability(
             ``(u, params)``, or ``u`` itself with ``params`` given.
         params: parameter values (radians for angles) when ``point`` is ``u``.
         elements: elements per strip, or a sequence of resolutions (a refinement
-            study; the last, finest one gives ``index`` and the modes).
+            study; the finest gives the modes, and with its half also the
+            extrapolated eigenvalues that give ``index``).
         n_modes: number of lowest eigenvalues and modes returned.
         zero_tol: eigenvalues below ``-zero_tol`` count as unstable directions.
 
@@ -472,11 +474,17 @@ def stability(
     uj = jnp.asarray(u)
     runs = [_solve(scene, uj, p, n, n_modes, zero_tol, want_modes=(n == levels[-1])) for n in levels]
     fine = runs[-1]
-    extrap = None
+    extrap, index = None, fine["index"]
     if len(runs) > 1 and levels[-2] * 2 == levels[-1]:
-        extrap = (4.0 * runs[-1]["eig"] - runs[-2]["eig"][: runs[-1]["eig"].size]) / 3.0
+        # Richardson on the lowest eigenvalues (those in the asymptotic range: the
+        # negative ones and n_modes more); the rest keep the finest values
+        coarse = runs[-2]["all"]
+        m_ext = min(fine["index"] + max(n_modes, 1), coarse.size)
+        ext = (4.0 * fine["all"][:m_ext] - coarse[:m_ext]) / 3.0
+        index = int(np.sum(ext < -zero_tol)) + int(np.sum(fine["all"][m_ext:] < -zero_tol))
+        extrap = np.sort(ext)[: fine["eig"].size]
     return StabilityResult(
-        index=fine["index"],
+        index=index,
         eigenvalues=fine["eig"],
         modes=fine["modes"],
         displacements=fine["disps"],
@@ -491,7 +499,7 @@ def stability(
     )
 
 
-def stability_index(scene, *, elements: int = DEFAULT_ELEMENTS, zero_tol: float = 1e-8) -> Callable[[Any, dict], int]:
+def stability_index(scene, *, elements=DEFAULT_ELEMENTS, zero_tol: float = 1e-8) -> Callable[[Any, dict], int]:
     """The hook ``stability(u, params) -> int`` for :func:`continuation.trace` (-1 where the
     test cannot be made, e.g. a non-finite eigenvalue)."""
 

@@ -75,6 +75,7 @@ def trace_tree(
     progress: bool | None = None,
     log: Callable[[str], None] | None = None,
     stability: Callable | None = None,
+    stability_every: int = 1,
 ) -> list[C.Branch]:
     """Trace ``scene`` in ``param`` from ``start_value`` to ``end_value`` and switch at its branch points.
 
@@ -87,6 +88,9 @@ def trace_tree(
         switch: ``"none"``, ``"first"`` or ``"all"`` branch points.
         depth: levels of switching (1: only the primary branch's points).
         force: replace branches of the same names in an existing file.
+        stability: optional ``stability(u, params) -> int`` hook (e.g.
+            :func:`rodnet.stability.stability_index`), evaluated every
+            ``stability_every`` points and on both sides of each special point.
 
     Returns:
         All traced branches, the primary first.
@@ -102,7 +106,8 @@ def trace_tree(
     units = problem.units.get(param, "")
     bar = Progress(param, units, enabled=progress)
     primary = C.trace(problem, np.asarray(u0), param, path=path, name=name, force=force, callback=bar,
-                      params=values, bounds=(lo, hi), direction=direction, stability=stability, **opts)
+                      params=values, bounds=(lo, hi), direction=direction, stability=stability,
+                      stability_every=stability_every, **opts)
     bar.done(primary)
     out = [primary]
     frontier = [primary]
@@ -123,6 +128,7 @@ def trace_tree(
                 for k, st in enumerate(starts):
                     cname = child_name if len(starts) == 1 else f"{child_name}.{k + 1}"
                     child = C.trace_both(problem, st, bounds=(lo, hi), name=cname, stability=stability,
+                                         stability_every=stability_every,
                                          callback=bar, **opts)
                     bar.done(child)
                     if path is not None:
