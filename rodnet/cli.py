@@ -61,6 +61,10 @@ def _add_scene_options(p):
 
 def _scene_kwargs(args) -> dict:
     kw = {"w_over_t": args.w_over_t, "a": args.a, "b": args.b, "segments": args.segments, "steps": args.steps}
+    if getattr(args, "ends", None) is not None:
+        if args.scene != "column":
+            raise CliError("--ends is an option of the column scene")
+        kw["ends"] = args.ends
     if (args.a is None) != (args.b is None):
         raise CliError("give both --a and --b, or neither")
     if args.a is not None and args.w_over_t is not None:
@@ -93,9 +97,21 @@ def cmd_trace(args) -> int:
     _check_out(args.out, args.force, args.branch)
     a = _to_internal(problem, args.param, getattr(args, "from"))
     b = _to_internal(problem, args.param, args.to)
+    hook = None
+    if args.stability:
+        from rodnet.stability import stability_index
+
+        n = args.stability_elements
+        hook = stability_index(scene, elements=(max(n // 2, 2), n))
     branches = trace_tree(scene, args.param, a, b, path=args.out, name=args.branch, switch=args.switch,
-                          depth=args.depth, force=args.force, log=lambda m: print(m, file=sys.stderr))
+                          depth=args.depth, force=args.force, log=lambda m: print(m, file=sys.stderr),
+                          stability=hook, stability_every=args.stability_every)
     _print_specials(branches)
+    if args.stability:
+        for br in branches:
+            runs = stability_runs(br)
+            text = ", ".join(f"{r['index']} on [{r['from']:.6g}, {r['to']:.6g}]" for r in runs) or "unknown"
+            print(f"{br.name}: unstable directions {text} ({br.param}{_unit_suffix(br)})")
     return 0 if all(not br.status.startswith("failed") for br in branches) else 1
 
 
@@ -144,6 +160,28 @@ def _load_one(path, name):
     return load(path, name)
 
 
+def _unit_suffix(br) -> str:
+    return " deg" if br.units.get(br.param, "") == "rad" else ""
+
+
+def stability_runs(br) -> list[dict]:
+    """Runs of equal index over the points where it is known, along the branch:
+    ``[{"index", "from", "to", "points"}]`` (parameter values in display units; a run
+    ends at its last evaluated point, the next begins at its first)."""
+    stab = br.stability
+    known = [i for i in range(len(br)) if stab[i] >= 0]
+    x = br.params[br.param] if len(br) else []
+    runs: list[dict] = []
+    for i in known:
+        v = _to_display(br.units, br.param, float(x[i]))
+        if runs and runs[-1]["index"] == int(stab[i]):
+            runs[-1]["to"] = v
+            runs[-1]["points"] += 1
+        else:
+            runs.append({"index": int(stab[i]), "from": v, "to": v, "points": 1})
+    return runs
+
+
 def cmd_info(args) -> int:
     branches = _load_all(args.file)
     out = {"branches": []}
@@ -162,6 +200,7 @@ def cmd_info(args) -> int:
             "range": [_to_display(br.units, br.param, float(v)) for v in
                       ((br.params[br.param].min(), br.params[br.param].max()) if len(br) else (math.nan, math.nan))],
             "stability_known": int((stab >= 0).sum()),
+            "stability": stability_runs(br),
             "special": specials,
         })
     if args.json:
@@ -172,6 +211,10 @@ def cmd_info(args) -> int:
         parent = f"  parent {b['parent']}[{b['parent_point']}]" if b["parent"] else ""
         lo, hi = b["range"]
         print(f"{b['name']}: {b['points']} points, {b['param']} in [{lo:.6g}, {hi:.6g}], {b['status']}{parent}")
+        if b["stability"]:
+            unit = _unit_suffix(branches[b["name"]])
+            text = ", ".join(f"{r['index']} on [{r['from']:.6g}, {r['to']:.6g}]" for r in b["stability"])
+            print(f"   unstable directions ({b['stability_known']} points known): {text}{unit}")
         for sp in b["special"]:
             value = sp["params"][b["param"]]
             extra = f" x{sp['multiplicity']}" if sp["kind"] == "bp" and sp["multiplicity"] > 1 else ""
@@ -376,8 +419,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("trace", help="trace a branch of a scene, optionally switching at branch points")
-    p.add_argument("scene", choices=["bigon"], help="scene to build")
+    p.add_argument("scene", choices=["bigon", "column"], help="scene to build")
     _add_scene_options(p)
+    p.add_argument("--ends", choices=["clamped-free", "clamped-sliding"], default=None,
+                   help="column scene: the supports (default clamped-free)")
     p.add_argument("--param", default="gamma", help="continued parameter (default gamma)")
     p.add_argument("--from", type=_finite, required=True, help="start value (degrees for angles)")
     p.add_argument("--to", type=_finite, required=True, help="end value (degrees for angles)")
@@ -386,6 +431,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="HDF5 file (created or extended)")
     p.add_argument("--branch", default="main", help="name of the primary branch")
     p.add_argument("--force", action="store_true", help="replace branches of the same name")
+    p.add_argument("--stability", action="store_true",
+                   help="store the number of unstable directions (rodnet.stability) along every branch")
+    p.add_argument("--stability-every", type=_positive_int, default=1,
+                   help="evaluate stability every K points (and always beside special points)")
+    p.add_argument("--stability-elements", type=_positive_int, default=64,
+                   help="elements per strip of the stability test (with half of them for extrapolation)")
     p.set_defaults(func=cmd_trace)
 
     p = sub.add_parser("info", help="branches, status and special points of a file")

@@ -29,8 +29,15 @@ def axis_label(branch, name: str) -> str:
 
 
 def _segments_by_stability(stab: np.ndarray):
-    """Runs of equal stability class: (start, stop, cls) with cls -1 unknown, 0 stable, 1 unstable."""
+    """Runs of equal stability class: (start, stop, cls) with cls -1 unknown, 0 stable, 1 unstable.
+
+    Unknown points between two known points of the same class take that class
+    (stability evaluated every k points)."""
     cls = np.where(stab < 0, -1, np.where(stab == 0, 0, 1))
+    known = np.flatnonzero(cls >= 0)
+    for i0, i1 in zip(known[:-1], known[1:]):
+        if i1 > i0 + 1 and cls[i0] == cls[i1]:
+            cls[i0 + 1 : i1] = cls[i0]
     runs, start = [], 0
     for i in range(1, len(cls) + 1):
         if i == len(cls) or cls[i] != cls[start]:
