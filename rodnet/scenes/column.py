@@ -43,8 +43,9 @@ __all__ = ["column", "column_network", "ENDS"]
 ENDS = ("clamped-free", "clamped-sliding")
 
 
-def column_network(ends: str, a: float, b: float, length: float = 1.0) -> Network:
-    """The column's :class:`Network` for ``ends`` in :data:`ENDS` and rigidities ``a, b``."""
+def column_network(ends: str, a: float, b: float, length: float = 1.0, gravity: float | None = None) -> Network:
+    """The column's :class:`Network` for ``ends`` in :data:`ENDS`, rigidities ``a, b`` and an
+    optional constant gravity ``g`` (load ``-g z_hat`` per length)."""
     if ends not in ENDS:
         raise ValueError(f"ends must be one of {', '.join(ENDS)}, got {ends!r}")
     f = Expr(coef=-min(a, b) / length**2, param="P")  # applied axial force over GJ
@@ -54,7 +55,7 @@ def column_network(ends: str, a: float, b: float, length: float = 1.0) -> Networ
     else:
         tip = SlidingClamp(axis=(1.0, 0.0, 0.0), position=(length, 0.0, 0.0), force=f)
     nodes = (Node("A", Clamped(), (Attach("1", 0),)), Node("B", tip, (Attach("1", 1),)))
-    return Network(nodes, (strip,))
+    return Network(nodes, (strip,), gravity)
 
 
 def column(
@@ -67,6 +68,7 @@ def column(
     method: str = "tableau",
     length: float = 1.0,
     P: float = 0.5,
+    gravity: float | None = None,
 ) -> Scene:
     """Build the column scene (parameter ``P = f l^2 / EI_weak``; see the module docstring).
 
@@ -76,14 +78,16 @@ def column(
         segments, steps, solver, method: shooting settings (as for the bigon).
         length: strip length ``l``.
         P: default load.
+        gravity: optional constant nondimensional gravity ``g`` (then the straight
+            state is only a start guess: the strip sags in ``-z``).
 
     Returns:
-        A :class:`Scene`; ``start(P)`` is the exact straight state.
+        A :class:`Scene`; ``start(P)`` is the straight state (exact without gravity).
     """
     if not (math.isfinite(float(length)) and float(length) > 0):
         raise ValueError(f"length must be positive and finite, got {length!r}")
     a, b = rigidity_ratios(w_over_t)
-    network = column_network(ends, a, b, float(length))
+    network = column_network(ends, a, b, float(length), None if gravity is None else float(gravity))
     shooting = Shooting(network, segments, Integrator(solver, steps, method))
     M = shooting.M
     weak = min(a, b)
@@ -116,6 +120,7 @@ def column(
         "solver": shooting.integrator.solver,
         "method": shooting.integrator.method,
         "length": float(length),
+        **({} if gravity is None else {"gravity": float(gravity)}),
     }
     problem = Problem(
         residual=shooting.residual,
