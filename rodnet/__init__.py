@@ -9,7 +9,9 @@ Modules, one concept each:
 * :mod:`rodnet.integrate`  -- fixed-step diffrax Runge--Kutta flow maps and their Jacobians.
 * :mod:`rodnet.network`    -- nodes, node kinds, strips and the well-posedness count.
 * :mod:`rodnet.shooting`   -- the multiple-shooting residual and its structured Jacobian.
-* :mod:`rodnet.scenes`     -- builders for the paper's scenes (``bigon``).
+* :mod:`rodnet.scenes`     -- builders for the paper's scenes (``bigon``, ``column``).
+* :mod:`rodnet.stability`  -- the index of the second variation of the energy at an equilibrium;
+  the module is callable: ``rodnet.stability(scene, point) -> StabilityResult``.
 
 Everything is float64; angles are radians inside.
 """
@@ -42,5 +44,14 @@ def _enable_compilation_cache() -> None:
 
 _enable_compilation_cache()
 
-__all__ = ["__version__"]
+__all__ = ["__version__", "stability"]
+
+
+def __getattr__(name):
+    """``rodnet.stability`` on first use (it imports scipy; ``rodnet`` alone stays light)."""
+    if name == "stability":
+        import importlib
+
+        return importlib.import_module("rodnet.stability")
+    raise AttributeError(f"module 'rodnet' has no attribute {name!r}")
 __version__ = "0.1.0"

@@ -89,6 +89,8 @@ Everything is float64; ``z`` has ``K (3 (n+1) + 3)`` entries.
 from __future__ import annotations
 
 import dataclasses
+import sys
+import types
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -406,10 +408,11 @@ def _solve(scene, u, p, n: int, n_modes: int, zero_tol: float, want_modes: bool)
     B = (Z.T * Wd) @ Z
     m = min(n_modes, Z.shape[1])
     # all eigenvalues are needed for the index; the pencil is small (a few thousand at most)
-    w, y = scipy.linalg.eigh(A, B)
+    w = scipy.linalg.eigh(A, B, eigvals_only=True)
     index = int(np.sum(w < -zero_tol))
     modes = disps = None
-    if want_modes:
+    if want_modes and m > 0:
+        _, y = scipy.linalg.eigh(A, B, subset_by_index=[0, m - 1])
         dz = (Z @ y[:, :m]).T  # (m, n_z)
         theta = dz[:, : model.n_theta].reshape(m, model.K, n + 1, 3)
         disps = np.asarray(disp(jnp.asarray(dz), qj, xj, p))
@@ -531,3 +534,13 @@ def mode_shape(scene, point, result: StabilityResult, k: int = 0, amplitude: flo
     d1n = d1 + scale * np.cross(th, d1)
     d1n /= np.linalg.norm(d1n, axis=-1, keepdims=True)
     return X + scale * dX, d1n
+
+
+class _CallableModule(types.ModuleType):
+    """``rodnet.stability(scene, point, ...)`` calls :func:`stability`: the module is callable."""
+
+    def __call__(self, *args, **kwargs) -> StabilityResult:
+        return stability(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallableModule
