@@ -294,7 +294,16 @@ def cmd_render(args) -> int:
     fig = plt.figure(figsize=(5, 5))
     ax = fig.add_subplot(projection="3d")
     title = ", ".join(f"{k}={_to_display(br.units, k, v):.4g}" for k, v in params.items())
-    render_shape(scene, u, params, ax=ax, title=f"{br.name}: {title}")
+    if args.mode is not None:
+        import rodnet.stability as stab
+        from rodnet.render import render_mode
+
+        res = stab.stability(scene, (u, params), n_modes=max(args.mode, 1))
+        render_mode(scene, (u, params), res, args.mode - 1, ax=ax,
+                    title=f"{br.name}: {title}\nmode {args.mode}: eigenvalue {res.eigenvalues[args.mode - 1]:.4g}, "
+                          f"index {res.index}")
+    else:
+        render_shape(scene, u, params, ax=ax, title=f"{br.name}: {title}")
     fig.savefig(args.out, dpi=130)
     print(f"wrote {args.out}")
     return 0
@@ -457,6 +466,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("file")
     p.add_argument("--branch", required=True)
     p.add_argument("--at", required=True, help="a special point label (B1) or NAME=VALUE (gamma=90, degrees)")
+    p.add_argument("--mode", type=_positive_int, default=None,
+                   help="draw the K-th lowest mode of the second variation (rodnet.stability) instead")
     p.add_argument("--out", required=True)
     p.add_argument("--force", action="store_true")
     p.set_defaults(func=cmd_render)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["render_shape", "strip_surfaces"]
+__all__ = ["render_shape", "render_mode", "strip_surfaces"]
 
 
 def strip_surfaces(centerlines: np.ndarray, d1: np.ndarray, width: float):
@@ -46,4 +46,37 @@ def render_shape(scene, u, p, *, ax=None, width: float = 0.06, n_samples: int = 
     ax.set_zlabel("z")
     if title:
         ax.set_title(title, fontsize=9)
+    return ax
+
+
+def render_mode(scene, point, result, k: int = 0, *, amplitude: float = 0.15, ax=None, width: float = 0.06,
+                title: str | None = None, elev: float = 25.0, azim: float = -60.0):
+    """Draw mode ``k`` of a :class:`rodnet.stability.StabilityResult`: the equilibrium ``point``
+    (``(u, params)`` or a continuation ``Point``) in grey and the shape displaced along the mode
+    (largest centreline displacement ``amplitude``) in colour; returns the 3-D axes."""
+    import matplotlib.pyplot as plt
+
+    from rodnet.stability import mode_shape
+
+    if ax is None:
+        fig = plt.figure(figsize=(4, 4))
+        ax = fig.add_subplot(projection="3d")
+    X0, d10 = mode_shape(scene, point, result, k, amplitude=0.0)
+    X, d1 = mode_shape(scene, point, result, k, amplitude=amplitude)
+    palette = ["#2a7ab0", "#c0392b", "#4caf50", "#8e44ad", "#e67e22", "#3a3a3a"]
+    for surf, colors, alpha in ((strip_surfaces(X0, d10, width), ["0.7"], 0.35), (strip_surfaces(X, d1, width), palette, 0.95)):
+        for j in range(surf.shape[0]):
+            grid = surf[j]
+            ax.plot_surface(grid[..., 0], grid[..., 1], grid[..., 2], color=colors[j % len(colors)], shade=True,
+                            linewidth=0, antialiased=True, alpha=alpha)
+    pts = np.concatenate([X0.reshape(-1, 3), X.reshape(-1, 3)])
+    centre = 0.5 * (pts.max(axis=0) + pts.min(axis=0))
+    radius = 0.5 * float(np.max(pts.max(axis=0) - pts.min(axis=0))) or 1.0
+    for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre):
+        setter(c - radius, c + radius)
+    ax.set_box_aspect((1, 1, 1))
+    ax.view_init(elev=elev, azim=azim)
+    lam = float(result.eigenvalues[k])
+    ax.set_title(title or f"mode {k + 1}: eigenvalue {lam:.4g} ({'unstable' if lam < -result.zero_tol else 'stable'})",
+                 fontsize=9)
     return ax

@@ -110,8 +110,19 @@ def test_trace_with_stability_changes_index_at_the_located_branch_point(tmp_path
     before = stab[known[known < bp.index]]
     after = stab[known[known > bp.index]]
     assert np.all(before == 0) and np.all(after == 1)
-    rc = main(["info", str(out), "--json"])
-    assert rc == 0
+    # the unstable mode above the Euler load, rendered from the file
+    png = tmp_path / "mode.png"
+    assert main(["render", str(out), "--branch", "main", "--at", "P=3", "--mode", "1", "--out", str(png)]) == 0
+    assert png.stat().st_size > 1000
+    # the diagram: solid where stable, dashed where unstable
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from rodnet.plot import diagram
+
+    ax = diagram([br], "P", "epsilon")
+    styles = {line.get_linestyle() for line in ax.get_lines() if len(line.get_xdata()) > 1}
+    assert styles == {"-", "--"}
 
 
 def test_info_json_lists_the_stability_runs(tmp_path, capsys):
