@@ -109,9 +109,7 @@ def cmd_trace(args) -> int:
     _print_specials(branches)
     if args.stability:
         for br in branches:
-            runs = stability_runs(br)
-            text = ", ".join(f"{r['index']} on [{r['from']:.6g}, {r['to']:.6g}]" for r in runs) or "unknown"
-            print(f"{br.name}: unstable directions {text} ({br.param}{_unit_suffix(br)})")
+            print(f"{br.name}: unstable directions {_runs_text(stability_runs(br))} ({br.param}{_unit_suffix(br)})")
     return 0 if all(not br.status.startswith("failed") for br in branches) else 1
 
 
@@ -165,9 +163,11 @@ def _unit_suffix(br) -> str:
 
 
 def stability_runs(br) -> list[dict]:
-    """Runs of equal index over the points where it is known, along the branch:
-    ``[{"index", "from", "to", "points"}]`` (parameter values in display units; a run
-    ends at its last evaluated point, the next begins at its first)."""
+    """Runs of equal index over the points where it is known, in branch order:
+    ``[{"index", "from", "to", "min", "max", "points"}]`` -- the parameter at the run's
+    first and last evaluated point and its range over the run (display units; a
+    branch that turns back, e.g. one born at a branch point and traced both ways,
+    has runs whose ``from``/``to`` do not bound it)."""
     stab = br.stability
     known = [i for i in range(len(br)) if stab[i] >= 0]
     x = br.params[br.param] if len(br) else []
@@ -175,11 +175,16 @@ def stability_runs(br) -> list[dict]:
     for i in known:
         v = _to_display(br.units, br.param, float(x[i]))
         if runs and runs[-1]["index"] == int(stab[i]):
-            runs[-1]["to"] = v
-            runs[-1]["points"] += 1
+            r = runs[-1]
+            r["to"], r["min"], r["max"] = v, min(r["min"], v), max(r["max"], v)
+            r["points"] += 1
         else:
-            runs.append({"index": int(stab[i]), "from": v, "to": v, "points": 1})
+            runs.append({"index": int(stab[i]), "from": v, "to": v, "min": v, "max": v, "points": 1})
     return runs
+
+
+def _runs_text(runs) -> str:
+    return ", ".join(f"{r['index']} on [{r['min']:.6g}, {r['max']:.6g}]" for r in runs) or "unknown"
 
 
 def cmd_info(args) -> int:
@@ -213,8 +218,7 @@ def cmd_info(args) -> int:
         print(f"{b['name']}: {b['points']} points, {b['param']} in [{lo:.6g}, {hi:.6g}], {b['status']}{parent}")
         if b["stability"]:
             unit = _unit_suffix(branches[b["name"]])
-            text = ", ".join(f"{r['index']} on [{r['from']:.6g}, {r['to']:.6g}]" for r in b["stability"])
-            print(f"   unstable directions ({b['stability_known']} points known): {text}{unit}")
+            print(f"   unstable directions ({b['stability_known']} points known): {_runs_text(b['stability'])}{unit}")
         for sp in b["special"]:
             value = sp["params"][b["param"]]
             extra = f" x{sp['multiplicity']}" if sp["kind"] == "bp" and sp["multiplicity"] > 1 else ""

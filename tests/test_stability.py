@@ -133,7 +133,7 @@ def test_info_json_lists_the_stability_runs(tmp_path, capsys):
     info = json.loads(capsys.readouterr().out)
     runs = info["branches"][0]["stability"]
     assert [r["index"] for r in runs] == [0, 1]
-    assert runs[0]["to"] <= math.pi**2 / 4 + 1e-6 <= runs[1]["from"] + 2e-6
+    assert runs[0]["max"] <= math.pi**2 / 4 + 1e-6 <= runs[1]["min"] + 2e-6
 
 
 # ----------------------------------------------------------------------------- the bigon
