@@ -61,6 +61,10 @@ def _add_scene_options(p):
 
 def _scene_kwargs(args) -> dict:
     kw = {"w_over_t": args.w_over_t, "a": args.a, "b": args.b, "segments": args.segments, "steps": args.steps}
+    if getattr(args, "ends", None) is not None:
+        if args.scene != "column":
+            raise CliError("--ends is an option of the column scene")
+        kw["ends"] = args.ends
     if (args.a is None) != (args.b is None):
         raise CliError("give both --a and --b, or neither")
     if args.a is not None and args.w_over_t is not None:
@@ -100,9 +104,19 @@ def cmd_trace(args) -> int:
     _check_out(args.out, args.force, args.branch)
     a = _to_internal(problem, args.param, getattr(args, "from"))
     b = _to_internal(problem, args.param, args.to)
+    hook = None
+    if args.stability:
+        from rodnet.stability import stability_index
+
+        n = args.stability_elements
+        hook = stability_index(scene, elements=(max(n // 2, 2), n))
     branches = trace_tree(scene, args.param, a, b, path=args.out, name=args.branch, switch=args.switch,
-                          depth=args.depth, force=args.force, log=lambda m: print(m, file=sys.stderr))
+                          depth=args.depth, force=args.force, log=lambda m: print(m, file=sys.stderr),
+                          stability=hook, stability_every=args.stability_every)
     _print_specials(branches)
+    if args.stability:
+        for br in branches:
+            print(f"{br.name}: unstable directions {_runs_text(stability_runs(br))} ({br.param}{_unit_suffix(br)})")
     return 0 if all(not br.status.startswith("failed") for br in branches) else 1
 
 
@@ -151,6 +165,35 @@ def _load_one(path, name):
     return load(path, name)
 
 
+def _unit_suffix(br) -> str:
+    return " deg" if br.units.get(br.param, "") == "rad" else ""
+
+
+def stability_runs(br) -> list[dict]:
+    """Runs of equal index over the points where it is known, in branch order:
+    ``[{"index", "from", "to", "min", "max", "points"}]`` -- the parameter at the run's
+    first and last evaluated point and its range over the run (display units; a
+    branch that turns back, e.g. one born at a branch point and traced both ways,
+    has runs whose ``from``/``to`` do not bound it)."""
+    stab = br.stability
+    known = [i for i in range(len(br)) if stab[i] >= 0]
+    x = br.params[br.param] if len(br) else []
+    runs: list[dict] = []
+    for i in known:
+        v = _to_display(br.units, br.param, float(x[i]))
+        if runs and runs[-1]["index"] == int(stab[i]):
+            r = runs[-1]
+            r["to"], r["min"], r["max"] = v, min(r["min"], v), max(r["max"], v)
+            r["points"] += 1
+        else:
+            runs.append({"index": int(stab[i]), "from": v, "to": v, "min": v, "max": v, "points": 1})
+    return runs
+
+
+def _runs_text(runs) -> str:
+    return ", ".join(f"{r['index']} on [{r['min']:.6g}, {r['max']:.6g}]" for r in runs) or "unknown"
+
+
 def cmd_info(args) -> int:
     branches = _load_all(args.file)
     out = {"branches": []}
@@ -169,6 +212,7 @@ def cmd_info(args) -> int:
             "range": [_to_display(br.units, br.param, float(v)) for v in
                       ((br.params[br.param].min(), br.params[br.param].max()) if len(br) else (math.nan, math.nan))],
             "stability_known": int((stab >= 0).sum()),
+            "stability": stability_runs(br),
             "special": specials,
         })
     if args.json:
@@ -179,6 +223,9 @@ def cmd_info(args) -> int:
         parent = f"  parent {b['parent']}[{b['parent_point']}]" if b["parent"] else ""
         lo, hi = b["range"]
         print(f"{b['name']}: {b['points']} points, {b['param']} in [{lo:.6g}, {hi:.6g}], {b['status']}{parent}")
+        if b["stability"]:
+            unit = _unit_suffix(branches[b["name"]])
+            print(f"   unstable directions ({b['stability_known']} points known): {_runs_text(b['stability'])}{unit}")
         for sp in b["special"]:
             value = sp["params"][b["param"]]
             extra = f" x{sp['multiplicity']}" if sp["kind"] == "bp" and sp["multiplicity"] > 1 else ""
@@ -258,7 +305,16 @@ def cmd_render(args) -> int:
     fig = plt.figure(figsize=(5, 5))
     ax = fig.add_subplot(projection="3d")
     title = ", ".join(f"{k}={_to_display(br.units, k, v):.4g}" for k, v in params.items())
-    render_shape(scene, u, params, ax=ax, title=f"{br.name}: {title}")
+    if args.mode is not None:
+        import rodnet.stability as stab
+        from rodnet.render import render_mode
+
+        res = stab.stability(scene, (u, params), n_modes=max(args.mode, 1))
+        render_mode(scene, (u, params), res, args.mode - 1, ax=ax,
+                    title=f"{br.name}: {title}\nmode {args.mode}: eigenvalue {res.eigenvalues[args.mode - 1]:.4g}, "
+                          f"index {res.index}")
+    else:
+        render_shape(scene, u, params, ax=ax, title=f"{br.name}: {title}")
     fig.savefig(args.out, dpi=130)
     print(f"wrote {args.out}")
     return 0
@@ -383,11 +439,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("trace", help="trace a branch of a scene, optionally switching at branch points")
-    p.add_argument("scene", choices=["bigon", "ring"], help="scene to build")
+    p.add_argument("scene", choices=["bigon", "column", "ring"], help="scene to build")
     p.add_argument("--n", type=_positive_int, default=None, help="ring: number of bigon cells (default 6)")
     p.add_argument("--cells", default=None,
                    help="ring: the state, a pattern of I, O (e.g. IIIIIO) or three-loop (default all I)")
     _add_scene_options(p)
+    p.add_argument("--ends", choices=["clamped-free", "clamped-sliding"], default=None,
+                   help="column scene: the supports (default clamped-free)")
     p.add_argument("--param", default="gamma", help="continued parameter (default gamma)")
     p.add_argument("--from", type=_finite, required=True, help="start value (degrees for angles)")
     p.add_argument("--to", type=_finite, required=True, help="end value (degrees for angles)")
@@ -396,6 +454,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="HDF5 file (created or extended)")
     p.add_argument("--branch", default="main", help="name of the primary branch")
     p.add_argument("--force", action="store_true", help="replace branches of the same name")
+    p.add_argument("--stability", action="store_true",
+                   help="store the number of unstable directions (rodnet.stability) along every branch")
+    p.add_argument("--stability-every", type=_positive_int, default=1,
+                   help="evaluate stability every K points (and always beside special points)")
+    p.add_argument("--stability-elements", type=_positive_int, default=64,
+                   help="elements per strip of the stability test (with half of them for extrapolation)")
     p.set_defaults(func=cmd_trace)
 
     p = sub.add_parser("info", help="branches, status and special points of a file")
@@ -416,6 +480,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("file")
     p.add_argument("--branch", required=True)
     p.add_argument("--at", required=True, help="a special point label (B1) or NAME=VALUE (gamma=90, degrees)")
+    p.add_argument("--mode", type=_positive_int, default=None,
+                   help="draw the K-th lowest mode of the second variation (rodnet.stability) instead")
     p.add_argument("--out", required=True)
     p.add_argument("--force", action="store_true")
     p.set_defaults(func=cmd_render)

@@ -31,7 +31,13 @@ def _ring(**options):
     return ring(**options)
 
 
-SCENES = {"bigon": _bigon, "ring": _ring}
+def _column(**options):
+    from rodnet.scenes.column import column
+
+    return column(**options)
+
+
+SCENES = {"bigon": _bigon, "column": _column, "ring": _ring}
 
 
 _BUILT: dict = {}
