@@ -82,3 +82,26 @@ def test_all_inward_ring_has_no_branch_point_up_to_180(ring6):
     for i in (0, len(b) // 2, len(b) - 1):
         pt = b.point(i)
         assert cell_pattern(ring6, pt.u, as_param_dict(pt.params)) == "IIIIII"
+
+
+def test_ring_cli_refuses_bad_states(capsys):
+    from rodnet.cli import main
+
+    assert main(["trace", "ring", "--cells", "IIXIIO", "--from", "60", "--to", "61", "--out", "unused.h5"]) == 2
+    assert "unknown letters" in capsys.readouterr().err
+    assert main(["trace", "ring", "--n", "6", "--cells", "IIO", "--from", "60", "--to", "61", "--out", "unused.h5"]) == 2
+    assert "3 cells but the ring has n = 6" in capsys.readouterr().err
+    assert main(["trace", "bigon", "--cells", "IIO", "--from", "60", "--to", "61", "--out", "unused.h5"]) == 2
+    assert "options of the ring scene" in capsys.readouterr().err
+
+
+def test_resample_carries_a_solution_to_a_finer_discretisation():
+    from rodnet.scenes.bigon import bigon
+
+    coarse, fine = bigon(2.0, segments=2, steps=8), bigon(2.0, segments=4, steps=8)
+    g = math.radians(30.0)
+    u = coarse.start(g)
+    p = as_param_dict(coarse.problem.param_values({"gamma": g}))
+    v = coarse.shooting.resample(u, p, fine.shooting)
+    # the planar start is exact: the resampled states are the exact ones at the finer starts
+    np.testing.assert_allclose(np.asarray(v), np.asarray(fine.start(g)), atol=1e-12)

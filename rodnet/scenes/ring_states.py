@@ -33,7 +33,7 @@ from rodnet.scenes.ring import cell_pattern, check_cells, ring
 
 __all__ = ["build_state", "RingStateError", "BUILD_TRIES"]
 
-BUILD_TRIES = ((4.0, 60.0), (4.0, 120.0), (6.0, 150.0), (2.5, 90.0))
+BUILD_TRIES = ((4.0, 60.0), (4.0, 120.0), (6.0, 150.0), (8.0, 120.0), (10.0, 150.0), (2.5, 90.0))
 """``(load L, gamma_b deg)`` tried in turn for an I/O pattern."""
 
 GAMMA_A = math.radians(2.0)

@@ -1,0 +1,56 @@
+"""Named states of the 6-bigon ring, w/t = 8, built automatically (slow: several minutes each).
+
+The paper's w/t = 8 angles sit 0.005-0.01 deg below ours throughout (fold 1: printed 16.00,
+ours 16.0066; the three-loop branch point: 48.46 against 48.4704), while its Table 1 rows for
+other w/t match ours to every printed digit; ours are converged to 1e-5 deg under refinement
+(segments 2 -> 4, steps 8 -> 16; benchmarks/ring.py). The tests compare with the printed values
+to 0.015 deg and with our converged values to 1e-3 deg.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+import continuation as C
+from continuation.problem import as_param_dict
+from rodnet.scenes.ring import cell_pattern, ring
+from rodnet.scenes.ring_states import build_state
+from rodnet.study import DEFAULT_OPTIONS
+
+pytestmark = pytest.mark.slow
+
+
+def _trace(cells, g_deg, lo_deg, hi_deg, direction):
+    scene = ring(6, 8.0)
+    g = math.radians(g_deg)
+    u = build_state(6, cells, g, w_over_t=8.0)
+    assert cell_pattern(scene, u, as_param_dict(scene.problem.param_values({"gamma": g}))) == cells
+    return scene, C.trace(scene.problem, u, "gamma", params={"gamma": g, "w_over_t": 8.0},
+                          bounds=(math.radians(lo_deg), math.radians(hi_deg)), direction=direction, name=cells,
+                          **{**DEFAULT_OPTIONS, "max_points": 400})
+
+
+def _first(branch, kind):
+    return math.degrees(branch.specials(kind)[0].params["gamma"])
+
+
+def test_iiiiio_fold_and_pitchforks():
+    _, down = _trace("IIIIIO", 60.0, 10.0, 60.0, -1)
+    assert _first(down, "fold") == pytest.approx(16.0066, abs=1e-3)
+    assert abs(_first(down, "fold") - 16.00) < 0.015
+    _, up = _trace("IIIIIO", 60.0, 60.0, 130.0, 1)
+    bps = [math.degrees(s.params["gamma"]) for s in up.specials("bp")]
+    assert bps[0] == pytest.approx(98.7872, abs=1e-3) and abs(bps[0] - 98.78) < 0.015
+    assert bps[-1] == pytest.approx(124.1339, abs=1e-3)
+
+
+@pytest.mark.parametrize("cells, fold, printed", [("IOIIIO", 22.7355, 22.73), ("IIOIIO", 13.3587, 13.35)])
+def test_two_outward_cells_folds(cells, fold, printed):
+    scene, down = _trace(cells, 60.0, 5.0, 60.0, -1)
+    got = _first(down, "fold")
+    assert got == pytest.approx(fold, abs=1e-3) and abs(got - printed) < 0.015
+    _, up = _trace(cells, 60.0, 60.0, 180.0, 1)
+    assert up.specials("bp") == [] and up.specials("fold") == []  # stable up to 180 deg: nothing on the way
+    end = up.point(len(up) - 1)
+    assert cell_pattern(scene, end.u, as_param_dict(end.params)) == cells
