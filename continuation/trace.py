@@ -763,9 +763,17 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
             s_ = tr.locate_fold(a0, b)
             found.append((s_.sigma, "fold", s_, 1))
         if options.detect_bps:
-            for s_, m in tr.scan_bps(a0, a0, b, options.det_refine_depth):
-                if tr.genuine(s_, a0, b):
-                    found.append((s_.sigma, "bp", s_, m))
+            bps = []
+            for s_, m in sorted(tr.scan_bps(a0, a0, b, options.det_refine_depth), key=lambda x: x[0].sigma):
+                if not tr.genuine(s_, a0, b):
+                    continue
+                if bps and abs(s_.sigma - bps[-1][0].sigma) <= 2.0 * tr.tolerance(s_):
+                    # the split search reached the same point from both halves: one point, and
+                    # write_specials takes its multiplicity from the kernel of B
+                    bps[-1] = (bps[-1][0], max(bps[-1][1], m))
+                    continue
+                bps.append((s_, m))
+            found.extend((s_.sigma, "bp", s_, m) for s_, m in bps)
         for ev in options.events:
             if a0.measures[ev] * b.measures[ev] < 0:
                 s_ = tr.locate_event(a0, b, ev)
