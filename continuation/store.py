@@ -92,6 +92,8 @@ __all__ = [
     "load",
     "list_branches",
     "open_for_resume",
+    "read_file_attribute",
+    "write_file_attribute",
     "FORMAT",
     "FORMAT_VERSION",
     "LOCK_TIMEOUT",
@@ -1009,3 +1011,51 @@ def open_for_resume(path, name: str) -> tuple[Branch, BranchWriter]:
     """
     branch = load(path, name)
     return branch, BranchWriter(path, name, branch, resume=True)
+
+
+
+_META_GROUP = "meta"
+
+
+def read_file_attribute(path, key: str, default: Any = None) -> Any:
+    """The JSON value stored under ``/meta/<key>`` of ``path`` (``default`` if absent).
+
+    ``/meta`` holds what the tools that wrote the file need besides the
+    branches, e.g. the task list of a ``rodnet sweep`` under ``"sweep"``: one
+    scalar UTF-8 string dataset of JSON per key (no size limit, unlike an
+    HDF5 attribute). Readers of the branches ignore it.
+    """
+    path = os.fspath(path)
+    with _open(path, "r") as f:
+        g = f.get(_META_GROUP)
+        if not isinstance(g, h5py.Group) or key not in g:
+            return default
+        try:
+            return json.loads(_decode(g[key][()]))
+        except Exception as error:
+            raise StoreError(f"/meta/{key} of {path} is not valid JSON ({_h5_reason(error)})") from None
+
+
+def write_file_attribute(path, key: str, value: Any) -> None:
+    """Store ``value`` as JSON under ``/meta/<key>`` of ``path`` (the file is created if missing),
+    replacing what was there in one session."""
+    path = os.fspath(path)
+    if not isinstance(key, str) or not key or "/" in key:
+        raise StoreError(f"a /meta key must be a non-empty string without '/', got {key!r}")
+    text = _to_json(value, f"/meta/{key} entry", os.path.basename(path))
+    if not os.path.exists(path):
+        _create_file(path)
+    with _open(path, "r+") as f:
+        try:
+            g = f.require_group(_META_GROUP)
+            tmp = f".{key}.new"
+            if tmp in g:
+                del g[tmp]
+            g.create_dataset(tmp, data=text, dtype=_STR_DTYPE)
+            f.flush()
+            if key in g:
+                del g[key]
+            g.move(tmp, key)
+            f.flush()
+        except Exception as error:
+            raise StoreError(f"could not write /meta/{key} of {path} ({_h5_reason(error)})") from None

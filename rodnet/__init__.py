@@ -10,6 +10,8 @@ Modules, one concept each:
 * :mod:`rodnet.network`    -- nodes, node kinds, strips and the well-posedness count.
 * :mod:`rodnet.shooting`   -- the multiple-shooting residual and its structured Jacobian.
 * :mod:`rodnet.scenes`     -- builders for the paper's scenes (``bigon``).
+* :mod:`rodnet.sweeps`     -- ``sweep``: independent traces in parallel (processes, Dask) into one file.
+* :mod:`rodnet.grid`       -- batched Newton solves of a scene over a grid of two parameters.
 
 Everything is float64; angles are radians inside.
 """
@@ -42,5 +44,7 @@ def _enable_compilation_cache() -> None:
 
 _enable_compilation_cache()
 
-__all__ = ["__version__"]
+from rodnet.sweeps import Task, sweep  # noqa: E402  (stdlib only at import; JAX work happens in tasks)
+
+__all__ = ["__version__", "Task", "sweep"]
 __version__ = "0.1.0"

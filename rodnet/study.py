@@ -75,6 +75,7 @@ def trace_tree(
     progress: bool | None = None,
     log: Callable[[str], None] | None = None,
     stability: Callable | None = None,
+    callback: Callable[[C.Branch, int], None] | None = None,
 ) -> list[C.Branch]:
     """Trace ``scene`` in ``param`` from ``start_value`` to ``end_value`` and switch at its branch points.
 
@@ -87,6 +88,8 @@ def trace_tree(
         switch: ``"none"``, ``"first"`` or ``"all"`` branch points.
         depth: levels of switching (1: only the primary branch's points).
         force: replace branches of the same names in an existing file.
+        callback: ``callback(branch, index)`` after every accepted point of every
+            branch, besides the progress bar (e.g. progress reports of a sweep worker).
 
     Returns:
         All traced branches, the primary first.
@@ -101,6 +104,14 @@ def trace_tree(
     u0 = scene.start(start_value) if "start" in dir(scene) else None
     units = problem.units.get(param, "")
     bar = Progress(param, units, enabled=progress)
+    if callback is not None:
+        display = bar
+
+        def bar(branch, index):
+            display(branch, index)
+            callback(branch, index)
+
+        bar.done = display.done
     primary = C.trace(problem, np.asarray(u0), param, path=path, name=name, force=force, callback=bar,
                       params=values, bounds=(lo, hi), direction=direction, stability=stability, **opts)
     bar.done(primary)

@@ -1,0 +1,298 @@
+"""Many Newton solves at once: one compiled, batched iteration for ``B`` problems of one structure.
+
+:func:`batch_newton` solves ``F(u_b, p_b) = 0`` for ``b = 0..B-1`` (every
+parameter may differ per solve) in chunks of ``chunk`` solves; each chunk is
+one call of a jitted loop over ``vmap``-ped residuals, Jacobians and LU
+factorisations. The loop runs while any solve of the chunk is still active
+(``max|F| > tol`` and finite); a converged or failed solve keeps its iterate.
+A new chunk, new parameter values or a new ``tol`` reuse the compiled code
+(one compilation per problem and chunk size; the last chunk is padded).
+
+The Jacobians of a chunk are refreshed together:
+
+* ``refresh="always"`` -- Newton's method: a new Jacobian every iteration (the
+  iterates of :func:`continuation.newton`, solve by solve);
+* ``refresh="lazy"`` -- the chord method with restarts: the LU of the last
+  Jacobian is reused while every active solve's ``max|F|`` falls at least by the
+  factor ``contraction`` per iteration, and refactored for the whole chunk
+  when one does not. A Jacobian costs many residuals for a shooting problem
+  (one integration with ``n_state + 1`` tangents per segment), so good starts
+  converge in fewer Jacobians.
+
+:func:`seeds_from_branches` makes starts for a grid of two parameters from
+branches traced in the first at fixed values of the second (linear
+interpolation along and between branches).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping, Sequence
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.scipy.linalg import lu_factor, lu_solve
+
+from .branch import Branch
+from .problem import Problem, ProblemError
+
+__all__ = ["BatchResult", "batch_newton", "seeds_from_branches"]
+
+REFRESH = ("always", "lazy")
+
+
+@dataclasses.dataclass(frozen=True)
+class BatchResult:
+    """Result of :func:`batch_newton` (host arrays, one row per solve).
+
+    Attributes:
+        u: ``(B, n)`` float64, the last iterates.
+        residual_norm: ``(B,)`` float64, ``max|F(u_b, p_b)|``.
+        iterations: ``(B,)`` int64, Newton updates taken by each solve.
+        converged: ``(B,)`` bool, ``residual_norm <= tol``.
+        measures: ``{name: (B,)}`` float64, the problem's measures at ``u`` (NaN
+            where a solve did not converge).
+        jacobians: Jacobian evaluations per solve, summed over chunks and divided
+            by the chunk size (a chunk refreshes all its Jacobians at once).
+    """
+
+    u: np.ndarray
+    residual_norm: np.ndarray
+    iterations: np.ndarray
+    converged: np.ndarray
+    measures: dict
+    jacobians: float
+
+    def __len__(self) -> int:
+        return int(self.u.shape[0])
+
+
+def _batched_loop(problem: Problem, param_names: tuple[str, ...], u0, pb, data, tol, max_iter, contraction):
+    """The jitted body: ``u0 (C, n)``, ``pb {name: (C,)}``, ``data`` unbatched."""
+
+    def params(p_one):
+        return {**data, **p_one}
+
+    res = jax.vmap(lambda u, q: problem.residual(u, params(q)))
+    jac = jax.vmap(lambda u, q: problem.jac_u(u, params(q)))
+    factor = jax.vmap(lu_factor)
+    solve = jax.vmap(lambda lu, piv, f: lu_solve((lu, piv), f))
+
+    def norm(f):
+        return jnp.max(jnp.abs(f), axis=1)
+
+    def active_of(r):
+        return (r > tol) & jnp.isfinite(r)
+
+    def cond(state):
+        u, f, r, r_prev, k, its, lu, piv, stale, n_jac = state
+        return jnp.any(active_of(r)) & (k < max_iter)
+
+    def body(state):
+        u, f, r, r_prev, k, its, lu, piv, stale, n_jac = state
+        active = active_of(r)
+        refresh = stale | jnp.any(active & (r > contraction * r_prev))
+
+        def refactor(_):
+            return factor(jac(u, pb))
+
+        lu, piv = jax.lax.cond(refresh, refactor, lambda _: (lu, piv), None)
+        du = solve(lu, piv, f)
+        step_ok = active & jnp.all(jnp.isfinite(du), axis=1)
+        u = jnp.where(step_ok[:, None], u - du, u)
+        f_new = res(u, pb)
+        r_new = jnp.where(step_ok, norm(f_new), jnp.where(active, jnp.inf, r))
+        f = jnp.where(step_ok[:, None], f_new, f)
+        r_prev = jnp.where(active, r, r_prev)
+        return (u, f, r_new, r_prev, k + 1, its + step_ok.astype(its.dtype), lu, piv, jnp.asarray(False),
+                n_jac + refresh.astype(n_jac.dtype))
+
+    c, n = u0.shape
+    f0 = res(u0, pb)
+    eye = jnp.broadcast_to(jnp.eye(n), (c, n, n))
+    piv0 = jnp.broadcast_to(jnp.arange(n, dtype=jnp.int32), (c, n))
+    init = (u0, f0, norm(f0), jnp.full((c,), jnp.inf), jnp.asarray(0), jnp.zeros((c,), jnp.int32), eye, piv0,
+            jnp.asarray(True), jnp.asarray(0))
+    u, f, r, _, _, its, _, _, _, n_jac = jax.lax.while_loop(cond, body, init)
+    converged = r <= tol
+    measures = jax.vmap(lambda v, q: problem.eval_measures(v, params(q)))(u, pb)
+    measures = {k: jnp.where(converged, v, jnp.nan) for k, v in measures.items()}
+    return u, r, its, converged, measures, n_jac
+
+
+def _kernel(problem: Problem, param_names: tuple[str, ...]):
+    key = ("batch_newton", param_names)
+    kernel = problem._kernels.get(key)
+    if kernel is None:
+        kernel = jax.jit(lambda *a: _batched_loop(problem, param_names, *a))
+        problem._kernels[key] = kernel
+    return kernel
+
+
+def batch_newton(
+    problem: Problem,
+    u0,
+    params: Mapping[str, float | Sequence[float] | np.ndarray] | None = None,
+    *,
+    tol: float = 1e-10,
+    max_iter: int = 30,
+    chunk: int = 64,
+    refresh: str = "always",
+    contraction: float = 0.25,
+) -> BatchResult:
+    """Solve ``F(u_b, p_b) = 0`` for every row ``b`` of ``u0``.
+
+    Args:
+        problem: the :class:`Problem`.
+        u0: starts, ``(B, n)`` float64.
+        params: parameter values overriding ``problem.params``; each a scalar
+            (the same for every solve) or a ``(B,)`` array (one per solve).
+        tol: convergence threshold on ``max|F|`` of each solve.
+        max_iter: iteration limit of each chunk (Newton updates).
+        chunk: solves per compiled call (the last chunk is padded by repeating
+            its last row, so one compilation serves every ``B``).
+        refresh: ``"always"`` (Newton) or ``"lazy"`` (reuse the LU while each
+            active solve's ``max|F|`` shrinks by ``contraction`` per iteration;
+            see the module docstring).
+        contraction: in ``(0, 1)``, the least reduction of ``max|F|`` per reused-LU
+            iteration (``refresh="lazy"``).
+
+    Returns:
+        A :class:`BatchResult` with one row per solve.
+    """
+    u0 = np.asarray(u0, dtype=np.float64)
+    if u0.ndim != 2 or u0.shape[1] != problem.n_unknowns:
+        raise ProblemError(f"u0 must have shape (B, {problem.n_unknowns}), got {u0.shape}")
+    if refresh not in REFRESH:
+        raise ProblemError(f"refresh must be one of {', '.join(REFRESH)}, got {refresh!r}")
+    if not 0 < float(contraction) < 1:
+        raise ProblemError(f"contraction must lie in (0, 1), got {contraction!r}")
+    if not (isinstance(chunk, int) and chunk >= 1):
+        raise ProblemError(f"chunk must be a positive integer, got {chunk!r}")
+    B = u0.shape[0]
+    names = tuple(problem.params)
+    columns = {}
+    for name in names:
+        v = np.asarray((params or {}).get(name, problem.params[name]), dtype=np.float64)
+        if v.ndim == 0:
+            v = np.full(B, float(v))
+        if v.shape != (B,):
+            raise ProblemError(f"parameter {name!r} must be a scalar or have shape ({B},), got {v.shape}")
+        if not np.all(np.isfinite(v)):
+            raise ProblemError(f"parameter {name!r} has non-finite values")
+        columns[name] = v
+    unknown = set(params or {}) - set(names)
+    if unknown:
+        raise ProblemError(f"unknown parameter(s) {sorted(unknown)}; this problem has {', '.join(names)}")
+    data = {k: v for k, v in problem.inputs({}).items() if k not in names}
+    kernel = _kernel(problem, names)
+    c = min(int(chunk), max(B, 1))
+    contraction_ = jnp.asarray(np.float64(1.0 if refresh == "always" else contraction))
+    if refresh == "always":
+        contraction_ = jnp.asarray(np.float64(0.0))  # any active solve triggers a new Jacobian
+    tol_, max_iter_ = jnp.asarray(np.float64(tol)), jnp.asarray(np.int32(max_iter))
+    out_u, out_r, out_k, out_c, out_m, n_jac = [], [], [], [], [], 0
+    for start in range(0, B, c):
+        stop = min(start + c, B)
+        idx = np.arange(start, start + c).clip(max=stop - 1)  # pad with the last row
+        pb = {k: jnp.asarray(v[idx]) for k, v in columns.items()}
+        u, r, its, conv, meas, nj = kernel(jnp.asarray(u0[idx]), pb, data, tol_, max_iter_, contraction_)
+        m = stop - start
+        out_u.append(np.asarray(u)[:m])
+        out_r.append(np.asarray(r)[:m])
+        out_k.append(np.asarray(its)[:m])
+        out_c.append(np.asarray(conv)[:m])
+        out_m.append({k: np.asarray(v)[:m] for k, v in meas.items()})
+        n_jac += int(nj) * m
+    measures = {k: np.concatenate([m[k] for m in out_m]) if out_m else np.zeros(0) for k in problem.measures}
+    return BatchResult(
+        u=np.concatenate(out_u) if out_u else np.zeros((0, problem.n_unknowns)),
+        residual_norm=np.concatenate(out_r) if out_r else np.zeros(0),
+        iterations=np.concatenate(out_k).astype(np.int64) if out_k else np.zeros(0, np.int64),
+        converged=np.concatenate(out_c) if out_c else np.zeros(0, bool),
+        measures=measures,
+        jacobians=n_jac / max(B, 1),
+    )
+
+
+def _interp_along(branch: Branch, param: str, values: np.ndarray):
+    """``u`` of ``branch`` linearly interpolated at ``values`` of ``param``; NaN outside its range.
+
+    Uses the longest run of the branch over which ``param`` is monotone (a
+    branch with a fold is read on one side of it).
+    """
+    lam = branch.params[param]
+    u = branch.u
+    out = np.full((len(values), branch.n_unknowns), np.nan)
+    if len(lam) < 2:
+        return out
+    d = np.sign(np.diff(lam))
+    best, run_start = (0, 1), 0
+    for i in range(1, len(d) + 1):
+        if i == len(d) or d[i] != d[run_start] or d[i] == 0:
+            if i + 1 - run_start > best[1] - best[0]:
+                best = (run_start, i + 1)
+            run_start = i
+    lo, hi = best
+    lam, u = lam[lo:hi], u[lo:hi]
+    if lam[0] > lam[-1]:
+        lam, u = lam[::-1], u[::-1]
+    inside = (values >= lam[0]) & (values <= lam[-1])
+    j = np.clip(np.searchsorted(lam, values[inside]), 1, len(lam) - 1)
+    w = (values[inside] - lam[j - 1]) / (lam[j] - lam[j - 1])
+    out[inside] = u[j - 1] + w[:, None] * (u[j] - u[j - 1])
+    return out
+
+
+def seeds_from_branches(branches: Sequence[Branch], param: str, values, by: str, by_values):
+    """Starts for a grid ``by_values x values`` from branches traced in ``param`` at fixed ``by``.
+
+    Each branch is interpolated linearly in ``param`` (on its longest monotone
+    run); between the two branches nearest in ``by`` below and above a grid
+    row that both cover a grid value, linearly in ``by``; with one side only,
+    that branch's values.
+
+    Args:
+        branches: branches continued in ``param``, each at one value of ``by``.
+        values: ``(G,)`` grid values of ``param``.
+        by: the second parameter.
+        by_values: ``(W,)`` grid values of ``by``.
+
+    Returns:
+        ``(u0 (W, G, n), seeded (W, G) bool)``; rows without a covering branch
+        are NaN (``seeded`` false) -- give them a start of their own.
+    """
+    values = np.asarray(values, dtype=np.float64)
+    by_values = np.asarray(by_values, dtype=np.float64)
+    if not branches:
+        raise ProblemError("seeds_from_branches needs at least one branch")
+    n = branches[0].n_unknowns
+    at = []
+    for br in branches:
+        if br.param != param:
+            raise ProblemError(f"branch {br.name!r} is continued in {br.param!r}, not {param!r}")
+        if br.n_unknowns != n:
+            raise ProblemError(f"branch {br.name!r} has {br.n_unknowns} unknowns, the first has {n}")
+        b = br.params[by]
+        if len(b) == 0 or np.ptp(b) > 1e-12 * max(1.0, abs(b[0])):
+            raise ProblemError(f"branch {br.name!r} does not lie at one value of {by!r}")
+        at.append(float(b[0]))
+    order = np.argsort(at)
+    at = np.asarray(at)[order]
+    table = np.stack([_interp_along(branches[i], param, values) for i in order])  # (K, G, n)
+    covered = np.all(np.isfinite(table), axis=2)  # (K, G)
+    u0 = np.full((len(by_values), len(values), n), np.nan)
+    for wi, w in enumerate(by_values):
+        for gi in range(len(values)):
+            ks = np.nonzero(covered[:, gi])[0]
+            if ks.size == 0:
+                continue
+            below, above = ks[at[ks] <= w], ks[at[ks] >= w]
+            if below.size and above.size:
+                k0, k1 = below[-1], above[0]
+                t = 0.0 if at[k1] == at[k0] else (w - at[k0]) / (at[k1] - at[k0])
+                u0[wi, gi] = (1 - t) * table[k0, gi] + t * table[k1, gi]
+            else:
+                u0[wi, gi] = table[(below[-1] if below.size else above[0]), gi]
+    return u0, np.all(np.isfinite(u0), axis=2)
