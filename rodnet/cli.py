@@ -426,6 +426,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("file")
     p.add_argument("--branch", required=True)
     p.set_defaults(func=cmd_resume)
+
+    from rodnet.cli_sweep import add_sweep_parser
+
+    add_sweep_parser(sub)
     return ap
 
 
