@@ -594,6 +594,7 @@ def sweep(
     force: bool = False,
     progress: bool | None = None,
     on_event: Callable[[dict], None] | None = None,
+    connect_timeout: float = 20.0,
 ) -> SweepReport:
     """Run ``tasks`` in parallel and gather their branches into the HDF5 file ``path``.
 
@@ -608,6 +609,7 @@ def sweep(
         progress: show the sweep's status line (default: when stderr is a terminal).
         on_event: ``on_event(event)`` for every event (``started``, ``progress``,
             ``done``; see :class:`SweepProgress`), e.g. a log.
+        connect_timeout: seconds to wait for the Dask scheduler.
 
     A task already complete in ``path`` is skipped unless ``force``; a failed
     or missing one is run and replaces its old branches. A branch of the
@@ -663,7 +665,7 @@ def sweep(
 
     done: dict = {}
     if scheduler is not None:
-        events = _dask(todo, scheduler)
+        events = _dask(todo, scheduler, connect_timeout)
     elif workers == 0:
         events = _serial(todo)
     else:
