@@ -1,21 +1,22 @@
 """Many Newton solves at once: one compiled, batched iteration for ``B`` problems of one structure.
 
 :func:`batch_newton` solves ``F(u_b, p_b) = 0`` for ``b = 0..B-1`` (every
-parameter may differ per solve) in chunks of ``chunk`` solves; each chunk is
-one call of a jitted loop over ``vmap``-ped residuals, Jacobians and LU
-factorisations. The loop runs while any solve of the chunk is still active
-(``max|F| > tol`` and finite); a converged or failed solve keeps its iterate.
-A new chunk, new parameter values or a new ``tol`` reuse the compiled code
-(one compilation per problem and chunk size; the last chunk is padded).
+parameter may differ per solve) in ``chunk`` lanes of a jitted loop over
+``vmap``-ped residuals, Jacobians and LU factorisations. The loop runs a few
+iterations while any lane is active (``max|F| > tol``, finite, iterations
+left); then the finished lanes are refilled with solves not yet started, so a
+slow or failing solve holds one lane and never a whole batch. New parameter
+values, starts or a new ``tol`` reuse the compiled code (one compilation per
+problem and chunk size).
 
-The Jacobians of a chunk are refreshed together:
+The Jacobians of the lanes are refreshed together:
 
 * ``refresh="always"`` -- Newton's method: a new Jacobian every iteration (the
   iterates of :func:`continuation.newton`, solve by solve);
 * ``refresh="lazy"`` -- the chord method with restarts: the LU of the last
   Jacobian is reused while every active solve's ``max|F|`` falls at least by the
-  factor ``contraction`` per iteration, and refactored for the whole chunk
-  when one does not. A Jacobian costs many residuals for a shooting problem
+  factor ``contraction`` per iteration, and refactored for every lane when
+  one does not. A Jacobian costs many residuals for a shooting problem
   (one integration with ``n_state + 1`` tangents per segment), so good starts
   converge in fewer Jacobians.
 
@@ -53,8 +54,9 @@ class BatchResult:
         converged: ``(B,)`` bool, ``residual_norm <= tol``.
         measures: ``{name: (B,)}`` float64, the problem's measures at ``u`` (NaN
             where a solve did not converge).
-        jacobians: Jacobian evaluations per solve, summed over chunks and divided
-            by the chunk size (a chunk refreshes all its Jacobians at once).
+        jacobians: Jacobian evaluations per solve: every lane's, empty and
+            finished lanes included (a refresh evaluates all of a call's lanes),
+            divided by ``B``.
     """
 
     u: np.ndarray
@@ -68,8 +70,13 @@ class BatchResult:
         return int(self.u.shape[0])
 
 
-def _batched_loop(problem: Problem, param_names: tuple[str, ...], u0, pb, data, tol, max_iter, contraction):
-    """The jitted body: ``u0 (C, n)``, ``pb {name: (C,)}``, ``data`` unbatched."""
+def _batched_loop(problem: Problem, u0, pb, data, budget, tol, inner, contraction):
+    """The jitted body: at most ``inner`` iterations of ``C`` lanes.
+
+    ``u0 (C, n)``, ``pb {name: (C,)}``, ``data`` unbatched, ``budget (C,)`` int32:
+    iterations a lane may still take (0: an empty lane). Returns
+    ``(u, max|F|, iterations taken, Jacobian refreshes)``.
+    """
 
     def params(p_one):
         return {**data, **p_one}
@@ -82,30 +89,27 @@ def _batched_loop(problem: Problem, param_names: tuple[str, ...], u0, pb, data, 
     def norm(f):
         return jnp.max(jnp.abs(f), axis=1)
 
-    def active_of(r):
-        return (r > tol) & jnp.isfinite(r)
+    def active_of(r, its):
+        return (r > tol) & jnp.isfinite(r) & (its < budget)
 
     def cond(state):
         u, f, r, r_prev, k, its, lu, piv, stale, n_jac = state
-        return jnp.any(active_of(r)) & (k < max_iter)
+        return jnp.any(active_of(r, its)) & (k < inner)
 
     def body(state):
         u, f, r, r_prev, k, its, lu, piv, stale, n_jac = state
-        active = active_of(r)
+        active = active_of(r, its)
         refresh = stale | jnp.any(active & (r > contraction * r_prev))
-
-        def refactor(_):
-            return factor(jac(u, pb))
-
-        lu, piv = jax.lax.cond(refresh, refactor, lambda _: (lu, piv), None)
+        lu, piv = jax.lax.cond(refresh, lambda _: factor(jac(u, pb)), lambda _: (lu, piv), None)
         du = solve(lu, piv, f)
         step_ok = active & jnp.all(jnp.isfinite(du), axis=1)
         u = jnp.where(step_ok[:, None], u - du, u)
         f_new = res(u, pb)
+        # a singular Jacobian (non-finite update) ends the lane: max|F| becomes inf
         r_new = jnp.where(step_ok, norm(f_new), jnp.where(active, jnp.inf, r))
         f = jnp.where(step_ok[:, None], f_new, f)
         r_prev = jnp.where(active, r, r_prev)
-        return (u, f, r_new, r_prev, k + 1, its + step_ok.astype(its.dtype), lu, piv, jnp.asarray(False),
+        return (u, f, r_new, r_prev, k + 1, its + active.astype(its.dtype), lu, piv, jnp.asarray(False),
                 n_jac + refresh.astype(n_jac.dtype))
 
     c, n = u0.shape
@@ -114,20 +118,19 @@ def _batched_loop(problem: Problem, param_names: tuple[str, ...], u0, pb, data, 
     piv0 = jnp.broadcast_to(jnp.arange(n, dtype=jnp.int32), (c, n))
     init = (u0, f0, norm(f0), jnp.full((c,), jnp.inf), jnp.asarray(0), jnp.zeros((c,), jnp.int32), eye, piv0,
             jnp.asarray(True), jnp.asarray(0))
-    u, f, r, _, _, its, _, _, _, n_jac = jax.lax.while_loop(cond, body, init)
-    converged = r <= tol
-    measures = jax.vmap(lambda v, q: problem.eval_measures(v, params(q)))(u, pb)
-    measures = {k: jnp.where(converged, v, jnp.nan) for k, v in measures.items()}
-    return u, r, its, converged, measures, n_jac
+    u, _, r, _, _, its, _, _, _, n_jac = jax.lax.while_loop(cond, body, init)
+    return u, r, its, n_jac
 
 
-def _kernel(problem: Problem, param_names: tuple[str, ...]):
+def _kernels(problem: Problem, param_names: tuple[str, ...]):
     key = ("batch_newton", param_names)
-    kernel = problem._kernels.get(key)
-    if kernel is None:
-        kernel = jax.jit(lambda *a: _batched_loop(problem, param_names, *a))
-        problem._kernels[key] = kernel
-    return kernel
+    kernels = problem._kernels.get(key)
+    if kernels is None:
+        loop = jax.jit(lambda *a: _batched_loop(problem, *a))
+        measures = jax.jit(lambda u, pb, data: jax.vmap(
+            lambda v, q: problem.eval_measures(v, {**data, **q}))(u, pb))
+        kernels = problem._kernels[key] = (loop, measures)
+    return kernels
 
 
 def batch_newton(
@@ -137,11 +140,18 @@ def batch_newton(
     *,
     tol: float = 1e-10,
     max_iter: int = 30,
-    chunk: int = 64,
+    chunk: int = 16,
     refresh: str = "always",
     contraction: float = 0.25,
+    inner: int | None = None,
 ) -> BatchResult:
     """Solve ``F(u_b, p_b) = 0`` for every row ``b`` of ``u0``.
+
+    The solves run in ``chunk`` lanes of one compiled, ``vmap``-ped iteration.
+    Every ``inner`` iterations control returns to Python, which takes out the
+    lanes that are done (converged, failed or out of iterations) and fills them
+    with solves not yet started, so a slow or failing solve holds one lane,
+    not a whole chunk.
 
     Args:
         problem: the :class:`Problem`.
@@ -149,14 +159,18 @@ def batch_newton(
         params: parameter values overriding ``problem.params``; each a scalar
             (the same for every solve) or a ``(B,)`` array (one per solve).
         tol: convergence threshold on ``max|F|`` of each solve.
-        max_iter: iteration limit of each chunk (Newton updates).
-        chunk: solves per compiled call (the last chunk is padded by repeating
-            its last row, so one compilation serves every ``B``).
+        max_iter: iteration limit of each solve (Newton updates).
+        chunk: lanes (solves per compiled call); one compilation per chunk size.
+            Small chunks keep the per-lane work in cache (for the shooting
+            Jacobians of rodnet 4-16 lanes run fastest per point).
         refresh: ``"always"`` (Newton) or ``"lazy"`` (reuse the LU while each
             active solve's ``max|F|`` shrinks by ``contraction`` per iteration;
-            see the module docstring).
+            see the module docstring; a call always starts with a new Jacobian).
         contraction: in ``(0, 1)``, the least reduction of ``max|F|`` per reused-LU
             iteration (``refresh="lazy"``).
+        inner: iterations per compiled call before finished lanes are refilled
+            (default 1 for ``"always"``: no lane waits for another; 4 for ``"lazy"``,
+            whose reused LUs live within one call).
 
     Returns:
         A :class:`BatchResult` with one row per solve.
@@ -168,10 +182,14 @@ def batch_newton(
         raise ProblemError(f"refresh must be one of {', '.join(REFRESH)}, got {refresh!r}")
     if not 0 < float(contraction) < 1:
         raise ProblemError(f"contraction must lie in (0, 1), got {contraction!r}")
-    if not (isinstance(chunk, int) and chunk >= 1):
-        raise ProblemError(f"chunk must be a positive integer, got {chunk!r}")
+    for name, v in (("chunk", chunk), ("max_iter", max_iter), ("inner", 1 if inner is None else inner)):
+        if not (isinstance(v, int) and v >= 1):
+            raise ProblemError(f"{name} must be a positive integer, got {v!r}")
     B = u0.shape[0]
     names = tuple(problem.params)
+    unknown = set(params or {}) - set(names)
+    if unknown:
+        raise ProblemError(f"unknown parameter(s) {sorted(unknown)}; this problem has {', '.join(names)}")
     columns = {}
     for name in names:
         v = np.asarray((params or {}).get(name, problem.params[name]), dtype=np.float64)
@@ -182,38 +200,54 @@ def batch_newton(
         if not np.all(np.isfinite(v)):
             raise ProblemError(f"parameter {name!r} has non-finite values")
         columns[name] = v
-    unknown = set(params or {}) - set(names)
-    if unknown:
-        raise ProblemError(f"unknown parameter(s) {sorted(unknown)}; this problem has {', '.join(names)}")
     data = {k: v for k, v in problem.inputs({}).items() if k not in names}
-    kernel = _kernel(problem, names)
-    c = min(int(chunk), max(B, 1))
-    contraction_ = jnp.asarray(np.float64(1.0 if refresh == "always" else contraction))
-    if refresh == "always":
-        contraction_ = jnp.asarray(np.float64(0.0))  # any active solve triggers a new Jacobian
-    tol_, max_iter_ = jnp.asarray(np.float64(tol)), jnp.asarray(np.int32(max_iter))
-    out_u, out_r, out_k, out_c, out_m, n_jac = [], [], [], [], [], 0
-    for start in range(0, B, c):
-        stop = min(start + c, B)
-        idx = np.arange(start, start + c).clip(max=stop - 1)  # pad with the last row
+    loop, measure = _kernels(problem, names)
+    inner = inner if inner is not None else (1 if refresh == "always" else 4)
+    c = int(chunk)  # never fewer lanes than asked: one compiled shape serves every B
+    args = (jnp.asarray(np.float64(tol)), jnp.asarray(np.int32(inner)),
+            jnp.asarray(np.float64(0.0 if refresh == "always" else contraction)))
+
+    u = u0.copy()
+    r = np.full(B, np.inf)
+    its = np.zeros(B, np.int64)
+    done = np.zeros(B, bool)
+    if B == 0:
+        return BatchResult(u=u0.copy(), residual_norm=np.zeros(0), iterations=np.zeros(0, np.int64),
+                           converged=np.zeros(0, bool), measures={k: np.zeros(0) for k in problem.measures},
+                           jacobians=0.0)
+    lanes = np.full(c, -1)  # the solve in each lane, -1 for an empty lane
+    pending = list(range(B))[::-1]
+    n_jac = 0
+    while True:
+        for j in range(c):
+            if lanes[j] < 0 and pending:
+                lanes[j] = pending.pop()
+        if np.all(lanes < 0):
+            break
+        idx = np.where(lanes < 0, lanes[lanes >= 0][0], lanes)  # empty lanes copy a live one, with no budget
+        budget = np.where(lanes < 0, 0, max_iter - its[idx]).astype(np.int32)
         pb = {k: jnp.asarray(v[idx]) for k, v in columns.items()}
-        u, r, its, conv, meas, nj = kernel(jnp.asarray(u0[idx]), pb, data, tol_, max_iter_, contraction_)
-        m = stop - start
-        out_u.append(np.asarray(u)[:m])
-        out_r.append(np.asarray(r)[:m])
-        out_k.append(np.asarray(its)[:m])
-        out_c.append(np.asarray(conv)[:m])
-        out_m.append({k: np.asarray(v)[:m] for k, v in meas.items()})
-        n_jac += int(nj) * m
-    measures = {k: np.concatenate([m[k] for m in out_m]) if out_m else np.zeros(0) for k in problem.measures}
-    return BatchResult(
-        u=np.concatenate(out_u) if out_u else np.zeros((0, problem.n_unknowns)),
-        residual_norm=np.concatenate(out_r) if out_r else np.zeros(0),
-        iterations=np.concatenate(out_k).astype(np.int64) if out_k else np.zeros(0, np.int64),
-        converged=np.concatenate(out_c) if out_c else np.zeros(0, bool),
-        measures=measures,
-        jacobians=n_jac / max(B, 1),
-    )
+        u_new, r_new, its_new, nj = loop(jnp.asarray(u[idx]), pb, data, jnp.asarray(budget), *args)
+        u_new, r_new, its_new = np.asarray(u_new), np.asarray(r_new), np.asarray(its_new)
+        n_jac += int(nj) * c
+        for j in np.nonzero(lanes >= 0)[0]:
+            i = lanes[j]
+            u[i], r[i] = u_new[j], r_new[j]
+            its[i] += int(its_new[j])
+            if not (r[i] > tol and np.isfinite(r[i]) and its[i] < max_iter):
+                done[i] = True
+                lanes[j] = -1
+    converged = r <= tol
+    measures = {k: np.full(B, np.nan) for k in problem.measures}
+    for start in range(0, B, c):
+        idx = np.arange(start, start + c).clip(max=max(B - 1, 0))
+        m = measure(jnp.asarray(u[idx]), {k: jnp.asarray(v[idx]) for k, v in columns.items()}, data)
+        for k, v in m.items():
+            measures[k][start:start + c] = np.asarray(v)[: min(c, B - start)]
+    for k in measures:
+        measures[k][~converged] = np.nan
+    return BatchResult(u=u, residual_norm=r, iterations=its, converged=converged, measures=measures,
+                       jacobians=n_jac / max(B, 1))
 
 
 def _interp_along(branch: Branch, param: str, values: np.ndarray):

@@ -70,6 +70,7 @@ def solve_grid(
     max_iter: int = 30,
     chunk: int = 64,
     refresh: str = "always",
+    passes: int = 3,
 ) -> Grid:
     """Solve ``scene`` at every point of the grid ``values2 x values``.
 
@@ -83,6 +84,10 @@ def solve_grid(
             covers; default ``scene.start(value)``.
         params: values of the other parameters.
         tol, max_iter, chunk, refresh: as in :func:`continuation.batch.batch_newton`.
+        passes: solves per point at most: a point that did not converge is
+            started again from the solution of its nearest converged neighbour
+            in the same column (``param`` fixed, continuation in ``param2``), or
+            else in the same row, and solved again with the others.
     """
     problem = scene.problem
     values = np.asarray(values, dtype=np.float64)
@@ -102,12 +107,42 @@ def solve_grid(
     flat = {**dict(params or {}), param: np.tile(values, W), param2: np.repeat(values2, G)}
     t0 = time.perf_counter()
     res = batch_newton(problem, u0.reshape(W * G, n), flat, tol=tol, max_iter=max_iter, chunk=chunk, refresh=refresh)
+    u = res.u.reshape(W, G, n)
+    conv = res.converged.reshape(W, G)
+    r = res.residual_norm.reshape(W, G)
+    its = res.iterations.reshape(W, G)
+    meas = {k: v.reshape(W, G) for k, v in res.measures.items()}
+    jacobians = res.jacobians * W * G
+    for _ in range(passes - 1):
+        retry, starts = [], []
+        for wi, gi in zip(*np.nonzero(~conv)):
+            col, row = np.nonzero(conv[:, gi])[0], np.nonzero(conv[wi])[0]
+            if col.size:
+                src = (col[np.argmin(np.abs(col - wi))], gi)
+            elif row.size:
+                src = (wi, row[np.argmin(np.abs(row - gi))])
+            else:
+                continue
+            retry.append((wi, gi))
+            starts.append(u[src])
+        if not retry:
+            break
+        w_i, g_i = (np.array(x) for x in zip(*retry))
+        again = batch_newton(problem, np.stack(starts), {**dict(params or {}), param: values[g_i],
+                                                          param2: values2[w_i]},
+                             tol=tol, max_iter=max_iter, chunk=chunk, refresh=refresh)
+        jacobians += again.jacobians * len(retry)
+        ok = again.converged
+        if not ok.any():
+            break
+        u[w_i[ok], g_i[ok]] = again.u[ok]
+        conv[w_i[ok], g_i[ok]] = True
+        r[w_i[ok], g_i[ok]] = again.residual_norm[ok]
+        its[w_i, g_i] += again.iterations
+        for k in meas:
+            meas[k][w_i[ok], g_i[ok]] = again.measures[k][ok]
     seconds = time.perf_counter() - t0
     return Grid(
-        param=param, values=values, param2=param2, values2=values2,
-        u=res.u.reshape(W, G, n),
-        measures={k: v.reshape(W, G) for k, v in res.measures.items()},
-        converged=res.converged.reshape(W, G), seeded=seeded,
-        residual_norm=res.residual_norm.reshape(W, G), iterations=res.iterations.reshape(W, G),
-        seconds=seconds, jacobians=res.jacobians,
+        param=param, values=values, param2=param2, values2=values2, u=u, measures=meas, converged=conv,
+        seeded=seeded, residual_norm=r, iterations=its, seconds=seconds, jacobians=jacobians / (W * G),
     )
