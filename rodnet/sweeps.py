@@ -640,7 +640,7 @@ def sweep(
     for t in tasks:
         complete = _is_complete(results, existing, t.name)
         if complete and not force:
-            if known.get(t.name) != t.to_json():
+            if known.get(t.name) != json.loads(json.dumps(t.to_json())):
                 raise SweepError(f"task {t.name!r} is complete in {path} with a different definition; "
                                  "pass --force to rerun it or give the task another name")
             skipped.append(t.name)
@@ -649,7 +649,7 @@ def sweep(
         if foreign and not force:
             raise SweepError(f"{path} already has branch {foreign[0]!r}, not written by this sweep; "
                              "pass --force to replace it or rename the task")
-        known[t.name] = t.to_json()
+        known[t.name] = json.loads(json.dumps(t.to_json()))
         results.pop(t.name, None)
         todo.append(t)
     write_file_attribute(path, META_KEY, meta)

@@ -124,3 +124,24 @@ def test_cli_sweep_errors_are_one_line(tmp_path, capsys):
     assert err.count("\n") == 1 and "'x' is not a number" in err
     assert main(["sweep", "--rerun-failed", "--out", str(tmp_path / "none.h5")]) == 2
     assert "does not exist" in capsys.readouterr().err
+
+
+def test_progress_line_shows_every_running_task():
+    import io
+
+    from rodnet.sweeps import SweepProgress
+
+    stream = io.StringIO()
+    bar = SweepProgress(3, stream=stream, enabled=True, width=200)
+    bar({"event": "started", "task": "a", "worker": "h:1"})
+    bar({"event": "started", "task": "b", "worker": "h:2"})
+    bar({"event": "progress", "task": "a", "branch": "a", "points": 12, "param": "gamma", "value": 45.5, "unit": "deg"})
+    bar({"event": "done", "task": "b", "status": "failed: worker process died (killed by signal 9)", "seconds": 1.0,
+         "worker": "h:2"})
+    text = stream.getvalue()
+    assert "b: failed: worker process died" in text
+    last = text.rsplit("\r", 1)[-1]
+    assert "sweep 1/3 done, 1 failed" in last and "a [12 pts, gamma=45.5 deg]" in last and "b [" not in last
+    quiet = io.StringIO()
+    SweepProgress(3, stream=quiet)({"event": "started", "task": "a", "worker": "h:1"})  # not a terminal: silent
+    assert quiet.getvalue() == ""
