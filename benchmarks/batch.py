@@ -19,11 +19,12 @@ Part ``grid`` (the default scene: M = 4 segments, 8 Dopri8 steps, n = 109):
    (``continuation.locus`` from the planar branch at w/t = 2) and the
    lateral-buckling estimate drawn on it.
 
-Part ``sweep``: B1 of the planar bigon for w/t in {1.2, 1.5, 2, 4, 8}
-(``rodnet.sweep``, one task per w/t, gamma from 1 deg to a little past the
-lateral-buckling estimate) with 0 (in this process), 1 and 2 worker processes,
-each into a fresh file: wall time, and the largest difference of every
-branch and of gamma(B1) against the serial run.
+Part ``sweep``: the planar bigon for w/t in {1.2, 1.5, 2, 4, 8} with every
+branch point in [1, 180] deg, and the buckled branch born at its B1
+(``rodnet.sweep``, one task per w/t; ``--quick``: the planar branch only, up
+to a little past B1) with 0 (in this process), 1 and 2 worker processes, each
+into a fresh file: wall time, and the largest difference of every branch and
+of gamma(B1) against the serial run.
 
 Everything goes to ``--out`` (default ``out/``): ``batch.json`` with every
 number and ``alpha_map.png``.
@@ -181,16 +182,21 @@ def _figure(gammas, ws, alpha, converged, locus, approx, png):
     plt.close(fig)
 
 
-def sweep_tasks(segments=4, steps=8):
+def sweep_tasks(quick=False, segments=4, steps=8):
+    """One task per w/t: the planar branch from 1 to 180 deg with every branch point located,
+    and the buckled branch born at B1 (both halves, switch "first"); ``quick``: the planar
+    branch only, to a little past the lateral-buckling estimate of B1."""
     from rodnet.studies.bigon import approx_lateral_buckling
     from rodnet.sweeps import Task
 
     tasks = []
     for w in SWEEP_W:
-        end = 180.0 if w < 1.6 else min(180.0, 1.3 * float(approx_lateral_buckling(w, 1)) + 2.0)
+        end = 180.0
+        if quick and w >= 1.6:
+            end = min(180.0, 1.3 * float(approx_lateral_buckling(w, 1)) + 2.0)
         tasks.append(Task(name=f"w_over_t={w:g}", scene={"scene": "bigon", "w_over_t": w, "segments": segments,
                                                          "steps": steps},
-                          param="gamma", start=1.0 * DEG, end=end * DEG))
+                          param="gamma", start=1.0 * DEG, end=end * DEG, switch="none" if quick else "first"))
     return tasks
 
 
@@ -200,7 +206,7 @@ def part_sweep(args, report):
     from continuation.store import load
     from rodnet.sweeps import sweep
 
-    tasks = sweep_tasks()
+    tasks = sweep_tasks(quick=args.quick)
     runs = {}
     with tempfile.TemporaryDirectory() as tmp:
         for workers in args.workers:
@@ -219,12 +225,13 @@ def part_sweep(args, report):
         for workers, (wall, got, rep) in runs.items():
             du = max(float(np.max(np.abs(got[k].u - ref[k].u))) if len(got[k]) == len(ref[k]) else math.inf
                      for k in ref)
+            n_points = sum(len(b) for b in got.values())
             b1 = {k: math.degrees(got[k].find("B1").params["gamma"]) for k in got if got[k].specials("bp")}
             db1 = max(abs(b1[k] - math.degrees(ref[k].find("B1").params["gamma"])) for k in b1)
             per = {k: rep.results[k].seconds for k in rep.results}
             print(f"{workers:>7} {wall:>8.1f} {du:>10.1e} {db1:>12.1e}  "
                   + ", ".join(f"{k.split('=')[1]}: {v:.6f}" for k, v in b1.items()))
-            out.append({"workers": workers, "wall_s": wall, "max_du": du, "max_dB1_deg": db1, "B1_deg": b1,
+            out.append({"workers": workers, "wall_s": wall, "branches": len(got), "points": n_points, "max_du": du, "max_dB1_deg": db1, "B1_deg": b1,
                         "task_seconds": per,
                         "new_structure": {k: rep.results[k].new_structure for k in rep.results},
                         "task_worker": {k: rep.results[k].worker for k in rep.results}})

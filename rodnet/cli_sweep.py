@@ -2,7 +2,7 @@
 
 Three ways to say what to run::
 
-    rodnet sweep bigon --over w_over_t=1.2,1.5,2,4,8 --from 1 --to 60 --out b1.h5 --workers 2
+    rodnet sweep bigon --over w_over_t=1.2,1.5,2,4,8 --from 1 --to 60 --out b1.h5 --workers 2 --report epsilon
     rodnet sweep --tasks tasks.json --out sweep.h5 --scheduler tcp://10.0.0.5:8786
     rodnet sweep --rerun-failed --out b1.h5 --workers 2
 
@@ -140,9 +140,10 @@ def _tasks_from_args(args) -> list:
     return tasks
 
 
-def _summary(report, tasks, stream=None) -> dict:
+def _summary(report, tasks, stream=None, measures=()) -> dict:
     stream = stream or sys.stdout
     from continuation.store import load
+    from rodnet.sweeps import SweepError as CliError
 
     rows = []
     on_file = load(report.path)
@@ -156,16 +157,24 @@ def _summary(report, tasks, stream=None) -> dict:
             if bps:
                 v = bps[0].params[br.param]
                 first = {"label": bps[0].label, br.param: math.degrees(v) if br.units.get(br.param) == "rad" else v}
+                for m in measures:
+                    if m not in bps[0].measures:
+                        raise CliError(f"--report {m!r} is not a measure of branch {br.name!r}; it has: "
+                                       f"{', '.join(bps[0].measures)}")
+                    x = bps[0].measures[m]
+                    first[m] = math.degrees(x) if br.units.get(m) == "rad" else x
         rows.append({"task": t.name, "status": status, "points": len(br) if br is not None else 0,
                      "first_bp": first, "seconds": None if r is None else round(r.seconds, 3),
                      "worker": None if r is None else r.worker})
     width = max([4] + [len(r["task"]) for r in rows])
-    print(f"{'task':<{width}}  {'points':>6}  {'first bp':>16}  {'seconds':>8}  status", file=stream)
+    extra = "".join(f"  {m:>12}" for m in measures)
+    print(f"{'task':<{width}}  {'points':>6}  {'first bp':>16}{extra}  {'seconds':>8}  status", file=stream)
     for r in rows:
         fb = r["first_bp"]
         fbs = "-" if not fb else f"{fb['label']} {[v for k, v in fb.items() if k != 'label'][0]:.8g}"
+        ms = "".join(f"  {fb[m]:>12.6g}" if fb else f"  {'-':>12}" for m in measures)
         sec = "-" if r["seconds"] is None else f"{r['seconds']:.2f}"
-        print(f"{r['task']:<{width}}  {r['points']:>6}  {fbs:>16}  {sec:>8}  {r['status']}", file=stream)
+        print(f"{r['task']:<{width}}  {r['points']:>6}  {fbs:>16}{ms}  {sec:>8}  {r['status']}", file=stream)
     return {"file": report.path, "seconds": report.seconds, "tasks": rows}
 
 
@@ -190,15 +199,22 @@ def cmd_sweep(args) -> int:
         tasks = tasks_from_cli_json(items)
     else:
         tasks = _tasks_from_args(args)
+    for m in args.report or ():
+        from rodnet.sweeps import validate
+
+        for t in tasks:
+            measures = validate(t).problem.measures
+            if m not in measures:
+                raise CliError(f"--report {m!r} is not a measure of task {t.name!r}; it has: {', '.join(measures)}")
     report = sweep(tasks, args.out, workers=args.workers, scheduler=args.scheduler, force=args.force)
     if args.json:
         import io
 
-        out = _summary(report, tasks, stream=io.StringIO())
+        out = _summary(report, tasks, stream=io.StringIO(), measures=args.report or ())
         json.dump(out, sys.stdout, indent=1)
         sys.stdout.write("\n")
     else:
-        _summary(report, tasks)
+        _summary(report, tasks, measures=args.report or ())
         where = f"Dask at {args.scheduler}" if args.scheduler else (
             "this process" if args.workers == 0 else f"{args.workers} worker process{'es' if args.workers > 1 else ''}")
         print(f"{len(report.results)} run, {len(report.skipped)} skipped, {len(report.failed)} failed "
@@ -211,7 +227,9 @@ def add_sweep_parser(sub) -> None:
     from rodnet.cli import _add_scene_options, _finite
 
     p = sub.add_parser("sweep", help="many independent traces in parallel (--workers N | --scheduler ADDRESS)")
-    p.add_argument("scene", nargs="?", choices=["bigon"], help="scene of every task (with --over)")
+    from rodnet.registry import SCENES
+
+    p.add_argument("scene", nargs="?", choices=sorted(SCENES), help="scene of every task (with --over)")
     p.add_argument("--over", metavar="NAME=V1,V2,...", help="one task per value of a scene option or parameter")
     p.add_argument("--tasks", metavar="FILE.json", help="a JSON list of tasks (angles in degrees)")
     p.add_argument("--rerun-failed", action="store_true",
@@ -231,5 +249,7 @@ def add_sweep_parser(sub) -> None:
     where.add_argument("--scheduler", metavar="ADDRESS", default=None,
                        help="run on a Dask distributed cluster, e.g. tcp://127.0.0.1:8786")
     p.add_argument("--force", action="store_true", help="rerun tasks that are complete in the file too")
+    p.add_argument("--report", metavar="MEASURE", action="append",
+                   help="also print this measure at each task's first branch point (repeatable; degrees for angles)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=cmd_sweep)
