@@ -111,7 +111,7 @@ def part_grid(args, report):
                  "converged": int(sum(bool(r.converged) for r in singles))})
     ref = np.stack([np.asarray(r.u) for r in singles])
     ok = np.array([bool(r.converged) for r in singles])
-    for refresh in ("always", "lazy"):
+    for refresh in ("always", "lazy", "broyden"):
         for chunk in args.chunks:
             first, med, res = _timed(lambda: batch_newton(problem, su, {"gamma": sg, "w_over_t": sw}, tol=1e-10,
                                                           chunk=chunk, refresh=refresh), args.repeats)

@@ -18,7 +18,13 @@ The Jacobians of the lanes are refreshed together:
   factor ``contraction`` per iteration, and refactored for every lane when
   one does not. A Jacobian costs many residuals for a shooting problem
   (one integration with ``n_state + 1`` tangents per segment), so good starts
-  converge in fewer Jacobians.
+  converge in fewer Jacobians;
+* ``refresh="broyden"`` -- one Jacobian per lane at the start of each compiled
+  call, then Broyden's ("good") rank-one updates of its inverse,
+  ``H <- H + (s - H y) s^T H / (s^T H y)`` with ``s`` the step and ``y`` the change
+  of ``F``: superlinear convergence for one Jacobian. The first step of a
+  call is Newton's; after it, a lane whose ``max|F|`` does not fall by
+  ``contraction`` waits (a rise is undone) for a fresh Jacobian at the next call.
 
 :func:`seeds_from_branches` makes starts for a grid of two parameters from
 branches traced in the first at fixed values of the second (linear
@@ -40,7 +46,7 @@ from .problem import Problem, ProblemError
 
 __all__ = ["BatchResult", "batch_newton", "seeds_from_branches"]
 
-REFRESH = ("always", "lazy")
+REFRESH = ("always", "lazy", "broyden")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -122,14 +128,90 @@ def _batched_loop(problem: Problem, u0, pb, data, budget, tol, inner, contractio
     return u, r, its, n_jac
 
 
+BROYDEN_MEMORY = 8
+"""Broyden updates kept per lane and call (the most iterations of a ``"broyden"`` call)."""
+
+
+def _broyden_loop(problem: Problem, u0, pb, data, budget, tol, inner, contraction):
+    """Like :func:`_batched_loop`, with one Jacobian at the start and Broyden updates of its inverse.
+
+    The inverse is never formed (an explicit inverse of a batch costs tens of LUs
+    on CPU): ``H_k = H_0 + sum_j a_j b_j^T`` with ``H_0`` applied through the LU
+    of the Jacobian, and the pairs ``(a_j, b_j)`` kept in ``(C, BROYDEN_MEMORY, n)`` arrays.
+    """
+
+    def params(p_one):
+        return {**data, **p_one}
+
+    res = jax.vmap(lambda u, q: problem.residual(u, params(q)))
+    jac = jax.vmap(lambda u, q: problem.jac_u(u, params(q)))
+    solve = jax.vmap(lambda lu, piv, x: lu_solve((lu, piv), x))
+    solve_t = jax.vmap(lambda lu, piv, x: lu_solve((lu, piv), x, trans=1))
+    c, n = u0.shape
+    m = BROYDEN_MEMORY
+
+    def apply(lu, piv, A, Bm, x):  # H x = H0 x + sum_j a_j (b_j . x)
+        return solve(lu, piv, x) + jnp.einsum("bjn,bj->bn", A, jnp.einsum("bjn,bn->bj", Bm, x))
+
+    def apply_t(lu, piv, A, Bm, x):  # H^T x = H0^T x + sum_j b_j (a_j . x)
+        return solve_t(lu, piv, x) + jnp.einsum("bjn,bj->bn", Bm, jnp.einsum("bjn,bn->bj", A, x))
+
+    def norm(f):
+        return jnp.max(jnp.abs(f), axis=1)
+
+    def active_of(r, its, waiting):
+        return (r > tol) & jnp.isfinite(r) & (its < budget) & ~waiting
+
+    def cond(state):
+        k, its, waiting, r = state[4], state[5], state[6], state[2]
+        return jnp.any(active_of(r, its, waiting)) & (k < jnp.minimum(inner, m))
+
+    def body(state):
+        u, f, r, (lu, piv, A, Bm), k, its, waiting = state
+        active = active_of(r, its, waiting)
+        s_ = -apply(lu, piv, A, Bm, f)
+        ok = active & jnp.all(jnp.isfinite(s_), axis=1)
+        u_try = jnp.where(ok[:, None], u + s_, u)
+        f_try = res(u_try, pb)
+        r_try = norm(f_try)
+        # a Broyden step that does not decrease max|F| is undone, and the lane waits for a new
+        # Jacobian; the first step of a call is Newton's own (H = F_u^-1), taken as Newton would
+        rose = ok & ~(r_try < r) & (k > 0)
+        take = ok & ~rose
+        hy = apply(lu, piv, A, Bm, f_try - f)
+        bk = apply_t(lu, piv, A, Bm, s_)
+        denom = jnp.sum(bk * (f_try - f), axis=1)
+        upd = take & (jnp.abs(denom) > 1e-300) & jnp.isfinite(denom)
+        slot = (jnp.arange(m)[None, :] == k).astype(u.dtype) * upd[:, None]  # (c, m): update k of this call
+        ak = (s_ - hy) / jnp.where(upd, denom, 1.0)[:, None]
+        A = A + slot[:, :, None] * ak[:, None, :]
+        Bm = Bm + slot[:, :, None] * bk[:, None, :]
+        u = jnp.where(take[:, None], u_try, u)
+        f = jnp.where(take[:, None], f_try, f)
+        slow = take & (r_try > contraction * r) & (k > 0)
+        r = jnp.where(take, r_try, jnp.where(active & ~ok, jnp.inf, r))
+        waiting = waiting | rose | slow
+        # attempts count towards the budget, so a lane cannot stall forever
+        return u, f, r, (lu, piv, A, Bm), k + 1, its + ok.astype(its.dtype), waiting
+
+    f0 = res(u0, pb)
+    lu, piv = jax.vmap(lu_factor)(jac(u0, pb))
+    zeros = jnp.zeros((c, m, n))
+    init = (u0, f0, norm(f0), (lu, piv, zeros, zeros), jnp.asarray(0), jnp.zeros((c,), jnp.int32),
+            jnp.zeros((c,), bool))
+    u, _, r, _, _, its, _ = jax.lax.while_loop(cond, body, init)
+    return u, r, its, jnp.asarray(1)
+
+
 def _kernels(problem: Problem, param_names: tuple[str, ...]):
     key = ("batch_newton", param_names)
     kernels = problem._kernels.get(key)
     if kernels is None:
         loop = jax.jit(lambda *a: _batched_loop(problem, *a))
+        broyden = jax.jit(lambda *a: _broyden_loop(problem, *a))
         measures = jax.jit(lambda u, pb, data: jax.vmap(
             lambda v, q: problem.eval_measures(v, {**data, **q}))(u, pb))
-        kernels = problem._kernels[key] = (loop, measures)
+        kernels = problem._kernels[key] = (loop, broyden, measures)
     return kernels
 
 
@@ -163,14 +245,15 @@ def batch_newton(
         chunk: lanes (solves per compiled call); one compilation per chunk size.
             Small chunks keep the per-lane work in cache (for the shooting
             Jacobians of rodnet 4-16 lanes run fastest per point).
-        refresh: ``"always"`` (Newton) or ``"lazy"`` (reuse the LU while each
-            active solve's ``max|F|`` shrinks by ``contraction`` per iteration;
-            see the module docstring; a call always starts with a new Jacobian).
-        contraction: in ``(0, 1)``, the least reduction of ``max|F|`` per reused-LU
-            iteration (``refresh="lazy"``).
+        refresh: ``"always"`` (Newton), ``"lazy"`` (reuse the LU while each
+            active solve's ``max|F|`` shrinks by ``contraction`` per iteration) or
+            ``"broyden"`` (one Jacobian per call, Broyden updates); see the module
+            docstring. A call always starts with a new Jacobian.
+        contraction: in ``(0, 1)``, the least reduction of ``max|F|`` per
+            iteration without a new Jacobian (``"lazy"``, ``"broyden"``).
         inner: iterations per compiled call before finished lanes are refilled
-            (default 1 for ``"always"``: no lane waits for another; 4 for ``"lazy"``,
-            whose reused LUs live within one call).
+            (default 1 for ``"always"``: no lane waits for another; 4 for ``"lazy"``
+            and 8 for ``"broyden"``, whose reused LUs and inverses live within one call).
 
     Returns:
         A :class:`BatchResult` with one row per solve.
@@ -201,8 +284,9 @@ def batch_newton(
             raise ProblemError(f"parameter {name!r} has non-finite values")
         columns[name] = v
     data = {k: v for k, v in problem.inputs({}).items() if k not in names}
-    loop, measure = _kernels(problem, names)
-    inner = inner if inner is not None else (1 if refresh == "always" else 4)
+    newton_loop, broyden_loop, measure = _kernels(problem, names)
+    loop = broyden_loop if refresh == "broyden" else newton_loop
+    inner = inner if inner is not None else {"always": 1, "lazy": 4, "broyden": 8}[refresh]
     c = int(chunk)  # never fewer lanes than asked: one compiled shape serves every B
     args = (jnp.asarray(np.float64(tol)), jnp.asarray(np.int32(inner)),
             jnp.asarray(np.float64(0.0 if refresh == "always" else contraction)))

@@ -20,7 +20,7 @@ def _cubic_system():
     )
 
 
-@pytest.mark.parametrize("refresh", ["always", "lazy"])
+@pytest.mark.parametrize("refresh", ["always", "lazy", "broyden"])
 def test_batched_equals_single_solves_on_a_textbook_system(refresh):
     prob = _cubic_system()
     lam = np.linspace(-3.0, 3.0, 23)  # 23 solves in chunks of 8: the last chunk is padded
@@ -34,9 +34,9 @@ def test_batched_equals_single_solves_on_a_textbook_system(refresh):
         if refresh == "always":  # the same Newton iterates, solve by solve
             assert got.iterations[i] == int(one.iterations)
     np.testing.assert_allclose(got.measures["x"], got.u[:, 0], rtol=0, atol=0)
-    if refresh == "lazy":
+    if refresh != "always":
         always = batch_newton(prob, u0, {"lam": lam}, tol=1e-13, chunk=8)
-        assert got.jacobians < always.jacobians  # the chord iterations reuse LUs
+        assert got.jacobians < always.jacobians  # chord / Broyden iterations reuse a Jacobian
 
 
 def test_a_solve_that_cannot_converge_is_flagged_not_hidden():
@@ -86,6 +86,9 @@ def test_bigon_grid_seeded_from_traced_branches_equals_single_solves():
     gammas = np.array([15.0, 22.0, 29.0]) * DEG
     ws = np.array([4.0, 6.0, 8.0])
     grid = solve_grid(scene, "gamma", gammas, "w_over_t", ws, seeds, tol=1e-12, chunk=8)
+    broyden = solve_grid(scene, "gamma", gammas, "w_over_t", ws, seeds, tol=1e-12, chunk=8, refresh="broyden")
+    assert broyden.converged.all() and broyden.jacobians < grid.jacobians
+    np.testing.assert_allclose(broyden.u, grid.u, rtol=0, atol=1e-10)
     assert grid.seeded.all() and grid.converged.all()
     alpha = grid.measures["alpha"]
     assert np.all(alpha > 0.05)  # every point on the buckled (alpha > 0) family, not the planar one

@@ -28,6 +28,8 @@ def serial(tmp_path_factory):
     path = str(tmp_path_factory.mktemp("serial") / "serial.h5")
     report = sweep(_tasks(), path, workers=0)
     assert report.failed == [] and sorted(report.results) == ["w=2", "w=4", "w=8"]
+    # one problem structure: built (and compiled) for the first task only, reused by the others
+    assert [r.new_structure for r in report.results.values()] == [True, False, False]
     return load(path)
 
 
@@ -62,6 +64,8 @@ def test_kill_a_worker_loses_only_its_task_and_the_rerun_restores_it(serial, tmp
 
     report = sweep(_tasks(), path, workers=2, on_event=on_event)
     assert killed and report.failed == [victim]
+    firsts = [r.worker for r in report.results.values() if r.new_structure]
+    assert len(firsts) == len(set(firsts))  # at most one build of the structure per worker process
     assert "worker process died" in report.results[victim].status
     on_file = load(path)
     assert on_file[victim].status.startswith("failed: worker process died") and len(on_file[victim]) == 0
