@@ -18,8 +18,10 @@ from .trace import BranchStart, ContinuationError, continue_branch, trace  # noq
 from .switch import switch  # noqa: E402
 from .join import trace_both  # noqa: E402
 from .locus import locus  # noqa: E402
+from .batch import BatchResult, batch_newton  # noqa: E402
 
 __all__ = [
+    "BatchResult",
     "Branch",
     "BranchStart",
     "ContinuationError",
@@ -36,6 +38,7 @@ __all__ = [
     "switch",
     "locus",
     "load",
+    "batch_newton",
 ]
 
 

@@ -37,6 +37,9 @@ Layout (``format_version`` 1), for a branch of ``N`` points of a problem with
                           parameter and "measure:<m>" per measure
         stability         (N,)        int8, number of unstable directions, -1 unknown
 
+    /meta/<key>           optional scalar UTF-8 JSON strings written by tools (e.g. the task
+                          list of ``rodnet sweep`` under ``sweep``; :func:`write_file_attribute`)
+
 All per-point datasets are chunked and resizable along their first axis.
 Angles are stored in radians (``units="rad"``); the store converts nothing.
 

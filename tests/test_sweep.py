@@ -149,3 +149,21 @@ def test_progress_line_shows_every_running_task():
     quiet = io.StringIO()
     SweepProgress(3, stream=quiet)({"event": "started", "task": "a", "worker": "h:1"})  # not a terminal: silent
     assert quiet.getvalue() == ""
+
+
+def test_meta_entries_round_trip_and_leave_branches_alone(tmp_path):
+    from continuation.store import StoreError, list_branches, write_file_attribute
+
+    path = tmp_path / "m.h5"
+    write_file_attribute(path, "sweep", {"tasks": {"a": 1}})
+    write_file_attribute(path, "sweep", {"tasks": {"b": [2.5] * 20000}})  # replaced whole; no attribute size limit
+    assert read_file_attribute(path, "sweep") == {"tasks": {"b": [2.5] * 20000}}
+    assert read_file_attribute(path, "other", "absent") == "absent"
+    assert list_branches(path) == []
+    foreign = tmp_path / "f.h5"
+    import h5py
+
+    with h5py.File(foreign, "w") as f:
+        f.attrs["x"] = 1
+    with pytest.raises(StoreError, match="not a rodnet branch file"):
+        write_file_attribute(foreign, "sweep", {})
