@@ -19,7 +19,11 @@ touches the file). Each task's branches are written whole and atomically
 Failures stay local: a task that raises, or whose worker process dies (a
 kill, a crash, out of memory), is stored as failed -- its branch is written
 with ``status = "failed: <why>"`` (without points if none came back) -- and
-the sweep goes on; a local worker that died is replaced. The task list and
+the sweep goes on; a local worker that died is replaced. On Dask the
+scheduler itself reruns the task of a lost worker elsewhere (up to its
+``allowed-failures``), and a task that keeps killing workers ends as
+``failed: KilledWorker``. Dask workers import ``rodnet`` themselves: it must
+be installed (or on ``PYTHONPATH``) where they run. The task list and
 each task's result are kept in the file under ``/meta/sweep``
 (:func:`continuation.store.write_file_attribute`), so running the same
 sweep again skips the complete tasks and reruns only the others
