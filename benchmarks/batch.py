@@ -49,7 +49,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 
 DEG = math.pi / 180
-SWEEP_W = (1.2, 1.5, 2.0, 4.0, 8.0)
+SWEEP_W = (8.0, 4.0, 2.0, 1.5, 1.2)  # the task with the most branch points first (longest first)
 
 
 def _timed(fn, repeats):
@@ -107,7 +107,8 @@ def part_grid(args, report):
 
     first, med, singles = _timed(loop, args.repeats)
     rows.append({"method": "loop of continuation.newton", "chunk": 1, "compile_s": first - med, "median_s": med,
-                 "points_per_s": len(sub) / med, "jacobians_per_point": float("nan"),
+                 "points_per_s": len(sub) / med,
+                 "jacobians_per_point": float(np.mean([int(r.iterations) for r in singles])),  # one per iteration
                  "converged": int(sum(bool(r.converged) for r in singles))})
     ref = np.stack([np.asarray(r.u) for r in singles])
     ok = np.array([bool(r.converged) for r in singles])
@@ -137,7 +138,8 @@ def part_grid(args, report):
     alpha = np.degrees(grid.measures["alpha"])
     print(f"\n{size} x {size} grid: {grid.converged.sum()}/{grid.converged.size} converged in {grid.seconds:.1f} s "
           f"({grid.converged.size / grid.seconds:.1f} points/s, refresh={refresh}, chunk {best['chunk']}); "
-          f"seeded from branches: {grid.seeded.sum()}; buckled (alpha > 0.1 deg): {(alpha > 0.1).sum()}; "
+          f"seeded from branches: {grid.seeded.sum()}; buckled (|alpha| > 0.1 deg): {(np.abs(alpha) > 0.1).sum()} "
+          f"(alpha < 0, the mirror half: {(alpha < -0.1).sum()}); "
           f"{grid.jacobians:.2f} Jacobians per point")
 
     t0 = time.perf_counter()
@@ -145,6 +147,9 @@ def part_grid(args, report):
     t_locus = time.perf_counter() - t0
     print(f"B1 locus: {len(locus)} points, {locus.status}, {t_locus:.1f} s")
     png = os.path.join(args.out, "alpha_map.png")
+    np.savez(os.path.join(args.out, "alpha_map.npz"), gamma=gammas, w_over_t=ws, alpha=grid.measures["alpha"],
+             epsilon=grid.measures["epsilon"], converged=grid.converged, locus_gamma=locus.params["gamma"],
+             locus_w_over_t=locus.params["w_over_t"])
     _figure(gammas, ws, alpha, grid.converged, locus, approx_lateral_buckling, png)
     print(f"wrote {png}")
     report["grid"] = {"n_unknowns": problem.n_unknowns, "grid": [size, size], "subset": int(len(sub)),
@@ -160,9 +165,11 @@ def _figure(gammas, ws, alpha, converged, locus, approx, png):
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(7, 5))
-    a = np.where(converged, alpha, np.nan)
-    mesh = ax.pcolormesh(np.degrees(gammas), ws, a, shading="nearest", cmap="viridis")
-    fig.colorbar(mesh, ax=ax, label=r"tangent angle $\alpha$ (deg)")
+    # |alpha|: the buckled pair (+alpha, -alpha) are mirror images of equal energy; a point
+    # next to B1 may land on either half
+    a = np.where(converged, np.abs(alpha), np.nan)
+    mesh = ax.pcolormesh(np.degrees(gammas), ws, a, shading="nearest", cmap="viridis", vmin=0.0)
+    fig.colorbar(mesh, ax=ax, label=r"tangent angle $|\alpha|$ (deg)")
     ax.plot(np.degrees(locus.params["gamma"]), locus.params["w_over_t"], "w-", lw=2.2, label="B1 locus (continuation)")
     wl = np.geomspace(ws[0], ws[-1], 200)
     ax.plot(approx(wl, 1), wl, "--", color="tab:orange", lw=1.5, label=r"lateral buckling $\pi\sqrt{a}/b$")
@@ -175,7 +182,7 @@ def _figure(gammas, ws, alpha, converged, locus, approx, png):
     ax.set_ylim(ws[0], ws[-1])
     ax.set_xlabel(r"intersection angle $\gamma$ (deg)")
     ax.set_ylabel("w/t")
-    ax.set_title(r"bigon: $\alpha(\gamma, w/t)$ on the stable branch (batched Newton)")
+    ax.set_title(r"bigon: $|\alpha|(\gamma, w/t)$ of the stable state (batched Newton)")
     ax.legend(loc="upper right", fontsize=8, framealpha=0.8)
     fig.tight_layout()
     fig.savefig(png, dpi=130)
