@@ -300,6 +300,7 @@ def run_task(task: Task | Mapping[str, Any], send: Callable[[dict], None] | None
     t0 = time.perf_counter()
     branches: list = []
     new = False
+    own_description = None
     try:
         scene, values, new = scene_for(task.scene)
         own_description = dict(scene_from_description(task.scene).problem.description)
@@ -327,7 +328,6 @@ def run_task(task: Task | Mapping[str, Any], send: Callable[[dict], None] | None
     except Exception as error:  # a task's failure is data, never the worker's end
         why = str(error).splitlines()[0] if str(error) else ""
         status = f"failed: {type(error).__name__}: {why}" if why else f"failed: {type(error).__name__}"
-        own_description = None
     for br in branches:
         br.problem = None
         if own_description is not None:

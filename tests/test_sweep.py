@@ -167,3 +167,20 @@ def test_meta_entries_round_trip_and_leave_branches_alone(tmp_path):
         f.attrs["x"] = 1
     with pytest.raises(StoreError, match="not a rodnet branch file"):
         write_file_attribute(foreign, "sweep", {})
+
+
+@pytest.mark.slow
+def test_locus_task_follows_b1_in_w_over_t(tmp_path):
+    """A task with a locus: the planar branch at w/t = 4 and its B1 followed over w/t in [3, 5]."""
+    task = Task(name="w=4", scene={**SCENE, "w_over_t": 4.0}, param="gamma", start=11.0 * DEG, end=14.0 * DEG,
+                options=OPTIONS, locus={"point": "B1", "param2": "w_over_t", "start": 3.0, "end": 5.0})
+    report = sweep([task], str(tmp_path / "l.h5"), workers=0)
+    assert report.failed == []
+    on_file = load(tmp_path / "l.h5")
+    assert list(on_file) == ["w=4", "w=4-B1-locus"]
+    loc = on_file["w=4-B1-locus"]
+    w = loc.params["w_over_t"]
+    assert loc.status == "complete" and w.min() == pytest.approx(3.0) and w.max() == pytest.approx(5.0)
+    assert loc.description["base"]["w_over_t"] == 4.0
+    g = loc.params["gamma"]
+    assert np.all(np.diff(g[np.argsort(w)]) < 0)  # B1 falls as w/t grows
