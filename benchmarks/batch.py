@@ -214,31 +214,34 @@ def part_sweep(args, report):
     from rodnet.sweeps import sweep
 
     tasks = sweep_tasks(quick=args.quick)
-    runs = {}
+    runs = []
     with tempfile.TemporaryDirectory() as tmp:
-        for workers in args.workers:
-            path = os.path.join(tmp, f"w{workers}.h5")
+        for k, workers in enumerate(args.workers):
+            path = os.path.join(tmp, f"run{k}.h5")
+            load0 = os.getloadavg()[0]
             t0 = time.perf_counter()
             rep = sweep(tasks, path, workers=workers)
             wall = time.perf_counter() - t0
-            runs[workers] = (wall, load(path), rep)
-            print(f"sweep, {workers} worker(s): {wall:.1f} s, failed: {rep.failed or 'none'}", flush=True)
-        ref_w = 0 if 0 in runs else min(runs)
-        ref = runs[ref_w][1]
+            runs.append((workers, (wall, load(path), rep, load0)))
+            print(f"sweep, {workers} worker(s): {wall:.1f} s (load average before: {load0:.1f}), "
+                  f"failed: {rep.failed or 'none'}", flush=True)
+        ref_w = 0 if 0 in args.workers else min(args.workers)
+        ref = dict(runs)[ref_w][1]
         out = []
         print(f"\nB1 of the planar bigon by rodnet.sweep ({len(tasks)} tasks); differences against the run with "
               f"{ref_w} workers:")
-        print(f"{'workers':>7} {'wall s':>8} {'max|du|':>10} {'max|dB1| deg':>12}  B1 (deg) per w/t")
-        for workers, (wall, got, rep) in runs.items():
+        print(f"{'workers':>7} {'wall s':>8} {'load':>5} {'max|du|':>10} {'max|dB1| deg':>12}  B1 (deg) per w/t")
+        for workers, (wall, got, rep, load0) in runs:
             du = max(float(np.max(np.abs(got[k].u - ref[k].u))) if len(got[k]) == len(ref[k]) else math.inf
                      for k in ref)
             n_points = sum(len(b) for b in got.values())
-            b1 = {k: math.degrees(got[k].find("B1").params["gamma"]) for k in got if got[k].specials("bp")}
+            b1 = {t.name: math.degrees(got[t.name].find("B1").params["gamma"]) for t in tasks}
             db1 = max(abs(b1[k] - math.degrees(ref[k].find("B1").params["gamma"])) for k in b1)
             per = {k: rep.results[k].seconds for k in rep.results}
-            print(f"{workers:>7} {wall:>8.1f} {du:>10.1e} {db1:>12.1e}  "
+            print(f"{workers:>7} {wall:>8.1f} {load0:>5.1f} {du:>10.1e} {db1:>12.1e}  "
                   + ", ".join(f"{k.split('=')[1]}: {v:.6f}" for k, v in b1.items()))
-            out.append({"workers": workers, "wall_s": wall, "branches": len(got), "points": n_points, "max_du": du, "max_dB1_deg": db1, "B1_deg": b1,
+            out.append({"workers": workers, "wall_s": wall, "load_average_before": load0, "branches": len(got),
+                        "points": n_points, "max_du": du, "max_dB1_deg": db1, "B1_deg": b1,
                         "task_seconds": per,
                         "new_structure": {k: rep.results[k].new_structure for k in rep.results},
                         "task_worker": {k: rep.results[k].worker for k in rep.results}})

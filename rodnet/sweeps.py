@@ -280,6 +280,12 @@ class _Reporter:
                    "param": param, "value": math.degrees(v) if unit else float(v), "unit": unit})
 
 
+def _failure(error: BaseException) -> str:
+    """``"failed: <Type>: <first line of the message>"``."""
+    why = str(error).splitlines()[0] if str(error) else ""
+    return f"failed: {type(error).__name__}: {why}" if why else f"failed: {type(error).__name__}"
+
+
 def _worker_id() -> str:
     return f"{socket.gethostname()}:{os.getpid()}"
 
@@ -326,8 +332,7 @@ def run_task(task: Task | Mapping[str, Any], send: Callable[[dict], None] | None
         if bad:
             status = f"failed: branch {bad[0].name} {bad[0].status}"
     except Exception as error:  # a task's failure is data, never the worker's end
-        why = str(error).splitlines()[0] if str(error) else ""
-        status = f"failed: {type(error).__name__}: {why}" if why else f"failed: {type(error).__name__}"
+        status = _failure(error)
     for br in branches:
         br.problem = None
         if own_description is not None:
@@ -481,7 +486,7 @@ def _dask(tasks: Sequence[Task], address: str, connect_timeout: float = 20.0) ->
                 try:
                     result = fut.result()
                 except Exception as error:  # KilledWorker (the task killed workers repeatedly), lost data, ...
-                    result = TaskResult(task.name, f"failed: {type(error).__name__}: {str(error).splitlines()[0] if str(error) else ''}".rstrip(": "))
+                    result = TaskResult(task.name, _failure(error))
                 yield "result", result
             if not done:
                 time.sleep(0.1)
