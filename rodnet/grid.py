@@ -69,7 +69,7 @@ def solve_grid(
     tol: float = 1e-10,
     max_iter: int = 30,
     chunk: int = 64,
-    refresh: str = "always",
+    refresh: str = "broyden",
     passes: int = 3,
 ) -> Grid:
     """Solve ``scene`` at every point of the grid ``values2 x values``.
@@ -83,7 +83,9 @@ def solve_grid(
         fallback: ``fallback(value, value2) -> u0 (n,)`` for points no branch
             covers; default ``scene.start(value)``.
         params: values of the other parameters.
-        tol, max_iter, chunk, refresh: as in :func:`continuation.batch.batch_newton`.
+        tol, max_iter, chunk, refresh: as in :func:`continuation.batch.batch_newton`; the
+            default ``"broyden"`` needs about half of Newton's Jacobians from
+            seeds this close (``benchmarks/batch.py``: ~2x the points per second).
         passes: solves per point at most: a point that did not converge is
             started again from the solution of its nearest converged neighbour
             in the same column (``param`` fixed, continuation in ``param2``), or
