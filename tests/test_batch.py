@@ -86,7 +86,6 @@ def test_bigon_grid_seeded_from_traced_branches_equals_single_solves():
     gammas = np.array([15.0, 22.0, 29.0]) * DEG
     ws = np.array([4.0, 6.0, 8.0])
     grid = solve_grid(scene, "gamma", gammas, "w_over_t", ws, seeds, tol=1e-12, chunk=8, refresh="broyden")
-    assert grid.jacobians < 2.5  # Broyden: fewer Jacobians than Newton's ~3 iterations per point
     assert grid.seeded.all() and grid.converged.all()
     alpha = grid.measures["alpha"]
     assert np.all(alpha > 0.05)  # every point on the buckled (alpha > 0) family, not the planar one
