@@ -9,9 +9,11 @@ Modules, one concept each:
 * :mod:`rodnet.integrate`  -- fixed-step diffrax Runge--Kutta flow maps and their Jacobians.
 * :mod:`rodnet.network`    -- nodes, node kinds, strips and the well-posedness count.
 * :mod:`rodnet.shooting`   -- the multiple-shooting residual and its structured Jacobian.
-* :mod:`rodnet.scenes`     -- builders for the paper's scenes (``bigon``, ``column``).
+* :mod:`rodnet.scenes`     -- builders for the paper's scenes (``bigon``, ``ring``, ``column``).
 * :mod:`rodnet.stability`  -- the index of the second variation of the energy at an equilibrium;
   the module is callable: ``rodnet.stability(scene, point) -> StabilityResult``.
+* :mod:`rodnet.sweeps`     -- ``sweep``: independent traces in parallel (processes, Dask) into one file.
+* :mod:`rodnet.grid`       -- batched Newton solves of a scene over a grid of two parameters.
 
 Everything is float64; angles are radians inside.
 """
@@ -44,7 +46,9 @@ def _enable_compilation_cache() -> None:
 
 _enable_compilation_cache()
 
-__all__ = ["__version__", "stability"]
+from rodnet.sweeps import Task, sweep  # noqa: E402  (stdlib only at import; JAX work happens in tasks)
+
+__all__ = ["__version__", "stability", "Task", "sweep"]
 
 
 def __getattr__(name):

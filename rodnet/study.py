@@ -76,6 +76,7 @@ def trace_tree(
     log: Callable[[str], None] | None = None,
     stability: Callable | None = None,
     stability_every: int = 1,
+    callback: Callable[[C.Branch, int], None] | None = None,
 ) -> list[C.Branch]:
     """Trace ``scene`` in ``param`` from ``start_value`` to ``end_value`` and switch at its branch points.
 
@@ -91,6 +92,8 @@ def trace_tree(
         stability: optional ``stability(u, params) -> int`` hook (e.g.
             :func:`rodnet.stability.stability_index`), evaluated every
             ``stability_every`` points and on both sides of each special point.
+        callback: ``callback(branch, index)`` after every accepted point of every
+            branch, besides the progress bar (e.g. progress reports of a sweep worker).
 
     Returns:
         All traced branches, the primary first.
@@ -105,6 +108,14 @@ def trace_tree(
     u0 = scene.start(start_value) if "start" in dir(scene) else None
     units = problem.units.get(param, "")
     bar = Progress(param, units, enabled=progress)
+    if callback is not None:
+        display = bar
+
+        def bar(branch, index):
+            display(branch, index)
+            callback(branch, index)
+
+        bar.done = display.done
     primary = C.trace(problem, np.asarray(u0), param, path=path, name=name, force=force, callback=bar,
                       params=values, bounds=(lo, hi), direction=direction, stability=stability,
                       stability_every=stability_every, **opts)
