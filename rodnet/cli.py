@@ -57,6 +57,9 @@ def _add_scene_options(p):
     p.add_argument("--b", type=_positive, default=None, help="rigidity ratio EI2/GJ")
     p.add_argument("--segments", type=_positive_int, default=None, help="shooting segments per strip")
     p.add_argument("--steps", type=_positive_int, default=None, help="Runge-Kutta steps per segment")
+    p.add_argument("--n", type=_positive_int, default=None, help="ring: number of bigon cells (default 6)")
+    p.add_argument("--cells", default=None,
+                   help="ring: the state, a pattern of I, O (e.g. IIIIIO) or three-loop (default all I)")
 
 
 def _scene_kwargs(args) -> dict:
@@ -65,6 +68,11 @@ def _scene_kwargs(args) -> dict:
         if args.scene != "column":
             raise CliError("--ends is an option of the column scene")
         kw["ends"] = args.ends
+    if getattr(args, "scene", None) == "ring":
+        kw["n"] = args.n if args.n is not None else 6
+        kw["cells"] = args.cells if args.cells is not None else "I" * kw["n"]
+    elif getattr(args, "n", None) is not None or getattr(args, "cells", None) is not None:
+        raise CliError(f"--n and --cells are options of the ring scene, not of {args.scene}")
     if (args.a is None) != (args.b is None):
         raise CliError("give both --a and --b, or neither")
     if args.a is not None and args.w_over_t is not None:
@@ -91,12 +99,6 @@ def cmd_trace(args) -> int:
     from rodnet.study import trace_tree
 
     kw = _scene_kwargs(args)
-    if args.scene == "ring":
-        kw.update(n=args.n if args.n is not None else 6, cells=args.cells)
-        if kw["cells"] is None:
-            kw["cells"] = "I" * kw["n"]
-    elif args.n is not None or args.cells is not None:
-        raise CliError(f"--n and --cells are options of the ring scene, not of {args.scene}")
     scene = build_scene(args.scene, **kw)
     problem = scene.problem
     if args.param not in problem.params:
@@ -440,9 +442,6 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("trace", help="trace a branch of a scene, optionally switching at branch points")
     p.add_argument("scene", choices=["bigon", "column", "ring"], help="scene to build")
-    p.add_argument("--n", type=_positive_int, default=None, help="ring: number of bigon cells (default 6)")
-    p.add_argument("--cells", default=None,
-                   help="ring: the state, a pattern of I, O (e.g. IIIIIO) or three-loop (default all I)")
     _add_scene_options(p)
     p.add_argument("--ends", choices=["clamped-free", "clamped-sliding"], default=None,
                    help="column scene: the supports (default clamped-free)")

@@ -133,7 +133,8 @@ def _tasks_from_args(args) -> list:
             loc = {"point": label, "param2": param2, "start": _internal(problem, param2, a),
                    "end": _internal(problem, param2, b)}
         tasks.append(Task(
-            name=f"{name}={v:g}", scene=dict(problem.description), param=args.param,
+            name=f"{name}={v:g}", scene={**problem.description, **({"cells": base["cells"]} if "cells" in base else {})},
+            param=args.param,
             start=_internal(problem, args.param, getattr(args, "from")), end=_internal(problem, args.param, args.to),
             switch=args.switch, depth=args.depth, locus=loc,
         ))
