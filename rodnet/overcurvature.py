@@ -13,6 +13,8 @@ from 1 deg (or from a quarter of the thin-strip estimate ``pi sqrt(a) / b`` of
 ``B1`` when that is smaller) to 180 deg with branch-point detection, and, when ``B1`` lies below
 ``gamma``, the buckled branch switched at ``B1`` and traced to exactly ``gamma``
 (its end point). The planar branch to ``B1`` is cached per ``(w/t, settings)``.
+Above ``w/t = 8`` (``B1`` within a degree of zero, where the planar family is
+nearly singular) the buckled state at ``gamma`` is continued in ``w/t`` from ``w/t = 8``.
 """
 
 from __future__ import annotations
@@ -63,6 +65,8 @@ def bigon_tangent_angle(gamma: float, w_over_t: float, *, segments: int = 4, ste
     gamma = float(gamma)
     if not 0.0 <= gamma <= math.pi:
         raise ValueError(f"gamma must lie in [0, pi] rad for the bigon's tangent angle, got {gamma!r}")
+    if float(w_over_t) > REFERENCE_W_OVER_T:
+        return _by_aspect_ratio(gamma, float(w_over_t), segments, steps)
     scene, planar, b1 = _bigon_b1(w_over_t, segments, steps)
     if b1 is None or gamma <= b1.params["gamma"]:
         return 0.0
@@ -77,6 +81,32 @@ def bigon_tangent_angle(gamma: float, w_over_t: float, *, segments: int = 4, ste
         f"the buckled bigon branch born at B1 = {math.degrees(b1.params['gamma']):.4f} deg "
         f"(w/t = {w_over_t}) did not reach gamma = {math.degrees(gamma):.4f} deg"
     )
+
+
+REFERENCE_W_OVER_T = 8.0
+"""Above this w/t, B1 lies within a degree of 0 (0.54 deg at w/t = 20) where the planar
+family is nearly singular (the self-stress mode, singular value ~ gamma^2); there the
+buckled state is reached from w/t = 8 at the same gamma by continuation in w/t."""
+
+
+def _by_aspect_ratio(gamma: float, w_over_t: float, segments: int, steps: int) -> float:
+    from rodnet.study import DEFAULT_OPTIONS
+
+    alpha_ref = bigon_tangent_angle(gamma, REFERENCE_W_OVER_T, segments=segments, steps=steps)
+    if alpha_ref == 0.0:
+        return 0.0
+    scene, planar, b1 = _bigon_b1(REFERENCE_W_OVER_T, segments, steps)
+    start = C.switch(planar, b1.label)[0]
+    opts = {**DEFAULT_OPTIONS, "max_points": 400}
+    half = C.trace(scene.problem, start, bounds=(b1.params["gamma"], gamma), name="buckled", **opts)
+    u = half.point(len(half) - 1).u
+    params = {"gamma": gamma, "w_over_t": REFERENCE_W_OVER_T}
+    branch = C.trace(scene.problem, u, "w_over_t", params=params, bounds=(REFERENCE_W_OVER_T, w_over_t),
+                     name="buckled-w", detect_bps=False, **{k: v for k, v in opts.items() if k != "detect_bps"})
+    end = branch.point(len(branch) - 1)
+    if abs(end.params["w_over_t"] - w_over_t) > 1e-9 * w_over_t:
+        raise C.ContinuationError(f"the buckled bigon at {math.degrees(gamma):.4f} deg did not reach w/t = {w_over_t}")
+    return float(abs(end.measures["alpha"]))
 
 
 def overcurvature(n_cells: int, gamma: float, w_over_t: float, **settings) -> float:
