@@ -20,7 +20,16 @@ Everything is float64; angles are radians inside.
 
 import os
 
-import jax
+# One BLAS/LAPACK thread per process (a user's setting is kept). XLA's CPU linear algebra calls
+# LAPACK, whose OpenBLAS threads spin while waiting: two rodnet processes on two cores (a sweep
+# with 2 workers, or any two jobs) then ran each task 10-15x slower than one process alone;
+# with one thread each they run side by side at full speed. It must be set before NumPy/JAX
+# load OpenBLAS, so it acts on the command line and in sweep workers (spawned processes
+# inherit it), and in a notebook only if rodnet is imported before NumPy.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 
