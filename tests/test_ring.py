@@ -105,3 +105,14 @@ def test_resample_carries_a_solution_to_a_finer_discretisation():
     v = coarse.shooting.resample(u, p, fine.shooting)
     # the planar start is exact: the resampled states are the exact ones at the finer starts
     np.testing.assert_allclose(np.asarray(v), np.asarray(fine.start(g)), atol=1e-12)
+
+
+def test_three_loop_gains_stability_at_its_double_branch_point(ring6):
+    """The paper: the three-loop state is stable on [48.46, 180] deg. Index of the second variation
+    below (two unstable directions: the double point) and above the located 48.4704 deg."""
+    import rodnet
+
+    for g_deg, index in ((44.0, 2), (53.0, 0)):
+        g = math.radians(g_deg)
+        r = rodnet.stability(ring6, (ring6.start(g, "three-loop"), {"gamma": g, "w_over_t": 8.0}))
+        assert r.index == index, (g_deg, r.index, r.eigenvalues[:4])
