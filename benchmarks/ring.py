@@ -16,8 +16,14 @@ two-parameter continuation (a double branch point: the two-vector bordered
 locus), with the critical overcurvature N_b alpha / 180 from the isolated
 bigon at the same gamma and w/t; the paper's values beside ours.
 
+Table C -- stability of the three-loop state on both sides of the branch point:
+the index of the second variation (rodnet.stability) at 44 and 53 deg, its
+lowest eigenvalues, and the cost of one evaluation for the 6-ring (first call
+with compilation, then the median of 3).
+
 Run:  python benchmarks/ring.py [--quick]
-      (about 10-15 minutes on 2 cores; --quick: two settings and three rows)
+      (about 10-15 minutes on 2 cores; --quick: two settings and three rows;
+       --part A|B|C: one table)
 """
 
 from __future__ import annotations
@@ -64,9 +70,18 @@ def eigen_crossing(scene, lo_deg=47.0, hi_deg=50.0, tol=1e-12):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--part", choices=["all", "A", "B", "C"], default="all", help="one table only")
     args = ap.parse_args()
     settings = QUICK if args.quick else FULL
+    if args.part in ("all", "A"):
+        table_a(settings)
+    if args.part in ("all", "B"):
+        table_b(args.quick)
+    if args.part in ("all", "C"):
+        table_c()
 
+
+def table_a(settings):
     print("Table A: three-loop branch point '0' of the 6-bigon ring, w/t = 8 (paper 48.46 deg)")
     print(f"{'M':>3} {'steps':>5} {'n':>5} {'gamma(BP) deg':>16} {'mult':>4} {'change':>10} "
           f"{'eig-bisection deg':>18} {'trace s':>8}")
@@ -86,7 +101,10 @@ def main():
     print(f"spread over settings {math.degrees(spread):.1e} deg: the branch point is at "
           f"{math.degrees(finest):.4f} deg; the paper's 48.46 is off in its last digit.\n")
 
-    w_values = (12.0, 8.0, 4.0) if args.quick else TABLE1_W_OVER_T
+
+
+def table_b(quick):
+    w_values = (12.0, 8.0, 4.0) if quick else TABLE1_W_OVER_T
     print("Table B: Table 1, three-loop branch point followed in w/t (default setting M = 2, 8 steps)")
     t0 = time.perf_counter()
     table = three_loop_table(w_values, log=lambda m: print("  " + m))
@@ -94,7 +112,30 @@ def main():
     for r in table:
         pg, po = TABLE1_PAPER[r["w_over_t"]]
         print(f"{r['w_over_t']:>6g} {r['gamma_deg']:>12.6f} {pg:>7.2f} {r['overcurvature']:>10.4f} {po:>7.4f}")
-    print(f"Table B total {time.perf_counter() - t0:.1f} s (compilation included)")
+    print(f"Table B total {time.perf_counter() - t0:.1f} s (compilation included)\n")
+
+
+def table_c():
+    import statistics
+
+    import rodnet
+
+    print("Table C: stability of the three-loop state, w/t = 8 (paper: stable from 48.46 deg)")
+    scene = ring(6, 8.0)
+    print(f"{'gamma deg':>9} {'index':>5} {'lowest eigenvalues':>40} {'first s':>8} {'warm s':>7}")
+    for g_deg in (44.0, 53.0):
+        g = math.radians(g_deg)
+        point = (scene.start(g, "three-loop"), {"gamma": g, "w_over_t": 8.0})
+        t0 = time.perf_counter()
+        r = rodnet.stability(scene, point)
+        first = time.perf_counter() - t0
+        warm = []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            rodnet.stability(scene, point)
+            warm.append(time.perf_counter() - t0)
+        lows = " ".join(f"{v:+.5f}" for v in np.asarray(r.eigenvalues)[:4])
+        print(f"{g_deg:>9.1f} {r.index:>5d} {lows:>40} {first:>8.1f} {statistics.median(warm):>7.2f}")
 
 
 if __name__ == "__main__":
