@@ -7,8 +7,8 @@ locate_tol 1e-12), its multiplicity, the change against the finest setting,
 and the time of the trace (compile included in the first setting only when the
 cache is cold). An independent check needs no continuation at all: the
 three-loop state u*(gamma) is exact (every strip a great semicircle), so the
-branch point is where the real eigenvalue of F_u(u*(gamma)) nearest zero
-changes sign; it is found by bisection on dense eigenvalues (numpy), to 1e-12
+branch point is where the real part of the eigenvalue of F_u(u*(gamma))
+nearest zero changes sign; it is found by bisection on dense eigenvalues (numpy), to 1e-12
 rad, and printed beside.
 
 Table B -- Table 1 of the paper: the branch point followed in w/t by
@@ -43,7 +43,7 @@ QUICK = [(2, 8), (4, 16)]
 
 
 def eigen_crossing(scene, lo_deg=47.0, hi_deg=50.0, tol=1e-12):
-    """gamma (rad) where the real eigenvalue of F_u(u*(gamma)) nearest zero changes sign (bisection)."""
+    """gamma (rad) where Re of the eigenvalue of F_u(u*(gamma)) nearest zero changes sign (bisection)."""
     import jax
 
     P = scene.problem
@@ -52,8 +52,9 @@ def eigen_crossing(scene, lo_deg=47.0, hi_deg=50.0, tol=1e-12):
     def f(g):
         J = np.asarray(jac(scene.start(g, "three-loop"), as_param_dict(P.param_values({"gamma": g}))))
         lam = np.linalg.eigvals(J)
-        real = lam[np.abs(lam.imag) < 1e-9 * max(1.0, np.abs(lam).max())].real
-        return real[np.argmin(np.abs(real))]
+        # the pair crossing at the double point may be complex: the real part of the
+        # eigenvalue nearest zero changes sign there
+        return lam[np.argmin(np.abs(lam))].real
 
     a, b = math.radians(lo_deg), math.radians(hi_deg)
     fa = f(a)
