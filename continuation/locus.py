@@ -199,6 +199,26 @@ def locus_data(problem: Problem, u_star, params: dict, multiplicity: int = 1) ->
     return {"locus_b": b_vec, "locus_c": c_vec, "locus_u0": np.asarray(u_star, dtype=np.float64)}
 
 
+def _locus_setup(branch: Branch, label: str, param2: str, problem: Problem | None):
+    """``(problem, special point, its Point, multiplicity, augmented problem)`` for a locus of ``label``."""
+    problem = problem or branch.problem
+    if problem is None:
+        raise ProblemError("locus needs the problem of the branch (pass problem=...)")
+    problem.check_param(param2)
+    if param2 == branch.param:
+        raise ProblemError(f"the second parameter must differ from the branch parameter {branch.param!r}")
+    sp = branch.find(label)
+    m = sp.multiplicity if sp.kind == "bp" else 1
+    if m > 2:
+        raise ProblemError(f"{label} is a branch point of multiplicity {m}; loci follow simple and double ones")
+    return problem, sp, branch.point(sp.index), m, augmented_problem(problem, branch.param, sp.kind, m)
+
+
+def _augmented_start(u, params: dict, param: str, kind: str, m: int) -> np.ndarray:
+    """The augmented unknowns ``(u, delta = 0 (m, pitchforks only), lam)`` at a singular point."""
+    return np.concatenate([np.asarray(u), np.zeros(m) if kind == "bp" else [], [params[param]]])
+
+
 def locus(branch: Branch, label: str, param2: str, *, problem: Problem | None = None,
           bounds=None, direction: int = 1, **trace_kwargs) -> Branch:
     """Trace the locus of the special point ``label`` of ``branch`` in ``param2``.
@@ -207,20 +227,9 @@ def locus(branch: Branch, label: str, param2: str, *, problem: Problem | None = 
     symmetric branch (``kind="bp"``, a pitchfork); the locus is a branch of the
     augmented problem, whose parameters record both ``branch.param`` and ``param2``.
     """
-    problem = problem or branch.problem
-    if problem is None:
-        raise ProblemError("locus needs the problem of the branch (pass problem=...)")
-    problem.check_param(param2)
-    if param2 == branch.param:
-        raise ProblemError(f"the second parameter must differ from the branch parameter {branch.param!r}")
-    sp = branch.find(label)
-    pt = branch.point(sp.index)
-    m = sp.multiplicity if sp.kind == "bp" else 1
-    if m > 2:
-        raise ProblemError(f"{label} is a branch point of multiplicity {m}; loci follow simple and double ones")
-    aug = augmented_problem(problem, branch.param, sp.kind, m)
+    problem, sp, pt, m, aug = _locus_setup(branch, label, param2, problem)
     data = locus_data(problem, pt.u, dict(pt.params), m)
-    w0 = np.concatenate([pt.u, np.zeros(m) if sp.kind == "bp" else [], [pt.params[branch.param]]])
+    w0 = _augmented_start(pt.u, pt.params, branch.param, sp.kind, m)
     # Branch points of the augmented system are not the interest of a locus (and cost a
     # bordered eigen-analysis of the augmented Jacobian at every point): off unless asked.
     trace_kwargs.setdefault("detect_bps", False)
@@ -246,13 +255,7 @@ def locus_values(branch: Branch, label: str, param2: str, values, *, problem: Pr
     """
     from .trace import ContinuationError
 
-    problem = problem or branch.problem
-    if problem is None:
-        raise ProblemError("locus needs the problem of the branch (pass problem=...)")
-    sp = branch.find(label)
-    pt = branch.point(sp.index)
-    m = sp.multiplicity if sp.kind == "bp" else 1
-    aug = augmented_problem(problem, branch.param, sp.kind, m)
+    problem, sp, pt, m, aug = _locus_setup(branch, label, param2, problem)
     n = problem.n_unknowns
     trace_kwargs.setdefault("detect_bps", False)
     u, params = np.asarray(pt.u), dict(pt.params)
@@ -263,7 +266,7 @@ def locus_values(branch: Branch, label: str, param2: str, values, *, problem: Pr
         if value == cur:
             out.append(pt if not out else out[-1])
             continue
-        w = np.concatenate([u, np.zeros(m) if sp.kind == "bp" else [], [params[branch.param]]])
+        w = _augmented_start(u, params, branch.param, sp.kind, m)
         leg = trace(aug, w, param2, params=params, bounds=(min(cur, value), max(cur, value)),
                     direction=1 if value > cur else -1, data=locus_data(problem, u, params, m), **trace_kwargs)
         last = leg.point(len(leg) - 1)

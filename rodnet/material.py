@@ -48,6 +48,7 @@ __all__ = [
     "Rigidities",
     "Material",
     "material_from_json",
+    "scene_material",
 ]
 
 NU = 0.33
@@ -175,3 +176,20 @@ def material_from_json(obj: Mapping) -> Material:
     if kind == "rigidities":
         return Rigidities(as_expr(obj["a"]), as_expr(obj["b"]))
     raise ValueError(f"unknown material kind {kind!r}")
+
+
+def scene_material(w_over_t=None, *, a=None, b=None) -> tuple[Material, dict[str, float]]:
+    """The strips' material of a scene and the parameter values it reads.
+
+    ``a`` and ``b`` given (both or neither): ``Rigidities("a", "b")`` and
+    ``{"a": a, "b": b}``; otherwise ``AspectRatio("w_over_t")`` and
+    ``{"w_over_t": w_over_t}``. Raises ``ValueError`` for one of ``a, b`` alone and
+    for values :func:`rigidity_ratios` refuses (w/t <= 0, non-finite).
+    """
+    if (a is None) != (b is None):
+        raise ValueError("give both a and b, or neither")
+    if a is not None:
+        a, b = rigidity_ratios(a=a, b=b)
+        return Rigidities("a", "b"), {"a": a, "b": b}
+    rigidity_ratios(w_over_t)  # ValueError for w/t <= 0 or non-finite
+    return AspectRatio("w_over_t"), {"w_over_t": float(w_over_t)}

@@ -32,10 +32,8 @@ _B1_CACHE: dict = {}
 
 def _bigon_b1(w_over_t: float, segments: int, steps: int):
     """``(scene, planar branch, B1 special point or None)`` of the planar bigon up to 180 deg."""
-    from rodnet.scenes.bigon import bigon
-    from rodnet.study import DEFAULT_OPTIONS
-
     from rodnet.material import rigidity_ratios
+    from rodnet.scenes.bigon import bigon
 
     key = (float(w_over_t), int(segments), int(steps))
     if key not in _B1_CACHE:
@@ -46,41 +44,10 @@ def _bigon_b1(w_over_t: float, segments: int, steps: int):
         g0, g1 = min(math.radians(1.0), 0.25 * math.pi * math.sqrt(a) / b), math.pi
         planar = C.trace(scene.problem, scene.start(g0), "gamma",
                          params={"gamma": g0, "w_over_t": float(w_over_t)}, bounds=(g0, g1),
-                         name="planar", **{**DEFAULT_OPTIONS, "max_points": 400})
+                         name="planar", **_opts())
         bps = planar.specials("bp")
         _B1_CACHE[key] = (scene, planar, bps[0] if bps else None)
     return _B1_CACHE[key]
-
-
-def bigon_tangent_angle(gamma: float, w_over_t: float, *, segments: int = 4, steps: int = 8) -> float:
-    """``alpha`` (rad, >= 0) of the isolated bigon at ``gamma`` (rad) and ``w/t``.
-
-    ``0`` when ``gamma <= gamma(B1)`` (the planar bigon; also when no ``B1`` lies
-    below 180 deg); otherwise ``|alpha|`` at the end point of the buckled branch
-    born at ``B1``, traced to exactly ``gamma`` (its two halves are mirror images,
-    ``alpha -> -alpha``).
-    """
-    from rodnet.study import DEFAULT_OPTIONS
-
-    gamma = float(gamma)
-    if not 0.0 <= gamma <= math.pi:
-        raise ValueError(f"gamma must lie in [0, pi] rad for the bigon's tangent angle, got {gamma!r}")
-    if float(w_over_t) > REFERENCE_W_OVER_T:
-        return _by_aspect_ratio(gamma, float(w_over_t), segments, steps)
-    scene, planar, b1 = _bigon_b1(w_over_t, segments, steps)
-    if b1 is None or gamma <= b1.params["gamma"]:
-        return 0.0
-    start = C.switch(planar, b1.label)[0]
-    opts = {**DEFAULT_OPTIONS, "max_points": 400}
-    for st in (start, start.reversed()):
-        half = C.trace(scene.problem, st, bounds=(b1.params["gamma"], gamma), name="buckled", **opts)
-        end = half.point(len(half) - 1)
-        if abs(end.params["gamma"] - gamma) <= 1e-9 * max(1.0, gamma):
-            return float(abs(end.measures["alpha"]))
-    raise C.ContinuationError(
-        f"the buckled bigon branch born at B1 = {math.degrees(b1.params['gamma']):.4f} deg "
-        f"(w/t = {w_over_t}) did not reach gamma = {math.degrees(gamma):.4f} deg"
-    )
 
 
 REFERENCE_W_OVER_T = 8.0
@@ -89,23 +56,52 @@ family is nearly singular (the self-stress mode, singular value ~ gamma^2); ther
 buckled state is reached from w/t = 8 at the same gamma by continuation in w/t."""
 
 
-def _by_aspect_ratio(gamma: float, w_over_t: float, segments: int, steps: int) -> float:
+def _opts(**changes) -> dict:
     from rodnet.study import DEFAULT_OPTIONS
 
-    alpha_ref = bigon_tangent_angle(gamma, REFERENCE_W_OVER_T, segments=segments, steps=steps)
-    if alpha_ref == 0.0:
-        return 0.0
-    scene, planar, b1 = _bigon_b1(REFERENCE_W_OVER_T, segments, steps)
+    return {**DEFAULT_OPTIONS, "max_points": 400, **changes}
+
+
+def _buckled_end(gamma: float, w_over_t: float, segments: int, steps: int):
+    """``(scene, point)``: the buckled branch born at ``B1`` traced to exactly ``gamma``;
+    ``point`` is ``None`` when the bigon is planar there (``gamma <= gamma(B1)`` or no ``B1``)."""
+    scene, planar, b1 = _bigon_b1(w_over_t, segments, steps)
+    if b1 is None or gamma <= b1.params["gamma"]:
+        return scene, None
     start = C.switch(planar, b1.label)[0]
-    opts = {**DEFAULT_OPTIONS, "max_points": 400}
-    half = C.trace(scene.problem, start, bounds=(b1.params["gamma"], gamma), name="buckled", **opts)
-    u = half.point(len(half) - 1).u
-    params = {"gamma": gamma, "w_over_t": REFERENCE_W_OVER_T}
-    branch = C.trace(scene.problem, u, "w_over_t", params=params, bounds=(REFERENCE_W_OVER_T, w_over_t),
-                     name="buckled-w", detect_bps=False, **{k: v for k, v in opts.items() if k != "detect_bps"})
-    end = branch.point(len(branch) - 1)
-    if abs(end.params["w_over_t"] - w_over_t) > 1e-9 * w_over_t:
-        raise C.ContinuationError(f"the buckled bigon at {math.degrees(gamma):.4f} deg did not reach w/t = {w_over_t}")
+    for st in (start, start.reversed()):
+        half = C.trace(scene.problem, st, bounds=(b1.params["gamma"], gamma), name="buckled", **_opts())
+        end = half.point(len(half) - 1)
+        if abs(end.params["gamma"] - gamma) <= 1e-9 * max(1.0, gamma):
+            return scene, end
+    raise C.ContinuationError(
+        f"the buckled bigon branch born at B1 = {math.degrees(b1.params['gamma']):.4f} deg "
+        f"(w/t = {w_over_t}) did not reach gamma = {math.degrees(gamma):.4f} deg"
+    )
+
+
+def bigon_tangent_angle(gamma: float, w_over_t: float, *, segments: int = 4, steps: int = 8) -> float:
+    """``alpha`` (rad, >= 0) of the isolated bigon at ``gamma`` (rad) and ``w/t``.
+
+    ``0`` when ``gamma <= gamma(B1)`` (the planar bigon; also when no ``B1`` lies
+    below 180 deg); otherwise ``|alpha|`` at the end point of the buckled branch
+    born at ``B1``, traced to exactly ``gamma`` (its two halves are mirror images,
+    ``alpha -> -alpha``); above ``w/t = 8`` that state at ``w/t = 8`` continued in ``w/t``.
+    """
+    gamma, w_over_t = float(gamma), float(w_over_t)
+    if not 0.0 <= gamma <= math.pi:
+        raise ValueError(f"gamma must lie in [0, pi] rad for the bigon's tangent angle, got {gamma!r}")
+    scene, end = _buckled_end(gamma, min(w_over_t, REFERENCE_W_OVER_T), segments, steps)
+    if end is None:
+        return 0.0
+    if w_over_t > REFERENCE_W_OVER_T:
+        branch = C.trace(scene.problem, end.u, "w_over_t", params={"gamma": gamma, "w_over_t": REFERENCE_W_OVER_T},
+                         bounds=(REFERENCE_W_OVER_T, w_over_t), name="buckled-w", **_opts(detect_bps=False))
+        end = branch.point(len(branch) - 1)
+        if abs(end.params["w_over_t"] - w_over_t) > 1e-9 * w_over_t:
+            raise C.ContinuationError(
+                f"the buckled bigon at {math.degrees(gamma):.4f} deg did not reach w/t = {w_over_t}"
+            )
     return float(abs(end.measures["alpha"]))
 
 

@@ -18,6 +18,16 @@ def strip_surfaces(centerlines: np.ndarray, d1: np.ndarray, width: float):
     return np.stack([centerlines - half * d1, centerlines + half * d1], axis=2)
 
 
+def _equal_axes(ax, pts: np.ndarray, elev: float, azim: float) -> None:
+    """Cube limits around the points ``(m, 3)`` (equal scale on x, y, z) and the view angles."""
+    centre = 0.5 * (pts.max(axis=0) + pts.min(axis=0))
+    radius = 0.5 * float(np.max(pts.max(axis=0) - pts.min(axis=0))) or 1.0
+    for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre):
+        setter(c - radius, c + radius)
+    ax.set_box_aspect((1, 1, 1))
+    ax.view_init(elev=elev, azim=azim)
+
+
 def render_shape(scene, u, p, *, ax=None, width: float = 0.06, n_samples: int = 65, colors=None,
                  title: str | None = None, elev: float = 25.0, azim: float = -60.0):
     """Draw the network of ``scene`` at the solution ``u`` and parameters ``p``; returns the 3-D axes."""
@@ -34,13 +44,7 @@ def render_shape(scene, u, p, *, ax=None, width: float = 0.06, n_samples: int = 
         ax.plot_surface(grid[..., 0], grid[..., 1], grid[..., 2], color=palette[k % len(palette)],
                         shade=True, linewidth=0, antialiased=True, alpha=0.95)
         ax.plot(X[k, :, 0], X[k, :, 1], X[k, :, 2], color="k", lw=0.4)
-    pts = surf.reshape(-1, 3)
-    centre = 0.5 * (pts.max(axis=0) + pts.min(axis=0))
-    radius = 0.5 * float(np.max(pts.max(axis=0) - pts.min(axis=0))) or 1.0
-    for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre):
-        setter(c - radius, c + radius)
-    ax.set_box_aspect((1, 1, 1))
-    ax.view_init(elev=elev, azim=azim)
+    _equal_axes(ax, surf.reshape(-1, 3), elev, azim)
     ax.set_xlabel("x")
     ax.set_ylabel("y")
     ax.set_zlabel("z")
@@ -69,13 +73,7 @@ def render_mode(scene, point, result, k: int = 0, *, amplitude: float = 0.15, ax
             grid = surf[j]
             ax.plot_surface(grid[..., 0], grid[..., 1], grid[..., 2], color=colors[j % len(colors)], shade=True,
                             linewidth=0, antialiased=True, alpha=alpha)
-    pts = np.concatenate([X0.reshape(-1, 3), X.reshape(-1, 3)])
-    centre = 0.5 * (pts.max(axis=0) + pts.min(axis=0))
-    radius = 0.5 * float(np.max(pts.max(axis=0) - pts.min(axis=0))) or 1.0
-    for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre):
-        setter(c - radius, c + radius)
-    ax.set_box_aspect((1, 1, 1))
-    ax.view_init(elev=elev, azim=azim)
+    _equal_axes(ax, np.concatenate([X0.reshape(-1, 3), X.reshape(-1, 3)]), elev, azim)
     lam = float(result.eigenvalues[k])
     ax.set_title(title or f"mode {k + 1}: eigenvalue {lam:.4g} ({'unstable' if lam < -result.zero_tol else 'stable'})",
                  fontsize=9)

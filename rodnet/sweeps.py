@@ -356,11 +356,7 @@ def _serial(tasks: Sequence[Task]) -> Iterator[tuple[str, Any]]:
 
 def _worker_main(conn) -> None:
     """Entry point of a local worker process: run the tasks sent through ``conn`` until ``None``."""
-    # One BLAS thread per worker (see rodnet/__init__.py: spinning OpenBLAS threads of N
-    # processes on N cores made each task 10-15x slower); set before NumPy loads here.
-    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):
-        os.environ.setdefault(var, "1")
-    import rodnet  # noqa: F401  (JAX configured in this process: float64, compilation cache)
+    import rodnet  # noqa: F401  (JAX configured in this process: float64, compilation cache, one BLAS thread)
 
     while True:
         try:

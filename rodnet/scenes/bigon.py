@@ -57,7 +57,7 @@ import numpy as np
 
 from continuation.problem import Problem, as_param_dict
 from rodnet.integrate import Integrator
-from rodnet.material import AspectRatio, Rigidities, rigidity_ratios
+from rodnet.material import scene_material
 from rodnet.modes import mode_displacements, planar_mode_class
 from rodnet.network import Attach, Clamped, FreeRigid, Network, Node, Strip
 from rodnet.params import Expr
@@ -140,23 +140,13 @@ def bigon(
     Raises:
         ValueError (or its subclass ``NetworkError``) for bad settings.
     """
-    if (a is None) != (b is None):
-        raise ValueError("give both a and b, or neither")
     for name, v in (("gamma", gamma), ("length", length)):
         if not math.isfinite(float(v)):
             raise ValueError(f"{name} must be finite, got {v!r}")
     if not float(length) > 0:
         raise ValueError(f"length must be positive, got {length!r}")
-    if a is not None:
-        a, b = rigidity_ratios(a=a, b=b)
-        material = Rigidities("a", "b")
-        params = {"gamma": float(gamma), "a": a, "b": b}
-        rig = {"a": a, "b": b}
-    else:
-        rigidity_ratios(w_over_t)  # ValueError for w/t <= 0 or non-finite
-        material = AspectRatio("w_over_t")
-        params = {"gamma": float(gamma), "w_over_t": float(w_over_t)}
-        rig = {"w_over_t": float(w_over_t)}
+    material, rig = scene_material(w_over_t, a=a, b=b)
+    params = {"gamma": float(gamma), **rig}
     network = bigon_network(material, float(length))
     network.check_params(params)
     shooting = Shooting(network, segments, Integrator(solver, steps, method))

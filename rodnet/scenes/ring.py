@@ -66,7 +66,7 @@ import numpy as np
 
 from continuation.problem import Problem
 from rodnet.integrate import Integrator
-from rodnet.material import AspectRatio, Rigidities, rigidity_ratios
+from rodnet.material import scene_material
 from rodnet.network import Attach, Clamped, FreeRigid, Network, NetworkError, Node, Strip
 from rodnet.params import Expr
 from rodnet.rotations import about_d2, axis_angle, quat_mul, rotation_matrix
@@ -83,7 +83,7 @@ def cell_signs(cells: str) -> tuple[int, ...]:
     """Load signs per cell for building a pattern: ``I -> 0`` (no load), ``O -> +1``, ``S -> 0``.
 
     ``O`` cells are bent outward by a moment pair (see the module docstring);
-    ``S`` cells are made by the S homotopy of :mod:`rodnet.scenes.ring_states`.
+    ``S`` cells get no load (they are not built yet, :mod:`rodnet.scenes.ring_states`).
     """
     return tuple(1 if c == "O" else 0 for c in cells)
 
@@ -189,50 +189,6 @@ def ring(
     gravity: bool = False,
     cells: str | None = None,
 ) -> Scene:
-    """Build the ``n``-cell bigon ring scene (see :func:`_ring_core` for the arguments).
-
-    Scenes of the same structure share one :class:`Problem` (and so its compiled
-    kernels); ``cells`` only chooses what ``start(gamma)`` builds: ``None`` keeps
-    ``start(gamma, state)`` with ``state`` ``"circle"`` (a guess) or
-    ``"three-loop"`` (exact); a name (``"IIIIIO"``, ``"three-loop"``, ...) makes
-    ``start(gamma)`` return that state at ``gamma``, built by
-    :func:`rodnet.scenes.ring_states.build_state`.
-    """
-    core = _ring_core(int(n) if isinstance(n, (int, np.integer)) and not isinstance(n, bool) else n,
-                      None if w_over_t is None else float(w_over_t), a, b, segments, steps, solver, method,
-                      float(gamma), load_cells, bool(gravity))
-    if cells is None:
-        return core
-    if cells != "three-loop" and cells not in ("T2", "T3"):
-        cells = check_cells(cells, core.shooting.K // 2)
-
-    def start(gamma_value, state: str | None = None):
-        """``cells`` at ``gamma_value`` (rad), or ``state`` as for the core scene."""
-        if state is not None:
-            return core.start(gamma_value, state)
-        from rodnet.scenes.ring_states import build_state
-
-        kw = {"a": a, "b": b, "w_over_t": None} if a is not None else {"w_over_t": w_over_t}
-        return jnp.asarray(build_state(core.shooting.K // 2, cells, float(gamma_value), segments=segments,
-                                       steps=steps, **kw))
-
-    return Scene("ring", core.problem, core.shooting, start)
-
-
-@functools.lru_cache(maxsize=64)
-def _ring_core(
-    n: int = 6,
-    w_over_t: float = 8.0,
-    a: float | None = None,
-    b: float | None = None,
-    segments: int = 2,
-    steps: int = 8,
-    solver: str = "dopri8",
-    method: str = "tableau",
-    gamma: float = math.radians(2.0),
-    load_cells: str | None = None,
-    gravity: bool = False,
-) -> Scene:
     """Build the ``n``-cell bigon ring scene.
 
     Args:
@@ -247,26 +203,46 @@ def _ring_core(
             of parameter ``load`` (see the module docstring); ``None``: no loads are
             compiled.
         gravity: compile the gravity load ``-g z`` per unit length (parameter ``g``).
+        cells: what ``start(gamma)`` builds. ``None``: ``start(gamma, state)`` with
+            ``state`` ``"circle"`` (a guess near the doubly covered circle) or
+            ``"three-loop"`` (exact); a name (``"IIIIIO"``, ``"three-loop"``, ...):
+            ``start(gamma)`` returns that state at ``gamma``, built by
+            :func:`rodnet.scenes.ring_states.build_state`.
 
     Returns:
         A :class:`Scene` with parameters ``gamma`` (rad), ``w_over_t`` (or ``a``, ``b``)
-        and, when compiled, ``load`` and ``g``; ``start(gamma, state="circle" |
-        "three-loop")`` gives the circle guess or the exact three-loop state.
+        and, when compiled, ``load`` and ``g``. Scenes of the same structure (all
+        arguments but ``cells``) share one :class:`Problem` and so its compiled kernels.
     """
-    if (a is None) != (b is None):
-        raise ValueError("give both a and b, or neither")
+    # normalised cache key: w/t is unused when a, b are given
+    core = _ring_core(int(n) if isinstance(n, (int, np.integer)) and not isinstance(n, bool) else n,
+                      None if w_over_t is None or a is not None else float(w_over_t), a, b, segments, steps,
+                      solver, method, float(gamma), load_cells, bool(gravity))
+    if cells is None:
+        return core
+    if cells != "three-loop" and cells not in ("T2", "T3"):
+        cells = check_cells(cells, core.shooting.K // 2)
+
+    def start(gamma_value, state: str | None = None):
+        """``cells`` at ``gamma_value`` (rad), or ``state`` as for the core scene."""
+        if state is not None:
+            return core.start(gamma_value, state)
+        from rodnet.scenes.ring_states import build_state
+
+        return jnp.asarray(build_state(core.shooting.K // 2, cells, float(gamma_value), w_over_t=w_over_t, a=a,
+                                       b=b, segments=segments, steps=steps))
+
+    return Scene("ring", core.problem, core.shooting, start)
+
+
+@functools.lru_cache(maxsize=64)
+def _ring_core(n, w_over_t, a, b, segments, steps, solver, method, gamma, load_cells, gravity) -> Scene:
+    """The ring scene of :func:`ring` without a named state, cached by its structure
+    (``start(gamma, state="circle" | "three-loop")``)."""
     if not math.isfinite(float(gamma)):
         raise ValueError(f"gamma must be finite, got {gamma!r}")
-    if a is not None:
-        a, b = rigidity_ratios(a=a, b=b)
-        material = Rigidities("a", "b")
-        params = {"gamma": float(gamma), "a": a, "b": b}
-        rig = {"a": a, "b": b}
-    else:
-        rigidity_ratios(w_over_t)
-        material = AspectRatio("w_over_t")
-        params = {"gamma": float(gamma), "w_over_t": float(w_over_t)}
-        rig = {"w_over_t": float(w_over_t)}
+    material, rig = scene_material(w_over_t, a=a, b=b)
+    params = {"gamma": float(gamma), **rig}
     load_pattern = None
     if load_cells is not None:
         load_pattern = cell_signs(check_cells(load_cells, n))

@@ -29,6 +29,7 @@ import numpy as np
 import continuation as C
 from continuation.newton import newton
 from continuation.problem import as_param_dict
+from rodnet.material import scene_material
 from rodnet.scenes.ring import cell_pattern, check_cells, ring
 
 __all__ = ["build_state", "RingStateError", "BUILD_TRIES"]
@@ -84,8 +85,8 @@ def build_state(n: int, cells: str, gamma: float, *, w_over_t: float | None = 8.
         ValueError: a malformed name, or ``S``/``T`` states (not built yet).
         RingStateError: no homotopy reached the pattern, or it does not extend to ``gamma``.
     """
-    rig = {"a": a, "b": b} if a is not None else {"w_over_t": w_over_t}
-    kw = dict(segments=segments, steps=steps, **({"a": a, "b": b} if a is not None else {"w_over_t": w_over_t}))
+    _, rig = scene_material(w_over_t, a=a, b=b)  # the parameter values: {"w_over_t"} or {"a", "b"}
+    kw = dict(segments=segments, steps=steps, **rig)
     scene = ring(n, **kw)
     if cells == "three-loop":
         return np.asarray(scene.start(gamma, "three-loop"))
