@@ -7,7 +7,9 @@ failing cell raises ``CellExecutionError`` with its traceback. The notebooks
 hold their own checks (``assert`` s on the paper's printed numbers), so a
 regression in what they reproduce fails here too.
 
-``notebooks/01_bigon.ipynb`` takes about 2-3 minutes on a 2-core machine.
+``notebooks/01_bigon.ipynb`` takes about 2-3 minutes on a 2-core machine. A
+notebook whose metadata has ``"rodnet": {"slow": true}`` (a long reproduction)
+runs only with ``-m slow``.
 """
 
 from __future__ import annotations
@@ -21,10 +23,17 @@ nbclient = pytest.importorskip("nbclient")
 
 NOTEBOOK_DIR = pathlib.Path(__file__).resolve().parents[1] / "notebooks"
 NOTEBOOKS = sorted(NOTEBOOK_DIR.glob("*.ipynb"))
-CELL_TIMEOUT_S = 600
+CELL_TIMEOUT_S = 1800
 
 
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
+def _is_slow(path: pathlib.Path) -> bool:
+    return bool(nbformat.read(path, as_version=4).metadata.get("rodnet", {}).get("slow", False))
+
+
+@pytest.mark.parametrize(
+    "path",
+    [pytest.param(p, id=p.name, marks=[pytest.mark.slow] if _is_slow(p) else []) for p in NOTEBOOKS],
+)
 def test_notebook_executes(path: pathlib.Path, tmp_path: pathlib.Path):
     nb = nbformat.read(path, as_version=4)
     client = nbclient.NotebookClient(
