@@ -416,6 +416,25 @@ class _Tracer:
         k = int(np.argmax(ratios))
         return k + 1 if ratios[k] >= 1e3 else None
 
+    def same_bp(self, s1: _State, s2: _State) -> bool:
+        """Whether two located branch points are one.
+
+        Within twice the location tolerance they are. A multiple point is located
+        less sharply: its eigenvalues cross together, and each bisection stops on
+        one of them, so the two locations of one double point can differ by a few
+        hundred tolerances. Two locations within ``1e3`` tolerances at *each* of
+        which ``B`` has a kernel of dimension ``>= 2`` are one multiple point (two
+        distinct multiple points that close could not be told apart anyway).
+        """
+        gap = abs(s2.sigma - s1.sigma)
+        tol = self.tolerance(s2)
+        if gap <= 2.0 * tol:
+            return True
+        if gap > 1e3 * tol:
+            return False
+        m1, m2 = self.sv_multiplicity(s1), self.sv_multiplicity(s2)
+        return m1 is not None and m2 is not None and m1 >= 2 and m2 >= 2
+
     def genuine(self, s: _State, a: _State, b: _State) -> bool:
         """A located branch point must make ``B`` (nearly) singular.
 
@@ -767,7 +786,7 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
             for s_, m in sorted(tr.scan_bps(a0, a0, b, options.det_refine_depth), key=lambda x: x[0].sigma):
                 if not tr.genuine(s_, a0, b):
                     continue
-                if bps and abs(s_.sigma - bps[-1][0].sigma) <= 2.0 * tr.tolerance(s_):
+                if bps and tr.same_bp(bps[-1][0], s_):
                     # the split search reached the same point from both halves: one point, and
                     # write_specials takes its multiplicity from the kernel of B
                     bps[-1] = (bps[-1][0], max(bps[-1][1], m))

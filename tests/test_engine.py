@@ -195,6 +195,35 @@ def test_double_branch_point_missed_by_determinant_found_by_eigenvalues():
     assert kinds == {"x-axis", "y-axis", "diagonal+", "diagonal-"}
 
 
+CROSSING = 0.3137  # not on a dyadic grid: no step lands on it exactly
+
+
+def _split_double_bp_problem(split):
+    """The symmetric double point with its second eigenvalue shifted by ``split``, and six
+    regular unknowns (so that B has enough singular values to tell a kernel's dimension)."""
+    def f(u, p):
+        x, y, rest = u[0], u[1], u[2:]
+        lam = p["lam"] - CROSSING
+        return jnp.concatenate([jnp.array([lam * x - x**3 - 2 * x * y**2, (lam - split) * y - y**3 - 2 * y * x**2]),
+                                (1.0 + jnp.arange(6.0)) * rest])
+
+    return C.Problem(f, 8, {"lam": -1.0})
+
+
+def test_nearly_double_branch_point_is_one_point_or_two_by_its_kernel():
+    # split 1e-10 (100 location tolerances): at both located crossings B has a 2-dim kernel
+    # to working accuracy -- one double point, reported once
+    b = C.trace(_split_double_bp_problem(1e-10), np.zeros(8), "lam", bounds=(-1.0, 1.0), locate_tol=1e-12, tol=1e-12)
+    bps = b.specials("bp")
+    assert len(bps) == 1 and bps[0].multiplicity == 2, [(s.params["lam"], s.multiplicity) for s in bps]
+    assert abs(bps[0].params["lam"] - CROSSING) < 1e-9
+    # split 1e-4: two simple points, each located to the tolerance
+    b = C.trace(_split_double_bp_problem(1e-4), np.zeros(8), "lam", bounds=(-1.0, 1.0), locate_tol=1e-12, tol=1e-12)
+    bps = b.specials("bp")
+    assert [s.multiplicity for s in bps] == [1, 1]
+    np.testing.assert_allclose(sorted(s.params["lam"] for s in bps), [CROSSING, CROSSING + 1e-4], atol=1e-11)
+
+
 def test_cusp_fold_locus():
     prob = C.Problem(lambda u, p: jnp.array([u[0] ** 3 - p["lam"] * u[0] - p["mu"]]), 1, {"lam": 3.0, "mu": 0.1},
                      measures={"x": lambda u, p: u[0]})
