@@ -1,0 +1,313 @@
+r"""Stable intervals of the 6-bigon ring's states (paper Fig. SixBigonRingstableAll).
+
+The paper inferred stability from experiments and from the types of the
+bifurcations; here it is computed. For a named state (:func:`rodnet.scenes.ring_states.build_state`)
+:func:`state_branch` builds it at ``gamma_start``, traces its branch in
+``gamma`` downwards to ``lo`` and upwards to ``hi`` (with fold and branch-point
+detection), and evaluates the index of the second variation
+(:func:`rodnet.stability.stability_index`) every ``stability_every`` points and
+on both sides of every special point. The index only changes where ``F_u`` is
+singular, so a change of index between two evaluated points that bracket a
+located special point happens *at* that point.
+
+:func:`stable_intervals` turns a branch into the ``gamma``-intervals of index 0
+along the branch (in branch order), each end named by the special point that
+bounds it -- ``"fold 18.07"`` -- or, where the index changed between two
+evaluated points with no located special point between them, by the bracket
+(``width > 0``: then the change is not resolved and the interval is reported
+with its uncertainty).
+
+The interval that matters for a state is the one containing its start point
+(:func:`state_interval`): the branch traced down from ``gamma_start`` and the
+one traced up share it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+
+import continuation as C
+from rodnet.scenes.ring import ring
+from rodnet.scenes.ring_states import build_state
+from rodnet.stability import stability_index
+from rodnet.study import DEFAULT_OPTIONS
+
+__all__ = ["PAPER_STABLE", "Bound", "Interval", "state_branch", "stable_intervals", "state_interval"]
+
+PAPER_STABLE = {  # state: stable gamma intervals (deg) printed in Fig. SixBigonRingstableAll
+    "IIIIII": [(0.0, 180.0)],
+    "three-loop": [(48.46, 180.0)],
+    "IIIIIO": [(16.0, 98.78), (124.16, 180.0)],
+    "IIIIIO_1,2": [(98.21, 124.16)],
+    "IOIIIO": [(22.73, 180.0)],
+    "ISIIIO": [(53.11, 180.0)],
+    "IIOIIO": [(13.35, 180.0)],
+    "IOIOIO": [(18.07, 180.0)],
+    "IOIOOI": [(104.4, 180.0)],
+    "IOOIOO": [(33.8, 180.0)],
+    "T2": [(10.8, 180.0)],
+    "T3": [(0.0017, 180.0)],
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class Bound:
+    """One end of a stable interval.
+
+    Attributes:
+        gamma: the end (rad): the located special point's ``gamma``, or the middle of
+            the bracket when none was located inside it.
+        width: ``0`` when a located point lies between the evaluated points where the
+            index changed; the distance it was moved to the located point otherwise
+            (see :func:`_bound`); the bracket's width for ``"bracket"`` (rad).
+        what: ``"fold"``, ``"bp"`` (with its multiplicity, ``"bp x2"``), ``"end"`` (the
+            branch reached its bound or stopped) or ``"bracket"``.
+        label: the special point's label (``""`` for ``"end"``/``"bracket"``).
+        index_beyond: the index on the far side (``-1`` at an end of the branch).
+    """
+
+    gamma: float
+    width: float
+    what: str
+    label: str = ""
+    index_beyond: int = -1
+
+    @property
+    def gamma_deg(self) -> float:
+        return math.degrees(self.gamma)
+
+    def text(self) -> str:
+        if self.what == "bracket":
+            return f"{self.gamma_deg:.4f}+-{math.degrees(self.width) / 2:.2g} (bracket)"
+        if self.what == "end":
+            return f"{self.gamma_deg:.4f} (end)"
+        moved = f", index seen {math.degrees(self.width):.2g} deg off" if self.width > 0 else ""
+        return f"{self.gamma_deg:.4f} ({self.what} {self.label}{moved})"
+
+
+@dataclasses.dataclass(frozen=True)
+class Interval:
+    """A stretch of a branch with index 0 between point indices ``first..last``."""
+
+    lower: Bound
+    upper: Bound
+    first: int
+    last: int
+
+    def contains_point(self, i: int) -> bool:
+        return self.first <= i <= self.last
+
+    def deg(self) -> tuple[float, float]:
+        return (self.lower.gamma_deg, self.upper.gamma_deg)
+
+
+def _what(sp) -> str:
+    return sp.kind if not (sp.kind == "bp" and sp.multiplicity > 1) else f"bp x{sp.multiplicity}"
+
+
+def _bound(branch, known: list[int], k_in: int, k_out: int | None) -> Bound:
+    """The end of a stable run between the evaluated points ``known[k_in]`` (index 0) and
+    ``known[k_out]`` (index > 0; ``None``: the run reaches the end of the branch).
+
+    The index can only change where ``F_u`` is singular (a Jacobi field), so the change
+    is put at a located fold or branch point: one between the two evaluated points;
+    failing that, one with multiplicity equal to the change between the evaluated
+    points just outside them -- next to a zero eigenvalue the discrete index
+    (:mod:`rodnet.stability`, ``O(h^2)`` eigenvalues) can fall on the wrong side of
+    the exact singular point, by a few hundredths of a degree on the ring's stiff
+    strips; ``Bound.width`` then records the distance by which it was moved. With no
+    such point the bracket itself is returned (``what = "bracket"``).
+    """
+    g = np.asarray(branch.params[branch.param])
+    i_in = known[k_in]
+    if k_out is None:
+        return Bound(float(g[i_in]), 0.0, "end")
+    i_out = known[k_out]
+    stab = np.asarray(branch.stability)
+    change = abs(int(stab[i_out]) - int(stab[i_in]))
+    lo, hi = sorted((i_in, i_out))
+    specials = [sp for sp in branch.special if sp.kind in ("fold", "bp")]
+    inside = [sp for sp in specials if lo <= sp.index <= hi]
+    idx = int(stab[i_out])
+    if inside:
+        # several special points in one bracket: the one whose multiplicity is the change,
+        # nearest the unstable side (the hook evaluates both sides of each point)
+        sp = min(inside, key=lambda s: (s.multiplicity != change, abs(s.index - i_out)))
+        return Bound(float(sp.params[branch.param]), 0.0, _what(sp), sp.label, idx)
+    step = 1 if k_out > k_in else -1
+    outer_in = known[k_in - step] if 0 <= k_in - step < len(known) else i_in
+    outer_out = known[k_out + step] if 0 <= k_out + step < len(known) else i_out
+    wlo, whi = sorted((outer_in, outer_out))
+    near = [sp for sp in specials if wlo <= sp.index <= whi and sp.multiplicity == change]
+    mid = 0.5 * float(g[i_in] + g[i_out])
+    if near:
+        sp = min(near, key=lambda s: abs(float(s.params[branch.param]) - mid))
+        gs = float(sp.params[branch.param])
+        moved = max(0.0, min(abs(gs - g[i_in]), abs(gs - g[i_out]))) if not (lo <= sp.index <= hi) else 0.0
+        return Bound(gs, float(moved), _what(sp), sp.label, idx)
+    return Bound(mid, abs(float(g[i_out] - g[i_in])), "bracket", "", idx)
+
+
+def stable_intervals(branch) -> list[Interval]:
+    """The runs of index 0 along ``branch`` (branch order), with their bounds.
+
+    Only points whose index was evaluated (``stability >= 0``) count.
+    """
+    stab = np.asarray(branch.stability)
+    known = [i for i in range(len(branch)) if stab[i] >= 0]
+    out: list[Interval] = []
+    k = 0
+    while k < len(known):
+        if stab[known[k]] != 0:
+            k += 1
+            continue
+        start = k
+        while k + 1 < len(known) and stab[known[k + 1]] == 0:
+            k += 1
+        lower = _bound(branch, known, start, start - 1) if start > 0 else Bound(
+            float(branch.params[branch.param][known[start]]), 0.0, "end")
+        upper = _bound(branch, known, k, k + 1 if k + 1 < len(known) else None)
+        out.append(Interval(lower, upper, known[start], known[k]))
+        k += 1
+    return out
+
+
+def state_branch(name: str, *, gamma_start_deg: float, lo_deg: float, hi_deg: float, w_over_t: float = 8.0,
+                 segments: int = 2, steps: int = 8, stability_every: int = 8, elements: tuple = (16, 32),
+                 options: dict | None = None, log=None) -> dict:
+    """Build state ``name`` at ``gamma_start_deg`` and trace it down to ``lo_deg`` and up to
+    ``hi_deg`` with the stability index.
+
+    Returns ``{"name", "down", "up", "u0", "seconds": {"build", "down", "up"}}``;
+    ``down``/``up`` are :class:`continuation.Branch` (``None`` where the start is
+    already at that bound).
+    """
+    scene = ring(6, w_over_t, segments=segments, steps=steps)
+    g0, lo, hi = (math.radians(v) for v in (gamma_start_deg, lo_deg, hi_deg))
+    t0 = time.perf_counter()
+    u0 = build_state(6, name, g0, w_over_t=w_over_t, segments=segments, steps=steps)
+    seconds = {"build": time.perf_counter() - t0}
+    hook = stability_index(scene, elements=elements)
+    opts = {**DEFAULT_OPTIONS, "max_points": 400, **(options or {})}
+    params = scene.problem.param_values({"gamma": g0, "w_over_t": w_over_t})
+    out = {"name": name, "u0": u0, "seconds": seconds, "down": None, "up": None}
+    for leg, bounds, direction in (("down", (lo, g0), -1), ("up", (g0, hi), 1)):
+        if bounds[0] >= bounds[1]:
+            continue
+        t0 = time.perf_counter()
+        out[leg] = C.trace(scene.problem, np.asarray(u0), "gamma", params=params, bounds=bounds,
+                           direction=direction, name=f"{name}-{leg}", stability=hook,
+                           stability_every=stability_every, **opts)
+        seconds[leg] = time.perf_counter() - t0
+        if log:
+            log(f"{name} {leg}: {len(out[leg])} points, {out[leg].status}, {seconds[leg]:.0f} s")
+    return out
+
+
+def state_interval(result: dict) -> tuple[Bound | None, Bound | None]:
+    """The stable interval through the start point of :func:`state_branch`'s ``result``:
+    ``(lower, upper)`` bounds, ``None`` for a side where the start point is unstable."""
+    lower = upper = None
+    for leg in ("down", "up"):
+        br = result[leg]
+        if br is None:
+            continue
+        for iv in stable_intervals(br):
+            if iv.contains_point(0):
+                if leg == "down":
+                    lower = iv.upper  # traced downwards: the run's far end is the lower bound
+                else:
+                    upper = iv.upper
+    return lower, upper
+
+
+STATE_RANGES = {  # state: (gamma_start, lo, hi) in deg -- the start inside the paper's stable interval
+    "IIIIII": (30.0, 1.0, 180.0),
+    "three-loop": (60.0, 40.0, 180.0),
+    "IIIIIO": (60.0, 10.0, 180.0),
+    "IIIIIO_1,2": (110.0, 90.0, 180.0),
+    "IOIIIO": (60.0, 15.0, 180.0),
+    "ISIIIO": (90.0, 40.0, 180.0),
+    "IIOIIO": (60.0, 8.0, 180.0),
+    "IOIOIO": (60.0, 12.0, 180.0),
+    "IOIOOI": (130.0, 90.0, 180.0),
+    "IOOIOO": (90.0, 25.0, 180.0),
+    "T2": (60.0, 5.0, 180.0),
+    "T3": (30.0, 0.001, 180.0),
+}
+"""Where :func:`six_ring_states` starts each of the twelve states and how far it traces them."""
+
+
+def six_ring_states(names=tuple(STATE_RANGES), *, path=None, log=None, **kwargs) -> dict[str, dict]:
+    """:func:`state_branch` for each of ``names`` over :data:`STATE_RANGES`, keyed by name.
+
+    With ``path`` (HDF5) each state's two legs are stored as ``<name>-down`` and
+    ``<name>-up`` as soon as they are traced, and a state whose legs are already
+    in the file is loaded instead of recomputed (an interrupted run resumes).
+    """
+    from continuation.store import list_branches, load
+
+    out = {}
+    for name in names:
+        start, lo, hi = STATE_RANGES[name]
+        stored = set(list_branches(path)) if path is not None and _exists(path) else set()
+        legs = {leg: f"{name}-{leg}" for leg in ("down", "up")}
+        if all(v in stored for v in legs.values()):
+            res = {"name": name, "u0": None, "seconds": {}}
+            for leg, key in legs.items():
+                res[leg] = load(path, key)
+            out[name] = res
+            if log:
+                log(f"{name}: loaded from {path}")
+            continue
+        res = state_branch(name, gamma_start_deg=start, lo_deg=lo, hi_deg=hi, log=log, **kwargs)
+        if path is not None:
+            for leg, key in legs.items():
+                if res[leg] is not None:
+                    res[leg].save(path, key, force=True)
+        out[name] = res
+    return out
+
+
+def _exists(path) -> bool:
+    import os
+
+    return os.path.exists(path)
+
+
+def interval_table(results: dict[str, dict]) -> list[dict]:
+    """One row per state: the computed stable runs of both legs (deg, with their bounding
+    points) beside the paper's intervals."""
+    rows = []
+    for name, res in results.items():
+        runs = []
+        for leg in ("down", "up"):
+            br = res.get(leg)
+            if br is None:
+                continue
+            g = np.degrees(np.asarray(br.params["gamma"]))
+            for iv in stable_intervals(br):
+                seg = g[iv.first : iv.last + 1]
+                runs.append({"leg": leg, "lower": iv.lower if leg == "up" else iv.upper,
+                             "upper": iv.upper if leg == "up" else iv.lower,
+                             "min": float(seg.min()), "max": float(seg.max()), "contains_start": iv.contains_point(0)})
+        rows.append({"state": name, "runs": runs, "paper": PAPER_STABLE.get(name, [])})
+    return rows
+
+
+def format_intervals(results: dict[str, dict]) -> str:
+    """A printed table: per state, the computed stable interval through its start (each end
+    named by its located point), the paper's interval, and further stable runs."""
+    lines = [f"{'state':<11} {'computed stable interval through the start (deg)':<64} {'paper (deg)':<26} other stable runs"]
+    rows = {r["state"]: r for r in interval_table(results)}
+    for name, res in results.items():
+        lower, upper = state_interval(res)
+        text = f"[{lower.text() if lower else '-'}, {upper.text() if upper else '-'}]"
+        paper = " U ".join(f"[{a:g}, {b:g}]" for a, b in PAPER_STABLE.get(name, []))
+        others = [f"[{r['min']:.4f}, {r['max']:.4f}] ({r['leg']})" for r in rows[name]["runs"] if not r["contains_start"]]
+        lines.append(f"{name:<11} {text:<64} {paper:<26} {'; '.join(others)}")
+    return "\n".join(lines)
