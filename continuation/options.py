@@ -23,6 +23,9 @@ class ContinuationOptions:
         max_turn: largest accepted angle (radians) between consecutive tangents;
             a sharper turn is retried with a smaller step.
         max_points: point limit (the branch then ends with status ``complete``).
+        max_folds: ``k > 0`` ends the branch (``complete``) a point or two past
+            its ``k``-th fold (past it, so its stability is known on both sides) -- e.g. a state traced towards the fold where it is born,
+            without the way back along the other half; ``0``: no limit.
     Corrector:
         tol: convergence threshold on ``max|F|``; max_iterations per correction.
     Detection:
@@ -49,6 +52,7 @@ class ContinuationOptions:
     easy_iterations: int = 3
     max_turn: float = 0.6
     max_points: int = 2000
+    max_folds: int = 0
     tol: float = 1e-10
     max_iterations: int = 10
     detect_folds: bool = True
@@ -78,6 +82,8 @@ class ContinuationOptions:
             v = getattr(self, name)
             if not isinstance(v, int) or v < 1:
                 raise ProblemError(f"option {name} must be a positive integer, got {v!r}")
+        if not isinstance(self.max_folds, int) or self.max_folds < 0:
+            raise ProblemError(f"option max_folds must be a non-negative integer (0: no limit), got {self.max_folds!r}")
         object.__setattr__(self, "events", tuple(self.events))
 
     def replace(self, **changes) -> "ContinuationOptions":

@@ -830,6 +830,14 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
                 record(a, pending[2], pending[3])
             special("end", a, 0.0, ds, label="END", info={"reason": "max_points"}, index=len(branch) - 1)
             return finish("complete")
+        folds = [sp for sp in branch.special if sp.kind == "fold"]
+        if options.max_folds and len(folds) >= options.max_folds and len(branch) - 1 > folds[-1].index:
+            # a point past the k-th fold is written (its stability too): end with the pending one
+            if pending:
+                write_specials(*pending[:2], pending[2])
+                record(a, pending[2], pending[3])
+            special("end", a, 0.0, ds, label="END", info={"reason": "max_folds"}, index=len(branch) - 1)
+            return finish("complete")
         # next to a branch point the Jacobian is nearly singular: polish the first step off it
         b = tr.point_at(a, ds, polish=1 if skip_first_detection else 0)
         # A step is accepted only if the tangent turned less than max_turn and the test

@@ -303,3 +303,16 @@ def test_double_branch_point_locus_held_by_symmetry():
     np.testing.assert_allclose(lam, mu**2 + mu, atol=1e-10)
     assert np.max(np.abs(loc.measures["delta"])) < 1e-12
     assert np.max(loc.measures["g_split"]) < 1e-10  # the symmetry keeps G = g I
+
+
+def test_max_folds_ends_the_branch_just_past_the_fold():
+    # x^2 + lam^2 = 1 traced from (x, lam) = (1, 0) upwards in lam: its fold at lam = 1
+    prob = C.Problem(lambda u, p: jnp.array([u[0] ** 2 + p["lam"] ** 2 - 1.0]), 1, {"lam": 0.0},
+                     measures={"x": lambda u, p: u[0]})
+    full = C.trace(prob, np.ones(1), "lam", bounds=(-0.5, 1.5), tol=1e-12)
+    once = C.trace(prob, np.ones(1), "lam", bounds=(-0.5, 1.5), tol=1e-12, max_folds=1)
+    (fold,) = once.specials("fold")
+    assert abs(fold.params["lam"] - 1.0) < 1e-8
+    assert once.status == "complete" and once.special[-1].info["reason"] == "max_folds"
+    assert fold.index + 2 <= len(once) <= fold.index + 3  # the fold's row and a point or two past it
+    assert once.measures["x"][-1] < 0 and len(full) > len(once) + 5  # the full trace goes on past it

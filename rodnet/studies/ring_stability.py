@@ -193,6 +193,7 @@ def state_branch(name: str, *, gamma_start_deg: float, lo_deg: float, hi_deg: fl
     seconds = {"build": time.perf_counter() - t0}
     hook = stability_index(scene, elements=elements)
     opts = {**DEFAULT_OPTIONS, "max_points": 400, **(options or {})}
+    # downwards a state ends at the fold where it is born: the way back is another state
     params = scene.problem.param_values({"gamma": g0, "w_over_t": w_over_t})
     out = {"name": name, "u0": u0, "seconds": seconds, "down": None, "up": None}
     for leg, bounds, direction in (("down", (lo, g0), -1), ("up", (g0, hi), 1)):
@@ -201,7 +202,7 @@ def state_branch(name: str, *, gamma_start_deg: float, lo_deg: float, hi_deg: fl
         t0 = time.perf_counter()
         out[leg] = C.trace(scene.problem, np.asarray(u0), "gamma", params=params, bounds=bounds,
                            direction=direction, name=f"{name}-{leg}", stability=hook,
-                           stability_every=stability_every, **opts)
+                           stability_every=stability_every, **{"max_folds": 1 if leg == "down" else 0, **opts})
         seconds[leg] = time.perf_counter() - t0
         if log:
             log(f"{name} {leg}: {len(out[leg])} points, {out[leg].status}, {seconds[leg]:.0f} s")
