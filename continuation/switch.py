@@ -210,12 +210,40 @@ def switch(branch: Branch, label: str, *, problem=None) -> list[BranchStart]:
         raise ProblemError(f"{label} is a {sp.kind} point, not a branch point; switching needs kind 'bp'")
     pt = branch.point(sp.index)
     z0 = np.concatenate([pt.u, [pt.params[branch.param]]])
-    dirs = branch_directions(problem, branch.param, z0, pt.tangent, dict(pt.params), sp.multiplicity)
+    dirs = branch_directions(problem, branch.param, z0, branch_tangent(branch, sp.index), dict(pt.params),
+                             sp.multiplicity)
     return [
         BranchStart(z=z0, direction=d, param=branch.param, params=dict(pt.params), parent=branch.name,
                     parent_point=sp.index, label=label, on_branch=True, info=info)
         for d, info in dirs
     ]
+
+
+def branch_tangent(branch: Branch, index: int) -> np.ndarray:
+    """The branch's own unit tangent ``(n+1,)`` at row ``index`` (a located special point).
+
+    At a branch point the kernel of ``F_z`` has dimension ``m + 1`` and the tangent the
+    corrector computed there is *some* vector of it, not necessarily the branch's;
+    switching away from it can send the "new" branch back along the old one. The
+    branch's tangent is the mean of the tangents at the nearest rows before and after
+    that are not special points (regular points, oriented alike): along a smooth
+    branch it is ``O(ds^2)`` from the tangent at the point, and
+    :func:`branch_directions` projects it into the kernel. With one neighbour its
+    tangent is used; with none, the stored tangent.
+    """
+    special_rows = {s.index for s in branch.special if s.kind != "end"}
+    own = np.asarray(branch.point(index).tangent, dtype=np.float64)
+    picked = []
+    for rows in (range(index - 1, -1, -1), range(index + 1, len(branch))):
+        j = next((r for r in rows if r not in special_rows), None)
+        if j is not None:
+            picked.append(np.asarray(branch.point(j).tangent, dtype=np.float64))
+    if not picked:
+        return own
+    ref = picked[0]
+    t = sum(v if float(v @ ref) >= 0 else -v for v in picked)
+    norm = float(np.linalg.norm(t))
+    return t / norm if norm > 0 else own
 
 
 def kernel_at(problem, param: str, z0, t0, pfixed: dict, multiplicity: int) -> np.ndarray:
@@ -246,4 +274,4 @@ def kernel(branch: Branch, label: str, *, problem=None) -> np.ndarray:
     pt = branch.point(sp.index)
     pfixed = problem.inputs({kk: v for kk, v in pt.params.items() if kk != branch.param})
     z0 = np.concatenate([pt.u, [pt.params[branch.param]]])
-    return kernel_at(problem, branch.param, z0, pt.tangent, pfixed, sp.multiplicity)
+    return kernel_at(problem, branch.param, z0, branch_tangent(branch, sp.index), pfixed, sp.multiplicity)

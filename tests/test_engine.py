@@ -83,6 +83,22 @@ def test_pitchfork_located_and_switched():
     assert both.parent == "trivial" and both.parent_point == bps[0].index
 
 
+def test_switch_uses_the_branch_tangent_not_the_one_stored_at_the_branch_point():
+    # at a branch point the kernel of F_z is 2-dim and the corrector's tangent there is any
+    # vector of it; here it is made the *bifurcating* direction (x): switching must still
+    # leave along x = +-sqrt(lam), found from the neighbours' tangents (along lam)
+    import dataclasses
+
+    prob = scalar_problem(lambda x, p: p["lam"] * x - x**3, {"lam": -1.0})
+    b = C.trace(prob, np.array([0.0]), "lam", bounds=(-1.0, 1.0), locate_tol=1e-12, tol=1e-12, name="trivial")
+    (bp,) = b.specials("bp")
+    b._points[bp.index] = dataclasses.replace(b.point(bp.index), tangent=np.array([1.0, 0.0]))
+    (start,) = C.switch(b, "B1")
+    assert abs(start.direction[0]) > 0.999  # along x, not back along the trivial branch
+    both = C.trace_both(prob, start, bounds=(-1.0, 1.0), tol=1e-12)
+    np.testing.assert_allclose(both.measures["x"] ** 2, both.params["lam"], atol=1e-10)
+
+
 def test_transcritical_switch_follows_other_branch():
     prob = scalar_problem(lambda x, p: p["lam"] * x - x**2, {"lam": -1.0})
     b = C.trace(prob, np.array([0.0]), "lam", bounds=(-1.0, 1.0), locate_tol=1e-12, tol=1e-12)
