@@ -422,16 +422,16 @@ class _Tracer:
         Within twice the location tolerance they are. A multiple point is located
         less sharply: its eigenvalues cross together, and each bisection stops on
         one of them, so the two locations of one double point can differ by a few
-        hundred tolerances (and, with a tight ``locate_tol``, by ``~1e-7`` whatever the
-        tolerance). Two locations within ``max(1e3 tol, 1e-6 max(1, |lam|))`` at *each*
+        hundred tolerances in the parameter (and, with a tight ``locate_tol``, by
+        ``~1e-7`` whatever the tolerance), more in arclength. Two locations whose
+        parameter values agree to ``max(1e3 tol, 1e-6 max(1, |lam|))`` and at *each*
         of which ``B`` has a kernel of dimension ``>= 2`` are one multiple point (two
         distinct multiple points that close could not be told apart anyway).
         """
-        gap = abs(s2.sigma - s1.sigma)
         tol = self.tolerance(s2)
-        if gap <= 2.0 * tol:
+        if abs(s2.sigma - s1.sigma) <= 2.0 * tol:
             return True
-        if gap > max(1e3 * tol, 1e-6 * max(1.0, abs(s2.lam))):
+        if abs(s2.lam - s1.lam) > max(1e3 * tol, 1e-6 * max(1.0, abs(s2.lam))):
             return False
         m1, m2 = self.sv_multiplicity(s1), self.sv_multiplicity(s2)
         return m1 is not None and m2 is not None and m1 >= 2 and m2 >= 2
