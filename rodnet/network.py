@@ -58,7 +58,7 @@ import numpy as np
 
 from rodnet.material import AspectRatio, Material, Rigidities, material_from_json
 from rodnet.params import Expr, ExprLike, as_expr
-from rodnet.rotations import euler312_to_quat, rotate_about_d2
+from rodnet.rotations import directors, euler312_to_quat, rotate_about_d2
 from rodnet.strip import SLICE_Q, SLICE_X, StripParams, force_cartesian, moment_cartesian
 
 __all__ = [
@@ -69,6 +69,10 @@ __all__ = [
     "Clamped",
     "FreeRigid",
     "SlidingClamp",
+    "Pin",
+    "Flexible",
+    "AngleLaw",
+    "register_angle_law",
     "Node",
     "Strip",
     "Network",
@@ -203,15 +207,19 @@ def _vec3(v, what) -> tuple[Expr, Expr, Expr]:
 @register_node_kind
 @dataclasses.dataclass(frozen=True)
 class Clamped(NodeKind):
-    """A node fixed in space: ``position`` (3 floats) and node ``frame`` (unit quaternion).
+    """A node fixed in space: ``position`` (3 floats) and node ``frame`` (unit quaternion),
+    optionally moved by a prescribed ``motion`` (3 ``Expr``, Cartesian): the node sits at
+    ``position + motion(p)`` (a boundary displacement as a continuation parameter).
 
-    Conditions per attached end ``j`` (7): ``X_j - position`` and
-    ``q_j - frame (x) about_d2(beta_j)``.
+    Conditions per attached end ``j`` (7): ``X_j - position - motion`` and
+    ``q_j - frame (x) about_d2(beta_j)``. (A load applied at a clamp is taken by the
+    support and changes no equilibrium, so a clamp carries none.)
     """
 
     kind: ClassVar[str] = "clamped"
     position: tuple[float, float, float] = (0.0, 0.0, 0.0)
     frame: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+    motion: tuple[Expr, Expr, Expr] | None = None
 
     def __post_init__(self):
         pos = tuple(float(v) for v in self.position)
@@ -219,18 +227,30 @@ class Clamped(NodeKind):
             raise NetworkError(f"a clamped position has 3 finite entries, got {self.position!r}")
         object.__setattr__(self, "position", pos)
         object.__setattr__(self, "frame", _unit_quaternion(self.frame))
+        if self.motion is not None:
+            object.__setattr__(self, "motion", _vec3(self.motion, "a clamp motion"))
 
     def n_conditions(self, n_ends: int) -> int:
         return 7 * n_ends
 
+    def location(self, p):
+        """``position + motion(p)``, float64 ``(3,)``."""
+        x = jnp.asarray(self.position)
+        if self.motion is not None:
+            x = x + jnp.stack([e(p) for e in self.motion])
+        return x
+
     def residual(self, ends: EndData, own, p):
         q_node = jnp.asarray(self.frame)
         target = rotate_about_d2(jnp.broadcast_to(q_node, ends.q.shape), ends.angle)
-        dx = ends.x - jnp.asarray(self.position)
+        dx = ends.x - self.location(p)
         return jnp.concatenate([dx, ends.q - target], axis=1).reshape(-1)
 
     def to_json(self) -> dict:
-        return {"kind": self.kind, "position": list(self.position), "frame": list(self.frame)}
+        out = {"kind": self.kind, "position": list(self.position), "frame": list(self.frame)}
+        if self.motion is not None:
+            out["motion"] = [e.to_json() for e in self.motion]
+        return out
 
 
 @register_node_kind
@@ -352,6 +372,228 @@ class SlidingClamp(NodeKind):
                 "frame": list(self.frame), "force": self.force.to_json()}
 
 
+# ----------------------------------------------------------------------------- angle laws
+_LAWS: dict[str, tuple[Any, tuple[str, ...]]] = {}
+
+
+def register_angle_law(name: str, coefficients: tuple[str, ...]):
+    """Decorator: make ``fn(delta, **coefficients) -> moment`` a flexible-joint law named ``name``.
+
+    ``fn`` is a JAX function of the joint angle ``delta`` (rad, relative to the joint's
+    rest configuration given by the attach angles) and of the named ``coefficients``
+    (float64 scalars, each stored as an :class:`Expr`, so a stiffness can be a
+    continuation parameter). It returns the moment ``tau = dE/d delta`` the joint
+    transmits about the shared normal (``E`` the joint's energy). Registered laws
+    are JSON-describable as ``{"law": name, <coefficient>: value, ...}``.
+    """
+
+    def wrap(fn):
+        _LAWS[name] = (fn, tuple(coefficients))
+        return fn
+
+    return wrap
+
+
+@register_angle_law("linear", ("k", "rest"))
+def _linear_law(delta, k, rest):
+    """Linear torsional spring: ``tau = k (delta - rest)``."""
+    return k * (delta - rest)
+
+
+@register_angle_law("cubic", ("k", "k3", "rest"))
+def _cubic_law(delta, k, k3, rest):
+    """Hardening/softening spring: ``tau = k (delta - rest) + k3 (delta - rest)^3``."""
+    d = delta - rest
+    return k * d + k3 * d**3
+
+
+@dataclasses.dataclass(frozen=True)
+class AngleLaw:
+    """A registered joint law (see :func:`register_angle_law`) with its coefficients.
+
+    ``AngleLaw("linear", k=50.0)`` -- missing coefficients default to 0; every
+    coefficient is an :class:`Expr` (a number or a parameter name).
+    """
+
+    name: str
+    coefficients: tuple[tuple[str, Expr], ...]
+
+    def __init__(self, name: str, **coefficients: ExprLike):
+        if name not in _LAWS:
+            raise NetworkError(f"unknown angle law {name!r}; registered laws: {', '.join(sorted(_LAWS))}")
+        known = _LAWS[name][1]
+        extra = sorted(set(coefficients) - set(known))
+        if extra:
+            raise NetworkError(f"angle law {name!r} has coefficients {list(known)}, not {extra}")
+        object.__setattr__(self, "name", name)
+        object.__setattr__(self, "coefficients",
+                           tuple((c, as_expr(coefficients.get(c, 0.0))) for c in known))
+
+    def __call__(self, delta, p):
+        fn = _LAWS[self.name][0]
+        return fn(delta, **{c: e(p) for c, e in self.coefficients})
+
+    def to_json(self) -> dict:
+        return {"law": self.name, **{c: e.to_json() for c, e in self.coefficients}}
+
+    @staticmethod
+    def from_json(obj: Mapping) -> "AngleLaw":
+        obj = dict(obj)
+        name = obj.pop("law", None)
+        return AngleLaw(name, **obj)
+
+
+# ----------------------------------------------------------------------------- hinged joints
+@dataclasses.dataclass(frozen=True)
+class _Hinged(NodeKind):
+    r"""Common part of :class:`Pin` and :class:`Flexible`: a joint whose ends form
+    ``G`` groups (``groups[j]`` is the group of end ``j``: the pieces of one continuous
+    strip, or a strip that ends there) that turn independently about the shared normal.
+
+    Own unknowns: the 3-1-2 Euler angles ``(psi, theta, phi)`` of the node frame (group
+    ``0``'s reference frame) and the joint angles ``delta_1 .. delta_{G-1}`` of the other
+    groups about its normal ``d2`` (``delta_0 = 0``). End ``j`` has the frame
+    ``q_node (x) about_d2(beta_j + delta_{g_j})``.
+
+    Conditions (``7n + G + 2``, equal to the unknowns ``7n + 3 + (G-1)``), in this order:
+    force balance ``sum_j sigma_j N_j + F = 0`` (3); moment balance in the tangent plane,
+    ``(sum_j sigma_j M_j + M) . d1 = 0`` and ``. d3 = 0`` (2); the moment about the normal,
+    one row per group (``G``, see the subclass); ``X_j - X_1`` (``3(n-1)``); orientations
+    (``4n``). The ``G`` normal rows add up to the normal part of the full moment balance.
+    Applied ``force``/``moment`` (Cartesian, 3 ``Expr``) are optional; an applied moment's
+    normal part acts on group 0.
+    """
+
+    groups: tuple[int, ...] = (0, 1)
+    force: tuple[Expr, Expr, Expr] | None = None
+    moment: tuple[Expr, Expr, Expr] | None = None
+
+    def __post_init__(self):
+        g = tuple(int(v) for v in self.groups)
+        if not g or any(v < 0 for v in g) or sorted(set(g)) != list(range(max(g) + 1)):
+            raise NetworkError(
+                f"{self.kind} joint: groups {self.groups!r} must number the ends' groups 0, 1, ..., G-1, each used"
+            )
+        if max(g) < 1:
+            raise NetworkError(f"{self.kind} joint: groups {self.groups!r} form one group; a joint needs two or more "
+                               "(use free_rigid for a rigid node)")
+        object.__setattr__(self, "groups", g)
+        if self.force is not None:
+            object.__setattr__(self, "force", _vec3(self.force, "an applied force"))
+        if self.moment is not None:
+            object.__setattr__(self, "moment", _vec3(self.moment, "an applied moment"))
+
+    @property
+    def n_groups(self) -> int:
+        return max(self.groups) + 1
+
+    @property
+    def unknown_names(self) -> tuple[str, ...]:
+        return ("psi", "theta", "phi") + tuple(f"delta{g}" for g in range(1, self.n_groups))
+
+    @property
+    def unknown_units(self) -> dict[str, str]:
+        return {u: "rad" for u in self.unknown_names}
+
+    def check_ends(self, n_ends: int) -> str | None:
+        if len(self.groups) != n_ends:
+            return f"its {self.kind} joint lists groups for {len(self.groups)} ends but {n_ends} strip ends are attached"
+        return None
+
+    def n_conditions(self, n_ends: int) -> int:
+        return 7 * n_ends + self.n_groups + 2
+
+    def _normal_rows(self, S, delta, p):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def residual(self, ends: EndData, own, p):
+        q_node = euler312_to_quat(own[0], own[1], own[2])
+        delta = jnp.concatenate([jnp.zeros(1), own[3:]])
+        groups = np.asarray(self.groups)
+        target = rotate_about_d2(jnp.broadcast_to(q_node, ends.q.shape), ends.angle + delta[groups])
+        D = directors(q_node)  # columns d1, d2, d3 of the node frame
+        fsum = jnp.sum(ends.sign[:, None] * ends.force, axis=0)
+        moments = ends.sign[:, None] * ends.moment  # (n, 3) what each strip exerts on the node
+        msum = jnp.sum(moments, axis=0)
+        if self.force is not None:
+            fsum = fsum + jnp.stack([e(p) for e in self.force])
+        normal = moments @ D[:, 1]  # (n,)
+        onehot = jnp.asarray(groups[None, :] == np.arange(self.n_groups)[:, None], dtype=jnp.float64)
+        S = onehot @ normal  # (G,) normal moment on each group
+        if self.moment is not None:
+            m = jnp.stack([e(p) for e in self.moment])
+            msum = msum + m
+            S = S.at[0].add(m @ D[:, 1])
+        return jnp.concatenate([
+            fsum,
+            jnp.stack([msum @ D[:, 0], msum @ D[:, 2]]),
+            self._normal_rows(S, delta, p),
+            (ends.x[1:] - ends.x[:1]).reshape(-1),
+            (ends.q - target).reshape(-1),
+        ])
+
+    def _json_common(self) -> dict:
+        out: dict[str, Any] = {"kind": self.kind, "groups": list(self.groups)}
+        if self.force is not None:
+            out["force"] = [e.to_json() for e in self.force]
+        if self.moment is not None:
+            out["moment"] = [e.to_json() for e in self.moment]
+        return out
+
+    def to_json(self) -> dict:
+        return self._json_common()
+
+
+@register_node_kind
+@dataclasses.dataclass(frozen=True)
+class Pin(_Hinged):
+    r"""A frictionless pin joint (paper appendix, hinged bigon arm): the groups turn freely
+    about the shared normal, so no moment about it passes between groups, and within each
+    group it is continuous: ``S_g = sum_{j in g} sigma_j M_j . d2 = 0`` for every group.
+
+    Counts (paper): an interior joint of two continuous strips (4 ends, 2 groups) has
+    ``28 + 3 + 1 = 32`` unknowns and ``3 + 2 + 2 + 9 + 16 = 32`` conditions; the arm's
+    right end (2 ends, 2 groups) ``14 + 3 + 1 = 18`` and ``3 + 2 + 2 + 3 + 8 = 18``.
+    """
+
+    kind: ClassVar[str] = "pin"
+
+    def _normal_rows(self, S, delta, p):
+        return S
+
+
+@register_node_kind
+@dataclasses.dataclass(frozen=True)
+class Flexible(_Hinged):
+    r"""A flexible joint: group ``g >= 1`` is tied to group 0 by the law ``laws[g-1]``
+    (an :class:`AngleLaw`, ``tau_g = E_g'(delta_g)``), which exerts ``-tau_g d2`` on group
+    ``g`` and ``+tau_g d2`` on group 0. Normal rows: ``S_0 + sum_g tau_g = 0`` and
+    ``S_g - tau_g = 0``. ``tau = 0`` is the :class:`Pin`; ``tau = k delta`` with
+    ``k -> inf`` forces ``delta -> 0``, the :class:`FreeRigid` node with the same attach
+    angles.
+    """
+
+    kind: ClassVar[str] = "flexible"
+    laws: tuple[AngleLaw, ...] = ()
+
+    def __post_init__(self):
+        super().__post_init__()
+        laws = tuple(AngleLaw.from_json(law) if isinstance(law, Mapping) else law for law in self.laws)
+        if len(laws) != self.n_groups - 1 or not all(isinstance(law, AngleLaw) for law in laws):
+            raise NetworkError(
+                f"flexible joint with {self.n_groups} groups needs {self.n_groups - 1} angle law(s) "
+                f"(one per group after the first, e.g. {{'law': 'linear', 'k': 10.0}}), got {self.laws!r}"
+            )
+        object.__setattr__(self, "laws", laws)
+
+    def _normal_rows(self, S, delta, p):
+        tau = jnp.stack([law(delta[g + 1], p) for g, law in enumerate(self.laws)])
+        return jnp.concatenate([(S[0] + jnp.sum(tau))[None], S[1:] - tau])
+
+    def to_json(self) -> dict:
+        return {**self._json_common(), "laws": [law.to_json() for law in self.laws]}
+
+
 def _kind_from_json(obj: Mapping) -> NodeKind:
     obj = dict(obj)
     name = obj.pop("kind", None)
@@ -364,7 +606,19 @@ def _kind_from_json(obj: Mapping) -> NodeKind:
             moment=None if obj.get("moment") is None else tuple(as_expr(e) for e in obj["moment"]),
         )
     if cls is Clamped:
-        return Clamped(position=tuple(obj.get("position", (0, 0, 0))), frame=tuple(obj.get("frame", (1, 0, 0, 0))))
+        return Clamped(position=tuple(obj.get("position", (0, 0, 0))), frame=tuple(obj.get("frame", (1, 0, 0, 0))),
+                       motion=None if obj.get("motion") is None else tuple(obj["motion"]))
+    if issubclass(cls, _Hinged):
+        extra = sorted(set(obj) - {"groups", "force", "moment", "laws"})
+        if extra or (cls is Pin and "laws" in obj):
+            raise NetworkError(f"a {name} node does not take {extra or ['laws']}")
+        kw: dict[str, Any] = {"groups": tuple(obj.get("groups", (0, 1)))}
+        for key in ("force", "moment"):
+            if obj.get(key) is not None:
+                kw[key] = tuple(as_expr(e) for e in obj[key])
+        if cls is Flexible:
+            kw["laws"] = tuple(AngleLaw.from_json(law) for law in obj.get("laws", ()))
+        return cls(**kw)
     return cls(**obj)
 
 
@@ -382,6 +636,10 @@ class Node:
             raise NetworkError(f"node {self.name!r}: kind must be a NodeKind, got {self.kind!r}")
         object.__setattr__(self, "name", str(self.name))
         object.__setattr__(self, "ends", tuple(self.ends))
+        check = getattr(self.kind, "check_ends", None)
+        problem = check(len(self.ends)) if check is not None else None
+        if problem:
+            raise NetworkError(f"node {self.name!r}: {problem}")
 
     def to_json(self) -> dict:
         return {"name": self.name, "kind": self.kind.to_json(), "ends": [e.to_json() for e in self.ends]}
