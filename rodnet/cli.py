@@ -57,7 +57,7 @@ def _add_scene_options(p):
     p.add_argument("--b", type=_positive, default=None, help="rigidity ratio EI2/GJ")
     p.add_argument("--segments", type=_positive_int, default=None, help="shooting segments per strip")
     p.add_argument("--steps", type=_positive_int, default=None, help="Runge-Kutta steps per segment")
-    p.add_argument("--n", type=_positive_int, default=None, help="ring: number of bigon cells (default 6)")
+    p.add_argument("--n", type=_positive_int, default=None, help="ring: number of bigon cells (default 6); hinged-arm: number of cells N_b (default 3)")
     p.add_argument("--cells", default=None,
                    help="ring: the state, a pattern of I, O (e.g. IIIIIO) or three-loop (default all I)")
 
@@ -68,11 +68,23 @@ def _scene_kwargs(args) -> dict:
         if args.scene != "column":
             raise CliError("--ends is an option of the column scene")
         kw["ends"] = args.ends
+    if getattr(args, "file", None) is not None and getattr(args, "scene", None) != "network":
+        raise CliError("--file is an option of the network scene")
     if getattr(args, "scene", None) == "ring":
         kw["n"] = args.n if args.n is not None else 6
         kw["cells"] = args.cells if args.cells is not None else "I" * kw["n"]
+    elif getattr(args, "scene", None) == "hinged-arm" and args.cells is None:
+        kw["n"] = args.n if args.n is not None else 3
     elif getattr(args, "n", None) is not None or getattr(args, "cells", None) is not None:
-        raise CliError(f"--n and --cells are options of the ring scene, not of {args.scene}")
+        raise CliError(f"--n and --cells are options of the ring scene (and --n of hinged-arm), not of {args.scene}")
+    if getattr(args, "scene", None) == "network":
+        if args.file is None:
+            raise CliError("the network scene needs --file NET.json (or .toml): nodes, strips, ends, materials")
+        if args.w_over_t is not None or args.a is not None:
+            raise CliError("the network scene takes its materials from --file, not --w-over-t/--a/--b")
+        from rodnet.scenes.from_file import read_network_file
+
+        kw = {"description": read_network_file(args.file), "segments": args.segments, "steps": args.steps}
     if (args.a is None) != (args.b is None):
         raise CliError("give both --a and --b, or neither")
     if args.a is not None and args.w_over_t is not None:
@@ -441,7 +453,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("trace", help="trace a branch of a scene, optionally switching at branch points")
-    p.add_argument("scene", choices=["bigon", "column", "ring"], help="scene to build")
+    p.add_argument("scene", choices=["bigon", "column", "ring", "hinged-arm", "network"], help="scene to build")
+    p.add_argument("--file", default=None, help="network scene: the network description (JSON or TOML)")
     _add_scene_options(p)
     p.add_argument("--ends", choices=["clamped-free", "clamped-sliding"], default=None,
                    help="column scene: the supports (default clamped-free)")

@@ -37,7 +37,19 @@ def _column(**options):
     return column(**options)
 
 
-SCENES = {"bigon": _bigon, "column": _column, "ring": _ring}
+def _hinged_arm(**options):
+    from rodnet.scenes.hinged_arm import hinged_arm
+
+    return hinged_arm(**options)
+
+
+def _network(**options):
+    from rodnet.scenes.from_file import network_scene
+
+    return network_scene(**options)
+
+
+SCENES = {"bigon": _bigon, "column": _column, "ring": _ring, "hinged-arm": _hinged_arm, "network": _network}
 
 
 _BUILT: dict = {}

@@ -1,0 +1,97 @@
+"""Hinged bigon arm and network benchmarks: the paper's Figure HingedBigonArmConfigSet table,
+the O(gamma_1^2) convergence to the linear beam model, and timings.
+
+    PYTHONPATH=. python benchmarks/networks.py --part arm [--cells 1 2 3 4 5] [--out DIR]
+    PYTHONPATH=. python benchmarks/networks.py --part convergence
+
+``arm``: for each N_b, ``rodnet.study.trace_tree`` of the arm (w/t = 1.2) in gamma_1 from 5 to
+135 deg (branch points detected), then Newton at exactly 45, 90, 135 deg from the nearest
+stored point; prints every intersection angle, the ratios gamma_i / gamma_{i-1} next to the
+linear model's (rodnet.beam_model), y_max (planarity) and the special points found.
+``convergence``: the ratio errors |r_i - r_i^lin| at gamma_1 = 1, 2, 4, 8, 16 deg and the
+observed order log2(e(2 g) / e(g)) (2 for O(gamma_1^2)).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import time
+
+import numpy as np
+
+import continuation as C
+from rodnet.beam_model import angle_ratios
+from rodnet.scenes.hinged_arm import hinged_arm
+from rodnet.study import trace_tree
+
+
+def angles(scene, n, u, g1):
+    d = scene.describe(u, scene.params(gamma_1=g1))
+    return np.array([g1] + [d[f"gamma_{i}"] for i in range(2, n + 2)]), d["y_max"]
+
+
+def part_arm(cells, out):
+    rows = []
+    for n in cells:
+        t0 = time.perf_counter()
+        scene = hinged_arm(n=n, w_over_t=1.2)
+        branches = trace_tree(scene, "gamma_1", math.radians(5.0), math.radians(135.0), name=f"arm{n}",
+                              path=os.path.join(out, "hinged_arm.h5"), force=True, progress=False)
+        br = branches[0]
+        t_trace = time.perf_counter() - t0
+        g = br.params["gamma_1"]
+        specials = [(sp.kind, sp.label, math.degrees(sp.params["gamma_1"])) for sp in br.special if sp.kind != "end"]
+        ymax_branch = float(np.max(np.abs(br.measures["y_max"])))
+        for target in (45.0, 90.0, 135.0):
+            i = int(np.argmin(np.abs(g - math.radians(target))))
+            res = C.newton(scene.problem, br.u[i], {"gamma_1": math.radians(target)}, tol=1e-12)
+            gam, ymax = angles(scene, n, np.asarray(res.u), math.radians(target))
+            ratios = gam[1:] / gam[:-1]
+            rows.append({"n": n, "gamma_1": target, "converged": bool(res.converged),
+                         "angles_deg": np.degrees(gam).tolist(), "ratios": ratios.tolist(),
+                         "linear": [float(r) for r in angle_ratios(n)], "y_max": ymax})
+        print(f"N_b = {n}: {len(br)} points, {br.status}, max |y| on the branch {ymax_branch:.2e}, "
+              f"special points {specials or 'none'}, {t_trace:.1f} s", flush=True)
+    print()
+    print(f"{'N_b':>3} {'gamma_1':>7}  intersection angles gamma_2.. (deg)   |   ratios gamma_i/gamma_(i-1) (linear model)")
+    for r in rows:
+        ang = " ".join(f"{a:8.4f}" for a in r["angles_deg"][1:])
+        rat = " ".join(f"{x:.4f}({l:.4f})" for x, l in zip(r["ratios"], r["linear"]))
+        print(f"{r['n']:>3} {r['gamma_1']:>7.1f}  {ang:<40} | {rat}   y_max={r['y_max']:.1e}")
+    with open(os.path.join(out, "hinged_arm_table.json"), "w") as f:
+        json.dump(rows, f, indent=1)
+
+
+def part_convergence(cells):
+    for n in cells:
+        scene = hinged_arm(n=n, w_over_t=1.2)
+        lin = np.array([float(r) for r in angle_ratios(n)])
+        errs, gs = [], [1.0, 2.0, 4.0, 8.0, 16.0]
+        for gdeg in gs:
+            g = math.radians(gdeg)
+            res = C.newton(scene.problem, scene.start(g), {"gamma_1": g}, tol=1e-13)
+            gam, _ = angles(scene, n, np.asarray(res.u), g)
+            errs.append(np.abs(gam[1:] / gam[:-1] - lin))
+        errs = np.array(errs)
+        print(f"N_b = {n}: max_i |r_i - r_i^lin| and observed order")
+        for k, gdeg in enumerate(gs):
+            order = "" if k == 0 else f"  order {math.log2(errs[k].max() / errs[k - 1].max()):.3f}"
+            print(f"   gamma_1 = {gdeg:5.1f} deg: {errs[k].max():.3e}  (per ratio {' '.join(f'{e:.2e}' for e in errs[k])}){order}")
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--part", choices=["arm", "convergence"], default="arm")
+    ap.add_argument("--cells", type=int, nargs="+", default=[1, 2, 3, 4, 5])
+    ap.add_argument("--out", default="/tmp/rodnet-networks")
+    args = ap.parse_args()
+    os.makedirs(args.out, exist_ok=True)
+    t0 = time.perf_counter()
+    if args.part == "arm":
+        part_arm(args.cells, args.out)
+    else:
+        part_convergence(args.cells)
+    print(f"total {time.perf_counter() - t0:.1f} s")
