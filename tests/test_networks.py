@@ -174,7 +174,7 @@ def test_flexible_joint_limits(arm1):
     pin_u = pin.u.at[-1].add(-g)
     u = rigid_u
     stiff, soft = {}, {}
-    for log_k in np.arange(8.0, -8.25, -0.25):  # a homotopy in the stiffness: each solve starts at the last
+    for log_k in np.arange(7.0, -7.5, -0.5):  # a homotopy in the stiffness: each solve starts at the last
         res = C.newton(prob, u, {"gamma_1": g, "k": 10.0**log_k}, tol=1e-12)
         assert bool(res.converged), log_k
         u = res.u

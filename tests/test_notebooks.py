@@ -24,7 +24,16 @@ NOTEBOOKS = sorted(NOTEBOOK_DIR.glob("*.ipynb"))
 CELL_TIMEOUT_S = 600
 
 
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
+def _marks(path: pathlib.Path):
+    """A notebook whose metadata says ``"rodnet": {"slow": true}`` (one that takes minutes,
+    e.g. 05_networks.ipynb) runs only with ``-m slow``."""
+    import json
+
+    slow = json.loads(path.read_text()).get("metadata", {}).get("rodnet", {}).get("slow", False)
+    return [pytest.mark.slow] if slow else []
+
+
+@pytest.mark.parametrize("path", [pytest.param(p, marks=_marks(p), id=p.name) for p in NOTEBOOKS])
 def test_notebook_executes(path: pathlib.Path, tmp_path: pathlib.Path):
     nb = nbformat.read(path, as_version=4)
     client = nbclient.NotebookClient(

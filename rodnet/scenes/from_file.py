@@ -252,6 +252,44 @@ def guess_from_nodes(network: Network, description: Mapping, p: Mapping[str, flo
     return np.stack(Y), np.zeros(network.n_strips), np.asarray(node_u, dtype=np.float64)
 
 
+def homotopy_solve(problem: Problem, u0, values: Mapping[str, float], *, tol: float = 1e-11,
+                   max_points: int = 400) -> np.ndarray:
+    r"""Solve ``F(u, p) = 0`` from a guess ``u0`` that Newton alone does not converge from,
+    by the Newton homotopy ``H(u, lam) = F(u, p) - (1 - lam) F(u0, p)``: ``u0`` solves it
+    exactly at ``lam = 0``, and pseudo-arclength continuation (:func:`continuation.trace`,
+    folds in ``lam`` included) follows the path to ``lam = 1``, where ``H = F``. The path may
+    fail to reach ``lam = 1`` (it can turn back or run off); then :class:`NetworkError`.
+
+    Returns ``u`` (float64 ``(n,)``) with ``max|F| <= tol``.
+    """
+    p0 = problem.inputs(values)
+    r0 = np.asarray(problem.residual(jnp.asarray(u0), p0))
+    name = "homotopy_lambda"
+
+    def residual(u, p):
+        return problem.residual(u, p) - (1.0 - p[name]) * p["homotopy_r0"]
+
+    hom = Problem(residual=residual, n_unknowns=problem.n_unknowns, params={**values, name: 0.0},
+                  jacobian=problem.jacobian, data={"homotopy_r0": r0},
+                  description={"homotopy": dict(problem.description)})
+    import continuation as C
+
+    br = C.trace(hom, np.asarray(u0), name, params={**values, name: 0.0}, bounds=(-1.0, 1.0), tol=tol,
+                 ds=0.05, ds_min=1e-7, ds_max=0.25, max_points=max_points, detect_bps=False, eigen_test=False)
+    lam = br.params[name]
+    if len(br) == 0 or abs(float(lam[-1]) - 1.0) > 1e-12:
+        reached = float(lam.max()) if len(br) else 0.0
+        raise NetworkError(
+            f"the start guess from the node geometry does not lead to an equilibrium: the Newton homotopy "
+            f"reached lambda = {reached:.3g} of 1 ({br.status}); give node guesses closer to an equilibrium"
+        )
+    u = np.asarray(br.u[-1])
+    res = C.newton(problem, u, values, tol=tol)
+    if not bool(res.converged):
+        raise NetworkError(f"the Newton homotopy ended at max|F| = {float(res.residual_norm):.2e}, not below {tol}")
+    return np.asarray(res.u)
+
+
 def network_scene(description: Mapping, *, segments: int = 2, steps: int = 8, solver: str = "dopri8",
                   method: str = "tableau") -> Scene:
     """The scene of a network description (a dict as read by :func:`read_network_file`).
@@ -270,7 +308,7 @@ def network_scene(description: Mapping, *, segments: int = 2, steps: int = 8, so
                             for e in n.kind.motion if e.param})
     start_param = motion_params[0] if motion_params else (next(iter(params)) if params else None)
 
-    def start(value=None, p=None):
+    def guess(value=None, p=None):
         """The node-geometry guess (float64 ``(n,)``) with the continued parameter at ``value``."""
         values = dict(params)
         if p is not None:
@@ -278,7 +316,21 @@ def network_scene(description: Mapping, *, segments: int = 2, steps: int = 8, so
         if value is not None and start_param is not None:
             values[start_param] = float(value)
         Y, mu, node_u = guess_from_nodes(network, description, values, s_starts)
-        return shooting.pack(jnp.asarray(Y), jnp.asarray(mu), jnp.asarray(node_u))
+        return shooting.pack(jnp.asarray(Y), jnp.asarray(mu), jnp.asarray(node_u)), values
+
+    def start(value=None, p=None, *, solve: bool = True):
+        """An equilibrium with the continued parameter at ``value``: the node-geometry guess,
+        corrected by Newton or, where Newton alone fails, by :func:`homotopy_solve`
+        (``solve=False``: the guess itself)."""
+        u0, values = guess(value, p)
+        if not solve:
+            return u0
+        import continuation as C
+
+        res = C.newton(problem, u0, values, tol=1e-11)
+        if bool(res.converged):
+            return res.u
+        return jnp.asarray(homotopy_solve(problem, u0, values))
 
     def node_heights(u, p):
         Y0, Y1 = shooting.end_states(u, p)
