@@ -199,3 +199,72 @@ def test_registered_law_is_used():
     law = AngleLaw("test_quadratic_softening", k=2.0, c=3.0)
     assert float(law(jnp.float64(0.5), {})) == pytest.approx(2.0 * 0.5 - 3.0 * 0.25, abs=1e-15)
     assert AngleLaw.from_json(json.loads(json.dumps(law.to_json()))) == law
+
+
+# ----------------------------------------------------------------------------- networks from data
+def test_network_file_errors_name_the_fault(tmp_path, capsys):
+    """Foreign or ill-posed network files end with one line naming the entry (CLI exit 2)."""
+    from rodnet.cli import main
+    from rodnet.scenes.from_file import check_description, read_network_file
+    from rodnet.scenes.gridshell import gridshell_description
+
+    desc = gridshell_description()
+    net = check_description(desc)
+    assert [c["unknowns"] for c in net.counts()] == [7] * 8 + [32] * 4
+    assert all(c["unknowns"] == c["conditions"] for c in net.counts())
+
+    def refused(obj, match, suffix=".json"):
+        path = tmp_path / f"net{suffix}"
+        path.write_text(obj if isinstance(obj, str) else json.dumps(obj))
+        with pytest.raises(NetworkError, match=match):
+            read_network_file(str(path))
+        code = main(["trace", "network", "--file", str(path), "--param", "shrink", "--from", "0.05", "--to", "0.1",
+                     "--out", str(tmp_path / "out.h5")])
+        err = capsys.readouterr().err
+        assert code == 2 and err.count("\n") == 1 and "error:" in err, err
+        assert not (tmp_path / "out.h5").exists()
+
+    refused("{not json", "not valid JSON")
+    refused("nodes = 3\n[", "not valid TOML", suffix=".toml")
+    refused({**desc, "colour": "red"}, r"unknown entries \['colour'\]")
+    refused({**desc, "params": {"w_over_t": 5.0}}, r"reads parameters \['shrink'\]")
+    no_guess = json.loads(json.dumps(desc))
+    del no_guess["nodes"][-1]["guess"]
+    refused(no_guess, "node 'c11' \\(pin\\) needs a 'guess'")
+    ill = json.loads(json.dumps(desc))
+    del ill["nodes"][-1]["ends"][-1]
+    refused(ill, "node 'c11': its pin joint lists groups for 4 ends but 3 strip ends are attached")
+    ill["nodes"][-1]["kind"]["groups"] = [0, 0, 1]
+    refused(ill, "strip 'y1_2' has no '0' end")
+    bad_law = json.loads(json.dumps(desc))
+    bad_law["nodes"][-1]["kind"] = {"kind": "flexible", "groups": [0, 0, 1, 1], "laws": [{"law": "spring"}]}
+    refused(bad_law, "unknown angle law 'spring'")
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        read_network_file(str(tmp_path / "missing.json"))
+
+
+def test_toml_description_equals_json(tmp_path):
+    """A TOML file (Python's tomllib) describes the same network as the JSON one."""
+    from rodnet.scenes.from_file import read_network_file
+
+    toml = '''
+name = "cantilever"
+params = { f = 0.1 }
+[[strips]]
+name = "1"
+length = 2.0
+material = { kind = "rigidities", a = 1.5, b = 3.0 }
+[[nodes]]
+name = "A"
+kind = { kind = "clamped" }
+ends = [ { strip = "1", end = 0 } ]
+[[nodes]]
+name = "B"
+kind = { kind = "free_rigid", force = [0.0, 0.0, { coef = -1.0, param = "f" }] }
+ends = [ { strip = "1", end = 1 } ]
+guess = { position = [2.0, 0.0, 0.0] }
+'''
+    (tmp_path / "c.toml").write_text(toml)
+    obj = read_network_file(str(tmp_path / "c.toml"))
+    (tmp_path / "c.json").write_text(json.dumps(obj))
+    assert Network.from_json(read_network_file(str(tmp_path / "c.json"))).to_json() == Network.from_json(obj).to_json()

@@ -142,8 +142,9 @@ def _used_params(obj) -> set[str]:
                     found.add(v["param"])
                 return
             for k, x in v.items():
-                if k not in ("name", "strip", "kind", "law", "guess"):
-                    walk(x, k)
+                if k in ("name", "strip", "law", "guess") or (k == "kind" and isinstance(x, str)):
+                    continue
+                walk(x, k)
         elif isinstance(v, list):
             for x in v:
                 walk(x, key)
