@@ -243,6 +243,24 @@ def test_network_file_errors_name_the_fault(tmp_path, capsys):
         read_network_file(str(tmp_path / "missing.json"))
 
 
+def test_cli_scene_options_refused(tmp_path, capsys):
+    from rodnet.cli import main
+
+    out = str(tmp_path / "x.h5")
+    for argv, needle in (
+        (["trace", "network", "--param", "shrink", "--from", "0", "--to", "1", "--out", out], "needs --file"),
+        (["trace", "bigon", "--file", "net.json", "--from", "1", "--to", "2", "--out", out], "--file is an option of the network"),
+        (["trace", "hinged-arm", "--cells", "IIO", "--param", "gamma_1", "--from", "5", "--to", "6", "--out", out],
+         "options of the ring scene"),
+        (["trace", "hinged-arm", "--n", "2", "--param", "gamma", "--from", "5", "--to", "6", "--out", out],
+         "--param 'gamma' is not a parameter of hinged-arm; it has: gamma_1, w_over_t"),
+    ):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert needle in err and err.count("\n") == 1, err
+    assert not (tmp_path / "x.h5").exists()
+
+
 def test_toml_description_equals_json(tmp_path):
     """A TOML file (Python's tomllib) describes the same network as the JSON one."""
     from rodnet.scenes.from_file import read_network_file
@@ -268,3 +286,69 @@ guess = { position = [2.0, 0.0, 0.0] }
     obj = read_network_file(str(tmp_path / "c.toml"))
     (tmp_path / "c.json").write_text(json.dumps(obj))
     assert Network.from_json(read_network_file(str(tmp_path / "c.json"))).to_json() == Network.from_json(obj).to_json()
+
+
+# ----------------------------------------------------------------------------- slow reproductions
+@pytest.mark.slow
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5])
+def test_hinged_arm_table(n):
+    """Figure HingedBigonArmConfigSet: traced from 5 to 135 deg, planar throughout, no branch
+    point; at 45, 90, 135 deg the ratios stay within 0.03 of the linear model's and the last
+    is near 1/2 (the paper: 'approximately one half of the penultimate one')."""
+    from rodnet.studies.hinged_arm import arm_angles
+
+    out = arm_angles(hinged_arm(n=n, w_over_t=1.2))
+    br = out["branch"]
+    assert br.status == "complete" and not br.specials("bp")
+    assert float(np.max(np.abs(br.measures["y_max"]))) < 1e-12
+    for row in out["rows"]:
+        assert row["residual"] < 1e-10 and row["y_max"] < 1e-12
+        np.testing.assert_allclose(row["ratios"], row["linear"], atol=0.03)
+
+
+@pytest.mark.slow
+def test_hinged_arm_cli(tmp_path, capsys):
+    """``rodnet trace hinged-arm`` stores gamma_2.. as angle measures (degrees in info)."""
+    from rodnet.cli import main
+
+    out = tmp_path / "arm.h5"
+    assert main(["trace", "hinged-arm", "--n", "2", "--w-over-t", "1.2", "--param", "gamma_1", "--from", "5",
+                 "--to", "45", "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["info", str(out), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    end = [sp for sp in info["branches"][0]["special"] if sp["kind"] == "end"][-1]
+    assert end["params"]["gamma_1"] == pytest.approx(45.0, abs=1e-9)
+    g2, g3 = end["measures"]["gamma_2"], end["measures"]["gamma_3"]
+    assert 0.25 < g2 / 45.0 < 0.32 and 0.45 < g3 / g2 < 0.55
+
+
+@pytest.mark.slow
+def test_gridshell_from_data(tmp_path):
+    """The 2x2 gridshell built only from examples/gridshell_2x2.json: the start (Newton
+    homotopy) is a 4-fold symmetric dome; traced in the boundary shrink it rises
+    monotonically at first, the branch is stored and renders."""
+    import pathlib
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from rodnet.registry import build_scene
+    from rodnet.render import render_shape
+    from rodnet.scenes.from_file import read_network_file
+
+    path = pathlib.Path(__file__).resolve().parents[1] / "examples" / "gridshell_2x2.json"
+    scene = build_scene("network", description=read_network_file(str(path)))
+    u0 = scene.start(0.05)
+    d = scene.describe(u0, scene.params())
+    assert d["residual_max"] < 1e-10 and d["z_max"] > 0.1 and abs(d["z_min"]) < 1e-12
+    deltas = [d[f"c{i}{j}_delta1"] for i in range(2) for j in range(2)]
+    np.testing.assert_allclose(np.abs(deltas), abs(deltas[0]), rtol=1e-9)  # the dome's symmetry
+    br = C.trace(scene.problem, np.asarray(u0), "shrink", params=scene.params(), bounds=(0.01, 0.3),
+                 path=str(tmp_path / "grid.h5"), name="dome", max_points=60, ds=0.05, ds_max=0.2, tol=1e-11)
+    assert br.status == "complete"
+    back = C.load(str(tmp_path / "grid.h5"), "dome")
+    assert len(back) == len(br) and back.description["scene"] == "network"
+    z = back.measures["z_max"]
+    assert z[-1] > z[0]
+    render_shape(scene, br.u[-1], br.point(len(br) - 1).params)
