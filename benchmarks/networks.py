@@ -3,6 +3,7 @@ the O(gamma_1^2) convergence to the linear beam model, and timings.
 
     PYTHONPATH=. python benchmarks/networks.py --part arm [--cells 1 2 3 4 5] [--out DIR]
     PYTHONPATH=. python benchmarks/networks.py --part convergence
+    PYTHONPATH=. python benchmarks/networks.py --part gridshell [--top 1.2]
 
 ``arm``: for each N_b, ``rodnet.study.trace_tree`` of the arm (w/t = 1.2) in gamma_1 from 5 to
 135 deg (branch points detected), then Newton at exactly 45, 90, 135 deg from the nearest
@@ -82,9 +83,54 @@ def part_convergence(cells):
             print(f"   gamma_1 = {gdeg:5.1f} deg: {errs[k].max():.3e}  (per ratio {' '.join(f'{e:.2e}' for e in errs[k])}){order}")
 
 
+def part_gridshell(out, top):
+    """The 2x2 gridshell from examples/gridshell_2x2.json: start (Newton homotopy), trace in
+    shrink up to ``top`` and down to 0.002 (folds and branch points detected), store, render."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from rodnet.registry import build_scene
+    from rodnet.render import render_shape
+    from rodnet.scenes.from_file import read_network_file
+    from rodnet.study import DEFAULT_OPTIONS
+
+    here = os.path.dirname(os.path.abspath(__file__))
+    t0 = time.perf_counter()
+    scene = build_scene("network", description=read_network_file(os.path.join(here, "..", "examples", "gridshell_2x2.json")))
+    u0 = scene.start(0.05)
+    print(f"start at shrink = 0.05 (Newton homotopy): {time.perf_counter() - t0:.1f} s, "
+          f"{ {k: round(v, 5) for k, v in scene.describe(u0, scene.params()).items() if isinstance(v, float)} }", flush=True)
+    h5 = os.path.join(out, "gridshell.h5")
+    branches = {}
+    for name, direction, bounds in (("dome-up", 1, (0.05, top)), ("dome-down", -1, (0.002, 0.05))):
+        t1 = time.perf_counter()
+        br = C.trace(scene.problem, np.asarray(u0), "shrink", params=scene.params(), bounds=bounds, direction=direction,
+                     path=h5, name=name, force=True, **{**DEFAULT_OPTIONS, "max_points": 400})
+        branches[name] = br
+        sps = [(sp.kind, sp.label, round(sp.params["shrink"], 6)) for sp in br.special]
+        print(f"{name}: {len(br)} points, {br.status}, shrink in [{br.params['shrink'].min():.4g}, "
+              f"{br.params['shrink'].max():.4g}], z_max up to {br.measures['z_max'].max():.4f}, "
+              f"crossing-angle change up to {math.degrees(np.abs(br.measures['c00_delta1']).max()):.2f} deg, "
+              f"special points {sps}, {time.perf_counter() - t1:.1f} s", flush=True)
+    br = branches["dome-up"]
+    fig = plt.figure(figsize=(12, 3.6))
+    for k, target in enumerate((0.1, 0.5, top)):
+        i = int(np.argmin(np.abs(br.params["shrink"] - target)))
+        pt = br.point(i)
+        ax = fig.add_subplot(1, 3, k + 1, projection="3d")
+        render_shape(scene, pt.u, pt.params, ax=ax, width=0.12, colors=["#2a7ab0"] * 6 + ["#c0392b"] * 6,
+                     title=f"shrink = {pt.params['shrink']:.2f}, rise {pt.measures['z_max']:.3f}")
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "gridshell.png"), dpi=110)
+    print(f"wrote {h5} and {os.path.join(out, 'gridshell.png')}")
+
+
 if __name__ == "__main__":
     ap = argparse.ArgumentParser()
-    ap.add_argument("--part", choices=["arm", "convergence"], default="arm")
+    ap.add_argument("--part", choices=["arm", "convergence", "gridshell"], default="arm")
+    ap.add_argument("--top", type=float, default=1.2, help="gridshell: largest shrink")
     ap.add_argument("--cells", type=int, nargs="+", default=[1, 2, 3, 4, 5])
     ap.add_argument("--out", default="/tmp/rodnet-networks")
     args = ap.parse_args()
@@ -92,6 +138,8 @@ if __name__ == "__main__":
     t0 = time.perf_counter()
     if args.part == "arm":
         part_arm(args.cells, args.out)
+    elif args.part == "gridshell":
+        part_gridshell(args.out, args.top)
     else:
         part_convergence(args.cells)
     print(f"total {time.perf_counter() - t0:.1f} s")
