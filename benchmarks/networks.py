@@ -11,6 +11,35 @@ stored point; prints every intersection angle, the ratios gamma_i / gamma_{i-1} 
 linear model's (rodnet.beam_model), y_max (planarity) and the special points found.
 ``convergence``: the ratio errors |r_i - r_i^lin| at gamma_1 = 1, 2, 4, 8, 16 deg and the
 observed order log2(e(2 g) / e(g)) (2 for O(gamma_1^2)).
+
+Measured (``--part arm``, w/t = 1.2, segments 2, steps 8, Dopri8; tol 1e-12):
+
+    N_b = 1: 43 points, complete, max |y| on the branch 0.00e+00, special points none, 74.1 s
+    N_b = 2: 83 points, complete, max |y| on the branch 0.00e+00, special points none, 99.2 s
+    N_b = 3: 52 points, complete, max |y| on the branch 0.00e+00, special points none, 121.5 s
+    N_b = 4: 53 points, complete, max |y| on the branch 0.00e+00, special points none, 281.1 s
+    N_b = 5: 53 points, complete, max |y| on the branch 0.00e+00, special points none, 199.0 s
+    N_b gamma_1  intersection angles gamma_2.. (deg)   |   ratios gamma_i/gamma_(i-1) (linear model)
+      1    45.0   22.3638                                 | 0.4970(0.5000)   y_max=0.0e+00
+      1    90.0   43.9122                                 | 0.4879(0.5000)   y_max=0.0e+00
+      1   135.0   63.8463                                 | 0.4729(0.5000)   y_max=0.0e+00
+      2    45.0   12.7975   6.3956                        | 0.2844(0.2857) 0.4998(0.5000)   y_max=0.0e+00
+      2    90.0   25.2390  12.5955                        | 0.2804(0.2857) 0.4990(0.5000)   y_max=0.0e+00
+      2   135.0   36.9780  18.4134                        | 0.2739(0.2857) 0.4980(0.5000)   y_max=0.0e+00
+      3    45.0   12.0616   3.4450   1.7224               | 0.2680(0.2692) 0.2856(0.2857) 0.5000(0.5000)   y_max=0.0e+00
+      3    90.0   23.8017   6.7916   3.3954               | 0.2645(0.2692) 0.2853(0.2857) 0.4999(0.5000)   y_max=0.0e+00
+      3   135.0   34.9055   9.9452   4.9711               | 0.2586(0.2692) 0.2849(0.2857) 0.4999(0.5000)   y_max=0.0e+00
+      4    45.0   12.0085   3.2320   0.9234   0.4617      | 0.2669(0.2680) 0.2691(0.2692) 0.2857(0.2857) 0.5000(0.5000)   y_max=0.0e+00
+      4    90.0   23.6977   6.3723   1.8205   0.9102      | 0.2633(0.2680) 0.2689(0.2692) 0.2857(0.2857) 0.5000(0.5000)   y_max=0.0e+00
+      4   135.0   34.7553   9.3324   2.6659   1.3329      | 0.2574(0.2680) 0.2685(0.2692) 0.2857(0.2857) 0.5000(0.5000)   y_max=0.0e+00
+      5    45.0   12.0046   3.2167   0.8660   0.2474   0.1237 | 0.2668(0.2680) 0.2680(0.2680) 0.2692(0.2692) 0.2857(0.2857) 0.5000(0.5000)   y_max=0.0e+00
+      5    90.0   23.6903   6.3422   1.7074   0.4878   0.2439 | 0.2632(0.2680) 0.2677(0.2680) 0.2692(0.2692) 0.2857(0.2857) 0.5000(0.5000)   y_max=0.0e+00
+      5   135.0   34.7445   9.2884   2.5002   0.7143   0.3572 | 0.2574(0.2680) 0.2673(0.2680) 0.2692(0.2692) 0.2857(0.2857) 0.5000(0.5000)   y_max=0.0e+00
+    total 1676.6 s (2-core machine shared with other jobs, load average 9-14)
+
+The planar arm is an invariant subspace (y = 0 exactly at every point); that it stays planar
+*stably* is what "special points none" says: no branch point (an out-of-plane pitchfork
+would be one) between 5 and 135 deg for any N_b.
 """
 
 from __future__ import annotations

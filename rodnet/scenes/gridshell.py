@@ -72,9 +72,10 @@ def _quat_from_directors(d1, d2, d3) -> list[float]:
 
 
 def gridshell_description(*, spacing: float = 1.0, end_length: float = 1.0, w_over_t: float = 5.0,
-                          shrink_guess: float = 0.05) -> dict:
+                          shrink_guess: float = 0.05, gravity: bool = False) -> dict:
     """The 2x2 gridshell's network description (JSON-able dict) with node guesses at
-    ``shrink = shrink_guess`` (see the module docstring)."""
+    ``shrink = shrink_guess`` (see the module docstring). ``gravity``: the strips' self-weight
+    ``-g z_hat`` per unit length, parameter ``g`` (default 0), compiled in."""
     h, e = float(spacing), float(end_length)
     if not (h > 0 and e > 0 and w_over_t > 0 and 0 < shrink_guess < h + 2 * e):
         raise ValueError("gridshell needs spacing, end_length, w_over_t > 0 and 0 < shrink_guess < the strip length")
@@ -132,7 +133,7 @@ def gridshell_description(*, spacing: float = 1.0, end_length: float = 1.0, w_ov
                 "guess": {"position": [x, y, 0.5 * (height(x) + height(y))], "frame": _quat_from_directors(d1, d2, d3),
                           "deltas": [0.0]},
             })
-    return {
+    out = {
         "name": "gridshell-2x2",
         "comment": "2x2 grid of strips pinned at the crossings, ends clamped on a square boundary shrinking by "
                    "'shrink'; node guesses are the buckled dome at shrink = %g (rodnet.scenes.gridshell)" % shrink_guess,
@@ -140,6 +141,11 @@ def gridshell_description(*, spacing: float = 1.0, end_length: float = 1.0, w_ov
         "strips": strips,
         "nodes": nodes,
     }
+    if gravity:
+        out["gravity"] = "g"
+        out["params"]["g"] = 0.0
+        out["name"] = "gridshell-2x2-weight"
+    return out
 
 
 def write_gridshell(path: str, **options) -> dict:
