@@ -3,7 +3,7 @@ the O(gamma_1^2) convergence to the linear beam model, and timings.
 
     PYTHONPATH=. python benchmarks/networks.py --part arm [--cells 1 2 3 4 5] [--out DIR]
     PYTHONPATH=. python benchmarks/networks.py --part convergence
-    PYTHONPATH=. python benchmarks/networks.py --part gridshell [--top 1.2]
+    PYTHONPATH=. python benchmarks/networks.py --part gridshell [--top 1.2] [--weight 4]
 
 ``arm``: for each N_b, ``rodnet.study.trace_tree`` of the arm (w/t = 1.2) in gamma_1 from 5 to
 135 deg (branch points detected), then Newton at exactly 45, 90, 135 deg from the nearest
@@ -36,6 +36,40 @@ Measured (``--part arm``, w/t = 1.2, segments 2, steps 8, Dopri8; tol 1e-12):
       5    90.0   23.6903   6.3422   1.7074   0.4878   0.2439 | 0.2632(0.2680) 0.2677(0.2680) 0.2692(0.2692) 0.2857(0.2857) 0.5000(0.5000)   y_max=0.0e+00
       5   135.0   34.7445   9.2884   2.5002   0.7143   0.3572 | 0.2574(0.2680) 0.2673(0.2680) 0.2692(0.2692) 0.2857(0.2857) 0.5000(0.5000)   y_max=0.0e+00
     total 1676.6 s (2-core machine shared with other jobs, load average 9-14)
+
+Measured (``--part convergence``): the ratios approach the linear model's as gamma_1^2:
+
+    N_b = 1: max_i |r_i - r_i^lin| and observed order
+       gamma_1 =   1.0 deg: 1.496e-06  (per ratio 1.50e-06)
+       gamma_1 =   2.0 deg: 5.984e-06  (per ratio 5.98e-06)  order 2.000
+       gamma_1 =   4.0 deg: 2.393e-05  (per ratio 2.39e-05)  order 2.000
+       gamma_1 =   8.0 deg: 9.574e-05  (per ratio 9.57e-05)  order 2.000
+       gamma_1 =  16.0 deg: 3.829e-04  (per ratio 3.83e-04)  order 2.000
+    N_b = 2: max_i |r_i - r_i^lin| and observed order
+       gamma_1 =   1.0 deg: 6.552e-07  (per ratio 6.55e-07 1.22e-07)
+       gamma_1 =   2.0 deg: 2.621e-06  (per ratio 2.62e-06 4.88e-07)  order 2.000
+       gamma_1 =   4.0 deg: 1.048e-05  (per ratio 1.05e-05 1.95e-06)  order 2.000
+       gamma_1 =   8.0 deg: 4.193e-05  (per ratio 4.19e-05 7.81e-06)  order 2.000
+       gamma_1 =  16.0 deg: 1.677e-04  (per ratio 1.68e-04 3.12e-05)  order 2.000
+    N_b = 3: max_i |r_i - r_i^lin| and observed order
+       gamma_1 =   1.0 deg: 5.909e-07  (per ratio 5.91e-07 4.75e-08 8.85e-09)
+       gamma_1 =   2.0 deg: 2.364e-06  (per ratio 2.36e-06 1.90e-07 3.54e-08)  order 2.000
+       gamma_1 =   4.0 deg: 9.455e-06  (per ratio 9.45e-06 7.60e-07 1.42e-07)  order 2.000
+       gamma_1 =   8.0 deg: 3.782e-05  (per ratio 3.78e-05 3.04e-06 5.66e-07)  order 2.000
+       gamma_1 =  16.0 deg: 1.513e-04  (per ratio 1.51e-04 1.21e-05 2.26e-06)  order 2.000
+    N_b = 4: max_i |r_i - r_i^lin| and observed order
+       gamma_1 =   1.0 deg: 5.866e-07  (per ratio 5.87e-07 4.25e-08 3.41e-09 6.36e-10)
+       gamma_1 =   2.0 deg: 2.346e-06  (per ratio 2.35e-06 1.70e-07 1.36e-08 2.54e-09)  order 2.000
+       gamma_1 =   4.0 deg: 9.385e-06  (per ratio 9.39e-06 6.79e-07 5.46e-08 1.02e-08)  order 2.000
+       gamma_1 =   8.0 deg: 3.754e-05  (per ratio 3.75e-05 2.72e-06 2.18e-07 4.07e-08)  order 2.000
+       gamma_1 =  16.0 deg: 1.501e-04  (per ratio 1.50e-04 1.09e-05 8.72e-07 1.63e-07)  order 2.000
+    N_b = 5: max_i |r_i - r_i^lin| and observed order
+       gamma_1 =   1.0 deg: 5.863e-07  (per ratio 5.86e-07 4.21e-08 3.05e-09 2.45e-10 4.57e-11)
+       gamma_1 =   2.0 deg: 2.345e-06  (per ratio 2.35e-06 1.68e-07 1.22e-08 9.80e-10 1.83e-10)  order 2.000
+       gamma_1 =   4.0 deg: 9.380e-06  (per ratio 9.38e-06 6.74e-07 4.88e-08 3.92e-09 7.31e-10)  order 2.000
+       gamma_1 =   8.0 deg: 3.752e-05  (per ratio 3.75e-05 2.69e-06 1.95e-07 1.57e-08 2.92e-09)  order 2.000
+       gamma_1 =  16.0 deg: 1.501e-04  (per ratio 1.50e-04 1.08e-05 7.79e-07 6.26e-08 1.17e-08)  order 2.000
+    total 161.1 s
 
 The planar arm is an invariant subspace (y = 0 exactly at every point); that it stays planar
 *stably* is what "special points none" says: no branch point (an out-of-plane pitchfork
@@ -112,9 +146,11 @@ def part_convergence(cells):
             print(f"   gamma_1 = {gdeg:5.1f} deg: {errs[k].max():.3e}  (per ratio {' '.join(f'{e:.2e}' for e in errs[k])}){order}")
 
 
-def part_gridshell(out, top):
-    """The 2x2 gridshell from examples/gridshell_2x2.json: start (Newton homotopy), trace in
-    shrink up to ``top`` and down to 0.002 (folds and branch points detected), store, render."""
+def part_gridshell(out, top, weight):
+    """The 2x2 gridshell from examples/gridshell_2x2_weight.json: start at shrink = 0.05, g = 0
+    (Newton homotopy); rise to shrink = 0.5; load its self-weight to g = ``weight``; then trace in
+    the boundary shrink down to 0.002 and up to ``top`` (folds and branch points detected);
+    store every branch in gridshell.h5 and render."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -126,31 +162,47 @@ def part_gridshell(out, top):
     from rodnet.study import DEFAULT_OPTIONS
 
     here = os.path.dirname(os.path.abspath(__file__))
+    opts = {**DEFAULT_OPTIONS, "max_points": 400}
     t0 = time.perf_counter()
-    scene = build_scene("network", description=read_network_file(os.path.join(here, "..", "examples", "gridshell_2x2.json")))
+    scene = build_scene("network", description=read_network_file(
+        os.path.join(here, "..", "examples", "gridshell_2x2_weight.json")))
     u0 = scene.start(0.05)
-    print(f"start at shrink = 0.05 (Newton homotopy): {time.perf_counter() - t0:.1f} s, "
+    print(f"start at shrink = 0.05, g = 0 (Newton homotopy): {time.perf_counter() - t0:.1f} s, "
           f"{ {k: round(v, 5) for k, v in scene.describe(u0, scene.params()).items() if isinstance(v, float)} }", flush=True)
     h5 = os.path.join(out, "gridshell.h5")
+    if os.path.exists(h5):
+        os.remove(h5)
+
+    def report(br, t1):
+        p = br.param
+        sps = [(sp.label, sp.kind, round(sp.params[p], 6), sp.multiplicity) for sp in br.special if sp.kind != "end"]
+        print(f"{br.name}: {len(br)} points, {br.status}, {p} in [{br.params[p].min():.4g}, {br.params[p].max():.4g}], "
+              f"z_max in [{br.measures['z_max'].min():.4f}, {br.measures['z_max'].max():.4f}], "
+              f"special points (label, kind, {p}, multiplicity) {sps or 'none'}, {time.perf_counter() - t1:.1f} s", flush=True)
+        return br
+
+    t1 = time.perf_counter()
+    rise = report(C.trace(scene.problem, np.asarray(u0), "shrink", params=scene.params(), bounds=(0.05, 0.5),
+                          path=h5, name="rise", **opts), t1)
+    t1 = time.perf_counter()
+    load = report(C.trace(scene.problem, rise.u[-1], "g", params=rise.point(len(rise) - 1).params,
+                          bounds=(0.0, weight), path=h5, name="weight", **opts), t1)
+    start = load.point(len(load) - 1)
     branches = {}
-    for name, direction, bounds in (("dome-up", 1, (0.05, top)), ("dome-down", -1, (0.002, 0.05))):
+    for name, direction, bounds in (("shrink-down", -1, (0.002, 0.5)), ("shrink-up", 1, (0.5, top))):
         t1 = time.perf_counter()
-        br = C.trace(scene.problem, np.asarray(u0), "shrink", params=scene.params(), bounds=bounds, direction=direction,
-                     path=h5, name=name, force=True, **{**DEFAULT_OPTIONS, "max_points": 400})
-        branches[name] = br
-        sps = [(sp.kind, sp.label, round(sp.params["shrink"], 6)) for sp in br.special]
-        print(f"{name}: {len(br)} points, {br.status}, shrink in [{br.params['shrink'].min():.4g}, "
-              f"{br.params['shrink'].max():.4g}], z_max up to {br.measures['z_max'].max():.4f}, "
-              f"crossing-angle change up to {math.degrees(np.abs(br.measures['c00_delta1']).max()):.2f} deg, "
-              f"special points {sps}, {time.perf_counter() - t1:.1f} s", flush=True)
-    br = branches["dome-up"]
-    fig = plt.figure(figsize=(12, 3.6))
-    for k, target in enumerate((0.1, 0.5, top)):
+        branches[name] = report(C.trace(scene.problem, start.u, "shrink", params=start.params, bounds=bounds,
+                                        direction=direction, path=h5, name=name, **opts), t1)
+    fig = plt.figure(figsize=(14, 3.6))
+    shown = [(branches["shrink-up"], top), (branches["shrink-up"], 0.5)]
+    down = branches["shrink-down"]
+    shown += [(down, float(sp.params["shrink"])) for sp in down.special if sp.kind in ("fold", "bp")][:2]
+    for k, (br, target) in enumerate(shown[:4]):
         i = int(np.argmin(np.abs(br.params["shrink"] - target)))
         pt = br.point(i)
-        ax = fig.add_subplot(1, 3, k + 1, projection="3d")
+        ax = fig.add_subplot(1, 4, k + 1, projection="3d")
         render_shape(scene, pt.u, pt.params, ax=ax, width=0.12, colors=["#2a7ab0"] * 6 + ["#c0392b"] * 6,
-                     title=f"shrink = {pt.params['shrink']:.2f}, rise {pt.measures['z_max']:.3f}")
+                     title=f"{br.name}: shrink = {pt.params['shrink']:.3f}, g = {pt.params['g']:.2f}")
     fig.tight_layout()
     fig.savefig(os.path.join(out, "gridshell.png"), dpi=110)
     print(f"wrote {h5} and {os.path.join(out, 'gridshell.png')}")
@@ -160,6 +212,7 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser()
     ap.add_argument("--part", choices=["arm", "convergence", "gridshell"], default="arm")
     ap.add_argument("--top", type=float, default=1.2, help="gridshell: largest shrink")
+    ap.add_argument("--weight", type=float, default=4.0, help="gridshell: self-weight g of the shrink traces")
     ap.add_argument("--cells", type=int, nargs="+", default=[1, 2, 3, 4, 5])
     ap.add_argument("--out", default="/tmp/rodnet-networks")
     args = ap.parse_args()
@@ -168,7 +221,7 @@ if __name__ == "__main__":
     if args.part == "arm":
         part_arm(args.cells, args.out)
     elif args.part == "gridshell":
-        part_gridshell(args.out, args.top)
+        part_gridshell(args.out, args.top, args.weight)
     else:
         part_convergence(args.cells)
     print(f"total {time.perf_counter() - t0:.1f} s")
