@@ -189,7 +189,7 @@ def part_gridshell(out, top, weight):
                           bounds=(0.0, weight), path=h5, name="weight", **opts), t1)
     start = load.point(len(load) - 1)
     branches = {}
-    for name, direction, bounds in (("shrink-down", -1, (0.002, 0.5)), ("shrink-up", 1, (0.5, top))):
+    for name, direction, bounds in (("shrink-down", -1, (0.002, 0.55)), ("shrink-up", 1, (0.45, top))):
         t1 = time.perf_counter()
         branches[name] = report(C.trace(scene.problem, start.u, "shrink", params=start.params, bounds=bounds,
                                         direction=direction, path=h5, name=name, **opts), t1)
