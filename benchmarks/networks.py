@@ -71,6 +71,19 @@ Measured (``--part convergence``): the ratios approach the linear model's as gam
        gamma_1 =  16.0 deg: 1.501e-04  (per ratio 1.50e-04 1.08e-05 7.79e-07 6.26e-08 1.17e-08)  order 2.000
     total 161.1 s
 
+Measured (``--part gridshell``, 340 unknowns, segments 2, steps 8; under load 15-17 on 2 cores):
+
+    start at shrink = 0.05, g = 0 (Newton homotopy): 224.3 s, {'shrink': 0.05, 'w_over_t': 5.0, 'g': 0.0, 'c00_delta1': -0.0314, 'c00_delta1_deg': -1.79912, 'c01_delta1': 0.0314, 'c01_delta1_deg': 1.79912, 'c10_delta1': 0.0314, 'c10_delta1_deg': 1.79912, 'c11_delta1': -0.0314, 'c11_delta1_deg': -1.79912, 'epsilon': 1.01162, 'mu_max': 0.0, 'z_max': 0.19814, 'z_min': -0.0, 'residual_max': 0.0}
+    rise: 74 points, complete, shrink in [0.05, 0.5], z_max in [0.1981, 0.5916], special points (label, kind, shrink, multiplicity) none, 68.7 s
+    weight: 62 points, complete, g in [0, 4], z_max in [0.5272, 0.5916], special points (label, kind, g, multiplicity) none, 76.8 s
+    shrink-down: 101 points, complete, shrink in [0.2485, 0.55], z_max in [0.1559, 0.5272], special points (label, kind, shrink, multiplicity) [('B1', 'bp', 0.345992, 2), ('B2', 'bp', 0.295373, 1), ('F1', 'fold', 0.248547, 1)], 16.9 s
+    shrink-up: 52 points, complete, shrink in [0.5, 1.2], z_max in [0.5272, 0.7012], special points (label, kind, shrink, multiplicity) none, 2.7 s
+
+Without weight the dome rises smoothly (no fold or branch point for shrink in [0.002, 1.2]).
+Under its self-weight g = 4 the shrink traced downward meets a double branch point (the
+square's symmetry gives a two-dimensional kernel), a simple one, and the snap-through fold,
+after which the branch returns on the lower (unstable) shells.
+
 The planar arm is an invariant subspace (y = 0 exactly at every point); that it stays planar
 *stably* is what "special points none" says: no branch point (an out-of-plane pitchfork
 would be one) between 5 and 135 deg for any N_b.

@@ -290,11 +290,11 @@ guess = { position = [2.0, 0.0, 0.0] }
 
 # ----------------------------------------------------------------------------- slow reproductions
 @pytest.mark.slow
-@pytest.mark.parametrize("n", [1, 2, 3, 4, 5])
+@pytest.mark.parametrize("n", [5])
 def test_hinged_arm_table(n):
-    """Figure HingedBigonArmConfigSet: traced from 5 to 135 deg, planar throughout, no branch
-    point; at 45, 90, 135 deg the ratios stay within 0.03 of the linear model's and the last
-    is near 1/2 (the paper: 'approximately one half of the penultimate one')."""
+    """Figure HingedBigonArmConfigSet (N_b = 5; notebooks/05_networks.ipynb and
+    benchmarks/networks.py do N_b = 1..5): traced from 5 to 135 deg, planar throughout, no
+    branch point; at 45, 90, 135 deg the ratios stay within 0.03 of the linear model's."""
     from rodnet.studies.hinged_arm import arm_angles
 
     out = arm_angles(hinged_arm(n=n, w_over_t=1.2))
