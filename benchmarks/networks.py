@@ -37,6 +37,10 @@ Measured (``--part arm``, w/t = 1.2, segments 2, steps 8, Dopri8; tol 1e-12):
       5   135.0   34.7445   9.2884   2.5002   0.7143   0.3572 | 0.2574(0.2680) 0.2673(0.2680) 0.2692(0.2692) 0.2857(0.2857) 0.5000(0.5000)   y_max=0.0e+00
     total 1676.6 s (2-core machine shared with other jobs, load average 9-14)
 
+The planar arm is an invariant subspace (y = 0 exactly at every point); that it stays planar
+*stably* is what "special points none" says: no branch point (an out-of-plane pitchfork
+would be one) between 5 and 135 deg for any N_b.
+
 Measured (``--part convergence``): the ratios approach the linear model's as gamma_1^2:
 
     N_b = 1: max_i |r_i - r_i^lin| and observed order
@@ -84,9 +88,6 @@ Under its self-weight g = 4 the shrink traced downward meets a double branch poi
 square's symmetry gives a two-dimensional kernel), a simple one, and the snap-through fold,
 after which the branch returns on the lower (unstable) shells.
 
-The planar arm is an invariant subspace (y = 0 exactly at every point); that it stays planar
-*stably* is what "special points none" says: no branch point (an out-of-plane pitchfork
-would be one) between 5 and 135 deg for any N_b.
 """
 
 from __future__ import annotations
