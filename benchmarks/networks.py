@@ -4,6 +4,7 @@ the O(gamma_1^2) convergence to the linear beam model, and timings.
     PYTHONPATH=. python benchmarks/networks.py --part arm [--cells 1 2 3 4 5] [--out DIR]
     PYTHONPATH=. python benchmarks/networks.py --part convergence
     PYTHONPATH=. python benchmarks/networks.py --part gridshell [--top 1.2] [--weight 4]
+    PYTHONPATH=. python benchmarks/networks.py --part refine --cells 3
 
 ``arm``: for each N_b, ``rodnet.study.trace_tree`` of the arm (w/t = 1.2) in gamma_1 from 5 to
 135 deg (branch points detected), then Newton at exactly 45, 90, 135 deg from the nearest
@@ -222,9 +223,31 @@ def part_gridshell(out, top, weight):
     print(f"wrote {h5} and {os.path.join(out, 'gridshell.png')}")
 
 
+def part_refine(cells):
+    """The table's discretisation error: the arm at gamma_1 = 45 and 135 deg with (segments,
+    steps) = (2, 8), (4, 8), (4, 16); the largest change of any intersection angle (deg)."""
+    for n in cells:
+        ref = {}
+        for seg, steps in ((2, 8), (4, 8), (4, 16)):
+            scene = hinged_arm(n=n, w_over_t=1.2, segments=seg, steps=steps)
+            u = None
+            for gdeg in (5.0, 25.0, 45.0, 70.0, 100.0, 135.0):  # natural-parameter steps from the linear start
+                g = math.radians(gdeg)
+                res = C.newton(scene.problem, scene.start(g) if u is None else u, {"gamma_1": g}, tol=1e-12)
+                assert bool(res.converged), (n, seg, steps, gdeg)
+                u = res.u
+                if gdeg in (45.0, 135.0):
+                    ref[(seg, steps, gdeg)] = np.degrees(angles(scene, n, u, g)[0])
+        for gdeg in (45.0, 135.0):
+            d1 = np.abs(ref[(2, 8, gdeg)] - ref[(4, 16, gdeg)]).max()
+            d2 = np.abs(ref[(4, 8, gdeg)] - ref[(4, 16, gdeg)]).max()
+            print(f"N_b = {n}, gamma_1 = {gdeg:g} deg: max |angle(2 seg, 8 steps) - angle(4, 16)| = {d1:.2e} deg, "
+                  f"(4, 8) vs (4, 16): {d2:.2e} deg", flush=True)
+
+
 if __name__ == "__main__":
     ap = argparse.ArgumentParser()
-    ap.add_argument("--part", choices=["arm", "convergence", "gridshell"], default="arm")
+    ap.add_argument("--part", choices=["arm", "convergence", "gridshell", "refine"], default="arm")
     ap.add_argument("--top", type=float, default=1.2, help="gridshell: largest shrink")
     ap.add_argument("--weight", type=float, default=4.0, help="gridshell: self-weight g of the shrink traces")
     ap.add_argument("--cells", type=int, nargs="+", default=[1, 2, 3, 4, 5])
@@ -234,6 +257,8 @@ if __name__ == "__main__":
     t0 = time.perf_counter()
     if args.part == "arm":
         part_arm(args.cells, args.out)
+    elif args.part == "refine":
+        part_refine(args.cells)
     elif args.part == "gridshell":
         part_gridshell(args.out, args.top, args.weight)
     else:
