@@ -42,6 +42,10 @@ The planar arm is an invariant subspace (y = 0 exactly at every point); that it 
 *stably* is what "special points none" says: no branch point (an out-of-plane pitchfork
 would be one) between 5 and 135 deg for any N_b.
 
+Refinement (``--part refine --cells 3``): the tabulated angles at (segments, steps) = (2, 8)
+differ from (4, 16) by at most 1.95e-13 deg at gamma_1 = 45 deg and 2.59e-11 deg at 135 deg
+((4, 8) vs (4, 16): 5e-15 and 7e-14 deg), so every printed digit of the table is converged.
+
 Measured (``--part convergence``): the ratios approach the linear model's as gamma_1^2:
 
     N_b = 1: max_i |r_i - r_i^lin| and observed order
