@@ -134,9 +134,9 @@ def _bound(branch, known: list[int], k_in: int, k_out: int | None) -> Bound:
     inside = [sp for sp in specials if lo <= sp.index <= hi]
     idx = int(stab[i_out])
     if inside:
-        # several special points in one bracket: the one whose multiplicity is the change,
-        # nearest the unstable side (the hook evaluates both sides of each point)
-        sp = min(inside, key=lambda s: (s.multiplicity != change, abs(s.index - i_out)))
+        # several special points in one bracket: the index is 0 up to the first of them
+        # seen from the stable side -- the one where it leaves 0
+        sp = min(inside, key=lambda s: abs(s.index - i_in))
         return Bound(float(sp.params[branch.param]), 0.0, _what(sp), sp.label, idx)
     step = 1 if k_out > k_in else -1
     outer_in = known[k_in - step] if 0 <= k_in - step < len(known) else i_in
@@ -155,10 +155,13 @@ def _bound(branch, known: list[int], k_in: int, k_out: int | None) -> Bound:
 def stable_intervals(branch) -> list[Interval]:
     """The runs of index 0 along ``branch`` (branch order), with their bounds.
 
-    Only points whose index was evaluated (``stability >= 0``) count.
+    Only points whose index was evaluated (``stability >= 0``) count, and not the rows
+    of located folds and branch points themselves: there the second variation has a
+    zero eigenvalue and its discrete count says nothing.
     """
     stab = np.asarray(branch.stability)
-    known = [i for i in range(len(branch)) if stab[i] >= 0]
+    singular = {sp.index for sp in branch.special if sp.kind in ("fold", "bp")}
+    known = [i for i in range(len(branch)) if stab[i] >= 0 and i not in singular]
     out: list[Interval] = []
     k = 0
     while k < len(known):
@@ -309,6 +312,7 @@ def format_intervals(results: dict[str, dict]) -> str:
         lower, upper = state_interval(res)
         text = f"[{lower.text() if lower else '-'}, {upper.text() if upper else '-'}]"
         paper = " U ".join(f"[{a:g}, {b:g}]" for a, b in PAPER_STABLE.get(name, []))
-        others = [f"[{r['min']:.4f}, {r['max']:.4f}] ({r['leg']})" for r in rows[name]["runs"] if not r["contains_start"]]
+        others = [f"[{r['lower'].text()}, {r['upper'].text()}] ({r['leg']})" for r in rows[name]["runs"]
+                  if not r["contains_start"]]
         lines.append(f"{name:<11} {text:<64} {paper:<26} {'; '.join(others)}")
     return "\n".join(lines)
