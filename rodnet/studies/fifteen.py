@@ -56,6 +56,7 @@ class CascadeLeg:
         folded: the out-of-plane branch from ``m+`` (``None`` if no ``m+``).
         minus: the branch point ``(m+2)-`` where ``folded`` is planar again (or ``None``).
         seconds: wall time of the leg.
+        others: every folded branch traced from ``m+`` (``folded`` among them).
     """
 
     loops: int
@@ -64,6 +65,7 @@ class CascadeLeg:
     folded: C.Branch | None = None
     minus: C.SpecialPoint | None = None
     seconds: float = 0.0
+    others: list = dataclasses.field(default_factory=list)
 
 
 @dataclasses.dataclass
@@ -111,6 +113,37 @@ def _first_bp(branch: C.Branch, *, after_index: int = 0, planar_tol: float | Non
     return None
 
 
+def _neighbour_tangent(branch: C.Branch, i: int) -> np.ndarray:
+    """Unit mean of the tangents of the points beside row ``i`` (the stored one if it has none)."""
+    nb = [branch.point(j).tangent for j in (i - 1, i + 1) if 0 <= j < len(branch)]
+    t = np.sum(nb, axis=0) if nb else np.asarray(branch.point(i).tangent)
+    return t / np.linalg.norm(t)
+
+
+def switch_starts(branch: C.Branch, label: str, problem) -> list[C.BranchStart]:
+    """:func:`continuation.switch` at ``label`` with the branch tangent taken from the neighbours.
+
+    At a located branch point ``B`` is singular, so the tangent stored with the
+    point is not the branch's (on the 15-ring's ``1+`` it made an angle of 69 deg
+    with both neighbours' tangents, and the double-point switch then mixed the
+    planar tangent into the kernel and returned a direction back along the planar
+    branch). The mean of the unit tangents of the two neighbouring points is
+    the branch tangent to second order in the step; :func:`branch_directions`
+    projects it on the kernel of ``F_z``.
+    """
+    from continuation.switch import branch_directions
+
+    sp = branch.find(label)
+    i = sp.index
+    pt = branch.point(i)
+    t0 = _neighbour_tangent(branch, i)
+    z0 = np.concatenate([pt.u, [pt.params[branch.param]]])
+    dirs = branch_directions(problem, branch.param, z0, t0, dict(pt.params), sp.multiplicity)
+    return [C.BranchStart(z=z0, direction=d, param=branch.param, params=dict(pt.params), parent=branch.name,
+                          parent_point=i, label=label, on_branch=True, info={**info, "tangent": "neighbours"})
+            for d, info in dirs]
+
+
 def _away_from(starts: list[C.BranchStart], tangent: np.ndarray) -> C.BranchStart:
     """The start whose direction is farthest from ``tangent`` (the other branch of a crossing)."""
     return min(starts, key=lambda s: abs(float(np.asarray(s.direction) @ tangent)))
@@ -118,12 +151,13 @@ def _away_from(starts: list[C.BranchStart], tangent: np.ndarray) -> C.BranchStar
 
 def fold_cascade(scene=None, *, n: int = 15, w_over_t: float = 8.0, max_loops: int = 7,
                  gamma_lo: float = math.radians(2.0), gamma_hi: float = math.pi, planar_tol: float = 1e-6,
-                 options=None, path=None, log: Callable[[str], None] | None = None) -> Cascade:
+                 options=None, path=None, first=None, log: Callable[[str], None] | None = None) -> Cascade:
     """The folding cascade of the all-``I`` ring ``scene`` (default ``ring(n, w_over_t)``).
 
     Legs ``m = 1, 3, ..., max_loops``; the last planar loop is traced to
     ``gamma_hi`` (its ``plus`` is then whatever branch point it has there, or
-    ``None``). With ``path`` every branch is streamed into that HDF5 file.
+    ``None``). With ``path`` every branch is streamed into that HDF5 file;
+    ``first``: an already traced planar single loop (e.g. read back from a file).
     """
     scene = scene or ring(n, w_over_t)
     P = scene.problem
@@ -132,8 +166,8 @@ def fold_cascade(scene=None, *, n: int = 15, w_over_t: float = 8.0, max_loops: i
     t_all = time.perf_counter()
     legs: list[CascadeLeg] = []
     t0 = time.perf_counter()
-    planar = planar_single_loop(scene, gamma_hi, gamma_from=gamma_lo, params={"w_over_t": w_over_t},
-                                options=opts, path=path)
+    planar = first or planar_single_loop(scene, gamma_hi, gamma_from=gamma_lo, params={"w_over_t": w_over_t},
+                                         options=opts, path=path)
     m = 1
     while True:
         leg = CascadeLeg(loops=m, planar=planar)
@@ -145,19 +179,26 @@ def fold_cascade(scene=None, *, n: int = 15, w_over_t: float = 8.0, max_loops: i
         if leg.plus is None or m >= max_loops:
             leg.seconds = time.perf_counter() - t0
             break
-        start = C.switch(planar, leg.plus.label, problem=P)[0]
-        leg.folded = C.trace(P, start, bounds=(gamma_lo, gamma_hi), name=f"{m}-loop folded", path=path,
+        # a double point of the dihedral group gives two kinds of folded branch (two
+        # isotropy subgroups); each is traced and the first that returns to the plane is kept
+        for k, start in enumerate(switch_starts(planar, leg.plus.label, P)):
+            folded = C.trace(P, start, bounds=(gamma_lo, gamma_hi), name=f"{m}-loop folded {k}", path=path,
                              force=path is not None, **opts)
-        leg.minus = _first_bp(leg.folded, planar_tol=planar_tol)
-        say(f"  folded from {m}+: {len(leg.folded)} points, {leg.folded.status}; {m + 2}- at "
-            + (f"{math.degrees(leg.minus.params['gamma']):.4f} deg (multiplicity {leg.minus.multiplicity})"
-               if leg.minus else "none"))
+            leg.others.append(folded)
+            minus = _first_bp(folded, planar_tol=planar_tol)
+            say(f"  folded {k} from {m}+: {len(folded)} points, {folded.status}; planar again at "
+                + (f"{math.degrees(minus.params['gamma']):.4f} deg" if minus else "none"))
+            if minus is not None:
+                leg.folded, leg.minus = folded, minus
+                break
+        if leg.minus is not None:
+            say(f"  {m + 2}- at {math.degrees(leg.minus.params['gamma']):.4f} deg (multiplicity {leg.minus.multiplicity})")
         leg.seconds = time.perf_counter() - t0
         if leg.minus is None:
             break
         t0 = time.perf_counter()
-        arrive = leg.folded.point(leg.minus.index).tangent
-        start = _away_from(C.switch(leg.folded, leg.minus.label, problem=P), arrive)
+        arrive = _neighbour_tangent(leg.folded, leg.minus.index)
+        start = _away_from(switch_starts(leg.folded, leg.minus.label, P), arrive)
         if start.direction[-1] < 0:
             start = start.reversed()
         m += 2

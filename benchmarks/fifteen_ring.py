@@ -1,0 +1,140 @@
+"""The 15-bigon ring, w/t = 8 (paper section 6.2): cost per point, the folding cascade, refinement.
+
+Table A -- cost per continuation point for 30 strips (n = 15): for shooting
+settings (segments per strip M, Dopri8 steps per segment) the number of unknowns, the
+median wall time per accepted point of a trace of the planar single loop over
+20 -> 36 deg with the default options (fold, determinant, eigenvalue and
+singular-triplet tests on), and where one point's time goes: the structured
+Jacobian ``F_u`` (per-segment flow-map Jacobians), one dense LU of the
+bordered ``(n+1) x (n+1)`` matrix, and the shift-invert eigenvalue plus
+singular-triplet iterations on that LU (medians of 5 calls after compilation).
+
+Table B -- the whole all-I folding cascade (rodnet.studies.fifteen.fold_cascade):
+planar single loop 2 -> 180 deg, every switch at a double point, every folded
+branch, with detection and location; total wall time, points, and the located
+points against the paper's printed values.
+
+Table C -- refinement of 1+ on the planar single loop: gamma at the double
+branch point for several (M, steps), located on a trace 40 -> 46 deg.
+
+Run:  python benchmarks/fifteen_ring.py [--part A|B|C]
+      (A ~2 min, B ~15-30 min, C ~5 min on this 2-core machine, more under load)
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import continuation as C
+from continuation.linalg import eigs_nearest_zero, lu_factor, smallest_singular_triplets
+from continuation.newton import newton
+from continuation.problem import as_param_dict
+from rodnet.scenes.ring import ring
+from rodnet.studies.fifteen import PAPER_ALL_I, fold_cascade
+from rodnet.study import DEFAULT_OPTIONS
+
+
+def _median_time(fn, repeats=5):
+    fn()  # compile / warm
+    ts = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        jax.block_until_ready(fn())
+        ts.append(time.perf_counter() - t0)
+    return float(np.median(ts))
+
+
+def _state_at(scene, gamma):
+    P = scene.problem
+    g0 = math.radians(2.0)
+    r = newton(P, scene.start(g0, "circle"), P.param_values({"gamma": g0}), tol=1e-12, max_iter=40)
+    b = C.trace(P, np.asarray(r.u), "gamma", params={"gamma": g0, "w_over_t": 8.0}, bounds=(g0, gamma),
+                detect_bps=False, **DEFAULT_OPTIONS)
+    return b.point(len(b) - 1).u
+
+
+def table_a(settings=((1, 8), (2, 8))):
+    print("Table A: cost per continuation point, 15-ring (30 strips), w/t = 8, planar single loop 20 -> 36 deg")
+    print(f"{'M':>2} {'steps':>5} {'n':>5} {'points':>6} {'s/point':>8} {'F_u ms':>7} {'LU ms':>6} {'eig+sv ms':>9}")
+    for M, steps in settings:
+        scene = ring(15, 8.0, segments=M, steps=steps)
+        P = scene.problem
+        g20, g36 = math.radians(20.0), math.radians(36.0)
+        u = _state_at(scene, g20)
+        stamps = []
+        b = C.trace(P, u, "gamma", params={"gamma": g20, "w_over_t": 8.0}, bounds=(g20, g36),
+                    callback=lambda br, i: stamps.append(time.perf_counter()), **DEFAULT_OPTIONS)
+        per = float(np.median(np.diff(stamps)[2:]))
+        p = as_param_dict(P.param_values({"gamma": g20}))
+        ju = jnp.asarray(u)
+        jac = jax.jit(P.jacobian)
+        t_jac = _median_time(lambda: jac(ju, p))
+        Fu = jac(ju, p)
+        n = P.n_unknowns
+        rng = np.random.default_rng(0)
+        Bm = jnp.asarray(np.block([[np.asarray(Fu), rng.standard_normal((n, 1))], [rng.standard_normal((1, n + 1))]]))
+        lu_j = jax.jit(lu_factor)
+        t_lu = _median_time(lambda: lu_j(Bm))
+        lu, piv = lu_j(Bm)
+        x0 = jnp.asarray(rng.standard_normal((n + 1, 8)))
+        eig = jax.jit(lambda lu, piv, a, x: (eigs_nearest_zero(lu, piv, a, x, 8)[0],
+                                             smallest_singular_triplets(lu, piv, x, 8)[0]))
+        t_eig = _median_time(lambda: eig(lu, piv, Bm, x0))
+        print(f"{M:2d} {steps:5d} {n:5d} {len(b):6d} {per:8.3f} {1e3 * t_jac:7.1f} {1e3 * t_lu:6.1f} {1e3 * t_eig:9.1f}")
+
+
+def table_b(path=None):
+    print("Table B: the all-I folding cascade of the 15-ring (w/t = 8, M = 2, 8 steps), no gravity")
+    t0 = time.perf_counter()
+    c = fold_cascade(path=path, log=lambda s: print(f"  [{time.perf_counter() - t0:7.1f} s] {s}", flush=True))
+    pts = c.points_deg()
+    n_points = sum(len(b) for leg in c.legs for b in [leg.planar] + leg.others)
+    print(f"total {c.seconds:.1f} s, {n_points} points on {sum(1 + len(leg.others) for leg in c.legs)} branches")
+    print(f"{'point':>6} {'ours deg':>10} {'paper':>8} {'diff':>7}")
+    for k, v in PAPER_ALL_I.items():
+        ours = pts.get(k)
+        print(f"{k:>6} " + (f"{ours:10.4f} {v:8.2f} {ours - v:7.3f}" if ours is not None else f"{'-':>10} {v:8.2f}"))
+    last = c.legs[-1].planar
+    print(f"last planar branch ({c.legs[-1].loops} loops): {last.status}, to "
+          f"{math.degrees(last.params['gamma'][-1]):.2f} deg, branch points: "
+          f"{[round(math.degrees(s.params['gamma']), 3) for s in last.specials('bp')]}")
+
+
+def table_c(settings=((1, 8), (2, 8), (2, 16), (3, 16))):
+    print("Table C: refinement of 1+ (planar single loop, traced 40 -> 46 deg, locate_tol 1e-10)")
+    print(f"{'M':>2} {'steps':>5} {'n':>5} {'1+ deg':>12} {'mult':>4} {'s':>6}")
+    rows = []
+    for M, steps in settings:
+        t0 = time.perf_counter()
+        scene = ring(15, 8.0, segments=M, steps=steps)
+        P = scene.problem
+        g40, g46 = math.radians(40.0), math.radians(46.0)
+        u = _state_at(scene, g40)
+        b = C.trace(P, u, "gamma", params={"gamma": g40, "w_over_t": 8.0}, bounds=(g40, g46),
+                    **{**DEFAULT_OPTIONS, "locate_tol": 1e-10})
+        bps = b.specials("bp")
+        g = math.degrees(bps[0].params["gamma"]) if bps else float("nan")
+        rows.append(g)
+        print(f"{M:2d} {steps:5d} {P.n_unknowns:5d} {g:12.6f} {bps[0].multiplicity if bps else 0:4d} "
+              f"{time.perf_counter() - t0:6.1f}", flush=True)
+    print(f"paper: {PAPER_ALL_I['1+']}")
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--part", choices=["A", "B", "C"], action="append")
+    ap.add_argument("--out", default=None, help="HDF5 file for the cascade's branches (Table B)")
+    args = ap.parse_args()
+    parts = args.part or ["A", "C", "B"]
+    if "A" in parts:
+        table_a()
+    if "C" in parts:
+        table_c()
+    if "B" in parts:
+        table_b(args.out)
