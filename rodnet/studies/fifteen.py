@@ -39,7 +39,8 @@ from continuation.newton import newton
 from rodnet.scenes.ring import ring
 from rodnet.study import DEFAULT_OPTIONS
 
-__all__ = ["CascadeLeg", "Cascade", "planar_single_loop", "fold_cascade", "PAPER_ALL_I"]
+__all__ = ["CascadeLeg", "Cascade", "GravityRoute", "planar_single_loop", "fold_cascade", "gravity_route", "switch_starts",
+           "PAPER_ALL_I"]
 
 PAPER_ALL_I = {"1+": 43.4, "3-": 12.0, "3+": 95.4, "5-": 42.3, "5+": 175.8, "7-": 86.52}
 """The all-``I`` 15-ring's folding sequence as printed in the paper (deg, w/t = 8)."""
@@ -120,7 +121,7 @@ def _neighbour_tangent(branch: C.Branch, i: int) -> np.ndarray:
     return t / np.linalg.norm(t)
 
 
-def switch_starts(branch: C.Branch, label: str, problem) -> list[C.BranchStart]:
+def switch_starts(branch: C.Branch, label: str, problem, offset: float = 0.0) -> list[C.BranchStart]:
     """:func:`continuation.switch` at ``label`` with the branch tangent taken from the neighbours.
 
     At a located branch point ``B`` is singular, so the tangent stored with the
@@ -129,7 +130,9 @@ def switch_starts(branch: C.Branch, label: str, problem) -> list[C.BranchStart]:
     planar tangent into the kernel and returned a direction back along the planar
     branch). The mean of the unit tangents of the two neighbouring points is
     the branch tangent to second order in the step; :func:`branch_directions`
-    projects it on the kernel of ``F_z``.
+    projects it on the kernel of ``F_z``. With ``offset``, each start lies that far
+    along its direction (``on_branch=False``: :func:`continuation.trace` corrects it
+    onto the new branch on the hyperplane normal to the direction).
     """
     from continuation.switch import branch_directions
 
@@ -139,8 +142,12 @@ def switch_starts(branch: C.Branch, label: str, problem) -> list[C.BranchStart]:
     t0 = _neighbour_tangent(branch, i)
     z0 = np.concatenate([pt.u, [pt.params[branch.param]]])
     dirs = branch_directions(problem, branch.param, z0, t0, dict(pt.params), sp.multiplicity)
-    return [C.BranchStart(z=z0, direction=d, param=branch.param, params=dict(pt.params), parent=branch.name,
-                          parent_point=i, label=label, on_branch=True, info={**info, "tangent": "neighbours"})
+    # offset > 0: start at z0 + offset d, corrected on the hyperplane normal to d through it
+    # (on a pitchfork the new branch has lam - lam0 = O(s^2): its first steps from z0 itself
+    # see t_lam change sign at noise level and locate spurious folds at the junction)
+    return [C.BranchStart(z=z0 + offset * d, direction=d, param=branch.param, params=dict(pt.params),
+                          parent=branch.name, parent_point=i, label=label, on_branch=offset == 0.0,
+                          info={**info, "tangent": "neighbours", "offset": offset})
             for d, info in dirs]
 
 
@@ -151,13 +158,15 @@ def _away_from(starts: list[C.BranchStart], tangent: np.ndarray) -> C.BranchStar
 
 def fold_cascade(scene=None, *, n: int = 15, w_over_t: float = 8.0, max_loops: int = 7,
                  gamma_lo: float = math.radians(2.0), gamma_hi: float = math.pi, planar_tol: float = 1e-6,
-                 options=None, path=None, first=None, log: Callable[[str], None] | None = None) -> Cascade:
+                 offset: float = 0.1, options=None, path=None, first=None, log: Callable[[str], None] | None = None) -> Cascade:
     """The folding cascade of the all-``I`` ring ``scene`` (default ``ring(n, w_over_t)``).
 
     Legs ``m = 1, 3, ..., max_loops``; the last planar loop is traced to
     ``gamma_hi`` (its ``plus`` is then whatever branch point it has there, or
     ``None``). With ``path`` every branch is streamed into that HDF5 file;
-    ``first``: an already traced planar single loop (e.g. read back from a file).
+    ``first``: an already traced planar single loop (e.g. read back from a file);
+    ``offset``: distance of each new branch's first point from its junction (see
+    :func:`switch_starts`).
     """
     scene = scene or ring(n, w_over_t)
     P = scene.problem
@@ -181,7 +190,7 @@ def fold_cascade(scene=None, *, n: int = 15, w_over_t: float = 8.0, max_loops: i
             break
         # a double point of the dihedral group gives two kinds of folded branch (two
         # isotropy subgroups); each is traced and the first that returns to the plane is kept
-        for k, start in enumerate(switch_starts(planar, leg.plus.label, P)):
+        for k, start in enumerate(switch_starts(planar, leg.plus.label, P, offset)):
             folded = C.trace(P, start, bounds=(gamma_lo, gamma_hi), name=f"{m}-loop folded {k}", path=path,
                              force=path is not None, **opts)
             leg.others.append(folded)
@@ -201,7 +210,93 @@ def fold_cascade(scene=None, *, n: int = 15, w_over_t: float = 8.0, max_loops: i
         start = _away_from(switch_starts(leg.folded, leg.minus.label, P), arrive)
         if start.direction[-1] < 0:
             start = start.reversed()
+        start = dataclasses.replace(start, z=start.z + offset * np.asarray(start.direction), on_branch=offset == 0.0)
         m += 2
         planar = C.trace(P, start, bounds=(gamma_lo, gamma_hi), name=f"{m}-loop", path=path,
                          force=path is not None, **opts)
     return Cascade(legs=legs, seconds=time.perf_counter() - t_all)
+
+
+@dataclasses.dataclass
+class GravityRoute:
+    """The paper's route onto the folded branch: gravity on, past ``1+``, gravity off.
+
+    Attributes:
+        on: the branch continued in ``gamma`` with gravity ``g`` switched on.
+        off: the branch continued in ``g`` from ``g_on`` to 0 at ``gamma_off``.
+        down: the gravity-free branch traced on from there in ``gamma`` (``None`` if not asked).
+        u_off: the gravity-free folded state at ``gamma_off``.
+        epsilon_off: its energy.
+        minus: the branch point on ``down`` where the ring is planar again (``None`` if none).
+    """
+
+    on: C.Branch
+    off: C.Branch
+    down: C.Branch | None
+    u_off: np.ndarray
+    epsilon_off: float
+    minus: C.SpecialPoint | None
+    seconds: float
+
+
+def gravity_route(*, n: int = 15, w_over_t: float = 8.0, g_on: float = 0.02, gamma_on: float = math.radians(40.0),
+                  gamma_off: float = math.radians(30.0), gamma_lo: float = math.radians(2.0), trace_down: bool = True,
+                  planar_tol: float = 1e-6, options=None, log: Callable[[str], None] | None = None) -> GravityRoute:
+    """The paper's route to the out-of-plane branch of the all-``I`` ring.
+
+    On the planar single loop at ``gamma_on`` (below ``1+``) gravity ``-g z`` is
+    raised to ``g_on``; with it on, ``gamma`` is increased. Gravity and the clamp
+    (which now carries the ring's weight) break the dihedral symmetry, so the
+    pitchfork ``1+`` is unfolded: the continued branch turns at a fold near ``1+``
+    and descends along the (perturbed) folded branch to ``gamma_off`` (a bound),
+    where gravity is removed by continuation in ``g``. The gravity-free state is
+    then on the folded branch; with ``trace_down`` it is continued down in
+    ``gamma`` to its return to the plane (``3-``), located as a branch point.
+
+    Raises:
+        C.ContinuationError: the branch under gravity did not come back to ``gamma_off``
+            (e.g. it kept rising along the planar side of the broken pitchfork:
+            try the other sign of ``g_on``).
+    """
+    t_all = time.perf_counter()
+    say = log or (lambda s: None)
+    opts = _opts(options)
+    scene = ring(n, w_over_t, gravity=True)
+    P = scene.problem
+    planar = planar_single_loop(scene, gamma_on, gamma_from=gamma_lo, params={"w_over_t": w_over_t, "g": 0.0},
+                                options={**opts, "detect_bps": False}, name="1-loop (g = 0)")
+    u = planar.point(len(planar) - 1).u
+    base = {"w_over_t": w_over_t, "gamma": gamma_on}
+    lo_g, hi_g = min(0.0, g_on), max(0.0, g_on)
+    ramp = C.trace(P, u, "g", params={**base, "g": 0.0}, bounds=(lo_g, hi_g), direction=1 if g_on > 0 else -1,
+                   name="gravity on", detect_bps=False, **{k: v for k, v in opts.items() if k != "detect_bps"})
+    if abs(ramp.params["g"][-1] - g_on) > 1e-12:
+        raise C.ContinuationError(f"raising gravity to g = {g_on} stopped at g = {ramp.params['g'][-1]:.6g} ({ramp.status})")
+    on = C.trace(P, ramp.point(len(ramp) - 1).u, "gamma", params={**base, "g": g_on}, bounds=(gamma_off, math.pi),
+                 name=f"gravity g = {g_on}", detect_bps=False, **{k: v for k, v in opts.items() if k != "detect_bps"})
+    end = on.point(len(on) - 1)
+    say(f"under gravity g = {g_on}: {len(on)} points, {on.status}, ends at {math.degrees(end.params['gamma']):.3f} deg, "
+        f"folds at {[round(math.degrees(f.params['gamma']), 3) for f in on.specials('fold')]}")
+    if abs(end.params["gamma"] - gamma_off) > 1e-9:
+        raise C.ContinuationError(
+            f"under gravity g = {g_on} the branch did not come back to {math.degrees(gamma_off):.3g} deg "
+            f"(it ended at {math.degrees(end.params['gamma']):.4g} deg, {on.status}); try g_on = {-g_on}")
+    off = C.trace(P, end.u, "g", params={"w_over_t": w_over_t, "gamma": gamma_off, "g": g_on}, bounds=(lo_g, hi_g),
+                  direction=-1 if g_on > 0 else 1, name="gravity off", detect_bps=False,
+                  **{k: v for k, v in opts.items() if k != "detect_bps"})
+    last = off.point(len(off) - 1)
+    if abs(last.params["g"]) > 1e-12:
+        raise C.ContinuationError(f"removing gravity stopped at g = {last.params['g']:.6g} ({off.status})")
+    u_off = np.asarray(last.u)
+    eps = float(last.measures["epsilon"])
+    say(f"gravity off at {math.degrees(gamma_off):.3f} deg: epsilon = {eps:.10g}, theta_14 = "
+        f"{math.degrees(last.measures['theta_14']):.6f} deg, z_max = {last.measures['z_max']:.4g}")
+    down, minus = None, None
+    if trace_down:
+        down = C.trace(P, u_off, "gamma", params={"w_over_t": w_over_t, "gamma": gamma_off, "g": 0.0},
+                       bounds=(gamma_lo, math.pi), direction=-1, name="folded (g = 0)", **opts)
+        minus = _first_bp(down, planar_tol=planar_tol)
+        say(f"gravity-free folded branch: {len(down)} points, {down.status}; planar again at "
+            + (f"{math.degrees(minus.params['gamma']):.4f} deg" if minus else "none"))
+    return GravityRoute(on=on, off=off, down=down, u_off=u_off, epsilon_off=eps, minus=minus,
+                        seconds=time.perf_counter() - t_all)

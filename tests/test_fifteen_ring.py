@@ -1,0 +1,103 @@
+"""The 15-bigon ring's folding without gravity, and the closed naturally curved strip (paper section 6.2).
+
+The planar single loop's out-of-plane pitchfork 1+ is double (the ring's rotation by one
+cell carries a 2-dimensional kernel), so det B keeps its sign there; the eigenvalue test
+must find it. Ours: 43.552 deg (M = 2, 8 steps; benchmarks/fifteen_ring.py Table C for the
+refinement) against the paper's printed 43.4, a difference we do not explain away: the
+paper reached the folded branch by a small gravity and may have located 1+ on the broken
+(imperfect) pitchfork. The closed strip's 1+ is at k_n / (2 pi) = 4.842, the paper's 4.84.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+import continuation as C
+from continuation.newton import newton
+from continuation.problem import as_param_dict
+from rodnet.material import rigidity_ratios
+from rodnet.network import NetworkError
+from rodnet.scenes.closed_strip import circle_energy, closed_strip
+from rodnet.scenes.ring import ring
+from rodnet.studies.fifteen import switch_starts
+from rodnet.study import DEFAULT_OPTIONS
+
+ONE_PLUS_DEG = 43.5521  # M = 2, 8 steps; converged to the digits in benchmarks/fifteen_ring.py Table C
+
+
+@pytest.fixture(scope="module")
+def strip():
+    return closed_strip(8.0, segments=4)
+
+
+@pytest.fixture(scope="module")
+def strip_single_loop(strip):
+    P = strip.problem
+    return C.trace(P, strip.start(4.0), "overcurvature", params={"overcurvature": 4.0, "w_over_t": 8.0},
+                   bounds=(4.0, 5.5), name="1-loop", **DEFAULT_OPTIONS)
+
+
+@pytest.fixture(scope="module")
+def ring15():
+    return ring(15, 8.0)
+
+
+@pytest.fixture(scope="module")
+def single_loop(ring15):
+    """The planar all-I single loop of the 15-ring from 2 to 46 deg (no gravity compiled)."""
+    P = ring15.problem
+    g0 = math.radians(2.0)
+    r = newton(P, ring15.start(g0, "circle"), P.param_values({"gamma": g0}), tol=1e-12, max_iter=40)
+    assert bool(r.converged)
+    b = C.trace(P, np.asarray(r.u), "gamma", params={"gamma": g0, "w_over_t": 8.0},
+                bounds=(g0, math.radians(46.0)), name="1-loop", **DEFAULT_OPTIONS)
+    b.problem = P
+    return b
+
+
+def test_closed_strip_circles_are_exact(strip):
+    P = strip.problem
+    a = rigidity_ratios(8.0)[0]
+    for loops, c in ((1, 0.7), (1, 4.84), (3, 2.5), (3, 3.0)):
+        u = strip.start(c, loops=loops)
+        p = as_param_dict(P.param_values({"overcurvature": c}))
+        assert float(np.max(np.abs(np.asarray(P.residual(u, p))))) <= 1e-10
+        eps = float(P.eval_measures(u, p)["epsilon"])
+        assert eps == pytest.approx(circle_energy(a, c, loops), rel=1e-10, abs=1e-12)
+    with pytest.raises(NetworkError, match="odd number of loops"):
+        strip.start(1.0, loops=2)
+
+
+def test_closed_strip_single_loop_folds_at_4_84(strip_single_loop):
+    b = strip_single_loop
+    assert b.status == "complete"
+    (bp,) = b.specials("bp")
+    # double by the shift symmetry of the circle: the determinant keeps its sign
+    assert bp.multiplicity == 2 and bp.info["det_changes"] is False
+    assert bp.params["overcurvature"] == pytest.approx(4.84, abs=0.005)  # the paper's printed digits
+    # the branch is the planar circle: energy 2 pi^2 a (1 - c)^2 at every point, no z
+    a = rigidity_ratios(8.0)[0]
+    np.testing.assert_allclose(b.measures["epsilon"], circle_energy(a, b.params["overcurvature"], 1), rtol=1e-9)
+    assert np.max(b.measures["z_max"]) < 1e-8
+
+
+def test_fifteen_ring_1plus_is_found_without_gravity(single_loop):
+    b = single_loop
+    assert b.status == "complete" and b.problem.description.get("gravity") is None
+    (bp,) = b.specials("bp")
+    assert bp.multiplicity == 2 and bp.info["det_changes"] is False
+    assert math.degrees(bp.params["gamma"]) == pytest.approx(ONE_PLUS_DEG, abs=1e-3)
+    assert math.degrees(bp.params["gamma"]) == pytest.approx(43.4, abs=0.2)  # the paper, see the docstring
+    # planar up to the point
+    assert np.max(np.abs(b.measures["theta_14"][: bp.index])) < 1e-6
+
+
+def test_switching_at_1plus_leaves_the_plane(single_loop, ring15):
+    starts = switch_starts(single_loop, single_loop.specials("bp")[0].label, ring15.problem)
+    # a double point of the dihedral group: cubic reduced equations, two kinds of branch
+    assert len(starts) == 2 and all(s.info["reduced"] == "cubic" for s in starts)
+    b = C.trace(ring15.problem, starts[0], bounds=(math.radians(2.0), math.pi), name="folded",
+                **{**DEFAULT_OPTIONS, "max_points": 6, "detect_bps": False})
+    assert len(b) == 6
+    assert b.measures["z_max"][-1] > 1e-3 and abs(b.measures["theta_14"][-1]) > 1e-4
