@@ -300,3 +300,93 @@ def gravity_route(*, n: int = 15, w_over_t: float = 8.0, g_on: float = 0.02, gam
             + (f"{math.degrees(minus.params['gamma']):.4f} deg" if minus else "none"))
     return GravityRoute(on=on, off=off, down=down, u_off=u_off, epsilon_off=eps, minus=minus,
                         seconds=time.perf_counter() - t_all)
+
+
+def overcurvature_curve(n: int = 15, w_over_t: float = 8.0, *, segments: int = 4, steps: int = 8):
+    """``gamma (rad) -> N_b alpha / 180 deg`` from one trace of the isolated bigon's buckled branch.
+
+    The buckled branch born at the bigon's ``B1`` is traced once to 180 deg and
+    ``|alpha|`` interpolated linearly in ``gamma`` (``0`` up to ``B1``), instead of
+    one trace per ring point as :func:`rodnet.overcurvature.overcurvature` does.
+    Returns a vectorised function.
+    """
+    from rodnet.overcurvature import _bigon_b1
+
+    scene, planar, b1 = _bigon_b1(float(w_over_t), segments, steps)
+    if b1 is None:
+        return lambda g: np.zeros_like(np.asarray(g, dtype=np.float64))
+    start = C.switch(planar, b1.label)[0]
+    best = None
+    for st in (start, start.reversed()):
+        half = C.trace(scene.problem, st, bounds=(b1.params["gamma"], math.pi), name="buckled",
+                       **{**DEFAULT_OPTIONS, "detect_bps": False})
+        if best is None or half.params["gamma"][-1] > best.params["gamma"][-1]:
+            best = half
+    g = np.asarray(best.params["gamma"])
+    alpha = np.abs(np.asarray(best.measures["alpha"]))
+    order = np.argsort(g)
+    g, alpha = np.concatenate([[0.0, b1.params["gamma"]], g[order]]), np.concatenate([[0.0, 0.0], alpha[order]])
+
+    def curve(gamma):
+        return n * np.interp(np.asarray(gamma, dtype=np.float64), g, alpha) / math.pi
+
+    return curve
+
+
+def export_summary(path, branches: dict, marked: dict | None = None, extra: dict | None = None) -> None:
+    """A small ``.npz`` of solution curves for plotting (no unknowns but at marked points).
+
+    ``branches``: ``{label: Branch}``; stored per branch ``<label>/<name>`` for every
+    parameter and measure, and ``<label>/special_{kind,label,index}``. ``marked``:
+    ``{name: (u, params)}`` stored as ``marked/<name>/u`` and ``marked/<name>/<param>``.
+    ``extra``: further arrays as they are.
+    """
+    out = {}
+    for lab, b in branches.items():
+        for k, v in b.params.items():
+            out[f"{lab}/{k}"] = np.asarray(v)
+        for k, v in b.measures.items():
+            out[f"{lab}/{k}"] = np.asarray(v)
+        out[f"{lab}/special_kind"] = np.array([s.kind for s in b.special])
+        out[f"{lab}/special_label"] = np.array([s.label for s in b.special])
+        out[f"{lab}/special_index"] = np.array([s.index for s in b.special], dtype=np.int64)
+        out[f"{lab}/special_multiplicity"] = np.array([s.multiplicity for s in b.special], dtype=np.int64)
+    for name, (u, params) in (marked or {}).items():
+        out[f"marked/{name}/u"] = np.asarray(u)
+        for k, v in params.items():
+            out[f"marked/{name}/{k}"] = np.asarray(v)
+    out.update({k: np.asarray(v) for k, v in (extra or {}).items()})
+    np.savez_compressed(path, **out)
+
+
+def closed_strip_circles(loops=(1, 3, 5), *, w_over_t: float = 8.0, c_range=(0.5, 8.0), segments_per_loop: int = 4,
+                         steps: int = 8, options=None, log: Callable[[str], None] | None = None) -> dict[int, C.Branch]:
+    """The planar ``m``-covered circles of the closed curved strip traced in ``c = k_n / (2 pi)``.
+
+    Each is exact at every ``c`` (:mod:`rodnet.scenes.closed_strip`); the trace
+    locates its out-of-plane branch points ``m-`` (below ``c = m``) and ``m+``
+    (above), both double. ``segments_per_loop`` shooting segments per covering
+    (the frame turns by ``2 pi m``). Returns ``{m: branch}``.
+    """
+    from rodnet.scenes.closed_strip import closed_strip
+
+    say = log or (lambda s: None)
+    out = {}
+    for m in loops:
+        scene = closed_strip(w_over_t, segments=segments_per_loop * m, steps=steps)
+        c0 = float(m)  # start on the stress-free circle
+        params = {"overcurvature": c0, "w_over_t": w_over_t}
+        halves = []
+        for direction, bound in ((-1, c_range[0]), (1, c_range[1])):
+            halves.append(C.trace(scene.problem, scene.start(c0, loops=m), "overcurvature", params=params,
+                                  bounds=(min(c0, bound), max(c0, bound)), direction=direction,
+                                  name=f"{m}-loop circle", **_opts(options)))
+        from continuation.join import join_halves
+
+        b = join_halves(halves[0], halves[1], name=f"{m}-loop circle")
+        b.problem = scene.problem
+        out[m] = b
+        say(f"closed strip, {m}-covered circle: branch points at c = "
+            f"{[round(s.params['overcurvature'], 4) for s in b.specials('bp')]} "
+            f"(multiplicities {[s.multiplicity for s in b.specials('bp')]})")
+    return out
