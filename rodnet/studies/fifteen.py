@@ -239,41 +239,47 @@ class GravityRoute:
     seconds: float
 
 
-def gravity_route(*, n: int = 15, w_over_t: float = 8.0, g_on: float = 0.02, gamma_on: float = math.radians(40.0),
-                  gamma_off: float = math.radians(30.0), gamma_lo: float = math.radians(2.0), trace_down: bool = True,
-                  planar_tol: float = 1e-6, options=None, log: Callable[[str], None] | None = None) -> GravityRoute:
+def _newton_at(P, u, values, what):
+    r = newton(P, np.asarray(u), P.param_values(values), tol=1e-12, max_iter=40)
+    if not bool(r.converged):
+        raise C.ContinuationError(f"{what}: Newton did not converge")
+    return np.asarray(r.u)
+
+
+def gravity_route(*, n: int = 15, w_over_t: float = 8.0, g_on: float = 3e-5, gamma_on: float = math.radians(40.0),
+                  gamma_off: float = math.radians(30.0), gamma_lo: float = math.radians(2.0), u_on=None,
+                  trace_down: bool = True, planar_tol: float = 1e-6, options=None, path=None,
+                  log: Callable[[str], None] | None = None) -> GravityRoute:
     """The paper's route to the out-of-plane branch of the all-``I`` ring.
 
-    On the planar single loop at ``gamma_on`` (below ``1+``) gravity ``-g z`` is
-    raised to ``g_on``; with it on, ``gamma`` is increased. Gravity and the clamp
-    (which now carries the ring's weight) break the dihedral symmetry, so the
-    pitchfork ``1+`` is unfolded: the continued branch turns at a fold near ``1+``
-    and descends along the (perturbed) folded branch to ``gamma_off`` (a bound),
-    where gravity is removed by continuation in ``g``. The gravity-free state is
-    then on the folded branch; with ``trace_down`` it is continued down in
+    On the planar single loop at ``gamma_on`` (below ``1+``; ``u_on`` that state, else
+    traced from the circle) gravity ``-g z`` is switched on to ``g_on`` (Newton at
+    fixed ``gamma``; ``g_on`` is small); with it on, ``gamma`` is increased. Gravity
+    and the clamp (which now carries the ring's weight) break the dihedral symmetry,
+    so the pitchfork ``1+`` is unfolded: the continued branch turns at a fold near
+    ``1+`` and descends along the (perturbed) folded branch to ``gamma_off`` (a
+    bound), where gravity is switched off (continuation in ``g``). The gravity-free
+    state is then on the folded branch; with ``trace_down`` it is continued down in
     ``gamma`` to its return to the plane (``3-``), located as a branch point.
 
     Raises:
         C.ContinuationError: the branch under gravity did not come back to ``gamma_off``
             (e.g. it kept rising along the planar side of the broken pitchfork:
-            try the other sign of ``g_on``).
+            try the other sign of ``g_on``), or a Newton solve failed.
     """
     t_all = time.perf_counter()
     say = log or (lambda s: None)
     opts = _opts(options)
+    quiet = {**{k: v for k, v in opts.items() if k != "detect_bps"}, "detect_bps": False}
     scene = ring(n, w_over_t, gravity=True)
     P = scene.problem
-    planar = planar_single_loop(scene, gamma_on, gamma_from=gamma_lo, params={"w_over_t": w_over_t, "g": 0.0},
-                                options={**opts, "detect_bps": False}, name="1-loop (g = 0)")
-    u = planar.point(len(planar) - 1).u
-    base = {"w_over_t": w_over_t, "gamma": gamma_on}
-    lo_g, hi_g = min(0.0, g_on), max(0.0, g_on)
-    ramp = C.trace(P, u, "g", params={**base, "g": 0.0}, bounds=(lo_g, hi_g), direction=1 if g_on > 0 else -1,
-                   name="gravity on", detect_bps=False, **{k: v for k, v in opts.items() if k != "detect_bps"})
-    if abs(ramp.params["g"][-1] - g_on) > 1e-12:
-        raise C.ContinuationError(f"raising gravity to g = {g_on} stopped at g = {ramp.params['g'][-1]:.6g} ({ramp.status})")
-    on = C.trace(P, ramp.point(len(ramp) - 1).u, "gamma", params={**base, "g": g_on}, bounds=(gamma_off, math.pi),
-                 name=f"gravity g = {g_on}", detect_bps=False, **{k: v for k, v in opts.items() if k != "detect_bps"})
+    if u_on is None:
+        planar = planar_single_loop(scene, gamma_on, gamma_from=gamma_lo, params={"w_over_t": w_over_t, "g": 0.0},
+                                    options=quiet, name="1-loop (g = 0)")
+        u_on = planar.point(len(planar) - 1).u
+    u = _newton_at(P, u_on, {"w_over_t": w_over_t, "gamma": gamma_on, "g": g_on}, f"gravity on (g = {g_on})")
+    on = C.trace(P, u, "gamma", params={"w_over_t": w_over_t, "gamma": gamma_on, "g": g_on},
+                 bounds=(gamma_off, math.pi), name=f"gravity g = {g_on}", path=path, force=path is not None, **quiet)
     end = on.point(len(on) - 1)
     say(f"under gravity g = {g_on}: {len(on)} points, {on.status}, ends at {math.degrees(end.params['gamma']):.3f} deg, "
         f"folds at {[round(math.degrees(f.params['gamma']), 3) for f in on.specials('fold')]}")
@@ -281,24 +287,31 @@ def gravity_route(*, n: int = 15, w_over_t: float = 8.0, g_on: float = 0.02, gam
         raise C.ContinuationError(
             f"under gravity g = {g_on} the branch did not come back to {math.degrees(gamma_off):.3g} deg "
             f"(it ended at {math.degrees(end.params['gamma']):.4g} deg, {on.status}); try g_on = {-g_on}")
-    off = C.trace(P, end.u, "g", params={"w_over_t": w_over_t, "gamma": gamma_off, "g": g_on}, bounds=(lo_g, hi_g),
-                  direction=-1 if g_on > 0 else 1, name="gravity off", detect_bps=False,
-                  **{k: v for k, v in opts.items() if k != "detect_bps"})
+    # gravity off by continuation in g: as g -> 0 the state slides along the folded branch's
+    # nearly neutral direction (the rotation of the fold pattern around the ring), which a
+    # Newton solve at g = 0 from the loaded state cannot follow
+    off = C.trace(P, end.u, "g", params={"w_over_t": w_over_t, "gamma": gamma_off, "g": g_on},
+                  bounds=(min(0.0, g_on), max(0.0, g_on)), direction=-1 if g_on > 0 else 1, name="gravity off",
+                  path=path, force=path is not None, **{**quiet, "max_points": 800})
     last = off.point(len(off) - 1)
-    if abs(last.params["g"]) > 1e-12:
-        raise C.ContinuationError(f"removing gravity stopped at g = {last.params['g']:.6g} ({off.status})")
-    u_off = np.asarray(last.u)
-    eps = float(last.measures["epsilon"])
-    say(f"gravity off at {math.degrees(gamma_off):.3f} deg: epsilon = {eps:.10g}, theta_14 = "
-        f"{math.degrees(last.measures['theta_14']):.6f} deg, z_max = {last.measures['z_max']:.4g}")
+    if abs(last.params["g"]) > 1e-12 * max(1.0, abs(g_on)):
+        raise C.ContinuationError(f"switching gravity off stopped at g = {last.params['g']:.6g} ({off.status})")
+    u_off = _newton_at(P, last.u, {"w_over_t": w_over_t, "gamma": gamma_off, "g": 0.0}, "gravity off")
+    pv = P.param_values({"w_over_t": w_over_t, "gamma": gamma_off, "g": 0.0})
+    from continuation.problem import as_param_dict
+
+    ms = {k: float(v) for k, v in P.eval_measures(u_off, as_param_dict(pv)).items()}
+    say(f"gravity off at {math.degrees(gamma_off):.3f} deg: epsilon = {ms['epsilon']:.10g}, theta_14 = "
+        f"{math.degrees(ms['theta_14']):.6f} deg, z_max = {ms['z_max']:.4g}")
     down, minus = None, None
     if trace_down:
         down = C.trace(P, u_off, "gamma", params={"w_over_t": w_over_t, "gamma": gamma_off, "g": 0.0},
-                       bounds=(gamma_lo, math.pi), direction=-1, name="folded (g = 0)", **opts)
+                       bounds=(gamma_lo, math.pi), direction=-1, name="folded (g = 0)", path=path,
+                       force=path is not None, **opts)
         minus = _first_bp(down, planar_tol=planar_tol)
         say(f"gravity-free folded branch: {len(down)} points, {down.status}; planar again at "
             + (f"{math.degrees(minus.params['gamma']):.4f} deg" if minus else "none"))
-    return GravityRoute(on=on, off=off, down=down, u_off=u_off, epsilon_off=eps, minus=minus,
+    return GravityRoute(on=on, off=off, down=down, u_off=u_off, epsilon_off=ms["epsilon"], minus=minus,
                         seconds=time.perf_counter() - t_all)
 
 
