@@ -9,16 +9,24 @@ Jacobian ``F_u`` (per-segment flow-map Jacobians), one dense LU of the
 bordered ``(n+1) x (n+1)`` matrix, and the shift-invert eigenvalue plus
 singular-triplet iterations on that LU (medians of 5 calls after compilation).
 
-Table B -- the whole all-I folding cascade (rodnet.studies.fifteen.fold_cascade):
-planar single loop 2 -> 180 deg, every switch at a double point, every folded
-branch, with detection and location; total wall time, points, and the located
-points against the paper's printed values.
+Table B -- the all-I ring without gravity: the planar single loop 2 -> 180 deg
+with detection and location (its double branch points), the switch at 1+
+(directions from the cubic reduced equations), and the first 20 points of the
+folded branch from there: their steps and the eigenvalue of B nearest zero
+show why that branch is hard to follow near its junction (the fold pattern's
+rotation around the ring is nearly neutral there).
+
+Table D -- the paper's route (rodnet.studies.fifteen.gravity_route): gravity
+on, past 1+ (the broken pitchfork's fold), back down, gravity off, and the
+gravity-free folded branch traced down to where it is planar again (3-).
+
+Table E -- the closed curved strip: branch points of its planar m-covered circles.
 
 Table C -- refinement of 1+ on the planar single loop: gamma at the double
 branch point for several (M, steps), located on a trace 40 -> 46 deg.
 
-Run:  python benchmarks/fifteen_ring.py [--part A|B|C]
-      (A ~2 min, B ~15-30 min, C ~5 min on this 2-core machine, more under load)
+Run:  python benchmarks/fifteen_ring.py [--part A|B|C|D|E] [--out FILE.h5]
+      (each part several minutes on this 2-core machine, far more under load)
 """
 
 from __future__ import annotations
@@ -36,7 +44,8 @@ from continuation.linalg import eigs_nearest_zero, lu_factor, smallest_singular_
 from continuation.newton import newton
 from continuation.problem import as_param_dict
 from rodnet.scenes.ring import ring
-from rodnet.studies.fifteen import PAPER_ALL_I, fold_cascade
+from rodnet.studies.fifteen import (PAPER_ALL_I, closed_strip_circles, gravity_route, planar_single_loop,
+                                    switch_starts)
 from rodnet.study import DEFAULT_OPTIONS
 
 
@@ -90,20 +99,50 @@ def table_a(settings=((1, 8), (2, 8))):
 
 
 def table_b(path=None):
-    print("Table B: the all-I folding cascade of the 15-ring (w/t = 8, M = 2, 8 steps), no gravity")
+    print("Table B: the all-I 15-ring without gravity (w/t = 8, M = 2, 8 steps): planar single loop 2 -> 180 deg")
+    scene = ring(15, 8.0)
+    P = scene.problem
     t0 = time.perf_counter()
-    c = fold_cascade(path=path, log=lambda s: print(f"  [{time.perf_counter() - t0:7.1f} s] {s}", flush=True))
-    pts = c.points_deg()
-    n_points = sum(len(b) for leg in c.legs for b in [leg.planar] + leg.others)
-    print(f"total {c.seconds:.1f} s, {n_points} points on {sum(1 + len(leg.others) for leg in c.legs)} branches")
-    print(f"{'point':>6} {'ours deg':>10} {'paper':>8} {'diff':>7}")
-    for k, v in PAPER_ALL_I.items():
-        ours = pts.get(k)
-        print(f"{k:>6} " + (f"{ours:10.4f} {v:8.2f} {ours - v:7.3f}" if ours is not None else f"{'-':>10} {v:8.2f}"))
-    last = c.legs[-1].planar
-    print(f"last planar branch ({c.legs[-1].loops} loops): {last.status}, to "
-          f"{math.degrees(last.params['gamma'][-1]):.2f} deg, branch points: "
-          f"{[round(math.degrees(s.params['gamma']), 3) for s in last.specials('bp')]}")
+    planar = planar_single_loop(scene, math.pi, path=path)
+    planar.problem = P
+    t_planar = time.perf_counter() - t0
+    print(f"  planar single loop: {len(planar)} points in {t_planar:.1f} s (compile included), {planar.status}")
+    for sp in planar.specials("bp"):
+        print(f"  {sp.label}: {math.degrees(sp.params['gamma']):.4f} deg, multiplicity {sp.multiplicity}, "
+              f"det changes sign: {sp.info.get('det_changes')}")
+    one_plus = planar.specials("bp")[0]
+    t0 = time.perf_counter()
+    starts = switch_starts(planar, one_plus.label, P, offset=0.1)
+    print(f"  switch at 1+ ({time.perf_counter() - t0:.1f} s): {len(starts)} directions, reduced equations "
+          f"{[s.info['reduced'] for s in starts]}")
+    t0 = time.perf_counter()
+    folded = C.trace(P, starts[0], bounds=(math.radians(2.0), math.pi), name="folded from 1+",
+                     **{**DEFAULT_OPTIONS, "max_points": 20})
+    steps = [folded.point(i).step for i in range(1, len(folded))]
+    print(f"  folded branch from 1+, first {len(folded)} points in {time.perf_counter() - t0:.1f} s: gamma "
+          f"{math.degrees(folded.params['gamma'][0]):.4f} -> {math.degrees(folded.params['gamma'][-1]):.4f} deg, "
+          f"z_max {folded.measures['z_max'][0]:.3g} -> {folded.measures['z_max'][-1]:.3g}, "
+          f"median step {np.median(steps):.2e}, nearest eigenvalue of B "
+          f"{np.median([abs(folded.point(i).tests.get('eig_nearest', np.nan)) for i in range(len(folded))]):.1e}")
+
+
+def table_d(path=None):
+    print("Table D: the paper's route -- gravity g = 3e-5 on at 40 deg, gamma up past 1+ and back to 30 deg, g off")
+    t0 = time.perf_counter()
+    r = gravity_route(path=path, log=lambda s: print(f"  [{time.perf_counter() - t0:7.1f} s] {s}", flush=True))
+    print(f"  total {r.seconds:.1f} s; epsilon at 30 deg without gravity {r.epsilon_off:.8f}; 3- "
+          + (f"{math.degrees(r.minus.params['gamma']):.4f} deg" if r.minus else "not reached"))
+
+
+def table_e():
+    print("Table E: the closed curved strip (w/t = 8): branch points of the m-covered circles in k_n / (2 pi)")
+    t0 = time.perf_counter()
+    out = closed_strip_circles((1, 3, 5))
+    for m, b in out.items():
+        print(f"  {m}-covered: " + ", ".join(f"{s.params['overcurvature']:.4f} (x{s.multiplicity})"
+                                            for s in b.specials("bp"))
+              + f"; min epsilon {np.min(b.measures['epsilon']):.2e} at c = {m}")
+    print(f"  {time.perf_counter() - t0:.1f} s; paper: 1+ at 4.84")
 
 
 def table_c(settings=((1, 8), (2, 8), (2, 16), (3, 16))):
@@ -128,13 +167,17 @@ def table_c(settings=((1, 8), (2, 8), (2, 16), (3, 16))):
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--part", choices=["A", "B", "C"], action="append")
-    ap.add_argument("--out", default=None, help="HDF5 file for the cascade's branches (Table B)")
+    ap.add_argument("--part", choices=["A", "B", "C", "D", "E"], action="append")
+    ap.add_argument("--out", default=None, help="HDF5 file for the branches of Tables B and D")
     args = ap.parse_args()
-    parts = args.part or ["A", "C", "B"]
+    parts = args.part or ["A", "C", "B", "D", "E"]
     if "A" in parts:
         table_a()
     if "C" in parts:
         table_c()
     if "B" in parts:
         table_b(args.out)
+    if "D" in parts:
+        table_d(args.out)
+    if "E" in parts:
+        table_e()

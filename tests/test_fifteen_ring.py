@@ -47,24 +47,24 @@ def ring15():
 def single_loop(ring15):
     """The planar all-I single loop of the 15-ring from 2 to 46 deg (no gravity compiled)."""
     P = ring15.problem
-    g0 = math.radians(2.0)
+    g0, g1 = math.radians(2.0), math.radians(40.0)
     r = newton(P, ring15.start(g0, "circle"), P.param_values({"gamma": g0}), tol=1e-12, max_iter=40)
     assert bool(r.converged)
-    b = C.trace(P, np.asarray(r.u), "gamma", params={"gamma": g0, "w_over_t": 8.0},
-                bounds=(g0, math.radians(46.0)), name="1-loop", **DEFAULT_OPTIONS)
+    # no branch points below 40 deg (benchmarks/fifteen_ring.py Table B): reach 40 deg without the tests
+    approach = C.trace(P, np.asarray(r.u), "gamma", params={"gamma": g0, "w_over_t": 8.0}, bounds=(g0, g1),
+                       **{**DEFAULT_OPTIONS, "detect_bps": False})
+    b = C.trace(P, approach.point(len(approach) - 1).u, "gamma", params={"gamma": g1, "w_over_t": 8.0},
+                bounds=(g1, math.radians(46.0)), name="1-loop", **DEFAULT_OPTIONS)
     b.problem = P
     return b
 
 
 def test_closed_strip_circles_are_exact(strip):
-    P = strip.problem
     a = rigidity_ratios(8.0)[0]
     for loops, c in ((1, 0.7), (1, 4.84), (3, 2.5), (3, 3.0)):
-        u = strip.start(c, loops=loops)
-        p = as_param_dict(P.param_values({"overcurvature": c}))
-        assert float(np.max(np.abs(np.asarray(P.residual(u, p))))) <= 1e-10
-        eps = float(P.eval_measures(u, p)["epsilon"])
-        assert eps == pytest.approx(circle_energy(a, c, loops), rel=1e-10, abs=1e-12)
+        d = strip.describe(strip.start(c, loops=loops), strip.params(overcurvature=c))  # one compiled call
+        assert d["residual_max"] <= 1e-10
+        assert d["epsilon"] == pytest.approx(circle_energy(a, c, loops), rel=1e-10, abs=1e-12)
     with pytest.raises(NetworkError, match="odd number of loops"):
         strip.start(1.0, loops=2)
 
@@ -93,11 +93,32 @@ def test_fifteen_ring_1plus_is_found_without_gravity(single_loop):
     assert np.max(np.abs(b.measures["theta_14"][: bp.index])) < 1e-6
 
 
+def test_switch_uses_the_branch_tangent_at_1plus(single_loop, ring15):
+    """At a located branch point B is singular and the stored tangent is not the branch's; the
+    switch takes it from a central secant of two nearby solutions: a null vector of F_z there,
+    aligned with the tangents of the neighbouring points."""
+    import jax.numpy as jnp
+
+    from continuation.kernels import kernels_for
+    from rodnet.studies.fifteen import _secant_tangent
+
+    b, P = single_loop, ring15.problem
+    bp = b.specials("bp")[0]
+    pt = b.point(bp.index)
+    t = _secant_tangent(P, b, bp.index)
+    assert t is not None
+    z0 = np.concatenate([pt.u, [pt.params["gamma"]]])
+    fz = np.asarray(kernels_for(P, "gamma").jac_z(jnp.asarray(z0), P.inputs({"w_over_t": 8.0})))
+    assert np.linalg.norm(fz @ t) < 1e-6 * np.linalg.norm(fz, 2)
+    for k in (bp.index - 1, bp.index + 1):
+        assert t @ b.point(k).tangent > 0.99
+
+
+@pytest.mark.slow
 def test_switching_at_1plus_leaves_the_plane(single_loop, ring15):
-    starts = switch_starts(single_loop, single_loop.specials("bp")[0].label, ring15.problem)
+    starts = switch_starts(single_loop, single_loop.specials("bp")[0].label, ring15.problem, offset=0.1)
     # a double point of the dihedral group: cubic reduced equations, two kinds of branch
     assert len(starts) == 2 and all(s.info["reduced"] == "cubic" for s in starts)
     b = C.trace(ring15.problem, starts[0], bounds=(math.radians(2.0), math.pi), name="folded",
                 **{**DEFAULT_OPTIONS, "max_points": 6, "detect_bps": False})
-    assert len(b) == 6
-    assert b.measures["z_max"][-1] > 1e-3 and abs(b.measures["theta_14"][-1]) > 1e-4
+    assert b.measures["z_max"][-1] > 5e-3

@@ -115,10 +115,48 @@ def _first_bp(branch: C.Branch, *, after_index: int = 0, planar_tol: float | Non
 
 
 def _neighbour_tangent(branch: C.Branch, i: int) -> np.ndarray:
-    """Unit mean of the tangents of the points beside row ``i`` (the stored one if it has none)."""
-    nb = [branch.point(j).tangent for j in (i - 1, i + 1) if 0 <= j < len(branch)]
-    t = np.sum(nb, axis=0) if nb else np.asarray(branch.point(i).tangent)
+    """The branch tangent at row ``i`` interpolated from the rows beside it.
+
+    ``t_i ~ (d_+ t_- + d_- t_+) / (d_- + d_+)`` with ``d_-+`` the distances in
+    ``(u, lam)`` from row ``i`` to its neighbours: second order in the step also
+    when row ``i`` (a located special point) is not half-way between them. The
+    stored tangent when row ``i`` has no neighbour on one side.
+    """
+    def z(j):
+        pt = branch.point(j)
+        return np.concatenate([pt.u, [pt.params[branch.param]]])
+
+    if i - 1 < 0 or i + 1 >= len(branch):
+        t = np.asarray(branch.point(i).tangent)
+    else:
+        dm, dp = np.linalg.norm(z(i) - z(i - 1)), np.linalg.norm(z(i + 1) - z(i))
+        t = (dp * np.asarray(branch.point(i - 1).tangent) + dm * np.asarray(branch.point(i + 1).tangent)) / (dm + dp)
     return t / np.linalg.norm(t)
+
+
+def _secant_tangent(problem, branch: C.Branch, i: int, delta: float = 1e-5) -> np.ndarray | None:
+    """The branch tangent at row ``i`` from two solutions at ``lam -+ delta * max(1, |lam|)``.
+
+    Newton at fixed ``lam`` from row ``i`` lands on the same branch (``F_u`` is
+    regular a distance ``delta`` from the branch point); the central secant is the
+    tangent to ``O(delta^2)``, oriented like the stored neighbours. ``None`` if a
+    solve fails or the branch turns in ``lam`` there (a fold).
+    """
+    pt = branch.point(i)
+    lam = float(pt.params[branch.param])
+    h = delta * max(1.0, abs(lam))
+    zs = []
+    for v in (lam - h, lam + h):
+        r = newton(problem, np.asarray(pt.u), problem.param_values({**pt.params, branch.param: v}), tol=1e-13,
+                   max_iter=20)
+        if not bool(r.converged):
+            return None
+        zs.append(np.concatenate([np.asarray(r.u), [v]]))
+    t = zs[1] - zs[0]
+    if not np.all(np.isfinite(t)) or np.linalg.norm(t[:-1]) > 1e3 * abs(t[-1]):
+        return None
+    t /= np.linalg.norm(t)
+    return t if t @ _neighbour_tangent(branch, i) >= 0 else -t
 
 
 def switch_starts(branch: C.Branch, label: str, problem, offset: float = 0.0) -> list[C.BranchStart]:
@@ -128,9 +166,11 @@ def switch_starts(branch: C.Branch, label: str, problem, offset: float = 0.0) ->
     point is not the branch's (on the 15-ring's ``1+`` it made an angle of 69 deg
     with both neighbours' tangents, and the double-point switch then mixed the
     planar tangent into the kernel and returned a direction back along the planar
-    branch). The mean of the unit tangents of the two neighbouring points is
-    the branch tangent to second order in the step; :func:`branch_directions`
-    projects it on the kernel of ``F_z``. With ``offset``, each start lies that far
+    branch). The tangent is taken from a central secant of two solutions
+    ``1e-5 lam`` either side (:func:`_secant_tangent`), or, where that fails, from
+    the neighbours' tangents interpolated to the point (:func:`_neighbour_tangent`,
+    second order in the step); :func:`branch_directions` projects it on the kernel
+    of ``F_z``. With ``offset``, each start lies that far
     along its direction (``on_branch=False``: :func:`continuation.trace` corrects it
     onto the new branch on the hyperplane normal to the direction).
     """
@@ -139,7 +179,9 @@ def switch_starts(branch: C.Branch, label: str, problem, offset: float = 0.0) ->
     sp = branch.find(label)
     i = sp.index
     pt = branch.point(i)
-    t0 = _neighbour_tangent(branch, i)
+    t0 = _secant_tangent(problem, branch, i)
+    if t0 is None:
+        t0 = _neighbour_tangent(branch, i)
     z0 = np.concatenate([pt.u, [pt.params[branch.param]]])
     dirs = branch_directions(problem, branch.param, z0, t0, dict(pt.params), sp.multiplicity)
     # offset > 0: start at z0 + offset d, corrected on the hyperplane normal to d through it
