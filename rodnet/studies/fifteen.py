@@ -445,3 +445,54 @@ def closed_strip_circles(loops=(1, 3, 5), *, w_over_t: float = 8.0, c_range=(0.5
             f"{[round(s.params['overcurvature'], 4) for s in b.specials('bp')]} "
             f"(multiplicities {[s.multiplicity for s in b.specials('bp')]})")
     return out
+
+
+def phase_fixed(problem) -> "C.Problem":
+    r"""``problem`` with a phase condition for a one-parameter family of solutions.
+
+    Where the solutions form a continuous family at fixed parameters (a group
+    orbit: ``F_u`` has a kernel ``r`` along the whole branch, as on the folded
+    branches of the 15-ring and of the closed strip), the extended system
+
+        F(u, p) + sigma l = 0,    r . (u - u_ref) = 0,
+
+    in ``w = (u, sigma)`` picks one member of the family and is regular: ``l``
+    and ``r`` are the left and right singular vectors of the smallest singular
+    value of ``F_u`` at a reference solution ``u_ref`` (data ``phase_l``,
+    ``phase_r``, ``phase_u0``, from :func:`phase_data`; new values reuse the
+    compiled kernels). On an exact family ``sigma = 0`` (recorded as the measure
+    ``phase_sigma``), so ``u`` solves the original problem.
+    """
+    import jax.numpy as jnp
+
+    n = problem.n_unknowns
+
+    def residual(w, p):
+        u, s = w[:n], w[n]
+        F = problem.residual(u, p)
+        return jnp.concatenate([F + s * p["phase_l"], jnp.reshape(p["phase_r"] @ (u - p["phase_u0"]), (1,))])
+
+    def jacobian(w, p):
+        J = problem.jac_u(w[:n], p)
+        top = jnp.concatenate([J, p["phase_l"][:, None]], axis=1)
+        bottom = jnp.concatenate([p["phase_r"], jnp.zeros(1)])[None, :]
+        return jnp.concatenate([top, bottom], axis=0)
+
+    measures = {k: (lambda m: lambda w, p: m(w[:n], p))(m) for k, m in problem.measures.items()}
+    measures["phase_sigma"] = lambda w, p: w[n]
+    zero = np.zeros(n)
+    return C.Problem(residual=residual, n_unknowns=n + 1, params=dict(problem.params), measures=measures,
+                     units=dict(problem.units), jacobian=jacobian,
+                     description={**dict(problem.description), "phase_condition": True},
+                     data={"phase_l": zero, "phase_r": zero, "phase_u0": zero})
+
+
+def phase_data(problem, u, params) -> dict:
+    """``{"phase_l", "phase_r", "phase_u0"}`` at the solution ``u`` of ``problem`` (see :func:`phase_fixed`)."""
+    import jax
+
+    from continuation.problem import as_param_dict
+
+    J = np.asarray(jax.jit(problem.jac_u)(np.asarray(u), as_param_dict(problem.param_values(params))))
+    U, s, Vt = np.linalg.svd(J)
+    return {"phase_l": U[:, -1], "phase_r": Vt[-1], "phase_u0": np.asarray(u, dtype=np.float64)}
