@@ -47,14 +47,11 @@ def ring15():
 def single_loop(ring15):
     """The planar all-I single loop of the 15-ring from 2 to 46 deg (no gravity compiled)."""
     P = ring15.problem
-    g0, g1 = math.radians(2.0), math.radians(40.0)
+    g0 = math.radians(2.0)
     r = newton(P, ring15.start(g0, "circle"), P.param_values({"gamma": g0}), tol=1e-12, max_iter=40)
     assert bool(r.converged)
-    # no branch points below 40 deg (benchmarks/fifteen_ring.py Table B): reach 40 deg without the tests
-    approach = C.trace(P, np.asarray(r.u), "gamma", params={"gamma": g0, "w_over_t": 8.0}, bounds=(g0, g1),
-                       **{**DEFAULT_OPTIONS, "detect_bps": False})
-    b = C.trace(P, approach.point(len(approach) - 1).u, "gamma", params={"gamma": g1, "w_over_t": 8.0},
-                bounds=(g1, math.radians(46.0)), name="1-loop", **DEFAULT_OPTIONS)
+    b = C.trace(P, np.asarray(r.u), "gamma", params={"gamma": g0, "w_over_t": 8.0},
+                bounds=(g0, math.radians(46.0)), name="1-loop", **DEFAULT_OPTIONS)
     b.problem = P
     return b
 
@@ -93,6 +90,7 @@ def test_fifteen_ring_1plus_is_found_without_gravity(single_loop):
     assert np.max(np.abs(b.measures["theta_14"][: bp.index])) < 1e-6
 
 
+@pytest.mark.slow
 def test_switch_uses_the_branch_tangent_at_1plus(single_loop, ring15):
     """At a located branch point B is singular and the stored tangent is not the branch's; the
     switch takes it from a central secant of two nearby solutions: a null vector of F_z there,

@@ -336,24 +336,32 @@ def gravity_route(*, n: int = 15, w_over_t: float = 8.0, g_on: float = 3e-5, gam
                   bounds=(min(0.0, g_on), max(0.0, g_on)), direction=-1 if g_on > 0 else 1, name="gravity off",
                   path=path, force=path is not None, **{**quiet, "max_points": 800})
     last = off.point(len(off) - 1)
-    if abs(last.params["g"]) > 1e-12 * max(1.0, abs(g_on)):
+    # the landing on g = 0 is re-corrected on the step's hyperplane, which moves g by ~1e-11 along
+    # the neutral family; the state is then solved at g = 0 exactly with the phase condition
+    if abs(last.params["g"]) > 1e-6 * abs(g_on):
         raise C.ContinuationError(f"switching gravity off stopped at g = {last.params['g']:.6g} ({off.status})")
-    u_off = _newton_at(P, last.u, {"w_over_t": w_over_t, "gamma": gamma_off, "g": 0.0}, "gravity off")
-    pv = P.param_values({"w_over_t": w_over_t, "gamma": gamma_off, "g": 0.0})
-    from continuation.problem import as_param_dict
-
-    ms = {k: float(v) for k, v in P.eval_measures(u_off, as_param_dict(pv)).items()}
+    free = ring(n, w_over_t)  # the gravity-free ring: same unknowns, no gravity compiled
+    F = free.problem
+    values = {"w_over_t": w_over_t, "gamma": gamma_off}
+    X = phase_fixed(F)
+    data = phase_data(F, last.u, values)
+    # the first point of a trace is the start corrected at fixed gamma (with the phase data)
+    w = C.trace(X, np.concatenate([last.u, [0.0]]), "gamma", params=values, data=data,
+                bounds=(gamma_off - 1e-9, gamma_off), direction=-1, name="phase fix", **{**opts, "max_points": 2})
+    u_off = np.asarray(w.point(0).u[:-1])
+    ms = dict(w.point(0).measures)
+    sigma = float(ms["phase_sigma"])
     say(f"gravity off at {math.degrees(gamma_off):.3f} deg: epsilon = {ms['epsilon']:.10g}, theta_14 = "
-        f"{math.degrees(ms['theta_14']):.6f} deg, z_max = {ms['z_max']:.4g}")
+        f"{math.degrees(ms['theta_14']):.6f} deg, z_max = {ms['z_max']:.4g}, phase sigma = {sigma:.2e}")
     down, minus = None, None
     if trace_down:
-        down = C.trace(P, u_off, "gamma", params={"w_over_t": w_over_t, "gamma": gamma_off, "g": 0.0},
+        down = C.trace(X, np.concatenate([u_off, [0.0]]), "gamma", params=values, data=phase_data(F, u_off, values),
                        bounds=(gamma_lo, math.pi), direction=-1, name="folded (g = 0)", path=path,
                        force=path is not None, **opts)
         minus = _first_bp(down, planar_tol=planar_tol)
-        say(f"gravity-free folded branch: {len(down)} points, {down.status}; planar again at "
+        say(f"gravity-free folded branch (phase condition): {len(down)} points, {down.status}; planar again at "
             + (f"{math.degrees(minus.params['gamma']):.4f} deg" if minus else "none"))
-    return GravityRoute(on=on, off=off, down=down, u_off=u_off, epsilon_off=ms["epsilon"], minus=minus,
+    return GravityRoute(on=on, off=off, down=down, u_off=u_off, epsilon_off=float(ms["epsilon"]), minus=minus,
                         seconds=time.perf_counter() - t_all)
 
 
