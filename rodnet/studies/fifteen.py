@@ -19,7 +19,9 @@ A leg of the cascade is identified by physics, not by its position in a list:
 
 * ``m+`` is the first branch point of the planar ``m``-loop above its start;
 * ``(m+2)-`` is the first branch point of the out-of-plane branch at which the
-  ring is planar again (``z_max`` below ``planar_tol``);
+  ring is planar again (``z_max`` below ``planar_tol``, 0.02 against ``z_max ~ 2``
+  on the folded branch: the branch meets the planar one at a fold in ``gamma``,
+  so a point located to ``1e-8`` in ``gamma`` still has ``z_max ~ 1e-2``);
 * the planar ``(m+2)``-loop leaves ``(m+2)-`` along the direction of
   :func:`continuation.switch` farthest from the arriving tangent, oriented to
   increasing ``gamma``.
@@ -198,20 +200,52 @@ def _away_from(starts: list[C.BranchStart], tangent: np.ndarray) -> C.BranchStar
     return min(starts, key=lambda s: abs(float(np.asarray(s.direction) @ tangent)))
 
 
-def fold_cascade(scene=None, *, n: int = 15, w_over_t: float = 8.0, max_loops: int = 7,
-                 gamma_lo: float = math.radians(2.0), gamma_hi: float = math.pi, planar_tol: float = 1e-6,
-                 offset: float = 0.1, options=None, path=None, first=None, log: Callable[[str], None] | None = None) -> Cascade:
-    """The folding cascade of the all-``I`` ring ``scene`` (default ``ring(n, w_over_t)``).
+class _Stop(Exception):
+    pass
 
-    Legs ``m = 1, 3, ..., max_loops``; the last planar loop is traced to
-    ``gamma_hi`` (its ``plus`` is then whatever branch point it has there, or
-    ``None``). With ``path`` every branch is streamed into that HDF5 file;
-    ``first``: an already traced planar single loop (e.g. read back from a file);
-    ``offset``: distance of each new branch's first point from its junction (see
-    :func:`switch_starts`).
+
+def _trace_to_planar(X, w0, values, data, direction, bounds, planar_tol, opts, name, path):
+    """Trace the phase-fixed folded branch until its first branch point where the ring is planar."""
+    holder = {}
+
+    def stop(branch, index):
+        holder["b"] = branch
+        if _first_bp(branch, planar_tol=planar_tol) is not None:
+            raise _Stop
+
+    try:
+        b = C.trace(X, w0, "gamma", params=values, data=data, bounds=bounds, direction=direction, name=name,
+                    path=path, force=path is not None, callback=stop, **opts)
+    except _Stop:
+        b = holder["b"]
+        b.status = "stopped at the planar branch point"
+    return b
+
+
+def fold_cascade(scene=None, *, n: int = 15, w_over_t: float = 8.0, max_loops: int = 7,
+                 gamma_lo: float = math.radians(2.0), gamma_hi: float = math.pi, planar_tol: float = 0.02,
+                 offset: float = 0.1, lead_points: int = 6, delta: float = 1e-4, options=None, path=None, first=None,
+                 log: Callable[[str], None] | None = None) -> Cascade:
+    """The folding cascade of the all-``I`` ring ``scene`` (default ``ring(n, w_over_t)``), without gravity.
+
+    Legs ``m = 1, 3, ..., max_loops``:
+
+    1. the planar ``m``-loop is traced up to ``gamma_hi``; ``m+`` is its first branch point;
+    2. :func:`switch_starts` gives the folded directions there; ``lead_points``
+       points are traced from ``offset`` along the first one with the plain problem
+       (whose ``F_u`` is singular along the folded branch: its solutions form a
+       continuous family), then :func:`phase_data` at the last one fixes the phase
+       and the branch is traced with :func:`phase_fixed` until its first branch
+       point at which the ring is planar (``z_max < planar_tol``): ``(m+2)-``;
+    3. the planar ``(m+2)``-loop is solved at ``gamma(m+2)- + delta`` from that
+       point (plain Newton: ``F_u`` is regular off the branch point) and traced up.
+
+    With ``path`` every branch is streamed into that HDF5 file; ``first``: an
+    already traced planar single loop (e.g. read back from a file).
     """
     scene = scene or ring(n, w_over_t)
     P = scene.problem
+    X = phase_fixed(P)
     opts = _opts(options)
     say = log or (lambda s: None)
     t_all = time.perf_counter()
@@ -230,32 +264,28 @@ def fold_cascade(scene=None, *, n: int = 15, w_over_t: float = 8.0, max_loops: i
         if leg.plus is None or m >= max_loops:
             leg.seconds = time.perf_counter() - t0
             break
-        # a double point of the dihedral group gives two kinds of folded branch (two
-        # isotropy subgroups); each is traced and the first that returns to the plane is kept
-        for k, start in enumerate(switch_starts(planar, leg.plus.label, P, offset)):
-            folded = C.trace(P, start, bounds=(gamma_lo, gamma_hi), name=f"{m}-loop folded {k}", path=path,
-                             force=path is not None, **opts)
-            leg.others.append(folded)
-            minus = _first_bp(folded, planar_tol=planar_tol)
-            say(f"  folded {k} from {m}+: {len(folded)} points, {folded.status}; planar again at "
-                + (f"{math.degrees(minus.params['gamma']):.4f} deg" if minus else "none"))
-            if minus is not None:
-                leg.folded, leg.minus = folded, minus
-                break
-        if leg.minus is not None:
-            say(f"  {m + 2}- at {math.degrees(leg.minus.params['gamma']):.4f} deg (multiplicity {leg.minus.multiplicity})")
+        start = switch_starts(planar, leg.plus.label, P, offset)[0]
+        lead = C.trace(P, start, bounds=(gamma_lo, gamma_hi), name=f"{m}+ lead",
+                       **{**opts, "max_points": lead_points, "detect_bps": False})
+        last = lead.point(len(lead) - 1)
+        values = {"w_over_t": w_over_t, "gamma": float(last.params["gamma"])}
+        direction = 1 if last.tangent[-1] >= 0 else -1
+        folded = _trace_to_planar(X, np.concatenate([last.u, [0.0]]), values, phase_data(P, last.u, values),
+                                  direction, (gamma_lo, gamma_hi), planar_tol, opts, f"{m}-loop folded", path)
+        leg.others.append(folded)
+        leg.folded, leg.minus = folded, _first_bp(folded, planar_tol=planar_tol)
+        say(f"  folded from {m}+ (phase condition): {len(folded)} points, {folded.status}; planar again at "
+            + (f"{math.degrees(leg.minus.params['gamma']):.4f} deg (multiplicity {leg.minus.multiplicity})"
+               if leg.minus else "none"))
         leg.seconds = time.perf_counter() - t0
         if leg.minus is None:
             break
         t0 = time.perf_counter()
-        arrive = _neighbour_tangent(leg.folded, leg.minus.index)
-        start = _away_from(switch_starts(leg.folded, leg.minus.label, P), arrive)
-        if start.direction[-1] < 0:
-            start = start.reversed()
-        start = dataclasses.replace(start, z=start.z + offset * np.asarray(start.direction), on_branch=offset == 0.0)
+        junction = folded.point(leg.minus.index)
+        g1 = float(junction.params["gamma"]) + delta
+        planar = C.trace(P, np.asarray(junction.u[:-1]), "gamma", params={"w_over_t": w_over_t, "gamma": g1},
+                         bounds=(g1, gamma_hi), name=f"{m + 2}-loop", path=path, force=path is not None, **opts)
         m += 2
-        planar = C.trace(P, start, bounds=(gamma_lo, gamma_hi), name=f"{m}-loop", path=path,
-                         force=path is not None, **opts)
     return Cascade(legs=legs, seconds=time.perf_counter() - t_all)
 
 
@@ -290,7 +320,7 @@ def _newton_at(P, u, values, what):
 
 def gravity_route(*, n: int = 15, w_over_t: float = 8.0, g_on: float = 3e-5, gamma_on: float = math.radians(40.0),
                   gamma_off: float = math.radians(30.0), gamma_lo: float = math.radians(2.0), u_on=None,
-                  trace_down: bool = True, planar_tol: float = 1e-6, options=None, path=None,
+                  trace_down: bool = True, planar_tol: float = 0.02, options=None, path=None,
                   log: Callable[[str], None] | None = None) -> GravityRoute:
     """The paper's route to the out-of-plane branch of the all-``I`` ring.
 
