@@ -9,12 +9,12 @@ Jacobian ``F_u`` (per-segment flow-map Jacobians), one dense LU of the
 bordered ``(n+1) x (n+1)`` matrix, and the shift-invert eigenvalue plus
 singular-triplet iterations on that LU (medians of 5 calls after compilation).
 
-Table B -- the all-I ring without gravity: the planar single loop 2 -> 180 deg
-with detection and location (its double branch points), the switch at 1+
-(directions from the cubic reduced equations), and the first 20 points of the
-folded branch from there: their steps and the eigenvalue of B nearest zero
-show why that branch is hard to follow near its junction (the fold pattern's
-rotation around the ring is nearly neutral there).
+Table B -- the all-I folding cascade without gravity (rodnet.studies.fifteen.fold_cascade):
+the planar single loop 2 -> 180 deg with detection and location, the switch at
+each double point m+, the folded branch traced with a phase condition (its
+solutions form a continuous family at fixed gamma, so F_u is singular along it)
+down to its planar branch point (m+2)-, the planar (m+2)-loop up again; total
+time and the located points against the paper's printed values.
 
 Table D -- the paper's route (rodnet.studies.fifteen.gravity_route): gravity
 on, past 1+ (the broken pitchfork's fold), back down, gravity off, and the
@@ -44,8 +44,7 @@ from continuation.linalg import eigs_nearest_zero, lu_factor, smallest_singular_
 from continuation.newton import newton
 from continuation.problem import as_param_dict
 from rodnet.scenes.ring import ring
-from rodnet.studies.fifteen import (PAPER_ALL_I, closed_strip_circles, gravity_route, planar_single_loop,
-                                    switch_starts)
+from rodnet.studies.fifteen import PAPER_ALL_I, closed_strip_circles, fold_cascade, gravity_route
 from rodnet.study import DEFAULT_OPTIONS
 
 
@@ -98,32 +97,23 @@ def table_a(settings=((1, 8), (2, 8))):
         print(f"{M:2d} {steps:5d} {n:5d} {len(b):6d} {per:8.3f} {1e3 * t_jac:7.1f} {1e3 * t_lu:6.1f} {1e3 * t_eig:9.1f}")
 
 
-def table_b(path=None):
-    print("Table B: the all-I 15-ring without gravity (w/t = 8, M = 2, 8 steps): planar single loop 2 -> 180 deg")
-    scene = ring(15, 8.0)
-    P = scene.problem
+def table_b(path=None, max_loops=7):
+    print("Table B: the all-I folding cascade of the 15-ring without gravity (w/t = 8, M = 2, 8 steps)")
     t0 = time.perf_counter()
-    planar = planar_single_loop(scene, math.pi, path=path)
-    planar.problem = P
-    t_planar = time.perf_counter() - t0
-    print(f"  planar single loop: {len(planar)} points in {t_planar:.1f} s (compile included), {planar.status}")
-    for sp in planar.specials("bp"):
-        print(f"  {sp.label}: {math.degrees(sp.params['gamma']):.4f} deg, multiplicity {sp.multiplicity}, "
-              f"det changes sign: {sp.info.get('det_changes')}")
-    one_plus = planar.specials("bp")[0]
-    t0 = time.perf_counter()
-    starts = switch_starts(planar, one_plus.label, P, offset=0.1)
-    print(f"  switch at 1+ ({time.perf_counter() - t0:.1f} s): {len(starts)} directions, reduced equations "
-          f"{[s.info['reduced'] for s in starts]}")
-    t0 = time.perf_counter()
-    folded = C.trace(P, starts[0], bounds=(math.radians(2.0), math.pi), name="folded from 1+",
-                     **{**DEFAULT_OPTIONS, "max_points": 20})
-    steps = [folded.point(i).step for i in range(1, len(folded))]
-    print(f"  folded branch from 1+, first {len(folded)} points in {time.perf_counter() - t0:.1f} s: gamma "
-          f"{math.degrees(folded.params['gamma'][0]):.4f} -> {math.degrees(folded.params['gamma'][-1]):.4f} deg, "
-          f"z_max {folded.measures['z_max'][0]:.3g} -> {folded.measures['z_max'][-1]:.3g}, "
-          f"median step {np.median(steps):.2e}, nearest eigenvalue of B "
-          f"{np.median([abs(folded.point(i).tests.get('eig_nearest', np.nan)) for i in range(len(folded))]):.1e}")
+    c = fold_cascade(max_loops=max_loops, path=path,
+                     log=lambda s: print(f"  [{time.perf_counter() - t0:7.1f} s] {s}", flush=True))
+    pts = c.points_deg()
+    n_points = sum(len(b) for leg in c.legs for b in [leg.planar] + leg.others)
+    print(f"  total {c.seconds:.1f} s (compile included), {n_points} points; per leg: "
+          + ", ".join(f"{leg.loops}-loop {leg.seconds:.0f} s" for leg in c.legs))
+    print(f"  {'point':>6} {'ours deg':>10} {'paper':>8} {'diff':>7}")
+    for k, v in PAPER_ALL_I.items():
+        ours = pts.get(k)
+        print(f"  {k:>6} " + (f"{ours:10.4f} {v:8.2f} {ours - v:7.3f}" if ours is not None else f"{'-':>10} {v:8.2f}"))
+    last = c.legs[-1].planar
+    print(f"  last planar branch ({c.legs[-1].loops} loops): {last.status}, to "
+          f"{math.degrees(last.params['gamma'][-1]):.2f} deg, branch points: "
+          f"{[round(math.degrees(s.params['gamma']), 3) for s in last.specials('bp')]}")
 
 
 def table_d(path=None):

@@ -120,3 +120,41 @@ def test_switching_at_1plus_leaves_the_plane(single_loop, ring15):
     b = C.trace(ring15.problem, starts[0], bounds=(math.radians(2.0), math.pi), name="folded",
                 **{**DEFAULT_OPTIONS, "max_points": 6, "detect_bps": False})
     assert b.measures["z_max"][-1] > 5e-3
+
+
+THREE_MINUS_DEG = 11.70775  # the folded branch's return to the plane, both routes (benchmarks/fifteen_ring.py)
+
+
+@pytest.fixture(scope="module")
+def gravity():
+    from rodnet.studies.fifteen import gravity_route
+
+    return gravity_route()
+
+
+@pytest.mark.slow
+def test_gravity_route_breaks_1plus_and_reaches_the_folded_branch(gravity):
+    """The paper's route: g = 3e-5 on at 40 deg, gamma up past 1+ (the broken pitchfork turns at a
+    fold just below the perfect one), down to 30 deg, g off; the gravity-free folded branch then
+    returns to the plane at 3-."""
+    (fold,) = gravity.on.specials("fold")
+    assert 42.5 < math.degrees(fold.params["gamma"]) < ONE_PLUS_DEG
+    assert gravity.on.measures["z_max"][-1] > 1.0  # folded at 30 deg
+    # switching gravity off slides the state along the neutral family at constant energy
+    eps = gravity.off.measures["epsilon"]
+    assert np.ptp(eps[len(eps) // 2:]) < 1e-8
+    assert gravity.minus is not None
+    assert math.degrees(gravity.minus.params["gamma"]) == pytest.approx(THREE_MINUS_DEG, abs=1e-4)
+    assert np.max(np.abs(gravity.down.measures["phase_sigma"])) < 1e-7  # solutions of the plain problem
+
+
+@pytest.mark.slow
+def test_cascade_without_gravity_agrees_with_the_gravity_route(gravity):
+    from rodnet.studies.fifteen import fold_cascade
+
+    c = fold_cascade(max_loops=3)
+    pts = c.points_deg()
+    assert pts["1+"] == pytest.approx(ONE_PLUS_DEG, abs=1e-3)
+    # the same 3-, reached from 1+ by the switch and by the paper's gravity route
+    assert pts["3-"] == pytest.approx(math.degrees(gravity.minus.params["gamma"]), abs=1e-5)
+    assert pts["3-"] == pytest.approx(12.0, abs=0.35)  # the paper's 12.0 (see the module docstring)
