@@ -7,13 +7,21 @@ images in ``z``, ``theta_<n-1> -> -theta_<n-1>``) is born; continued *down* in
 ``(m+2)``-covered loop, which is then continued up to its own ``(m+2)+``, and
 so on (paper Figure bigonRinglooping).
 
-The ring's dihedral symmetry makes the out-of-plane pitchforks of the planar
-loops *double* (the kernel carries a 2-dimensional representation of the
-rotation by one cell), so ``det B`` does not change sign there: AUTO-07P missed
-``1+`` and the paper broke the symmetry with a small gravity. Here the
-eigenvalue test of :func:`continuation.trace` finds the points directly and
-:func:`continuation.switch` leaves them along the reduced (cubic) bifurcation
-equations; :func:`gravity_route` repeats the paper's route for comparison.
+The out-of-plane pitchforks of the planar loops are *double* (a 2-dimensional
+kernel), so ``det B`` does not change sign there: AUTO-07P missed ``1+`` and the
+paper broke the symmetry with a small gravity. Here the eigenvalue test of
+:func:`continuation.trace` finds the points directly and :func:`switch_starts`
+leaves them along the reduced (cubic) bifurcation equations.
+
+Off the plane the gravity-free solutions are not isolated: at fixed ``gamma``
+they form a one-parameter family of equal energy (measured: switching gravity
+off slides the state along it with ``epsilon`` constant to 1e-10, and ``F_u``
+has an eigenvalue ~1e-8 all along the folded branch), like the shifted copies
+of a folded closed strip. Plain continuation stalls there (steps of 1e-6 from
+the junction); the folded branches are traced with a phase condition
+(:func:`phase_fixed`), whose multiplier ``sigma`` stays below 1e-13, so every
+point solves the original equations. :func:`gravity_route` repeats the
+paper's route (gravity on, past ``1+``, off) for comparison.
 
 A leg of the cascade is identified by physics, not by its position in a list:
 
