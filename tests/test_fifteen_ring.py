@@ -79,6 +79,27 @@ def test_closed_strip_single_loop_folds_at_4_84(strip_single_loop):
     assert np.max(b.measures["z_max"]) < 1e-8
 
 
+def test_phase_condition_traces_a_family_of_solutions():
+    """F(u) = (|u|^2 - lam) u has the circle |u|^2 = lam as solutions at fixed lam (F_u = 2 u u^T,
+    singular along it); with the phase condition fixed at u = (1, 0) the continuation in lam follows
+    u = (sqrt(lam), 0) exactly, with multiplier sigma = 0."""
+    import jax.numpy as jnp
+
+    from rodnet.studies.fifteen import phase_data, phase_fixed
+
+    P = C.Problem(residual=lambda u, p: (u @ u - p["lam"]) * u, n_unknowns=2, params={"lam": 1.0},
+                  measures={"u1": lambda u, p: u[0]})
+    u0 = np.array([1.0, 0.0])
+    d = phase_data(P, u0, {"lam": 1.0})
+    assert abs(d["phase_r"][1]) == pytest.approx(1.0, abs=1e-12)  # the kernel: the circle's tangent
+    X = phase_fixed(P)
+    b = C.trace(X, np.array([1.0, 0.0, 0.0]), "lam", params={"lam": 1.0}, data=d, bounds=(1.0, 4.0),
+                **{**DEFAULT_OPTIONS, "detect_bps": False})
+    assert b.status == "complete" and b.params["lam"][-1] == pytest.approx(4.0, abs=1e-12)
+    np.testing.assert_allclose(b.measures["u1"], np.sqrt(b.params["lam"]), atol=1e-10)
+    assert np.max(np.abs(b.measures["phase_sigma"])) < 1e-12
+
+
 def test_fifteen_ring_1plus_is_found_without_gravity(single_loop):
     b = single_loop
     assert b.status == "complete" and b.problem.description.get("gravity") is None
