@@ -114,9 +114,12 @@ def planar_single_loop(scene, gamma_to: float, *, gamma_from: float = math.radia
                    path=path, force=path is not None, **_opts(options))
 
 
-def _first_bp(branch: C.Branch, *, after_index: int = 0, planar_tol: float | None = None):
+def _first_bp(branch: C.Branch, *, after_index: int = 0, planar_tol: float | None = None,
+              after_gamma: float | None = None):
     for sp in branch.specials("bp"):
         if sp.index <= after_index:
+            continue
+        if after_gamma is not None and sp.params["gamma"] <= after_gamma:
             continue
         if planar_tol is not None and abs(sp.measures["z_max"]) > planar_tol:
             continue
@@ -208,6 +211,19 @@ def _away_from(starts: list[C.BranchStart], tangent: np.ndarray) -> C.BranchStar
     return min(starts, key=lambda s: abs(float(np.asarray(s.direction) @ tangent)))
 
 
+def _planar_from_junction(P, folded, minus, w_over_t, delta, gamma_hi, opts, name, path):
+    """The planar loop through the junction ``minus`` of ``folded``, traced up from ``delta`` below it.
+
+    The folded branch meets the planar loop at a fold in ``gamma`` and exists only above
+    it, so a Newton solve at ``gamma(minus) - delta`` from the junction state can only
+    land on the planar loop; the trace up then passes the junction (a branch point).
+    """
+    junction = folded.point(minus.index)
+    g1 = float(junction.params["gamma"]) - delta
+    return C.trace(P, np.asarray(junction.u[:-1]), "gamma", params={"w_over_t": w_over_t, "gamma": g1},
+                   bounds=(g1, gamma_hi), name=name, path=path, force=path is not None, **opts)
+
+
 class _Stop(Exception):
     pass
 
@@ -232,7 +248,7 @@ def _trace_to_planar(X, w0, values, data, direction, bounds, planar_tol, opts, n
 
 def fold_cascade(scene=None, *, n: int = 15, w_over_t: float = 8.0, max_loops: int = 7,
                  gamma_lo: float = math.radians(2.0), gamma_hi: float = math.pi, planar_tol: float = 0.02,
-                 offset: float = 0.1, lead_points: int = 6, delta: float = 1e-4, options=None, path=None, first=None,
+                 offset: float = 0.1, lead_points: int = 6, delta: float = 1e-3, options=None, path=None, first=None,
                  log: Callable[[str], None] | None = None) -> Cascade:
     """The folding cascade of the all-``I`` ring ``scene`` (default ``ring(n, w_over_t)``), without gravity.
 
@@ -245,8 +261,9 @@ def fold_cascade(scene=None, *, n: int = 15, w_over_t: float = 8.0, max_loops: i
        continuous family), then :func:`phase_data` at the last one fixes the phase
        and the branch is traced with :func:`phase_fixed` until its first branch
        point at which the ring is planar (``z_max < planar_tol``): ``(m+2)-``;
-    3. the planar ``(m+2)``-loop is solved at ``gamma(m+2)- + delta`` from that
-       point (plain Newton: ``F_u`` is regular off the branch point) and traced up.
+    3. the planar ``(m+2)``-loop is solved at ``gamma(m+2)- - delta`` from that
+       point (below the junction, where the folded branch does not exist) and
+       traced up; its ``(m+2)+`` is its first branch point above the junction.
 
     With ``path`` every branch is streamed into that HDF5 file; ``first``: an
     already traced planar single loop (e.g. read back from a file).
@@ -265,7 +282,8 @@ def fold_cascade(scene=None, *, n: int = 15, w_over_t: float = 8.0, max_loops: i
     while True:
         leg = CascadeLeg(loops=m, planar=planar)
         legs.append(leg)
-        leg.plus = _first_bp(planar)
+        # the planar loop starts just below its junction (m-): skip that branch point
+        leg.plus = _first_bp(planar, after_gamma=float(planar.params["gamma"][0]) + 2 * delta if m > 1 else None)
         say(f"{m}-loop: {len(planar)} points, {planar.status}; {m}+ at "
             + (f"{math.degrees(leg.plus.params['gamma']):.4f} deg (multiplicity {leg.plus.multiplicity})"
                if leg.plus else "none"))
@@ -289,10 +307,7 @@ def fold_cascade(scene=None, *, n: int = 15, w_over_t: float = 8.0, max_loops: i
         if leg.minus is None:
             break
         t0 = time.perf_counter()
-        junction = folded.point(leg.minus.index)
-        g1 = float(junction.params["gamma"]) + delta
-        planar = C.trace(P, np.asarray(junction.u[:-1]), "gamma", params={"w_over_t": w_over_t, "gamma": g1},
-                         bounds=(g1, gamma_hi), name=f"{m + 2}-loop", path=path, force=path is not None, **opts)
+        planar = _planar_from_junction(P, folded, leg.minus, w_over_t, delta, gamma_hi, opts, f"{m + 2}-loop", path)
         m += 2
     return Cascade(legs=legs, seconds=time.perf_counter() - t_all)
 
