@@ -25,6 +25,21 @@ Table E -- the closed curved strip: branch points of its planar m-covered circle
 Table C -- refinement of 1+ on the planar single loop: gamma at the double
 branch point for several (M, steps), located on a trace 40 -> 46 deg.
 
+Measured on this 2-core machine (2026-12-12, shared; load 5-18), by the same study functions
+run leg by leg (the script itself was not run end to end before the deadline):
+  cost per point, M = 2 (852 unknowns), all tests on: median 0.159 s (planar loop 2 -> 50 deg,
+    107 points, 85 s with compilation; load ~3)
+  cascade without gravity (deg; paper in brackets): 1+ 43.5521 (43.4), 3- 11.7078 (12.0),
+    3+ 94.8553 (95.4), 5- 42.2660 (42.3), 5+ 175.8168 (175.8), 7- 86.5304 (86.52); every m+ and
+    the planar side of every m- double; the 7-loop has no other branch point up to 180 deg.
+    Leg wall times under load 6-17: folded 1+ -> 3- 780 s (255 points, switch included),
+    3-loop 313 s, folded 3+ -> 5- 452 s, 5-loop 95 s, folded 5+ -> 7- 360 s, 7-loop 38 s.
+  gravity route, g = 3e-5: the broken pitchfork's fold at 43.2256 deg; 3- at 11.70775 deg
+    (11.70779 by the switch); energy constant to 1e-10 while gravity is removed.
+  closed strip: 1+ at 4.8421 (x2), 3-covered circle 0.7134, 6.1144; 5-covered 0.6018,
+    2.5408, 7.9563 (all double).
+  Table C (refinement of 1+) was not run: the 0.15 deg against the paper is not resolved.
+
 Run:  python benchmarks/fifteen_ring.py [--part A|B|C|D|E] [--out FILE.h5]
       (each part several minutes on this 2-core machine, far more under load)
 """
