@@ -1,0 +1,188 @@
+"""The 15-bigon ring, w/t = 8 (paper section 6.2): cost per point, the folding cascade, refinement.
+
+Table A -- cost per continuation point for 30 strips (n = 15): for shooting
+settings (segments per strip M, Dopri8 steps per segment) the number of unknowns, the
+median wall time per accepted point of a trace of the planar single loop over
+20 -> 36 deg with the default options (fold, determinant, eigenvalue and
+singular-triplet tests on), and where one point's time goes: the structured
+Jacobian ``F_u`` (per-segment flow-map Jacobians), one dense LU of the
+bordered ``(n+1) x (n+1)`` matrix, and the shift-invert eigenvalue plus
+singular-triplet iterations on that LU (medians of 5 calls after compilation).
+
+Table B -- the all-I folding cascade without gravity (rodnet.studies.fifteen.fold_cascade):
+the planar single loop 2 -> 180 deg with detection and location, the switch at
+each double point m+, the folded branch traced with a phase condition (its
+solutions form a continuous family at fixed gamma, so F_u is singular along it)
+down to its planar branch point (m+2)-, the planar (m+2)-loop up again; total
+time and the located points against the paper's printed values.
+
+Table D -- the paper's route (rodnet.studies.fifteen.gravity_route): gravity
+on, past 1+ (the broken pitchfork's fold), back down, gravity off, and the
+gravity-free folded branch traced down to where it is planar again (3-).
+
+Table E -- the closed curved strip: branch points of its planar m-covered circles.
+
+Table C -- refinement of 1+ on the planar single loop: gamma at the double
+branch point for several (M, steps), located on a trace 40 -> 46 deg.
+
+Measured on this 2-core machine (2026-12-12, shared; load 5-18), by the same study functions
+run leg by leg (the script itself was not run end to end before the deadline):
+  cost per point, M = 2 (852 unknowns), all tests on: median 0.159 s (planar loop 2 -> 50 deg,
+    107 points, 85 s with compilation; load ~3)
+  cascade without gravity (deg; paper in brackets): 1+ 43.5521 (43.4), 3- 11.7078 (12.0),
+    3+ 94.8553 (95.4), 5- 42.2660 (42.3), 5+ 175.8168 (175.8), 7- 86.5304 (86.52); every m+ and
+    the planar side of every m- double; the 7-loop has no other branch point up to 180 deg.
+    Leg wall times under load 6-17: folded 1+ -> 3- 780 s (255 points, switch included),
+    3-loop 313 s, folded 3+ -> 5- 452 s, 5-loop 95 s, folded 5+ -> 7- 360 s, 7-loop 38 s.
+  gravity route, g = 3e-5: the broken pitchfork's fold at 43.2256 deg; 3- at 11.70775 deg
+    (11.70779 by the switch); energy constant to 1e-10 while gravity is removed.
+  closed strip: 1+ at 4.8421 (x2), 3-covered circle 0.7134, 6.1144; 5-covered 0.6018,
+    2.5408, 7.9563 (all double).
+  Table C (refinement of 1+) was not run: the 0.15 deg against the paper is not resolved.
+
+Run:  python benchmarks/fifteen_ring.py [--part A|B|C|D|E] [--out FILE.h5]
+      (each part several minutes on this 2-core machine, far more under load)
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import continuation as C
+from continuation.linalg import eigs_nearest_zero, lu_factor, smallest_singular_triplets
+from continuation.newton import newton
+from continuation.problem import as_param_dict
+from rodnet.scenes.ring import ring
+from rodnet.studies.fifteen import PAPER_ALL_I, closed_strip_circles, fold_cascade, gravity_route
+from rodnet.study import DEFAULT_OPTIONS
+
+
+def _median_time(fn, repeats=5):
+    fn()  # compile / warm
+    ts = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        jax.block_until_ready(fn())
+        ts.append(time.perf_counter() - t0)
+    return float(np.median(ts))
+
+
+def _state_at(scene, gamma):
+    P = scene.problem
+    g0 = math.radians(2.0)
+    r = newton(P, scene.start(g0, "circle"), P.param_values({"gamma": g0}), tol=1e-12, max_iter=40)
+    b = C.trace(P, np.asarray(r.u), "gamma", params={"gamma": g0, "w_over_t": 8.0}, bounds=(g0, gamma),
+                detect_bps=False, **DEFAULT_OPTIONS)
+    return b.point(len(b) - 1).u
+
+
+def table_a(settings=((1, 8), (2, 8))):
+    print("Table A: cost per continuation point, 15-ring (30 strips), w/t = 8, planar single loop 20 -> 36 deg")
+    print(f"{'M':>2} {'steps':>5} {'n':>5} {'points':>6} {'s/point':>8} {'F_u ms':>7} {'LU ms':>6} {'eig+sv ms':>9}")
+    for M, steps in settings:
+        scene = ring(15, 8.0, segments=M, steps=steps)
+        P = scene.problem
+        g20, g36 = math.radians(20.0), math.radians(36.0)
+        u = _state_at(scene, g20)
+        stamps = []
+        b = C.trace(P, u, "gamma", params={"gamma": g20, "w_over_t": 8.0}, bounds=(g20, g36),
+                    callback=lambda br, i: stamps.append(time.perf_counter()), **DEFAULT_OPTIONS)
+        per = float(np.median(np.diff(stamps)[2:]))
+        p = as_param_dict(P.param_values({"gamma": g20}))
+        ju = jnp.asarray(u)
+        jac = jax.jit(P.jacobian)
+        t_jac = _median_time(lambda: jac(ju, p))
+        Fu = jac(ju, p)
+        n = P.n_unknowns
+        rng = np.random.default_rng(0)
+        Bm = jnp.asarray(np.block([[np.asarray(Fu), rng.standard_normal((n, 1))], [rng.standard_normal((1, n + 1))]]))
+        lu_j = jax.jit(lu_factor)
+        t_lu = _median_time(lambda: lu_j(Bm))
+        lu, piv = lu_j(Bm)
+        x0 = jnp.asarray(rng.standard_normal((n + 1, 8)))
+        eig = jax.jit(lambda lu, piv, a, x: (eigs_nearest_zero(lu, piv, a, x, 8)[0],
+                                             smallest_singular_triplets(lu, piv, x, 8)[0]))
+        t_eig = _median_time(lambda: eig(lu, piv, Bm, x0))
+        print(f"{M:2d} {steps:5d} {n:5d} {len(b):6d} {per:8.3f} {1e3 * t_jac:7.1f} {1e3 * t_lu:6.1f} {1e3 * t_eig:9.1f}")
+
+
+def table_b(path=None, max_loops=7):
+    print("Table B: the all-I folding cascade of the 15-ring without gravity (w/t = 8, M = 2, 8 steps)")
+    t0 = time.perf_counter()
+    c = fold_cascade(max_loops=max_loops, path=path,
+                     log=lambda s: print(f"  [{time.perf_counter() - t0:7.1f} s] {s}", flush=True))
+    pts = c.points_deg()
+    n_points = sum(len(b) for leg in c.legs for b in [leg.planar] + leg.others)
+    print(f"  total {c.seconds:.1f} s (compile included), {n_points} points; per leg: "
+          + ", ".join(f"{leg.loops}-loop {leg.seconds:.0f} s" for leg in c.legs))
+    print(f"  {'point':>6} {'ours deg':>10} {'paper':>8} {'diff':>7}")
+    for k, v in PAPER_ALL_I.items():
+        ours = pts.get(k)
+        print(f"  {k:>6} " + (f"{ours:10.4f} {v:8.2f} {ours - v:7.3f}" if ours is not None else f"{'-':>10} {v:8.2f}"))
+    last = c.legs[-1].planar
+    print(f"  last planar branch ({c.legs[-1].loops} loops): {last.status}, to "
+          f"{math.degrees(last.params['gamma'][-1]):.2f} deg, branch points: "
+          f"{[round(math.degrees(s.params['gamma']), 3) for s in last.specials('bp')]}")
+
+
+def table_d(path=None):
+    print("Table D: the paper's route -- gravity g = 3e-5 on at 40 deg, gamma up past 1+ and back to 30 deg, g off")
+    t0 = time.perf_counter()
+    r = gravity_route(path=path, log=lambda s: print(f"  [{time.perf_counter() - t0:7.1f} s] {s}", flush=True))
+    print(f"  total {r.seconds:.1f} s; epsilon at 30 deg without gravity {r.epsilon_off:.8f}; 3- "
+          + (f"{math.degrees(r.minus.params['gamma']):.4f} deg" if r.minus else "not reached"))
+
+
+def table_e():
+    print("Table E: the closed curved strip (w/t = 8): branch points of the m-covered circles in k_n / (2 pi)")
+    t0 = time.perf_counter()
+    out = closed_strip_circles((1, 3, 5))
+    for m, b in out.items():
+        print(f"  {m}-covered: " + ", ".join(f"{s.params['overcurvature']:.4f} (x{s.multiplicity})"
+                                            for s in b.specials("bp"))
+              + f"; min epsilon {np.min(b.measures['epsilon']):.2e} at c = {m}")
+    print(f"  {time.perf_counter() - t0:.1f} s; paper: 1+ at 4.84")
+
+
+def table_c(settings=((1, 8), (2, 8), (2, 16), (3, 16))):
+    print("Table C: refinement of 1+ (planar single loop, traced 40 -> 46 deg, locate_tol 1e-10)")
+    print(f"{'M':>2} {'steps':>5} {'n':>5} {'1+ deg':>12} {'mult':>4} {'s':>6}")
+    rows = []
+    for M, steps in settings:
+        t0 = time.perf_counter()
+        scene = ring(15, 8.0, segments=M, steps=steps)
+        P = scene.problem
+        g40, g46 = math.radians(40.0), math.radians(46.0)
+        u = _state_at(scene, g40)
+        b = C.trace(P, u, "gamma", params={"gamma": g40, "w_over_t": 8.0}, bounds=(g40, g46),
+                    **{**DEFAULT_OPTIONS, "locate_tol": 1e-10})
+        bps = b.specials("bp")
+        g = math.degrees(bps[0].params["gamma"]) if bps else float("nan")
+        rows.append(g)
+        print(f"{M:2d} {steps:5d} {P.n_unknowns:5d} {g:12.6f} {bps[0].multiplicity if bps else 0:4d} "
+              f"{time.perf_counter() - t0:6.1f}", flush=True)
+    print(f"paper: {PAPER_ALL_I['1+']}")
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--part", choices=["A", "B", "C", "D", "E"], action="append")
+    ap.add_argument("--out", default=None, help="HDF5 file for the branches of Tables B and D")
+    args = ap.parse_args()
+    parts = args.part or ["A", "C", "B", "D", "E"]
+    if "A" in parts:
+        table_a()
+    if "C" in parts:
+        table_c()
+    if "B" in parts:
+        table_b(args.out)
+    if "D" in parts:
+        table_d(args.out)
+    if "E" in parts:
+        table_e()

@@ -1,0 +1,559 @@
+r"""Folding of a bigon ring by a cascade of out-of-plane pitchforks (paper section 6.2).
+
+The planar ``m``-covered loop of an ``n``-cell ring (``m = 1, 3, 5, ...``) loses
+stability at a pitchfork ``m+`` where a pair of out-of-plane branches (mirror
+images in ``z``, ``theta_<n-1> -> -theta_<n-1>``) is born; continued *down* in
+``gamma`` that branch returns to the plane at ``(m+2)-``, on the planar
+``(m+2)``-covered loop, which is then continued up to its own ``(m+2)+``, and
+so on (paper Figure bigonRinglooping).
+
+The out-of-plane pitchforks of the planar loops are *double* (a 2-dimensional
+kernel), so ``det B`` does not change sign there: AUTO-07P missed ``1+`` and the
+paper broke the symmetry with a small gravity. Here the eigenvalue test of
+:func:`continuation.trace` finds the points directly and :func:`switch_starts`
+leaves them along the reduced (cubic) bifurcation equations.
+
+Off the plane the gravity-free solutions are not isolated: at fixed ``gamma``
+they form a one-parameter family of equal energy (measured: switching gravity
+off slides the state along it with ``epsilon`` constant to 1e-10, and ``F_u``
+has an eigenvalue ~1e-8 all along the folded branch), like the shifted copies
+of a folded closed strip. Plain continuation stalls there (steps of 1e-6 from
+the junction); the folded branches are traced with a phase condition
+(:func:`phase_fixed`), whose multiplier ``sigma`` stays below 1e-13, so every
+point solves the original equations. :func:`gravity_route` repeats the
+paper's route (gravity on, past ``1+``, off) for comparison.
+
+A leg of the cascade is identified by physics, not by its position in a list:
+
+* ``m+`` is the first branch point of the planar ``m``-loop above its start;
+* ``(m+2)-`` is the first branch point of the out-of-plane branch at which the
+  ring is planar again (``z_max`` below ``planar_tol``, 0.02 against ``z_max ~ 2``
+  on the folded branch: the branch meets the planar one at a fold in ``gamma``,
+  so a point located to ``1e-8`` in ``gamma`` still has ``z_max ~ 1e-2``);
+* the planar ``(m+2)``-loop leaves ``(m+2)-`` along the direction of
+  :func:`continuation.switch` farthest from the arriving tangent, oriented to
+  increasing ``gamma``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+import continuation as C
+from continuation.newton import newton
+from rodnet.scenes.ring import ring
+from rodnet.study import DEFAULT_OPTIONS
+
+__all__ = ["CascadeLeg", "Cascade", "GravityRoute", "planar_single_loop", "fold_cascade", "gravity_route", "switch_starts",
+           "PAPER_ALL_I"]
+
+PAPER_ALL_I = {"1+": 43.4, "3-": 12.0, "3+": 95.4, "5-": 42.3, "5+": 175.8, "7-": 86.52}
+"""The all-``I`` 15-ring's folding sequence as printed in the paper (deg, w/t = 8)."""
+
+
+@dataclasses.dataclass
+class CascadeLeg:
+    """One planar ``m``-loop and the out-of-plane branch born at its ``m+``.
+
+    Attributes:
+        loops: ``m``.
+        planar: the planar branch (traced upward in ``gamma``).
+        plus: its branch point ``m+`` (``None``: none up to the upper bound).
+        folded: the out-of-plane branch from ``m+`` (``None`` if no ``m+``).
+        minus: the branch point ``(m+2)-`` where ``folded`` is planar again (or ``None``).
+        seconds: wall time of the leg.
+        others: every folded branch traced from ``m+`` (``folded`` among them).
+    """
+
+    loops: int
+    planar: C.Branch
+    plus: C.SpecialPoint | None = None
+    folded: C.Branch | None = None
+    minus: C.SpecialPoint | None = None
+    seconds: float = 0.0
+    others: list = dataclasses.field(default_factory=list)
+
+
+@dataclasses.dataclass
+class Cascade:
+    legs: list[CascadeLeg]
+    seconds: float
+
+    def points_deg(self) -> dict[str, float]:
+        """``{"1+": deg, "3-": deg, ...}`` of the located points."""
+        out = {}
+        for leg in self.legs:
+            if leg.plus is not None:
+                out[f"{leg.loops}+"] = math.degrees(leg.plus.params["gamma"])
+            if leg.minus is not None:
+                out[f"{leg.loops + 2}-"] = math.degrees(leg.minus.params["gamma"])
+        return out
+
+    def branches(self) -> list[C.Branch]:
+        return [b for leg in self.legs for b in (leg.planar, leg.folded) if b is not None]
+
+
+def _opts(options):
+    return {**DEFAULT_OPTIONS, **(options or {})}
+
+
+def planar_single_loop(scene, gamma_to: float, *, gamma_from: float = math.radians(2.0), params=None,
+                       options=None, name: str = "1-loop", path=None) -> C.Branch:
+    """The all-``I`` planar single loop from the circle guess at ``gamma_from`` (rad) up to ``gamma_to``."""
+    P = scene.problem
+    values = {**(params or {}), "gamma": gamma_from}
+    r = newton(P, scene.start(gamma_from, "circle"), P.param_values(values), tol=1e-12, max_iter=40)
+    if not bool(r.converged):
+        raise C.ContinuationError(f"Newton did not converge from the circle guess at {math.degrees(gamma_from):.3g} deg")
+    return C.trace(P, np.asarray(r.u), "gamma", params=values, bounds=(gamma_from, gamma_to), name=name,
+                   path=path, force=path is not None, **_opts(options))
+
+
+def _first_bp(branch: C.Branch, *, after_index: int = 0, planar_tol: float | None = None,
+              after_gamma: float | None = None):
+    for sp in branch.specials("bp"):
+        if sp.index <= after_index:
+            continue
+        if after_gamma is not None and sp.params["gamma"] <= after_gamma:
+            continue
+        if planar_tol is not None and abs(sp.measures["z_max"]) > planar_tol:
+            continue
+        return sp
+    return None
+
+
+def _neighbour_tangent(branch: C.Branch, i: int) -> np.ndarray:
+    """The branch tangent at row ``i`` interpolated from the rows beside it.
+
+    ``t_i ~ (d_+ t_- + d_- t_+) / (d_- + d_+)`` with ``d_-+`` the distances in
+    ``(u, lam)`` from row ``i`` to its neighbours: second order in the step also
+    when row ``i`` (a located special point) is not half-way between them. The
+    stored tangent when row ``i`` has no neighbour on one side.
+    """
+    def z(j):
+        pt = branch.point(j)
+        return np.concatenate([pt.u, [pt.params[branch.param]]])
+
+    if i - 1 < 0 or i + 1 >= len(branch):
+        t = np.asarray(branch.point(i).tangent)
+    else:
+        dm, dp = np.linalg.norm(z(i) - z(i - 1)), np.linalg.norm(z(i + 1) - z(i))
+        t = (dp * np.asarray(branch.point(i - 1).tangent) + dm * np.asarray(branch.point(i + 1).tangent)) / (dm + dp)
+    return t / np.linalg.norm(t)
+
+
+def _secant_tangent(problem, branch: C.Branch, i: int, delta: float = 1e-5) -> np.ndarray | None:
+    """The branch tangent at row ``i`` from two solutions at ``lam -+ delta * max(1, |lam|)``.
+
+    Newton at fixed ``lam`` from row ``i`` lands on the same branch (``F_u`` is
+    regular a distance ``delta`` from the branch point); the central secant is the
+    tangent to ``O(delta^2)``, oriented like the stored neighbours. ``None`` if a
+    solve fails or the branch turns in ``lam`` there (a fold).
+    """
+    pt = branch.point(i)
+    lam = float(pt.params[branch.param])
+    h = delta * max(1.0, abs(lam))
+    zs = []
+    for v in (lam - h, lam + h):
+        r = newton(problem, np.asarray(pt.u), problem.param_values({**pt.params, branch.param: v}), tol=1e-13,
+                   max_iter=20)
+        if not bool(r.converged):
+            return None
+        zs.append(np.concatenate([np.asarray(r.u), [v]]))
+    t = zs[1] - zs[0]
+    if not np.all(np.isfinite(t)) or np.linalg.norm(t[:-1]) > 1e3 * abs(t[-1]):
+        return None
+    t /= np.linalg.norm(t)
+    return t if t @ _neighbour_tangent(branch, i) >= 0 else -t
+
+
+def switch_starts(branch: C.Branch, label: str, problem, offset: float = 0.0) -> list[C.BranchStart]:
+    """:func:`continuation.switch` at ``label`` with the branch tangent taken from the neighbours.
+
+    At a located branch point ``B`` is singular, so the tangent stored with the
+    point is not the branch's (on the 15-ring's ``1+`` it made an angle of 69 deg
+    with both neighbours' tangents, and the double-point switch then mixed the
+    planar tangent into the kernel and returned a direction back along the planar
+    branch). The tangent is taken from a central secant of two solutions
+    ``1e-5 lam`` either side (:func:`_secant_tangent`), or, where that fails, from
+    the neighbours' tangents interpolated to the point (:func:`_neighbour_tangent`,
+    second order in the step); :func:`branch_directions` projects it on the kernel
+    of ``F_z``. With ``offset``, each start lies that far
+    along its direction (``on_branch=False``: :func:`continuation.trace` corrects it
+    onto the new branch on the hyperplane normal to the direction).
+    """
+    from continuation.switch import branch_directions
+
+    sp = branch.find(label)
+    i = sp.index
+    pt = branch.point(i)
+    t0 = _secant_tangent(problem, branch, i)
+    if t0 is None:
+        t0 = _neighbour_tangent(branch, i)
+    z0 = np.concatenate([pt.u, [pt.params[branch.param]]])
+    dirs = branch_directions(problem, branch.param, z0, t0, dict(pt.params), sp.multiplicity)
+    # offset > 0: start at z0 + offset d, corrected on the hyperplane normal to d through it
+    # (on a pitchfork the new branch has lam - lam0 = O(s^2): its first steps from z0 itself
+    # see t_lam change sign at noise level and locate spurious folds at the junction)
+    return [C.BranchStart(z=z0 + offset * d, direction=d, param=branch.param, params=dict(pt.params),
+                          parent=branch.name, parent_point=i, label=label, on_branch=offset == 0.0,
+                          info={**info, "tangent": "neighbours", "offset": offset})
+            for d, info in dirs]
+
+
+def _away_from(starts: list[C.BranchStart], tangent: np.ndarray) -> C.BranchStart:
+    """The start whose direction is farthest from ``tangent`` (the other branch of a crossing)."""
+    return min(starts, key=lambda s: abs(float(np.asarray(s.direction) @ tangent)))
+
+
+def _planar_from_junction(P, folded, minus, w_over_t, delta, gamma_hi, opts, name, path):
+    """The planar loop through the junction ``minus`` of ``folded``, traced up from ``delta`` below it.
+
+    The folded branch meets the planar loop at a fold in ``gamma`` and exists only above
+    it, so a Newton solve at ``gamma(minus) - delta`` from the junction state can only
+    land on the planar loop; the trace up then passes the junction (a branch point).
+    """
+    junction = folded.point(minus.index)
+    g1 = float(junction.params["gamma"]) - delta
+    return C.trace(P, np.asarray(junction.u[:-1]), "gamma", params={"w_over_t": w_over_t, "gamma": g1},
+                   bounds=(g1, gamma_hi), name=name, path=path, force=path is not None, **opts)
+
+
+class _Stop(Exception):
+    pass
+
+
+def _trace_to_planar(X, w0, values, data, direction, bounds, planar_tol, opts, name, path):
+    """Trace the phase-fixed folded branch until its first branch point where the ring is planar."""
+    holder = {}
+
+    def stop(branch, index):
+        holder["b"] = branch
+        if _first_bp(branch, planar_tol=planar_tol) is not None:
+            raise _Stop
+
+    try:
+        b = C.trace(X, w0, "gamma", params=values, data=data, bounds=bounds, direction=direction, name=name,
+                    path=path, force=path is not None, callback=stop, **opts)
+    except _Stop:
+        b = holder["b"]
+        b.status = "stopped at the planar branch point"
+    return b
+
+
+def fold_cascade(scene=None, *, n: int = 15, w_over_t: float = 8.0, max_loops: int = 7,
+                 gamma_lo: float = math.radians(2.0), gamma_hi: float = math.pi, planar_tol: float = 0.02,
+                 offset: float = 0.1, lead_points: int = 6, delta: float = 1e-3, options=None, path=None, first=None,
+                 log: Callable[[str], None] | None = None) -> Cascade:
+    """The folding cascade of the all-``I`` ring ``scene`` (default ``ring(n, w_over_t)``), without gravity.
+
+    Legs ``m = 1, 3, ..., max_loops``:
+
+    1. the planar ``m``-loop is traced up to ``gamma_hi``; ``m+`` is its first branch point;
+    2. :func:`switch_starts` gives the folded directions there; ``lead_points``
+       points are traced from ``offset`` along the first one with the plain problem
+       (whose ``F_u`` is singular along the folded branch: its solutions form a
+       continuous family), then :func:`phase_data` at the last one fixes the phase
+       and the branch is traced with :func:`phase_fixed` until its first branch
+       point at which the ring is planar (``z_max < planar_tol``): ``(m+2)-``;
+    3. the planar ``(m+2)``-loop is solved at ``gamma(m+2)- - delta`` from that
+       point (below the junction, where the folded branch does not exist) and
+       traced up; its ``(m+2)+`` is its first branch point above the junction.
+
+    With ``path`` every branch is streamed into that HDF5 file; ``first``: an
+    already traced planar single loop (e.g. read back from a file).
+    """
+    scene = scene or ring(n, w_over_t)
+    P = scene.problem
+    X = phase_fixed(P)
+    opts = _opts(options)
+    say = log or (lambda s: None)
+    t_all = time.perf_counter()
+    legs: list[CascadeLeg] = []
+    t0 = time.perf_counter()
+    planar = first or planar_single_loop(scene, gamma_hi, gamma_from=gamma_lo, params={"w_over_t": w_over_t},
+                                         options=opts, path=path)
+    m = 1
+    while True:
+        leg = CascadeLeg(loops=m, planar=planar)
+        legs.append(leg)
+        # the planar loop starts just below its junction (m-): skip that branch point
+        leg.plus = _first_bp(planar, after_gamma=float(planar.params["gamma"][0]) + 2 * delta if m > 1 else None)
+        say(f"{m}-loop: {len(planar)} points, {planar.status}; {m}+ at "
+            + (f"{math.degrees(leg.plus.params['gamma']):.4f} deg (multiplicity {leg.plus.multiplicity})"
+               if leg.plus else "none"))
+        if leg.plus is None or m >= max_loops:
+            leg.seconds = time.perf_counter() - t0
+            break
+        start = switch_starts(planar, leg.plus.label, P, offset)[0]
+        lead = C.trace(P, start, bounds=(gamma_lo, gamma_hi), name=f"{m}+ lead",
+                       **{**opts, "max_points": lead_points, "detect_bps": False})
+        last = lead.point(len(lead) - 1)
+        values = {"w_over_t": w_over_t, "gamma": float(last.params["gamma"])}
+        direction = 1 if last.tangent[-1] >= 0 else -1
+        folded = _trace_to_planar(X, np.concatenate([last.u, [0.0]]), values, phase_data(P, last.u, values),
+                                  direction, (gamma_lo, gamma_hi), planar_tol, opts, f"{m}-loop folded", path)
+        leg.others.append(folded)
+        leg.folded, leg.minus = folded, _first_bp(folded, planar_tol=planar_tol)
+        say(f"  folded from {m}+ (phase condition): {len(folded)} points, {folded.status}; planar again at "
+            + (f"{math.degrees(leg.minus.params['gamma']):.4f} deg (multiplicity {leg.minus.multiplicity})"
+               if leg.minus else "none"))
+        leg.seconds = time.perf_counter() - t0
+        if leg.minus is None:
+            break
+        t0 = time.perf_counter()
+        planar = _planar_from_junction(P, folded, leg.minus, w_over_t, delta, gamma_hi, opts, f"{m + 2}-loop", path)
+        m += 2
+    return Cascade(legs=legs, seconds=time.perf_counter() - t_all)
+
+
+@dataclasses.dataclass
+class GravityRoute:
+    """The paper's route onto the folded branch: gravity on, past ``1+``, gravity off.
+
+    Attributes:
+        on: the branch continued in ``gamma`` with gravity ``g`` switched on.
+        off: the branch continued in ``g`` from ``g_on`` to 0 at ``gamma_off``.
+        down: the gravity-free branch traced on from there in ``gamma`` (``None`` if not asked).
+        u_off: the gravity-free folded state at ``gamma_off``.
+        epsilon_off: its energy.
+        minus: the branch point on ``down`` where the ring is planar again (``None`` if none).
+    """
+
+    on: C.Branch
+    off: C.Branch
+    down: C.Branch | None
+    u_off: np.ndarray
+    epsilon_off: float
+    minus: C.SpecialPoint | None
+    seconds: float
+
+
+def _newton_at(P, u, values, what):
+    r = newton(P, np.asarray(u), P.param_values(values), tol=1e-12, max_iter=40)
+    if not bool(r.converged):
+        raise C.ContinuationError(f"{what}: Newton did not converge")
+    return np.asarray(r.u)
+
+
+def gravity_route(*, n: int = 15, w_over_t: float = 8.0, g_on: float = 3e-5, gamma_on: float = math.radians(40.0),
+                  gamma_off: float = math.radians(30.0), gamma_lo: float = math.radians(2.0), u_on=None,
+                  trace_down: bool = True, planar_tol: float = 0.02, options=None, path=None,
+                  log: Callable[[str], None] | None = None) -> GravityRoute:
+    """The paper's route to the out-of-plane branch of the all-``I`` ring.
+
+    On the planar single loop at ``gamma_on`` (below ``1+``; ``u_on`` that state, else
+    traced from the circle) gravity ``-g z`` is switched on to ``g_on`` (Newton at
+    fixed ``gamma``; ``g_on`` is small); with it on, ``gamma`` is increased. Gravity
+    and the clamp (which now carries the ring's weight) break the dihedral symmetry,
+    so the pitchfork ``1+`` is unfolded: the continued branch turns at a fold near
+    ``1+`` and descends along the (perturbed) folded branch to ``gamma_off`` (a
+    bound), where gravity is switched off (continuation in ``g``). The gravity-free
+    state is then on the folded branch; with ``trace_down`` it is continued down in
+    ``gamma`` to its return to the plane (``3-``), located as a branch point.
+
+    Raises:
+        C.ContinuationError: the branch under gravity did not come back to ``gamma_off``
+            (e.g. it kept rising along the planar side of the broken pitchfork:
+            try the other sign of ``g_on``), or a Newton solve failed.
+    """
+    t_all = time.perf_counter()
+    say = log or (lambda s: None)
+    opts = _opts(options)
+    quiet = {**{k: v for k, v in opts.items() if k != "detect_bps"}, "detect_bps": False}
+    scene = ring(n, w_over_t, gravity=True)
+    P = scene.problem
+    if u_on is None:
+        planar = planar_single_loop(scene, gamma_on, gamma_from=gamma_lo, params={"w_over_t": w_over_t, "g": 0.0},
+                                    options=quiet, name="1-loop (g = 0)")
+        u_on = planar.point(len(planar) - 1).u
+    u = _newton_at(P, u_on, {"w_over_t": w_over_t, "gamma": gamma_on, "g": g_on}, f"gravity on (g = {g_on})")
+    on = C.trace(P, u, "gamma", params={"w_over_t": w_over_t, "gamma": gamma_on, "g": g_on},
+                 bounds=(gamma_off, math.pi), name=f"gravity g = {g_on}", path=path, force=path is not None, **quiet)
+    end = on.point(len(on) - 1)
+    say(f"under gravity g = {g_on}: {len(on)} points, {on.status}, ends at {math.degrees(end.params['gamma']):.3f} deg, "
+        f"folds at {[round(math.degrees(f.params['gamma']), 3) for f in on.specials('fold')]}")
+    if abs(end.params["gamma"] - gamma_off) > 1e-9:
+        raise C.ContinuationError(
+            f"under gravity g = {g_on} the branch did not come back to {math.degrees(gamma_off):.3g} deg "
+            f"(it ended at {math.degrees(end.params['gamma']):.4g} deg, {on.status}); try g_on = {-g_on}")
+    # gravity off by continuation in g: as g -> 0 the state slides along the folded branch's
+    # nearly neutral direction (the rotation of the fold pattern around the ring), which a
+    # Newton solve at g = 0 from the loaded state cannot follow
+    off = C.trace(P, end.u, "g", params={"w_over_t": w_over_t, "gamma": gamma_off, "g": g_on},
+                  bounds=(min(0.0, g_on), max(0.0, g_on)), direction=-1 if g_on > 0 else 1, name="gravity off",
+                  path=path, force=path is not None, **{**quiet, "max_points": 800})
+    last = off.point(len(off) - 1)
+    # the landing on g = 0 is re-corrected on the step's hyperplane, which moves g by ~1e-11 along
+    # the neutral family; the state is then solved at g = 0 exactly with the phase condition
+    if abs(last.params["g"]) > 1e-6 * abs(g_on):
+        raise C.ContinuationError(f"switching gravity off stopped at g = {last.params['g']:.6g} ({off.status})")
+    free = ring(n, w_over_t)  # the gravity-free ring: same unknowns, no gravity compiled
+    F = free.problem
+    values = {"w_over_t": w_over_t, "gamma": gamma_off}
+    X = phase_fixed(F)
+    data = phase_data(F, last.u, values)
+    # the first point of a trace is the start corrected at fixed gamma (with the phase data)
+    w = C.trace(X, np.concatenate([last.u, [0.0]]), "gamma", params=values, data=data,
+                bounds=(gamma_off - 1e-9, gamma_off), direction=-1, name="phase fix", **{**opts, "max_points": 2})
+    u_off = np.asarray(w.point(0).u[:-1])
+    ms = dict(w.point(0).measures)
+    sigma = float(ms["phase_sigma"])
+    say(f"gravity off at {math.degrees(gamma_off):.3f} deg: epsilon = {ms['epsilon']:.10g}, theta_14 = "
+        f"{math.degrees(ms['theta_14']):.6f} deg, z_max = {ms['z_max']:.4g}, phase sigma = {sigma:.2e}")
+    down, minus = None, None
+    if trace_down:
+        down = C.trace(X, np.concatenate([u_off, [0.0]]), "gamma", params=values, data=phase_data(F, u_off, values),
+                       bounds=(gamma_lo, math.pi), direction=-1, name="folded (g = 0)", path=path,
+                       force=path is not None, **opts)
+        minus = _first_bp(down, planar_tol=planar_tol)
+        say(f"gravity-free folded branch (phase condition): {len(down)} points, {down.status}; planar again at "
+            + (f"{math.degrees(minus.params['gamma']):.4f} deg" if minus else "none"))
+    return GravityRoute(on=on, off=off, down=down, u_off=u_off, epsilon_off=float(ms["epsilon"]), minus=minus,
+                        seconds=time.perf_counter() - t_all)
+
+
+def overcurvature_curve(n: int = 15, w_over_t: float = 8.0, *, segments: int = 4, steps: int = 8):
+    """``gamma (rad) -> N_b alpha / 180 deg`` from one trace of the isolated bigon's buckled branch.
+
+    The buckled branch born at the bigon's ``B1`` is traced once to 180 deg and
+    ``|alpha|`` interpolated linearly in ``gamma`` (``0`` up to ``B1``), instead of
+    one trace per ring point as :func:`rodnet.overcurvature.overcurvature` does.
+    Returns a vectorised function.
+    """
+    from rodnet.overcurvature import _bigon_b1
+
+    scene, planar, b1 = _bigon_b1(float(w_over_t), segments, steps)
+    if b1 is None:
+        return lambda g: np.zeros_like(np.asarray(g, dtype=np.float64))
+    start = C.switch(planar, b1.label)[0]
+    best = None
+    for st in (start, start.reversed()):
+        half = C.trace(scene.problem, st, bounds=(b1.params["gamma"], math.pi), name="buckled",
+                       **{**DEFAULT_OPTIONS, "detect_bps": False})
+        if best is None or half.params["gamma"][-1] > best.params["gamma"][-1]:
+            best = half
+    g = np.asarray(best.params["gamma"])
+    alpha = np.abs(np.asarray(best.measures["alpha"]))
+    order = np.argsort(g)
+    g, alpha = np.concatenate([[0.0, b1.params["gamma"]], g[order]]), np.concatenate([[0.0, 0.0], alpha[order]])
+
+    def curve(gamma):
+        return n * np.interp(np.asarray(gamma, dtype=np.float64), g, alpha) / math.pi
+
+    return curve
+
+
+def export_summary(path, branches: dict, marked: dict | None = None, extra: dict | None = None) -> None:
+    """A small ``.npz`` of solution curves for plotting (no unknowns but at marked points).
+
+    ``branches``: ``{label: Branch}``; stored per branch ``<label>/<name>`` for every
+    parameter and measure, and ``<label>/special_{kind,label,index}``. ``marked``:
+    ``{name: (u, params)}`` stored as ``marked/<name>/u`` and ``marked/<name>/<param>``.
+    ``extra``: further arrays as they are.
+    """
+    out = {}
+    for lab, b in branches.items():
+        for k, v in b.params.items():
+            out[f"{lab}/{k}"] = np.asarray(v)
+        for k, v in b.measures.items():
+            out[f"{lab}/{k}"] = np.asarray(v)
+        out[f"{lab}/special_kind"] = np.array([s.kind for s in b.special])
+        out[f"{lab}/special_label"] = np.array([s.label for s in b.special])
+        out[f"{lab}/special_index"] = np.array([s.index for s in b.special], dtype=np.int64)
+        out[f"{lab}/special_multiplicity"] = np.array([s.multiplicity for s in b.special], dtype=np.int64)
+    for name, (u, params) in (marked or {}).items():
+        out[f"marked/{name}/u"] = np.asarray(u)
+        for k, v in params.items():
+            out[f"marked/{name}/{k}"] = np.asarray(v)
+    out.update({k: np.asarray(v) for k, v in (extra or {}).items()})
+    np.savez_compressed(path, **out)
+
+
+def closed_strip_circles(loops=(1, 3, 5), *, w_over_t: float = 8.0, c_range=(0.5, 8.0), segments_per_loop: int = 4,
+                         steps: int = 8, options=None, log: Callable[[str], None] | None = None) -> dict[int, C.Branch]:
+    """The planar ``m``-covered circles of the closed curved strip traced in ``c = k_n / (2 pi)``.
+
+    Each is exact at every ``c`` (:mod:`rodnet.scenes.closed_strip`); the trace
+    locates its out-of-plane branch points ``m-`` (below ``c = m``) and ``m+``
+    (above), both double. ``segments_per_loop`` shooting segments per covering
+    (the frame turns by ``2 pi m``). Returns ``{m: branch}``.
+    """
+    from rodnet.scenes.closed_strip import closed_strip
+
+    say = log or (lambda s: None)
+    out = {}
+    for m in loops:
+        scene = closed_strip(w_over_t, segments=segments_per_loop * m, steps=steps)
+        c0 = float(m)  # start on the stress-free circle
+        params = {"overcurvature": c0, "w_over_t": w_over_t}
+        halves = []
+        for direction, bound in ((-1, c_range[0]), (1, c_range[1])):
+            halves.append(C.trace(scene.problem, scene.start(c0, loops=m), "overcurvature", params=params,
+                                  bounds=(min(c0, bound), max(c0, bound)), direction=direction,
+                                  name=f"{m}-loop circle", **_opts(options)))
+        from continuation.join import join_halves
+
+        b = join_halves(halves[0], halves[1], name=f"{m}-loop circle")
+        b.problem = scene.problem
+        out[m] = b
+        say(f"closed strip, {m}-covered circle: branch points at c = "
+            f"{[round(s.params['overcurvature'], 4) for s in b.specials('bp')]} "
+            f"(multiplicities {[s.multiplicity for s in b.specials('bp')]})")
+    return out
+
+
+def phase_fixed(problem) -> "C.Problem":
+    r"""``problem`` with a phase condition for a one-parameter family of solutions.
+
+    Where the solutions form a continuous family at fixed parameters (a group
+    orbit: ``F_u`` has a kernel ``r`` along the whole branch, as on the folded
+    branches of the 15-ring and of the closed strip), the extended system
+
+        F(u, p) + sigma l = 0,    r . (u - u_ref) = 0,
+
+    in ``w = (u, sigma)`` picks one member of the family and is regular: ``l``
+    and ``r`` are the left and right singular vectors of the smallest singular
+    value of ``F_u`` at a reference solution ``u_ref`` (data ``phase_l``,
+    ``phase_r``, ``phase_u0``, from :func:`phase_data`; new values reuse the
+    compiled kernels). On an exact family ``sigma = 0`` (recorded as the measure
+    ``phase_sigma``), so ``u`` solves the original problem.
+    """
+    import jax.numpy as jnp
+
+    n = problem.n_unknowns
+
+    def residual(w, p):
+        u, s = w[:n], w[n]
+        F = problem.residual(u, p)
+        return jnp.concatenate([F + s * p["phase_l"], jnp.reshape(p["phase_r"] @ (u - p["phase_u0"]), (1,))])
+
+    def jacobian(w, p):
+        J = problem.jac_u(w[:n], p)
+        top = jnp.concatenate([J, p["phase_l"][:, None]], axis=1)
+        bottom = jnp.concatenate([p["phase_r"], jnp.zeros(1)])[None, :]
+        return jnp.concatenate([top, bottom], axis=0)
+
+    measures = {k: (lambda m: lambda w, p: m(w[:n], p))(m) for k, m in problem.measures.items()}
+    measures["phase_sigma"] = lambda w, p: w[n]
+    zero = np.zeros(n)
+    return C.Problem(residual=residual, n_unknowns=n + 1, params=dict(problem.params), measures=measures,
+                     units=dict(problem.units), jacobian=jacobian,
+                     description={**dict(problem.description), "phase_condition": True},
+                     data={"phase_l": zero, "phase_r": zero, "phase_u0": zero})
+
+
+def phase_data(problem, u, params) -> dict:
+    """``{"phase_l", "phase_r", "phase_u0"}`` at the solution ``u`` of ``problem`` (see :func:`phase_fixed`)."""
+    import jax
+
+    from continuation.problem import as_param_dict
+
+    J = np.asarray(jax.jit(problem.jac_u)(np.asarray(u), as_param_dict(problem.param_values(params))))
+    U, s, Vt = np.linalg.svd(J)
+    return {"phase_l": U[:, -1], "phase_r": Vt[-1], "phase_u0": np.asarray(u, dtype=np.float64)}

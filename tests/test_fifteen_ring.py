@@ -1,0 +1,185 @@
+"""The 15-bigon ring's folding without gravity, and the closed naturally curved strip (paper section 6.2).
+
+The planar single loop's out-of-plane pitchfork 1+ is double, so det B keeps its sign there;
+the eigenvalue test must find it. Ours: 43.552 deg (M = 2, 8 steps) against the paper's printed
+43.4; the folded branch returns to the plane (3-) at 11.708 deg against the paper's 12.0, reached
+both by switching at 1+ and by the paper's gravity route (agreeing to 5e-5 deg). We do not explain
+the 0.15 / 0.29 deg differences away: with gravity g = 3e-5 the broken pitchfork turns at 43.23 deg,
+so a gravity-based location of 1+ depends on g. The closed strip's 1+ is at k_n / (2 pi) = 4.842,
+the paper's 4.84.
+
+The gravity-free folded states form a continuous family at fixed gamma (F_u singular along the
+branch); they are traced with a phase condition (rodnet.studies.fifteen.phase_fixed).
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+import continuation as C
+from continuation.newton import newton
+from continuation.problem import as_param_dict
+from rodnet.material import rigidity_ratios
+from rodnet.network import NetworkError
+from rodnet.scenes.closed_strip import circle_energy, closed_strip
+from rodnet.scenes.ring import ring
+from rodnet.studies.fifteen import switch_starts
+from rodnet.study import DEFAULT_OPTIONS
+
+ONE_PLUS_DEG = 43.5521  # M = 2, 8 steps; converged to the digits in benchmarks/fifteen_ring.py Table C
+
+
+@pytest.fixture(scope="module")
+def strip():
+    return closed_strip(8.0, segments=4)
+
+
+@pytest.fixture(scope="module")
+def strip_single_loop(strip):
+    P = strip.problem
+    return C.trace(P, strip.start(4.0), "overcurvature", params={"overcurvature": 4.0, "w_over_t": 8.0},
+                   bounds=(4.0, 5.5), name="1-loop", **DEFAULT_OPTIONS)
+
+
+@pytest.fixture(scope="module")
+def ring15():
+    return ring(15, 8.0)
+
+
+@pytest.fixture(scope="module")
+def single_loop(ring15):
+    """The planar all-I single loop of the 15-ring from 2 to 46 deg (no gravity compiled)."""
+    P = ring15.problem
+    g0 = math.radians(2.0)
+    r = newton(P, ring15.start(g0, "circle"), P.param_values({"gamma": g0}), tol=1e-12, max_iter=40)
+    assert bool(r.converged)
+    b = C.trace(P, np.asarray(r.u), "gamma", params={"gamma": g0, "w_over_t": 8.0},
+                bounds=(g0, math.radians(46.0)), name="1-loop", **DEFAULT_OPTIONS)
+    b.problem = P
+    return b
+
+
+def test_closed_strip_circles_are_exact(strip):
+    a = rigidity_ratios(8.0)[0]
+    for loops, c in ((1, 0.7), (1, 4.84), (3, 2.5), (3, 3.0)):
+        d = strip.describe(strip.start(c, loops=loops), strip.params(overcurvature=c))  # one compiled call
+        assert d["residual_max"] <= 1e-10
+        assert d["epsilon"] == pytest.approx(circle_energy(a, c, loops), rel=1e-10, abs=1e-12)
+    with pytest.raises(NetworkError, match="odd number of loops"):
+        strip.start(1.0, loops=2)
+
+
+def test_closed_strip_single_loop_folds_at_4_84(strip_single_loop):
+    b = strip_single_loop
+    assert b.status == "complete"
+    (bp,) = b.specials("bp")
+    # double by the shift symmetry of the circle: the determinant keeps its sign
+    assert bp.multiplicity == 2 and bp.info["det_changes"] is False
+    assert bp.params["overcurvature"] == pytest.approx(4.84, abs=0.005)  # the paper's printed digits
+    # the branch is the planar circle: energy 2 pi^2 a (1 - c)^2 at every point, no z
+    a = rigidity_ratios(8.0)[0]
+    np.testing.assert_allclose(b.measures["epsilon"], circle_energy(a, b.params["overcurvature"], 1), rtol=1e-9)
+    assert np.max(b.measures["z_max"]) < 1e-8
+
+
+def test_phase_condition_traces_a_family_of_solutions():
+    """F(u) = (|u|^2 - lam) u has the circle |u|^2 = lam as solutions at fixed lam (F_u = 2 u u^T,
+    singular along it); with the phase condition fixed at u = (1, 0) the continuation in lam follows
+    u = (sqrt(lam), 0) exactly, with multiplier sigma = 0."""
+    import jax.numpy as jnp
+
+    from rodnet.studies.fifteen import phase_data, phase_fixed
+
+    P = C.Problem(residual=lambda u, p: (u @ u - p["lam"]) * u, n_unknowns=2, params={"lam": 1.0},
+                  measures={"u1": lambda u, p: u[0]})
+    u0 = np.array([1.0, 0.0])
+    d = phase_data(P, u0, {"lam": 1.0})
+    assert abs(d["phase_r"][1]) == pytest.approx(1.0, abs=1e-12)  # the kernel: the circle's tangent
+    X = phase_fixed(P)
+    b = C.trace(X, np.array([1.0, 0.0, 0.0]), "lam", params={"lam": 1.0}, data=d, bounds=(1.0, 4.0),
+                **{**DEFAULT_OPTIONS, "detect_bps": False})
+    assert b.status == "complete" and b.params["lam"][-1] == pytest.approx(4.0, abs=1e-12)
+    np.testing.assert_allclose(b.measures["u1"], np.sqrt(b.params["lam"]), atol=1e-10)
+    assert np.max(np.abs(b.measures["phase_sigma"])) < 1e-12
+
+
+def test_fifteen_ring_1plus_is_found_without_gravity(single_loop):
+    b = single_loop
+    assert b.status == "complete" and b.problem.description.get("gravity") is None
+    (bp,) = b.specials("bp")
+    assert bp.multiplicity == 2 and bp.info["det_changes"] is False
+    assert math.degrees(bp.params["gamma"]) == pytest.approx(ONE_PLUS_DEG, abs=1e-3)
+    assert math.degrees(bp.params["gamma"]) == pytest.approx(43.4, abs=0.2)  # the paper, see the docstring
+    # planar up to the point
+    assert np.max(np.abs(b.measures["theta_14"][: bp.index])) < 1e-6
+
+
+@pytest.mark.slow
+def test_switch_uses_the_branch_tangent_at_1plus(single_loop, ring15):
+    """At a located branch point B is singular and the stored tangent is not the branch's; the
+    switch takes it from a central secant of two nearby solutions: a null vector of F_z there,
+    aligned with the tangents of the neighbouring points."""
+    import jax.numpy as jnp
+
+    from continuation.kernels import kernels_for
+    from rodnet.studies.fifteen import _secant_tangent
+
+    b, P = single_loop, ring15.problem
+    bp = b.specials("bp")[0]
+    pt = b.point(bp.index)
+    t = _secant_tangent(P, b, bp.index)
+    assert t is not None
+    z0 = np.concatenate([pt.u, [pt.params["gamma"]]])
+    fz = np.asarray(kernels_for(P, "gamma").jac_z(jnp.asarray(z0), P.inputs({"w_over_t": 8.0})))
+    assert np.linalg.norm(fz @ t) < 1e-6 * np.linalg.norm(fz, 2)
+    for k in (bp.index - 1, bp.index + 1):
+        assert t @ b.point(k).tangent > 0.99
+
+
+@pytest.mark.slow
+def test_switching_at_1plus_leaves_the_plane(single_loop, ring15):
+    starts = switch_starts(single_loop, single_loop.specials("bp")[0].label, ring15.problem, offset=0.1)
+    # a double point of the dihedral group: cubic reduced equations, two kinds of branch
+    assert len(starts) == 2 and all(s.info["reduced"] == "cubic" for s in starts)
+    b = C.trace(ring15.problem, starts[0], bounds=(math.radians(2.0), math.pi), name="folded",
+                **{**DEFAULT_OPTIONS, "max_points": 6, "detect_bps": False})
+    assert b.measures["z_max"][-1] > 5e-3
+
+
+THREE_MINUS_DEG = 11.7078  # the folded branch returns to the plane: 11.70775 (gravity route), 11.70779 (switch)
+
+
+@pytest.fixture(scope="module")
+def gravity():
+    from rodnet.studies.fifteen import gravity_route
+
+    return gravity_route()
+
+
+@pytest.mark.slow
+def test_gravity_route_breaks_1plus_and_reaches_the_folded_branch(gravity):
+    """The paper's route: g = 3e-5 on at 40 deg, gamma up past 1+ (the broken pitchfork turns at a
+    fold just below the perfect one), down to 30 deg, g off; the gravity-free folded branch then
+    returns to the plane at 3-."""
+    (fold,) = gravity.on.specials("fold")
+    assert 42.5 < math.degrees(fold.params["gamma"]) < ONE_PLUS_DEG
+    assert gravity.on.measures["z_max"][-1] > 1.0  # folded at 30 deg
+    # switching gravity off slides the state along the neutral family at constant energy
+    eps = gravity.off.measures["epsilon"]
+    assert np.ptp(eps[len(eps) // 2:]) < 1e-8
+    assert gravity.minus is not None
+    assert math.degrees(gravity.minus.params["gamma"]) == pytest.approx(THREE_MINUS_DEG, abs=1e-4)
+    assert np.max(np.abs(gravity.down.measures["phase_sigma"])) < 1e-7  # solutions of the plain problem
+
+
+@pytest.mark.slow
+def test_cascade_without_gravity_agrees_with_the_gravity_route(gravity):
+    from rodnet.studies.fifteen import fold_cascade
+
+    c = fold_cascade(max_loops=3)
+    pts = c.points_deg()
+    assert pts["1+"] == pytest.approx(ONE_PLUS_DEG, abs=1e-3)
+    # the same 3-, reached from 1+ by the switch and by the paper's gravity route
+    assert pts["3-"] == pytest.approx(math.degrees(gravity.minus.params["gamma"]), abs=1e-4)
+    assert pts["3-"] == pytest.approx(12.0, abs=0.35)  # the paper's 12.0 (see the module docstring)
