@@ -7,7 +7,9 @@ failing cell raises ``CellExecutionError`` with its traceback. The notebooks
 hold their own checks (``assert`` s on the paper's printed numbers), so a
 regression in what they reproduce fails here too.
 
-``notebooks/01_bigon.ipynb`` takes about 2-3 minutes on a 2-core machine.
+``notebooks/01_bigon.ipynb`` takes about 2-3 minutes on a 2-core machine. A notebook
+whose metadata holds ``{"rodnet": {"slow": true}}`` (``04_design.ipynb``, several
+minutes of optimisation) runs only with ``-m slow``.
 """
 
 from __future__ import annotations
@@ -24,7 +26,13 @@ NOTEBOOKS = sorted(NOTEBOOK_DIR.glob("*.ipynb"))
 CELL_TIMEOUT_S = 600
 
 
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
+def _param(path: pathlib.Path):
+    """A notebook whose metadata says ``{"rodnet": {"slow": true}}`` runs only with ``-m slow``."""
+    slow = bool(nbformat.read(path, as_version=4).metadata.get("rodnet", {}).get("slow", False))
+    return pytest.param(path, id=path.name, marks=[pytest.mark.slow] if slow else [])
+
+
+@pytest.mark.parametrize("path", [_param(p) for p in NOTEBOOKS])
 def test_notebook_executes(path: pathlib.Path, tmp_path: pathlib.Path):
     nb = nbformat.read(path, as_version=4)
     client = nbclient.NotebookClient(
