@@ -14,6 +14,7 @@ Modules, one concept each:
   the module is callable: ``rodnet.stability(scene, point) -> StabilityResult``.
 * :mod:`rodnet.sweeps`     -- ``sweep``: independent traces in parallel (processes, Dask) into one file.
 * :mod:`rodnet.grid`       -- batched Newton solves of a scene over a grid of two parameters.
+* :mod:`rodnet.design`     -- gradient-based design (optax) of equilibria and special points.
 
 Everything is float64; angles are radians inside.
 """

@@ -37,7 +37,13 @@ def _column(**options):
     return column(**options)
 
 
-SCENES = {"bigon": _bigon, "column": _column, "ring": _ring}
+def _chain(**options):
+    from rodnet.scenes.chain import chain
+
+    return chain(**options)
+
+
+SCENES = {"bigon": _bigon, "chain": _chain, "column": _column, "ring": _ring}
 
 
 _BUILT: dict = {}

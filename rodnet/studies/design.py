@@ -110,7 +110,7 @@ def three_loop_at(target_deg: float = 50.0, *, w_start: float = 8.0, w_bounds=(1
             "multiplicity": check.multiplicity, "history": hist, "seconds": seconds, "iterations": hist.iterations}
 
 
-def arch_setup(gammas_deg: Sequence[float], *, w_over_t: float = 8.0, bigon_scene=None):
+def arch_setup(gammas_deg: Sequence[float], *, w_over_t: float = 2.0, bigon_scene=None):
     """A 5-cell (``len(gammas_deg)``) arch held where the free chain of buckled bigon cells at
     ``gammas_deg`` ends: ``(arch scene, u, params, bigon scene)``, ``u`` exact."""
     from rodnet.registry import build_scene
@@ -142,8 +142,8 @@ def _move_gammas(scene, u, params, gammas_rad, steps=20):
     return u, cur
 
 
-def arch_inverse(hidden_deg=(30.0, 35.0, 40.0, 35.0, 30.0), offset_deg: float = 20.0, *, w_over_t: float = 8.0,
-                 bounds_deg=(5.0, 80.0), callback=None, save_to=None) -> dict:
+def arch_inverse(hidden_deg=(50.0, 55.0, 60.0, 55.0, 50.0), offset_deg: float = 20.0, *, w_over_t: float = 2.0,
+                 bounds_deg=(46.0, 110.0), callback=None, save_to=None) -> dict:
     """Recover the hidden per-cell angles of an arch (both ends clamped) from its node positions.
 
     The supports are where the free chain of buckled cells at ``hidden + offset`` ends
@@ -194,8 +194,8 @@ def circle_outline(p0, p1, rise: float, side: float = 1.0):
     return centre, R
 
 
-def arch_shape(rise_factor: float = 1.15, start_deg=(30.0, 35.0, 40.0, 35.0, 30.0), *, w_over_t: float = 8.0,
-               bounds_deg=(5.0, 80.0), callback=None, save_to=None) -> dict:
+def arch_shape(rise_factor: float = 1.15, start_deg=(70.0, 75.0, 80.0, 75.0, 70.0), *, w_over_t: float = 2.0,
+               bounds_deg=(46.0, 110.0), callback=None, save_to=None) -> dict:
     """Per-cell angles of the arch (supports where the free chain at ``start_deg`` ends) so that
     its interior nodes lie on the circular outline through the supports whose rise over the
     chord is ``rise_factor`` times the start shape's largest node distance from the chord.
