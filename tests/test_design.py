@@ -190,3 +190,41 @@ def test_design_history_round_trips_and_refuses_foreign_files(tmp_path):
         Bounded(1.0, 0.5)
     b = Bounded(0.1, 2.0)
     assert float(b.value(b.latent(0.7))) == pytest.approx(0.7, abs=1e-14)
+
+
+# -- the optimisation studies (slow: minutes each on 2 cores) ---------------------------------------------
+@pytest.mark.slow
+def test_b1_designed_to_30_degrees_is_confirmed_by_a_trace():
+    from rodnet.studies.design import b1_at
+
+    r = b1_at(30.0)
+    assert abs(r["gamma_deg"] - 30.0) < 1e-7
+    assert abs(r["confirm_deg"] - 30.0) < 1e-6  # independent planar trace at the found w/t
+
+
+@pytest.mark.slow
+def test_three_loop_stability_designed_to_50_degrees_is_confirmed_by_a_trace():
+    from rodnet.studies.design import three_loop_at
+
+    r = three_loop_at(50.0)
+    assert r["multiplicity"] == 2
+    assert abs(r["confirm_deg"] - 50.0) < 1e-6
+    assert 4.0 < r["w_over_t"] < 8.0  # Table 1: 55.64 deg at w/t = 4, 48.47 at 8
+
+
+@pytest.mark.slow
+def test_arch_inverse_problem_recovers_hidden_angles():
+    from rodnet.studies.design import arch_inverse
+
+    r = arch_inverse()
+    assert min(abs(a - b) for a, b in zip(r["start_deg"], r["hidden_deg"])) >= 20.0
+    assert r["max_error_deg"] * DEG < 1e-6
+
+
+@pytest.mark.slow
+def test_arch_shape_fits_a_circle():
+    from rodnet.studies.design import arch_shape
+
+    r = arch_shape()
+    assert r["start_fit_error"] > 1e-2
+    assert r["fit_error"] < 1e-6
