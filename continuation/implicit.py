@@ -32,11 +32,13 @@ decides); its derivative is meaningless.
 
 from __future__ import annotations
 
+import functools
 from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.custom_derivatives import SymbolicZero
 
 from .locus import _augmented_start, augmented_problem, locus_data
 from .newton import newton_kernel
@@ -80,30 +82,43 @@ def _implicit_solve(problem: Problem, tol: float, max_iter: int):
     tol_a = np.float64(tol)
     iters_a = np.int32(max_iter)
 
+    # F_u and F_p dp compiled apart (F_u once per problem, shared by every caller of
+    # ``jacobian_kernel``): under ``jax.jacfwd`` only the F_p dp kernel is batched.
+    jac = jacobian_kernel(problem)
+
+    def f_dp_kernel(names):
+        """``F_p dp`` over the parameters ``names`` only (those with a nonzero tangent), compiled
+        once per set of names: forward mode through the residual at fixed ``u`` (no reverse pass)."""
+        k = ("implicit_fp", names)
+        fp = problem._kernels.get(k)
+        if fp is None:
+            def f_dp(u, p, dp):
+                sub = {n: p[n] for n in names}
+                return jax.jvp(lambda q: problem.residual(u, {**p, **q}), (sub,), (dp,))[1]
+
+            fp = problem._kernels[k] = jax.jit(f_dp)
+        return fp
+
+    # symbolic zeros: the tangent rule sees which parameters actually move (a design moves a
+    # few; the rest of p, e.g. the bordering vectors of a special point, never enter F_p dp)
     @jax.custom_jvp
     def solve(u_guess, p):
         r = kernel(u_guess, p, jnp.asarray(tol_a), jnp.asarray(iters_a))
         stats = jnp.stack([r.residual_norm, r.iterations.astype(jnp.float64), r.converged.astype(jnp.float64)])
         return r.u, stats
 
-    # F_u and F_p dp compiled apart (and F_u once per problem, shared by every caller of
-    # ``jacobian_kernel``): under ``jax.jacfwd`` only the F_p dp kernel is batched.
-    jac = jacobian_kernel(problem)
-    f_dp = problem._kernels.get("implicit_fp")
-    if f_dp is None:
-        # F_p dp: forward mode through the residual at fixed u (no reverse pass)
-        f_dp = jax.jit(lambda u, p, dp: jax.jvp(lambda q: problem.residual(u, q), (p,), (dp,))[1])
-        problem._kernels["implicit_fp"] = f_dp
-
-    def tangent(u, p, dp):
-        return -jnp.linalg.solve(jac(u, p), f_dp(u, p, dp))
-
-    @solve.defjvp
+    @functools.partial(solve.defjvp, symbolic_zeros=True)
     def solve_jvp(primals, tangents):
         u_guess, p = primals
         _, dp = tangents  # the guess carries no derivative
         u, stats = solve(u_guess, p)
-        return (u, stats), (tangent(u, p, dp), jnp.zeros_like(stats))
+        moving = {k: v for k, v in dp.items() if not isinstance(v, SymbolicZero)}
+        if moving:
+            names = tuple(sorted(moving))
+            du = -jnp.linalg.solve(jac(u, p), f_dp_kernel(names)(u, p, {n: moving[n] for n in names}))
+        else:
+            du = jnp.zeros_like(u)
+        return (u, stats), (du, jnp.zeros_like(stats))
 
     problem._kernels[key] = solve
     return solve

@@ -228,3 +228,30 @@ def test_arch_shape_fits_a_circle():
     r = arch_shape()
     assert r["start_fit_error"] > 1e-2
     assert r["fit_error"] < 1e-6
+
+
+def test_implicit_derivatives_of_textbook_problems_are_analytic():
+    """``u^3 + a u = b`` (and ``v = a u^2``): ``du/db = 1/(3u^2 + a)``, ``du/da = -u/(3u^2 + a)``, forward
+    and reverse; the fold of ``u^2 + eta u = lam`` at ``lam* = -eta^2/4``: ``dlam*/deta = -eta/2``."""
+    from continuation.problem import Problem
+
+    P = Problem(residual=lambda u, p: jnp.stack([u[0] ** 3 + p["a"] * u[0] - p["b"], u[1] - p["a"] * u[0] ** 2]),
+                n_unknowns=2, params={"a": 1.5, "b": 2.0})
+    p = P.inputs(P.param_values())
+    sol = lambda q: equilibrium(P, jnp.array([1.0, 1.0]), q, tol=1e-14).u
+    x = float(sol(p)[0])
+    assert x**3 + 1.5 * x == pytest.approx(2.0, abs=1e-13)
+    J = jax.jacfwd(sol)(p)
+    assert float(J["b"][0]) == pytest.approx(1 / (3 * x * x + 1.5), rel=1e-13)
+    assert float(J["a"][0]) == pytest.approx(-x / (3 * x * x + 1.5), rel=1e-13)
+    G = jax.grad(lambda q: sol(q)[1])(p)  # reverse mode through the same rule: v = a u^2
+    assert float(G["a"]) == pytest.approx(x * x + 2 * 1.5 * x * float(J["a"][0]), rel=1e-12)
+    assert float(G["b"]) == pytest.approx(2 * 1.5 * x * float(J["b"][0]), rel=1e-12)
+    Q = Problem(residual=lambda u, p: jnp.stack([u[0] ** 2 + p["eta"] * u[0] - p["lam"]]), n_unknowns=1,
+                params={"lam": 0.0, "eta": 1.0})
+    aug, w0, pa = special_point_inputs(Q, "lam", "fold", jnp.array([-0.4]), {"lam": -0.2, "eta": 1.0})
+    lam = lambda eta: special_point(aug, w0, {**pa, "eta": eta}, tol=1e-14).u[-1]
+    for eta in (1.0, 0.6):
+        e = jnp.asarray(np.float64(eta))
+        assert float(lam(e)) == pytest.approx(-eta * eta / 4, abs=1e-13)
+        assert float(jax.jacfwd(lam)(e)) == pytest.approx(-eta / 2, rel=1e-12)
