@@ -1,7 +1,8 @@
 """Differentiable equilibria and special points (issue 8), against independent computations.
 
 * Implicit-function-theorem gradients of equilibrium measures vs central finite
-  differences of Newton solves (step 1e-4, warm-started), to 1e-6 relative, at three
+  differences of Newton solves (steps 1e-3 and 2e-3, Richardson-extrapolated, warm-started),
+  to 1e-6 relative (to the derivative, or to 1e-3 for a smaller one), at three
   points of the bigon's buckled branch (w/t = 8) and at two points of the 6-cell ring
   with per-cell angles (the inward branch, the cells at different angles).
 * d gamma_B1 / d(w/t) from the differentiable special point (minimally augmented
@@ -26,20 +27,23 @@ from continuation.newton import newton
 from rodnet.registry import build_scene
 
 DEG = math.pi / 180
-H = 1e-4  # finite-difference step (rad for angles, and for w/t)
+H = 1e-3  # finite-difference step (rad for angles, and for w/t), Richardson-extrapolated
 REL = 1e-6
 
 
 def central_difference(problem, u, params, name, measure):
-    """``(m(p + h) - m(p - h)) / 2h`` with Newton solves warm-started at ``u`` (tol 1e-13)."""
-    vals = []
-    for s in (1.0, -1.0):
+    """Richardson-extrapolated central differences ``(4 D(h) - D(2h)) / 3`` (error O(h^4)),
+    ``D(h) = (m(p + h) - m(p - h)) / 2h``, with Newton solves warm-started at ``u`` (tol 1e-13)."""
+    vals = {}
+    for s in (2.0, 1.0, -1.0, -2.0):
         q = dict(params)
         q[name] += s * H
         r = newton(problem, u, q, tol=1e-13, max_iter=30)
         assert bool(r.converged)
-        vals.append(float(measure(r.u, problem.inputs(q))))
-    return (vals[0] - vals[1]) / (2 * H)
+        vals[s] = float(measure(r.u, problem.inputs(q)))
+    d1 = (vals[1.0] - vals[-1.0]) / (2 * H)
+    d2 = (vals[2.0] - vals[-2.0]) / (4 * H)
+    return (4 * d1 - d2) / 3
 
 
 def assert_gradients_match(problem, u, params, measures, names):
