@@ -8,7 +8,7 @@ tracing the three-loop branch at that w/t.
 Part C -- inverse problem: the per-cell angles of a 5-cell arch (both ends clamped,
 w/t = 8) recovered from its node positions, from a start 20 deg away from every angle.
 Part D -- shape design: per-cell angles of the arch so that its interior nodes lie on a
-circular outline over the supports (rise 1.15 x the start shape's); the final shape is
+circular outline over the supports (rise 0.9 x the start shape's); the final shape is
 drawn beside the target (benchmarks/results/design_arch_shape.png).
 
 Each row: the answer, the independent check, L-BFGS iterations (accepted iterates),
@@ -16,7 +16,10 @@ wall time of the optimisation alone (the setup -- tracing, locating the start po
 compilation on a cold cache -- is timed apart as "setup s"). Histories are saved to
 benchmarks/results/design_<part>.h5.
 
-Run:  python benchmarks/design.py [--part A|B|C|D ...]
+The closing table splits each optimisation's time into its first evaluation (the
+equilibrium, its derivative kernels compiled on a cold cache) and the iterations after it.
+
+Run:  python benchmarks/design.py [--part A|B|C|D ...] | --summary
 """
 
 from __future__ import annotations
@@ -121,10 +124,31 @@ def part_d():
 PARTS = {"A": part_a, "B": part_b, "C": part_c, "D": part_d}
 
 
+def summary():
+    """The table of the saved histories: iterations, the first evaluation (which compiles the
+    solve's derivative kernels on a cold cache) and the iterations after it, final loss."""
+    from rodnet.design import load_history
+
+    print(f"{'part':4} {'study':16} {'status':34} {'iter':>4} {'first eval s':>12} {'iterations s':>12} "
+          f"{'s/iter':>7} {'final loss':>10}")
+    for name in sorted(PARTS):
+        path = os.path.join(RESULTS, f"design_{name}.h5")
+        if not os.path.exists(path):
+            continue
+        h = load_history(path)
+        rest = h.time[-1] - h.time[0]
+        print(f"{name:4} {h.info.get('study', ''):16} {h.status[:34]:34} {h.iterations:4d} {h.time[0]:12.1f} "
+              f"{rest:12.1f} {rest / max(h.iterations, 1):7.2f} {h.loss[-1]:10.2e}")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--part", action="append", choices=sorted(PARTS), help="run only these parts")
+    parser.add_argument("--summary", action="store_true", help="only print the table of the saved histories")
     args = parser.parse_args()
+    if args.summary:
+        summary()
+        return
     os.makedirs(RESULTS, exist_ok=True)
     out = {}
     for name in args.part or sorted(PARTS):
@@ -133,6 +157,7 @@ def main():
         with open(path, "w") as f:
             json.dump(out[name], f, indent=1)
     print(json.dumps(out, indent=1))
+    summary()
 
 
 if __name__ == "__main__":

@@ -171,7 +171,7 @@ def arch_inverse(hidden_deg=(50.0, 55.0, 60.0, 55.0, 50.0), offset_deg: float = 
     fixed = {k: v for k, v in params.items() if k not in names}
     design = Design(arch.problem, names, tuple(Bounded(lo, hi) for _ in names), objective, fixed=fixed)
     t0 = time.perf_counter()
-    hist = minimize(design, {n: params[n] for n in names}, u_start, gtol=1e-14, ftol=1e-26, max_iter=200,
+    hist = minimize(design, {n: params[n] for n in names}, u_start, gtol=1e-14, ftol=1e-24, max_iter=200,
                     callback=callback, save_to=save_to,
                     info={"study": "arch_inverse", "hidden_deg": hidden.tolist(), "offset_deg": offset_deg})
     seconds = time.perf_counter() - t0
@@ -194,7 +194,7 @@ def circle_outline(p0, p1, rise: float, side: float = 1.0):
     return centre, R
 
 
-def arch_shape(rise_factor: float = 1.15, start_deg=(70.0, 75.0, 80.0, 75.0, 70.0), *, w_over_t: float = 2.0,
+def arch_shape(rise_factor: float = 0.9, start_deg=(70.0, 75.0, 80.0, 75.0, 70.0), *, w_over_t: float = 2.0,
                bounds_deg=(46.0, 110.0), callback=None, save_to=None) -> dict:
     """Per-cell angles of the arch (supports where the free chain at ``start_deg`` ends) so that
     its interior nodes lie on the circular outline through the supports whose rise over the
