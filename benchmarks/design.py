@@ -7,9 +7,10 @@ stability (its double branch point) at 50 deg (from w/t = 8, 48.47 deg), confirm
 tracing the three-loop branch at that w/t.
 Part C -- inverse problem: the per-cell angles of a 5-cell arch (both ends clamped,
 w/t = 8) recovered from its node positions, from a start 20 deg away from every angle.
-Part D -- shape design: per-cell angles of the arch so that its interior nodes lie on a
-circular outline over the supports (rise 0.9 x the start shape's); the final shape is
-drawn beside the target (benchmarks/results/design_arch_shape.png).
+Part D -- shape design: per-cell angles of the arch for a given span (the supports) and
+rise (the crown nodes' height over the chord, half-way between the start's and that of the
+arch at 50-55-60-55-50 deg); the final shape is drawn beside the target
+(benchmarks/results/design_arch_shape.png).
 
 Each row: the answer, the independent check, L-BFGS iterations (accepted iterates),
 wall time of the optimisation alone (the setup -- tracing, locating the start point,
@@ -83,42 +84,52 @@ def part_c():
 
 
 def part_d():
-    import jax.numpy as jnp
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from rodnet.scenes.chain import node_positions
     from rodnet.studies.design import arch_shape
 
     t0 = time.perf_counter()
     r = arch_shape(callback=progress, save_to=os.path.join(RESULTS, "design_D.h5"))
     total = time.perf_counter() - t0
-    print(f"D  arch shape on a circle (rise {r['rise']:.6f}, radius {r['radius']:.6f}): angles "
-          f"{[round(v, 6) for v in r['angles_deg']]} deg; node fit error {r['fit_error']:.2e} (start "
+    print(f"D  arch with span {r['span']:.6f} and rise {r['rise']:.6f}: angles "
+          f"{[round(v, 6) for v in r['angles_deg']]} deg; crown fit error {r['fit_error']:.2e} (start "
           f"{r['start_fit_error']:.2e}); {r['iterations']} iterations, {r['seconds']:.1f} s optimisation, "
           f"{total - r['seconds']:.1f} s setup")
+    fig = draw_arch_shape(r, plt)
+    fig.savefig(os.path.join(RESULTS, "design_arch_shape.png"), dpi=90)
+    return {"span": r["span"], "rise": r["rise"], "fit_error": r["fit_error"],
+            "start_fit_error": r["start_fit_error"], "angles_deg": r["angles_deg"], "iterations": r["iterations"],
+            "seconds": r["seconds"], "total_s": total}
+
+
+def draw_arch_shape(r, plt):
+    """The start and the designed arch (strips in the x-y plane, nodes as dots) beside the target:
+    the supports' chord and the line at the target rise over it (dashed)."""
+    import jax.numpy as jnp
+
+    from rodnet.scenes.chain import node_positions
+
     sc = r["scene"]
     fig, axes = plt.subplots(1, 2, figsize=(10, 5))
-    t = np.linspace(0, 2 * np.pi, 400)
+    (p0, p1), nrm = r["chord"], r["normal"]
     for ax, u, p, title in ((axes[0], r["u_start"], r["params_start"], "start"),
-                            (axes[1], r["u"], r["params"], f"designed (fit error {r['fit_error']:.1e})")):
+                            (axes[1], r["u"], r["params"], f"designed (rise error {r['fit_error']:.1e})")):
         X, _ = sc.centerlines(u, p, 33)
         for k in range(X.shape[0]):
             ax.plot(X[k, :, 0], X[k, :, 1], color=f"C{k // 2}")
         N = np.asarray(node_positions(sc, jnp.asarray(u), sc.params(**p)))
         ax.plot(N[:, 0], N[:, 1], "ko", ms=4)
-        ax.plot(r["centre"][0] + r["radius"] * np.cos(t), r["centre"][1] + r["radius"] * np.sin(t), "k--", lw=0.8,
-                label="target outline")
+        ax.plot([p0[0], p1[0]], [p0[1], p1[1]], "k-", lw=0.8, label="span (supports)")
+        q0, q1 = p0 + r["rise"] * nrm, p1 + r["rise"] * nrm
+        ax.plot([q0[0], q1[0]], [q0[1], q1[1]], "k--", lw=0.8, label="target rise")
         ax.set_aspect("equal")
         ax.set_title(title)
-        ax.legend(loc="best")
+        ax.legend(loc="best", fontsize=8)
     fig.tight_layout()
-    fig.savefig(os.path.join(RESULTS, "design_arch_shape.png"), dpi=90)
-    return {"rise": r["rise"], "radius": r["radius"], "fit_error": r["fit_error"],
-            "start_fit_error": r["start_fit_error"], "angles_deg": r["angles_deg"], "iterations": r["iterations"],
-            "seconds": r["seconds"], "total_s": total}
+    return fig
 
 
 PARTS = {"A": part_a, "B": part_b, "C": part_c, "D": part_d}

@@ -226,7 +226,7 @@ def test_arch_inverse_problem_recovers_hidden_angles():
 
 
 @pytest.mark.slow
-def test_arch_shape_fits_a_circle():
+def test_arch_shape_reaches_the_target_rise():
     from rodnet.studies.design import arch_shape
 
     r = arch_shape()
