@@ -11,7 +11,12 @@
 * The free chain composed from bigon cells is an exact equilibrium; the design
   history file round-trips and refuses a foreign file.
 
-Slow (``-m slow``): the optimisation studies of ``rodnet.studies.design``.
+Default suite: the textbook problems (analytic derivatives, forward and reverse, and a
+fold's location) and the design history file. Slow (``-m slow``), because compiling the
+strip networks' derivative kernels takes minutes on a loaded 2-core machine (measured
+cold-cache at load 12-18: bigon 406 s + 233 s setup, ring 526 s, B1 slope 1072 s, free
+chain 57 s): the scene gradients, the locus slope, the composed chain, and the
+optimisation studies of ``rodnet.studies.design``.
 """
 
 import math
@@ -81,6 +86,7 @@ def buckled8(bigon_scene):
     return branch
 
 
+@pytest.mark.slow
 def test_bigon_gradients_match_central_differences(bigon_scene, buckled8):
     from rodnet.studies.bigon import point_near
 
@@ -92,6 +98,7 @@ def test_bigon_gradients_match_central_differences(bigon_scene, buckled8):
         assert_gradients_match(P, pt.u, dict(pt.params), measures, ("gamma", "w_over_t"))
 
 
+@pytest.mark.slow
 def test_ring_gradients_match_central_differences():
     from rodnet.scenes.chain import chain, gamma_names, node_positions
     from rodnet.scenes.ring import ring
@@ -123,6 +130,7 @@ def test_ring_gradients_match_central_differences():
         assert_gradients_match(P, u, params, measures, names + ("w_over_t",))
 
 
+@pytest.mark.slow
 def test_b1_gradient_matches_the_slope_of_the_traced_locus(bigon_scene):
     P = bigon_scene.problem
     w0 = 2.0
@@ -153,6 +161,7 @@ def test_b1_gradient_matches_the_slope_of_the_traced_locus(bigon_scene):
     assert abs(slope_ift - slope_locus) <= REL * abs(slope_locus), (slope_ift, slope_locus)
 
 
+@pytest.mark.slow
 def test_free_chain_of_bigon_cells_is_exact(bigon_scene):
     from continuation.problem import as_param_dict
     from rodnet.scenes.chain import buckled_cells, chain, chain_start, node_positions
