@@ -21,6 +21,21 @@ The closing table splits each optimisation's time into its first evaluation (the
 equilibrium, its derivative kernels compiled on a cold cache) and the iterations after it.
 
 Run:  python benchmarks/design.py [--part A|B|C|D ...] | --summary
+
+Measured on this 2-core machine, shared (load average 10-18 during the runs, so every time
+is several times what an idle machine gives; cold compilation cache):
+
+    part study          answer                                         check / error          iter  first eval s  iterations s
+    A    b1_at          w/t = 3.6407529186, B1 at 30.0000000001 deg    trace: 30.0000000001   7     1547.1        52.1
+    B    three_loop_at  w/t = 6.6260092570, BP at 49.9999999413 deg    trace: 49.9999998931   6     1537.4         8.7
+    C    arch_inverse   angles recovered, max error 1.2e-10 deg        node distance 1.5e-13  31     546.5       153.2
+    D    arch_shape     span 0.514427, rise 1.218764                   rise error 1.3e-13      6     205.8        10.4
+
+The first evaluation compiles the derivative kernels of the implicit solve (for A and B those
+of the minimally augmented system, whose residual holds the structured Jacobian); the
+iterations after it are the optimisation proper. B stopped at loss 3.5e-15 deg^2 (no decrease
+on halving: the floor of the double branch point's test function at Newton tol 1e-11),
+C at 4.4e-26 (machine precision).
 """
 
 from __future__ import annotations
