@@ -49,7 +49,14 @@ def _network(**options):
     return network_scene(**options)
 
 
-SCENES = {"bigon": _bigon, "column": _column, "ring": _ring, "hinged-arm": _hinged_arm, "network": _network}
+def _chain(**options):
+    from rodnet.scenes.chain import chain
+
+    return chain(**options)
+
+
+SCENES = {"bigon": _bigon, "chain": _chain, "column": _column, "ring": _ring, "hinged-arm": _hinged_arm,
+          "network": _network}
 
 
 _BUILT: dict = {}
