@@ -51,7 +51,8 @@ def main(argv=None) -> int:
         legs = [res[k] for k in ("down", "up") if res[k] is not None]
         costs.append((name, res["seconds"], sum(len(b) for b in legs),
                       sum(int((np.asarray(b.stability) >= 0).sum()) for b in legs), time.perf_counter() - t0))
-    print("\nTable A: stable intervals, computed vs paper (w/t = 8, M = 2 segments, 8 steps, 16/32 elements)")
+    print(f"\nTable A: stable intervals, computed vs paper (w/t = 8, M = 2 segments, 8 steps, "
+          f"{'/'.join(map(str, RS.RING_ELEMENTS))} elements per strip)")
     print(RS.format_intervals(results))
     print("\nTable B: cost per state (s; blank: loaded from the file)")
     print(f"{'state':<11} {'build':>7} {'down':>7} {'up':>7} {'points':>7} {'stab evals':>10} {'total':>7}")

@@ -36,7 +36,18 @@ from rodnet.scenes.ring_states import build_state
 from rodnet.stability import stability_index
 from rodnet.study import DEFAULT_OPTIONS
 
-__all__ = ["PAPER_STABLE", "Bound", "Interval", "state_branch", "stable_intervals", "state_interval"]
+__all__ = ["RING_ELEMENTS", "PAPER_STABLE", "Bound", "Interval", "state_branch", "stable_intervals", "state_interval"]
+
+RING_ELEMENTS = (32, 64)
+"""Stability resolutions (elements per strip, Richardson pair) for the 6-ring at w/t = 8.
+
+The strips are stiff in bending (``a`` large), so the discrete eigenvalues' ``O(h^2)``
+error is large: on IOIOIO at 19.063 deg the lowest raw eigenvalue is -0.479, -0.092,
+-0.0027, +0.0067 at 16, 32, 64, 128 elements. The (16, 32) pair put the index on the
+wrong side of a branch point by up to 0.5 deg (IIIIIO at 124.13, IOIOOI at 104.43);
+(32, 64) agreed with the located points at every check, and (64, 128) puts the zero of
+the lowest eigenvalue of IOIOIO at 19.0466 deg, on its branch point.
+"""
 
 PAPER_STABLE = {  # state: stable gamma intervals (deg) printed in Fig. SixBigonRingstableAll
     "IIIIII": [(0.0, 180.0)],
@@ -180,7 +191,7 @@ def stable_intervals(branch) -> list[Interval]:
 
 
 def state_branch(name: str, *, gamma_start_deg: float, lo_deg: float, hi_deg: float, w_over_t: float = 8.0,
-                 segments: int = 2, steps: int = 8, stability_every: int = 8, elements: tuple = (16, 32),
+                 segments: int = 2, steps: int = 8, stability_every: int = 8, elements: tuple = RING_ELEMENTS,
                  options: dict | None = None, log=None) -> dict:
     """Build state ``name`` at ``gamma_start_deg`` and trace it down to ``lo_deg`` and up to
     ``hi_deg`` with the stability index.
