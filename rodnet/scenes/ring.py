@@ -79,6 +79,10 @@ CELL_KINDS = {"I": 0, "O": 1, "S": 2}
 """Cell letters of a ring pattern: inward, outward, S (bigon second mode)."""
 
 
+NAMED_STATES = ("three-loop", "T2", "T3", "IIIIIO_1", "IIIIIO_2")
+"""Ring states named otherwise than by a cell pattern (:mod:`rodnet.scenes.ring_states`)."""
+
+
 def cell_signs(cells: str) -> tuple[int, ...]:
     """Load signs per cell for building a pattern: ``I -> 0`` (no load), ``O -> +1``, ``S -> 0``.
 
@@ -102,8 +106,15 @@ def check_cells(cells: str, n: int | None = None) -> str:
 
 
 def ring_network(n: int, material, *, load_pattern: tuple[int, ...] | None = None,
-                 load_param: str = "load", gravity: bool = False) -> Network:
-    """The :class:`Network` of an ``n``-cell bigon ring (see the module docstring)."""
+                 load_param: str = "load", gravity: bool = False,
+                 node_loads: tuple | None = None) -> Network:
+    """The :class:`Network` of an ``n``-cell bigon ring (see the module docstring).
+
+    ``node_loads``: applied loads proportional to the parameter ``load_param``, a
+    tuple of ``(j, moment, force)`` with ``j`` a free node (``1 .. n-1``) and
+    ``moment``, ``force`` 3 Cartesian coefficients each (dead loads: node ``j``
+    carries ``load * moment`` and ``load * force``); they add to ``load_pattern``.
+    """
     if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n < 2:
         raise NetworkError(f"a bigon ring needs an integer number of cells n >= 2, got {n!r}")
     n = int(n)
@@ -116,6 +127,14 @@ def ring_network(n: int, material, *, load_pattern: tuple[int, ...] | None = Non
         for i, s in enumerate(load_pattern, start=1):
             coef[i - 1 if i > 1 else n] += float(s)  # +s at the cell's first node
             coef[i] -= float(s)  # -s at its second node
+    # moment (0, 0, c_j load) of the load pattern, plus the node loads
+    moments = {j: [Expr(), Expr(), Expr(coef=coef[j], param=load_param)] for j in range(1, n) if coef[j] != 0.0}
+    forces = {}
+    for j, m, f in check_node_loads(node_loads, n):
+        for target, vec in ((moments, m), (forces, f)):
+            if any(vec):
+                old = target.get(j, [Expr(), Expr(), Expr()])
+                target[j] = [Expr(coef=e.coef + c, param=load_param) if (e.coef + c) else Expr() for e, c in zip(old, vec)]
     nodes = []
     for j in range(1, n + 1):
         arriving, leaving = j, j + 1 if j < n else 1  # cells entering / leaving node j
@@ -130,12 +149,39 @@ def ring_network(n: int, material, *, load_pattern: tuple[int, ...] | None = Non
         )
         if j == n:
             kind = Clamped()
-        elif load_pattern is not None and coef[j] != 0.0:
-            kind = FreeRigid(moment=(0.0, 0.0, Expr(coef=coef[j], param=load_param)))
         else:
-            kind = FreeRigid()
+            kind = FreeRigid(moment=tuple(moments[j]) if j in moments else None,
+                             force=tuple(forces[j]) if j in forces else None)
         nodes.append(Node(str(j), kind, ends))
     return Network(tuple(nodes), strips, gravity=Expr(coef=1.0, param="g") if gravity else None)
+
+
+def check_node_loads(node_loads, n: int) -> tuple:
+    """Validate ``node_loads`` (see :func:`ring_network`): a tuple of ``(j, moment, force)``.
+
+    Returns it normalised to ``((int j, (3 floats), (3 floats)), ...)`` (hashable);
+    ``None`` gives ``()``.
+    """
+    if node_loads is None:
+        return ()
+    out = []
+    try:
+        items = list(node_loads)
+    except TypeError:
+        raise NetworkError(f"node_loads is a tuple of (node, moment, force), got {node_loads!r}") from None
+    for item in items:
+        try:
+            j, m, f = item
+            m = tuple(float(c) for c in m)
+            f = tuple(float(c) for c in f)
+        except (TypeError, ValueError):
+            raise NetworkError(f"a node load is (node, (mx, my, mz), (fx, fy, fz)), got {item!r}") from None
+        if isinstance(j, bool) or not isinstance(j, (int, np.integer)) or not 1 <= int(j) <= n - 1:
+            raise NetworkError(f"node loads act on the free nodes 1..{n - 1} (node {n} is clamped), got node {j!r}")
+        if len(m) != 3 or len(f) != 3 or not all(map(math.isfinite, m + f)):
+            raise NetworkError(f"node {j}: a moment and a force have 3 finite components each, got {m!r}, {f!r}")
+        out.append((int(j), m, f))
+    return tuple(out)
 
 
 def arc_states(q0, x0, curvature, s):
@@ -188,6 +234,7 @@ def ring(
     load_cells: str | None = None,
     gravity: bool = False,
     cells: str | None = None,
+    node_loads: tuple | None = None,
 ) -> Scene:
     """Build the ``n``-cell bigon ring scene.
 
@@ -202,6 +249,10 @@ def ring(
         load_cells: a cell pattern whose ``O`` cells get the applied moment pairs
             of parameter ``load`` (see the module docstring); ``None``: no loads are
             compiled.
+        node_loads: applied moments and forces at free nodes, proportional to
+            the parameter ``load``: a tuple of ``(j, (mx, my, mz), (fx, fy, fz))``
+            (Cartesian dead loads, see :func:`ring_network`); they add to the
+            pairs of ``load_cells``.
         gravity: compile the gravity load ``-g z`` per unit length (parameter ``g``).
         cells: what ``start(gamma)`` builds. ``None``: ``start(gamma, state)`` with
             ``state`` ``"circle"`` (a guess near the doubly covered circle) or
@@ -217,10 +268,11 @@ def ring(
     # normalised cache key: w/t is unused when a, b are given
     core = _ring_core(int(n) if isinstance(n, (int, np.integer)) and not isinstance(n, bool) else n,
                       None if w_over_t is None or a is not None else float(w_over_t), a, b, segments, steps,
-                      solver, method, float(gamma), load_cells, bool(gravity))
+                      solver, method, float(gamma), load_cells, bool(gravity),
+                      check_node_loads(node_loads, int(n)) if isinstance(n, (int, np.integer)) else node_loads)
     if cells is None:
         return core
-    if cells != "three-loop" and cells not in ("T2", "T3"):
+    if cells not in NAMED_STATES:
         cells = check_cells(cells, core.shooting.K // 2)
 
     def start(gamma_value, state: str | None = None):
@@ -236,7 +288,7 @@ def ring(
 
 
 @functools.lru_cache(maxsize=64)
-def _ring_core(n, w_over_t, a, b, segments, steps, solver, method, gamma, load_cells, gravity) -> Scene:
+def _ring_core(n, w_over_t, a, b, segments, steps, solver, method, gamma, load_cells, gravity, node_loads=()) -> Scene:
     """The ring scene of :func:`ring` without a named state, cached by its structure
     (``start(gamma, state="circle" | "three-loop")``)."""
     if not math.isfinite(float(gamma)):
@@ -246,10 +298,11 @@ def _ring_core(n, w_over_t, a, b, segments, steps, solver, method, gamma, load_c
     load_pattern = None
     if load_cells is not None:
         load_pattern = cell_signs(check_cells(load_cells, n))
+    if load_cells is not None or node_loads:
         params["load"] = 0.0
     if gravity:
         params["g"] = 0.0
-    network = ring_network(n, material, load_pattern=load_pattern, gravity=gravity)
+    network = ring_network(n, material, load_pattern=load_pattern, gravity=gravity, node_loads=node_loads or None)
     network.check_params(params)
     shooting = Shooting(network, segments, Integrator(solver, steps, method))
     K, M = shooting.K, shooting.M
@@ -335,6 +388,8 @@ def _ring_core(n, w_over_t, a, b, segments, steps, solver, method, gamma, load_c
     }
     if load_cells is not None:
         description["load_cells"] = check_cells(load_cells, n)
+    if node_loads:
+        description["node_loads"] = [[j, list(m), list(f)] for j, m, f in node_loads]
     if gravity:
         description["gravity"] = True
     problem = Problem(

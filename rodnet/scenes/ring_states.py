@@ -15,6 +15,15 @@ r"""Named states of a bigon ring, built automatically (paper section 7).
   pattern; otherwise the next ``(L, gamma_b)`` of a short list is tried.
   Finally the state is continued in ``gamma`` to the asked angle.
 
+* ``"IIIIIO_1"``, ``"IIIIIO_2"`` (6 cells): the mirror pair in which the ``O``
+  cell has popped out of plane, on ``98.20 <= gamma <= 124.13 deg`` at
+  ``w/t = 8``. ``IIIIIO`` is traced up to its subcritical branch point ``B1``
+  (98.79 deg); :func:`continuation.switch` gives the bifurcated line, whose two
+  halves (``_1``: the start direction, ``_2``: its reverse) first run *down* in
+  ``gamma`` to the fold at 98.20 deg (the unstable part) and then up to the
+  supercritical branch point at 124.13 deg (the stable part). The state is the
+  one on the part after the fold.
+
 ``S`` cells and the twisted states ``T2``, ``T3`` need other loads (a transverse
 force couple, a twist); they are not built here yet and are refused with a
 message saying so.
@@ -32,12 +41,19 @@ from continuation.problem import as_param_dict
 from rodnet.material import scene_material
 from rodnet.scenes.ring import cell_pattern, check_cells, ring
 
-__all__ = ["build_state", "RingStateError", "BUILD_TRIES"]
+__all__ = ["build_state", "RingStateError", "BUILD_TRIES", "STATE_NAMES", "bifurcated_pair"]
 
 BUILD_TRIES = ((4.0, 60.0), (4.0, 120.0), (6.0, 150.0), (8.0, 120.0), (10.0, 150.0), (2.5, 90.0))
 """``(load L, gamma_b deg)`` tried in turn for an I/O pattern."""
 
 GAMMA_A = math.radians(2.0)
+
+STATE_NAMES = ("IIIIII", "three-loop", "IIIIIO", "IIIIIO_1", "IIIIIO_2", "IOIIIO", "ISIIIO", "IIOIIO", "IOIOIO",
+               "IOIOOI", "IOOIOO", "T2", "T3")
+"""The states of the 6-bigon ring in the paper's Figure SixBigonRingstableAll (``IIIIIO_1,2`` as two names)."""
+
+PAIR_WINDOW_DEG = (95.0, 101.0)
+"""Where ``IIIIIO`` is traced to find the branch point ``B1`` of the pair ``IIIIIO_1,2`` (w/t = 8: 98.79 deg)."""
 
 
 class RingStateError(C.ContinuationError):
@@ -77,6 +93,47 @@ def all_inward(scene, gamma: float, rig: dict) -> np.ndarray:
     return _continue(scene, r.u, {**rig, "gamma": g_a}, "gamma", float(gamma), "all-I state")
 
 
+def bifurcated_pair(scene, gamma: float, rig: dict, half: int, *, segments: int = 2, steps: int = 8):
+    """``IIIIIO_1`` (``half = 1``) or ``IIIIIO_2`` (``half = 2``) of a 6-ring at ``gamma`` (rad).
+
+    See the module docstring. Raises :class:`RingStateError` when ``IIIIIO`` has no
+    branch point in :data:`PAIR_WINDOW_DEG` or ``gamma`` is outside the stable part
+    of the bifurcated branch (between its fold and the branch point where it ends).
+    """
+    lo, hi = (math.radians(v) for v in PAIR_WINDOW_DEG)
+    u = build_state(6, "IIIIIO", lo, segments=segments, steps=steps, **rig)
+    b = C.trace(scene.problem, u, "gamma", params={**rig, "gamma": lo}, bounds=(lo, hi), name="IIIIIO",
+                **{**_opts(), "locate_tol": 1e-10})
+    bps = b.specials("bp")
+    if not bps:
+        raise RingStateError(f"IIIIIO has no branch point between {PAIR_WINDOW_DEG[0]} and {PAIR_WINDOW_DEG[1]} deg "
+                             f"({rig}): the pair IIIIIO_1,2 does not bifurcate there")
+    start = C.switch(b, bps[0].label)[0]
+    start = start if half == 1 else start.reversed()
+    g_bp = bps[0].params["gamma"]
+    # the bifurcated half runs down to its fold and back up; it ends just above the
+    # branch point, on the stable part (small steps: the fold is 0.6 deg away)
+    pair = C.trace(scene.problem, start, bounds=(math.radians(60.0), g_bp + math.radians(0.05)),
+                   name=f"IIIIIO_{half}", detect_bps=False,
+                   **{**_opts(), "ds": 0.01, "ds_max": 0.1, "max_points": 1500})
+    folds = pair.specials("fold")
+    g_end = pair.point(len(pair) - 1).params["gamma"]
+    if not folds or abs(g_end - (g_bp + math.radians(0.05))) > 1e-9:
+        raise RingStateError(f"the bifurcated branch IIIIIO_{half} from {math.degrees(g_bp):.4f} deg did not turn at a "
+                             f"fold and come back ({pair.status}, {len(folds)} folds)")
+    g_fold = folds[0].params["gamma"]
+    if gamma < g_fold:
+        raise RingStateError(f"IIIIIO_{half} exists from its fold at {math.degrees(g_fold):.4f} deg; "
+                             f"asked for {math.degrees(gamma):.4f} deg")
+    u_end = np.asarray(pair.point(len(pair) - 1).u)
+    u = _continue(scene, u_end, {**rig, "gamma": g_end}, "gamma", float(gamma), f"IIIIIO_{half}")
+    z = float(scene.problem.measures["z_max"](u, as_param_dict(scene.problem.param_values({**rig, "gamma": gamma}))))
+    if z < 1e-6:  # past the supercritical branch point (124.13 deg) the pair has merged into IIIIIO
+        raise RingStateError(f"IIIIIO_{half} at {math.degrees(gamma):.4f} deg is planar (z_max = {z:.2g}): the pair "
+                             f"exists only up to its branch point on IIIIIO (124.13 deg at w/t = 8)")
+    return u
+
+
 def build_state(n: int, cells: str, gamma: float, *, w_over_t: float | None = 8.0, a=None, b=None,
                 segments: int = 2, steps: int = 8, tries=BUILD_TRIES) -> np.ndarray:
     """The ring state named ``cells`` at ``gamma`` (rad), ``u`` float64 for ``ring(n, ...)``.
@@ -90,6 +147,10 @@ def build_state(n: int, cells: str, gamma: float, *, w_over_t: float | None = 8.
     scene = ring(n, **kw)
     if cells == "three-loop":
         return np.asarray(scene.start(gamma, "three-loop"))
+    if cells in ("IIIIIO_1", "IIIIIO_2"):
+        if n != 6:
+            raise ValueError(f"{cells} is a state of the 6-bigon ring, not of n = {n}")
+        return bifurcated_pair(scene, float(gamma), rig, int(cells[-1]), segments=segments, steps=steps)
     if cells in ("T2", "T3"):
         raise ValueError(f"the twisted state {cells} is not built automatically yet; available: I/O patterns and 'three-loop'")
     cells = check_cells(cells, n)
