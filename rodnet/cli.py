@@ -59,7 +59,7 @@ def _add_scene_options(p):
     p.add_argument("--steps", type=_positive_int, default=None, help="Runge-Kutta steps per segment")
     p.add_argument("--n", type=_positive_int, default=None, help="ring: number of bigon cells (default 6)")
     p.add_argument("--cells", default=None,
-                   help="ring: the state, a pattern of I, O (e.g. IIIIIO) or three-loop (default all I)")
+                   help="ring: the state, a pattern of I, O, S (e.g. IIIIIO), three-loop or IIIIIO_1, IIIIIO_2 (default all I)")
 
 
 def _scene_kwargs(args) -> dict:

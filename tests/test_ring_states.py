@@ -54,3 +54,19 @@ def test_two_outward_cells_folds(cells, fold, printed):
     assert up.specials("bp") == [] and up.specials("fold") == []  # stable up to 180 deg: nothing on the way
     end = up.point(len(up) - 1)
     assert cell_pattern(scene, end.u, as_param_dict(end.params)) == cells
+
+
+def test_iiiiio_pair_fold():
+    """IIIIIO_1,2 (the O cell out of plane, a mirror pair) from the subcritical branch point 98.7872 deg
+    down to their fold (paper 98.21 deg) and back up; the halves are mirror images (theta_5, z)."""
+    scene = ring(6, 8.0)
+    g = math.radians(110.0)
+    p = as_param_dict(scene.problem.param_values({"gamma": g}))
+    u1, u2 = (build_state(6, name, g, w_over_t=8.0) for name in ("IIIIIO_1", "IIIIIO_2"))
+    th = [float(scene.problem.measures["theta_5"](u, p)) for u in (u1, u2)]
+    assert float(scene.problem.measures["z_max"](u1, p)) > 1e-2 and th[0] == pytest.approx(-th[1], abs=1e-8)
+    assert abs(th[0]) > 1e-3
+    b = C.trace(scene.problem, u1, "gamma", params={"gamma": g, "w_over_t": 8.0},
+                bounds=(math.radians(95.0), g), direction=-1, name="IIIIIO_1", **{**DEFAULT_OPTIONS, "max_points": 400})
+    fold = _first(b, "fold")
+    assert fold == pytest.approx(98.2005, abs=1e-3) and abs(fold - 98.21) < 0.015

@@ -1,0 +1,43 @@
+"""Applied node loads of the ring scene (``node_loads``): the same loads as the O-cell moment pairs
+give the same residual; forces enter the force balance of their node."""
+
+import math
+
+import jax
+import numpy as np
+import pytest
+
+from continuation.problem import as_param_dict
+from rodnet.network import NetworkError
+from rodnet.scenes.ring import ring
+
+
+def test_node_loads_match_the_cell_moment_pairs():
+    # cells IOIO: pairs +-L e_z across cells 2 and 4 -> node 1: +L, node 2: -L, node 3: +L (node 4 clamped)
+    pairs = ring(4, 8.0, load_cells="IOIO")  # 4 cells keep the compile short
+    nodes = ring(4, 8.0, node_loads=((1, (0, 0, 1.0), (0, 0, 0)), (2, (0, 0, -1.0), (0, 0, 0)),
+                                     (3, (0, 0, 1.0), (0, 0, 0))))
+    g = math.radians(30.0)
+    u = np.asarray(pairs.start(g, "circle")) + 1e-3 * np.random.default_rng(0).standard_normal(pairs.problem.n_unknowns)
+    p = as_param_dict(pairs.problem.param_values({"gamma": g, "load": 0.7}))
+    r1, r2 = (np.asarray(jax.jit(s.problem.residual)(u, p)) for s in (pairs, nodes))
+    np.testing.assert_allclose(r1, r2, rtol=0, atol=1e-13)
+
+
+def test_a_node_force_enters_only_its_force_balance():
+    free, pushed = ring(4, 8.0), ring(4, 8.0, node_loads=((2, (0, 0, 0), (0.3, -0.2, 0.5)),))
+    g = math.radians(30.0)
+    u = np.asarray(free.start(g, "circle")) + 1e-3 * np.random.default_rng(1).standard_normal(free.problem.n_unknowns)
+    p = as_param_dict(pushed.problem.param_values({"gamma": g, "load": 2.0}))
+    d = np.asarray(jax.jit(pushed.problem.residual)(u, p)) - np.asarray(jax.jit(free.problem.residual)(u, p))
+    # three rows change, by load * (fx, fy, fz) (up to the sign convention of the balance)
+    changed = np.flatnonzero(np.abs(d) > 1e-14)
+    assert len(changed) == 3 and np.all(np.diff(changed) == 1)
+    np.testing.assert_allclose(np.abs(d[changed]), 2.0 * np.array([0.3, 0.2, 0.5]), rtol=1e-14)
+
+
+def test_node_loads_are_checked():
+    with pytest.raises(NetworkError, match="free nodes 1..5"):
+        ring(6, 8.0, node_loads=((6, (0, 0, 1), (0, 0, 0)),))
+    with pytest.raises(NetworkError, match="3 finite components"):
+        ring(6, 8.0, node_loads=((2, (0, 1), (0, 0, 0)),))
