@@ -21,9 +21,20 @@ the index of the second variation (rodnet.stability) at 44 and 53 deg, its
 lowest eigenvalues, and the cost of one evaluation for the 6-ring (first call
 with compilation, then the median of 3).
 
+Table D -- the named states of the 6-ring (rodnet.scenes.ring_states.build_state):
+time to build each at its build angle (compilation included for the first
+state of each problem structure; the persistent JAX cache makes a second run
+cheaper), then time to trace it over its range with fold/branch-point detection
+at the default accuracy (segments 2, 8 steps), the special points found, and
+the paper's values. States that cannot be built yet are listed as such.
+
+Table E -- refinement of the IIIIIO_1,2 fold (paper 98.21 deg): the fold located
+on the bifurcated branch for (segments, steps) = (2, 8), (4, 16), each state
+carried to the finer setting by Shooting.resample and traced again.
+
 Run:  python benchmarks/ring.py [--quick]
-      (about 10-15 minutes on 2 cores; --quick: two settings and three rows;
-       --part A|B|C: one table)
+      (about 10-15 minutes on 2 cores for A-C, D about 30 minutes; --quick: two
+       settings and three rows; --part A|B|C|D|E: one table)
 """
 
 from __future__ import annotations
@@ -71,7 +82,8 @@ def eigen_crossing(scene, lo_deg=47.0, hi_deg=50.0, tol=1e-12):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--part", choices=["all", "A", "B", "C"], default="all", help="one table only")
+    ap.add_argument("--part", choices=["all", "A", "B", "C", "D", "E"], default="all", help="one table only")
+    ap.add_argument("--states", nargs="*", default=None, help="Table D: only these states")
     args = ap.parse_args()
     settings = QUICK if args.quick else FULL
     if args.part in ("all", "A"):
@@ -80,6 +92,10 @@ def main():
         table_b(args.quick)
     if args.part in ("all", "C"):
         table_c()
+    if args.part in ("all", "D"):
+        table_d(args.states)
+    if args.part in ("all", "E"):
+        table_e()
 
 
 def table_a(settings):
@@ -137,6 +153,76 @@ def table_c():
             warm.append(time.perf_counter() - t0)
         lows = " ".join(f"{v:+.5f}" for v in np.asarray(r.eigenvalues)[:4])
         print(f"{g_deg:>9.1f} {r.index:>5d} {lows:>40} {first:>8.1f} {statistics.median(warm):>7.2f}")
+
+
+# state: (build gamma deg, trace range deg, direction, paper's points in that range)
+STATE_RUNS = {
+    "IIIIII": (2.0, (2.0, 180.0), 1, "none"),
+    "three-loop": (40.0, (40.0, 180.0), 1, "BP 48.46"),
+    "IIIIIO": (60.0, (10.0, 60.0), -1, "fold 16.00"),
+    "IIIIIO_1": (110.0, (95.0, 110.0), -1, "fold 98.21"),
+    "IIIIIO_2": (110.0, (95.0, 110.0), -1, "fold 98.21"),
+    "IOIIIO": (60.0, (5.0, 60.0), -1, "fold 22.73"),
+    "ISIIIO": (60.0, (40.0, 60.0), -1, "fold 53.11"),
+    "IIOIIO": (60.0, (5.0, 60.0), -1, "fold 13.35"),
+    "IOIOIO": (60.0, (5.0, 60.0), -1, "fold 18.07"),
+    "IOIOOI": (120.0, (90.0, 120.0), -1, "BP 104.4"),
+    "IOOIOO": (60.0, (20.0, 60.0), -1, "BP 33.8"),
+    "T2": (60.0, (5.0, 60.0), -1, "fold 10.8"),
+    "T3": (60.0, (0.001, 60.0), -1, "fold 0.0017, BP 46.6"),
+}
+
+
+def table_d(states=None):
+    import continuation as C
+    from rodnet.scenes.ring_states import build_state
+    from rodnet.study import DEFAULT_OPTIONS
+
+    print("Table D: named states of the 6-bigon ring, w/t = 8, default accuracy (M = 2, 8 steps)")
+    print(f"{'state':<11} {'build at':>8} {'build s':>8} {'trace':>13} {'trace s':>8} {'pts':>4}  found / paper")
+    scene = ring(6, 8.0)
+    for name in states or STATE_RUNS:
+        g_deg, (lo, hi), direction, paper = STATE_RUNS[name]
+        g = math.radians(g_deg)
+        t0 = time.perf_counter()
+        try:
+            u = build_state(6, name, g, w_over_t=8.0)
+        except (ValueError, C.ContinuationError) as error:
+            print(f"{name:<11} {g_deg:>8.1f} {'-':>8}  not built: {error}", flush=True)
+            continue
+        t_build = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        b = C.trace(scene.problem, u, "gamma", params={"gamma": g, "w_over_t": 8.0},
+                    bounds=(math.radians(lo), math.radians(hi)), direction=direction, name=name,
+                    **{**DEFAULT_OPTIONS, "max_points": 600})
+        t_trace = time.perf_counter() - t0
+        found = ", ".join(f"{s.kind} {math.degrees(s.params['gamma']):.4f}" for s in b.specials()
+                          if s.kind in ("fold", "bp")) or "none"
+        print(f"{name:<11} {g_deg:>8.1f} {t_build:>8.1f} {lo:>5.0f}-{hi:<5.0f}deg {t_trace:>8.1f} {len(b):>4}  "
+              f"{found} / {paper}", flush=True)
+
+
+def table_e():
+    import continuation as C
+    from rodnet.scenes.ring_states import build_state
+    from rodnet.study import DEFAULT_OPTIONS
+
+    print("Table E: refinement of the IIIIIO_1,2 fold (paper 98.21 deg)")
+    g = math.radians(110.0)
+    coarse = ring(6, 8.0)
+    u = build_state(6, "IIIIIO_1", g, w_over_t=8.0)
+    p = as_param_dict(coarse.problem.param_values({"gamma": g}))
+    rows = []
+    for M, steps in ((2, 8), (4, 16)):
+        scene = ring(6, 8.0, segments=M, steps=steps)
+        v = u if (M, steps) == (2, 8) else np.asarray(coarse.shooting.resample(u, p, scene.shooting))
+        t0 = time.perf_counter()
+        b = C.trace(scene.problem, v, "gamma", params={"gamma": g, "w_over_t": 8.0},
+                    bounds=(math.radians(95.0), g), direction=-1, name="IIIIIO_1",
+                    **{**DEFAULT_OPTIONS, "max_points": 400, "locate_tol": 1e-10})
+        rows.append((M, steps, math.degrees(b.specials("fold")[0].params["gamma"]), time.perf_counter() - t0))
+    for M, steps, f, t in rows:
+        print(f"{M:>3} {steps:>5} {f:>14.6f} deg  change {f - rows[-1][2]:+.1e}  trace {t:.1f} s")
 
 
 if __name__ == "__main__":

@@ -41,3 +41,21 @@ def test_node_loads_are_checked():
         ring(6, 8.0, node_loads=((6, (0, 0, 1), (0, 0, 0)),))
     with pytest.raises(NetworkError, match="3 finite components"):
         ring(6, 8.0, node_loads=((2, (0, 1), (0, 0, 0)),))
+
+
+def test_s_cell_loads_of_mirror_images_are_mirror_images():
+    from rodnet.scenes.ring_states import s_cell_loads
+
+    def full(loads, n=6):  # z-moments per node 1..n, the clamp's share restored (they sum to zero)
+        m = np.zeros(n + 1)
+        for j, mom, force in loads:
+            m[j] += mom[2]
+            assert force == (0.0, 0.0, 0.0)
+        m[n] = -m.sum()
+        return m[1:]
+
+    a, b = full(s_cell_loads("ISIIIO", 2, 6)), full(s_cell_loads("IOIIIS", 6, 2))
+    # the mirror swapping cells 2 and 6 maps node j to node 7 - j (mod 6) and flips e_z moments
+    mirrored = np.array([-a[(7 - j) % 6 - 1] for j in range(1, 7)])
+    np.testing.assert_array_equal(mirrored, b)
+    assert np.count_nonzero(b) == 3 and b.sum() == 0.0

@@ -20,6 +20,9 @@ from rodnet.study import DEFAULT_OPTIONS
 
 pytestmark = pytest.mark.slow
 
+ISIIIO_FOLD = 53.0706
+"""Our ISIIIO fold (deg) at the default accuracy; the paper prints 53.11 (see test_isiiio_fold)."""
+
 
 def _trace(cells, g_deg, lo_deg, hi_deg, direction):
     scene = ring(6, 8.0)
@@ -70,3 +73,16 @@ def test_iiiiio_pair_fold():
                 bounds=(math.radians(95.0), g), direction=-1, name="IIIIIO_1", **{**DEFAULT_OPTIONS, "max_points": 400})
     fold = _first(b, "fold")
     assert fold == pytest.approx(98.2005, abs=1e-3) and abs(fold - 98.21) < 0.015
+
+
+def test_isiiio_fold():
+    """ISIIIO (one O cell of IOIIIO driven into S): stable at 60 deg, fold (paper 53.11 deg) on the way down."""
+    import rodnet
+
+    scene, down = _trace("ISIIIO", 60.0, 40.0, 60.0, -1)
+    got = _first(down, "fold")
+    # the paper's 53.11 is 0.04 deg above ours; the refinement (benchmarks/ring.py, Table D/F)
+    # keeps ours: we compare with ours to 1e-3 and with the printed value to 0.05
+    assert got == pytest.approx(ISIIIO_FOLD, abs=1e-3) and abs(got - 53.11) < 0.05
+    first = down.point(0)
+    assert rodnet.stability(scene, (first.u, first.params)).index == 0

@@ -24,9 +24,24 @@ r"""Named states of a bigon ring, built automatically (paper section 7).
   supercritical branch point at 124.13 deg (the stable part). The state is the
   one on the part after the fold.
 
-``S`` cells and the twisted states ``T2``, ``T3`` need other loads (a transverse
-force couple, a twist); they are not built here yet and are refused with a
-message saying so.
+* one ``S`` cell (``"ISIIIO"``): the paper's route, "deforming one of the ``O``
+  cells of ``IOIIIO`` into ``S``", made automatic. The pattern with the ``S``
+  cell read as ``O`` is built at :data:`S_GAMMA` (60 deg); a self-equilibrated
+  load (:func:`s_cell_loads`: equal moments ``sigma load e_z`` at both nodes of
+  another ``O`` cell and ``-2 sigma load e_z`` at the node of the ``S``-to-be cell
+  that faces it) is continued in ``load`` from 0 through all its folds over
+  ``|load| <= 15``. Wherever the loaded branch crosses ``load = 0`` the free ring
+  is in equilibrium; Newton corrects that state without the load, and it is the
+  result if :func:`rodnet.scenes.ring.cell_pattern` reads the asked pattern and
+  the state is stable (index 0, :func:`rodnet.stability`): the ``S`` cell has two
+  orientations and the paper's ``ISIIIO`` is the stable one (at w/t = 8 it gains
+  stability at its fold, 53.11 deg). The loaded ``O`` cell stays ``O``: the load
+  drives the *other* ``O`` cell through its S mode. Then the state is continued
+  in ``gamma``.
+
+The twisted states ``T2``, ``T3`` need an out-of-plane homotopy that is not
+found yet (dead twisting moments about a chord fold back before a cell turns
+over); they are refused with a message saying so.
 """
 
 from __future__ import annotations
@@ -51,6 +66,12 @@ GAMMA_A = math.radians(2.0)
 STATE_NAMES = ("IIIIII", "three-loop", "IIIIIO", "IIIIIO_1", "IIIIIO_2", "IOIIIO", "ISIIIO", "IIOIIO", "IOIOIO",
                "IOIOOI", "IOOIOO", "T2", "T3")
 """The states of the 6-bigon ring in the paper's Figure SixBigonRingstableAll (``IIIIIO_1,2`` as two names)."""
+
+S_GAMMA = math.radians(60.0)
+"""``gamma`` at which an ``S`` cell is made (ISIIIO is stable there at w/t = 8)."""
+
+S_LOAD_BOUND = 15.0
+"""The load of the ``S`` homotopy stays in ``[-S_LOAD_BOUND, S_LOAD_BOUND]``."""
 
 PAIR_WINDOW_DEG = (95.0, 101.0)
 """Where ``IIIIIO`` is traced to find the branch point ``B1`` of the pair ``IIIIIO_1,2`` (w/t = 8: 98.79 deg)."""
@@ -91,6 +112,69 @@ def all_inward(scene, gamma: float, rig: dict) -> np.ndarray:
     if not bool(r.converged):
         raise RingStateError(f"Newton did not converge from the circle guess at gamma = {math.degrees(g_a):.3g} deg")
     return _continue(scene, r.u, {**rig, "gamma": g_a}, "gamma", float(gamma), "all-I state")
+
+
+def s_cell_loads(cells: str, s_cell: int, o_cell: int) -> tuple:
+    r"""The ``node_loads`` (:func:`rodnet.scenes.ring.ring`) that turn cell ``s_cell`` into ``S``.
+
+    Cells are numbered ``1..n``; cell ``i`` joins node ``i-1`` (node ``0`` is the clamp
+    ``n``) to node ``i``. With ``sigma = -1`` when ``o_cell`` follows ``s_cell`` on the
+    shorter way round the ring (``+1`` when it precedes), both nodes of ``o_cell``
+    carry ``sigma load e_z`` and the node of ``s_cell`` on the side of ``o_cell``
+    carries ``-2 sigma load e_z``: the loads sum to zero (the clamp takes no
+    moment in the end), and a mirror image of the ring maps the two cases onto each
+    other. A load at the clamp is dropped (the clamp takes it).
+    """
+    n = len(cells)
+    forward = (o_cell - s_cell) % n
+    follows = forward <= n - forward
+    sigma = -1.0 if follows else 1.0
+    facing = s_cell if follows else s_cell - 1
+    moments = {}
+    for node, m in ((o_cell - 1, sigma), (o_cell, sigma), (facing, -2.0 * sigma)):
+        node = node % n or n
+        moments[node] = moments.get(node, 0.0) + m
+    return tuple((j, (0.0, 0.0, m), (0.0, 0.0, 0.0)) for j, m in sorted(moments.items()) if j != n and m != 0.0)
+
+
+def one_s_cell(n: int, cells: str, rig: dict, *, segments: int = 2, steps: int = 8) -> np.ndarray:
+    """The pattern ``cells`` (one ``S`` cell) at :data:`S_GAMMA`, stable, or :class:`RingStateError`."""
+    from rodnet.stability import stability
+
+    s_cell = cells.index("S") + 1
+    base = cells.replace("S", "O")
+    scene = ring(n, segments=segments, steps=steps, **rig)
+    params = {**rig, "gamma": S_GAMMA}
+    values = scene.problem.param_values(params)
+    u_base = build_state(n, base, S_GAMMA, segments=segments, steps=steps, **rig)
+    o_cells = sorted((i + 1 for i, c in enumerate(base) if c == "O" and i + 1 != s_cell),
+                     key=lambda j: min((j - s_cell) % n, (s_cell - j) % n))
+    if not o_cells:
+        raise RingStateError(f"pattern {cells!r}: an S cell is made by loading another O cell, and there is none")
+    reached = []
+    for o_cell in o_cells:
+        loaded = ring(n, segments=segments, steps=steps, node_loads=s_cell_loads(cells, s_cell, o_cell), **rig)
+        b = C.trace(loaded.problem, u_base, "load", params={**params, "load": 0.0},
+                    bounds=(-S_LOAD_BOUND, S_LOAD_BOUND), direction=1, detect_bps=False,
+                    name=f"S load on cell {o_cell}", **{**_opts(), "max_points": 700})
+        lam = b.params["load"]
+        for i in range(1, len(b)):
+            if lam[i - 1] * lam[i] > 0 or lam[i - 1] == 0.0:
+                continue
+            r = newton(scene.problem, b.point(i).u, values, tol=1e-12, max_iter=30)
+            if not bool(r.converged):
+                continue
+            u = np.asarray(r.u)
+            got = cell_pattern(scene, u, as_param_dict(values))
+            if got != cells:
+                reached.append(got)
+                continue
+            index = stability(scene, (u, params)).index
+            if index == 0:
+                return u
+            reached.append(f"{got} (unstable, index {index})")
+    raise RingStateError(f"could not build the ring state {cells}: the S load at {math.degrees(S_GAMMA):g} deg "
+                         f"reached only {', '.join(reached) or 'nothing'} at zero load")
 
 
 def bifurcated_pair(scene, gamma: float, rig: dict, half: int, *, segments: int = 2, steps: int = 8):
@@ -139,7 +223,7 @@ def build_state(n: int, cells: str, gamma: float, *, w_over_t: float | None = 8.
     """The ring state named ``cells`` at ``gamma`` (rad), ``u`` float64 for ``ring(n, ...)``.
 
     Raises:
-        ValueError: a malformed name, or ``S``/``T`` states (not built yet).
+        ValueError: a malformed name, more than one ``S`` cell, or ``T2``/``T3`` (not built yet).
         RingStateError: no homotopy reached the pattern, or it does not extend to ``gamma``.
     """
     _, rig = scene_material(w_over_t, a=a, b=b)  # the parameter values: {"w_over_t"} or {"a", "b"}
@@ -154,8 +238,11 @@ def build_state(n: int, cells: str, gamma: float, *, w_over_t: float | None = 8.
     if cells in ("T2", "T3"):
         raise ValueError(f"the twisted state {cells} is not built automatically yet; available: I/O patterns and 'three-loop'")
     cells = check_cells(cells, n)
+    if cells.count("S") > 1:
+        raise ValueError(f"pattern {cells!r}: one S cell is built automatically, not {cells.count('S')}")
     if "S" in cells:
-        raise ValueError(f"pattern {cells!r}: S cells are not built automatically yet; use I and O cells")
+        u = one_s_cell(n, cells, rig, segments=segments, steps=steps)
+        return _continue(scene, u, {**rig, "gamma": S_GAMMA}, "gamma", float(gamma), f"state {cells}")
     if set(cells) == {"I"}:
         return all_inward(scene, gamma, rig)
     loaded = ring(n, load_cells=cells, **kw)
