@@ -59,3 +59,14 @@ def test_s_cell_loads_of_mirror_images_are_mirror_images():
     mirrored = np.array([-a[(7 - j) % 6 - 1] for j in range(1, 7)])
     np.testing.assert_array_equal(mirrored, b)
     assert np.count_nonzero(b) == 3 and b.sum() == 0.0
+
+
+def test_states_not_built_are_refused_by_name():
+    from rodnet.scenes.ring_states import build_state
+
+    with pytest.raises(ValueError, match="twisted state T2 is not built"):
+        build_state(6, "T2", math.radians(60.0))
+    with pytest.raises(ValueError, match="one S cell is built automatically, not 2"):
+        build_state(6, "ISIISO", math.radians(60.0))
+    with pytest.raises(ValueError, match="state of the 6-bigon ring"):
+        build_state(4, "IIIIIO_1", math.radians(110.0))

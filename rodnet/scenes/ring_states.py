@@ -236,7 +236,8 @@ def build_state(n: int, cells: str, gamma: float, *, w_over_t: float | None = 8.
             raise ValueError(f"{cells} is a state of the 6-bigon ring, not of n = {n}")
         return bifurcated_pair(scene, float(gamma), rig, int(cells[-1]), segments=segments, steps=steps)
     if cells in ("T2", "T3"):
-        raise ValueError(f"the twisted state {cells} is not built automatically yet; available: I/O patterns and 'three-loop'")
+        raise ValueError(f"the twisted state {cells} is not built automatically yet; available: 'three-loop', "
+                         f"IIIIIO_1, IIIIIO_2 and patterns of I and O with at most one S cell")
     cells = check_cells(cells, n)
     if cells.count("S") > 1:
         raise ValueError(f"pattern {cells!r}: one S cell is built automatically, not {cells.count('S')}")
