@@ -28,9 +28,12 @@ cheaper), then time to trace it over its range with fold/branch-point detection
 at the default accuracy (segments 2, 8 steps), the special points found, and
 the paper's values. States that cannot be built yet are listed as such.
 
-Table E -- refinement of the IIIIIO_1,2 fold (paper 98.21 deg): the fold located
-on the bifurcated branch for (segments, steps) = (2, 8), (4, 16), each state
-carried to the finer setting by Shooting.resample and traced again.
+Table E -- refinement of the ISIIIO fold (paper 53.11 deg) and the IIIIIO_1,2
+fold (paper 98.21 deg): the fold located for (segments, steps) = (2, 8), (4, 16),
+the state carried to the finer setting by Shooting.resample and traced again.
+Measured (2-core machine shared with ~10 other processes, so slow): ISIIIO
+53.0705976 (2, 8; trace 48 s) and 53.0705977 deg (4, 16; trace 249 s): converged
+to 1e-7 deg, 0.039 deg below the printed 53.11.
 
 Run:  python benchmarks/ring.py [--quick]
       (about 10-15 minutes on 2 cores for A-C, D about 30 minutes; --quick: two
@@ -207,22 +210,24 @@ def table_e():
     from rodnet.scenes.ring_states import build_state
     from rodnet.study import DEFAULT_OPTIONS
 
-    print("Table E: refinement of the IIIIIO_1,2 fold (paper 98.21 deg)")
-    g = math.radians(110.0)
+    print("Table E: refinement of the ISIIIO fold (paper 53.11 deg) and the IIIIIO_1,2 fold (paper 98.21 deg)")
+    print(f"{'state':<9} {'M':>3} {'steps':>5} {'fold deg':>14} {'change':>9} {'trace s':>8}")
     coarse = ring(6, 8.0)
-    u = build_state(6, "IIIIIO_1", g, w_over_t=8.0)
-    p = as_param_dict(coarse.problem.param_values({"gamma": g}))
-    rows = []
-    for M, steps in ((2, 8), (4, 16)):
-        scene = ring(6, 8.0, segments=M, steps=steps)
-        v = u if (M, steps) == (2, 8) else np.asarray(coarse.shooting.resample(u, p, scene.shooting))
-        t0 = time.perf_counter()
-        b = C.trace(scene.problem, v, "gamma", params={"gamma": g, "w_over_t": 8.0},
-                    bounds=(math.radians(95.0), g), direction=-1, name="IIIIIO_1",
-                    **{**DEFAULT_OPTIONS, "max_points": 400, "locate_tol": 1e-10})
-        rows.append((M, steps, math.degrees(b.specials("fold")[0].params["gamma"]), time.perf_counter() - t0))
-    for M, steps, f, t in rows:
-        print(f"{M:>3} {steps:>5} {f:>14.6f} deg  change {f - rows[-1][2]:+.1e}  trace {t:.1f} s")
+    for name, g_deg, lo_deg in (("ISIIIO", 60.0, 45.0), ("IIIIIO_1", 110.0, 95.0)):
+        g = math.radians(g_deg)
+        u = build_state(6, name, g, w_over_t=8.0)
+        p = as_param_dict(coarse.problem.param_values({"gamma": g}))
+        rows = []
+        for M, steps in ((2, 8), (4, 16)):
+            scene = ring(6, 8.0, segments=M, steps=steps)
+            v = u if (M, steps) == (2, 8) else np.asarray(coarse.shooting.resample(u, p, scene.shooting))
+            t0 = time.perf_counter()
+            b = C.trace(scene.problem, v, "gamma", params={"gamma": g, "w_over_t": 8.0},
+                        bounds=(math.radians(lo_deg), g), direction=-1, name=name, detect_bps=False,
+                        **{**DEFAULT_OPTIONS, "max_points": 400, "locate_tol": 1e-11})
+            rows.append((M, steps, math.degrees(b.specials("fold")[0].params["gamma"]), time.perf_counter() - t0))
+        for M, steps, fold, t in rows:
+            print(f"{name:<9} {M:>3} {steps:>5} {fold:>14.7f} {fold - rows[-1][2]:>+9.1e} {t:>8.1f}", flush=True)
 
 
 if __name__ == "__main__":
