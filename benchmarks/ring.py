@@ -33,7 +33,9 @@ fold (paper 98.21 deg): the fold located for (segments, steps) = (2, 8), (4, 16)
 the state carried to the finer setting by Shooting.resample and traced again.
 Measured (2-core machine shared with ~10 other processes, so slow): ISIIIO
 53.0705976 (2, 8; trace 48 s) and 53.0705977 deg (4, 16; trace 249 s): converged
-to 1e-7 deg, 0.039 deg below the printed 53.11.
+to 1e-7 deg, 0.039 deg below the printed 53.11; IIIIIO_1 98.2004746 (2, 8; 21 s)
+and 98.2004746 deg (4, 16; 161 s), 0.0095 deg below the printed 98.21 (like the
+other w/t = 8 offsets, about 0.01 deg).
 
 Run:  python benchmarks/ring.py [--quick]
       (about 10-15 minutes on 2 cores for A-C, D about 30 minutes; --quick: two

@@ -4,7 +4,11 @@ The paper's w/t = 8 angles sit 0.005-0.01 deg below ours throughout (fold 1: pri
 ours 16.0066; the three-loop branch point: 48.46 against 48.4704), while its Table 1 rows for
 other w/t match ours to every printed digit; ours are converged to 1e-5 deg under refinement
 (segments 2 -> 4, steps 8 -> 16; benchmarks/ring.py). The tests compare with the printed values
-to 0.015 deg and with our converged values to 1e-3 deg.
+to 0.015 deg and with our converged values to 1e-3 deg. The IIIIIO_1,2 fold is 98.2004746 deg
+(paper 98.21) and the ISIIIO fold 53.0705976 deg (paper 53.11), both unchanged to 1e-7 deg from
+(segments, steps) = (2, 8) to (4, 16) (benchmarks/ring.py, Table E); the ISIIIO test allows the
+paper 0.05 deg. Run time on the shared 2-core machine (load ~15): the two tests of ISIIIO and
+IIIIIO_1,2 together 18 min wall, 3 min CPU.
 """
 
 import math
