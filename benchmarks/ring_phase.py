@@ -14,8 +14,20 @@ benchmarks/results/ring6_phase.json (one entry per locus, written as each
 finishes, so a partial run keeps what it has) and plots them into
 benchmarks/results/ring6_phase.png.
 
+The crossings are linear interpolations between locus points (the locus steps
+are up to ds_max = 1 long, so away from w/t = 8 they are good to ~0.1 deg where
+the curve bends; Table 1 in benchmarks/ring.py follows the three-loop point to
+each w/t exactly instead).
+
+Measured (this shared 2-core machine, load ~15, so slow): three-loop BP 0 locus
+30 points, 344 s; IIIIIO fold 1, 376 points, 1590 s: down to w/t = 1.46 near
+113 deg, then near (149 deg, w/t 1.56) the continuation steps back and forth and
+finally retraces the same curve up to w/t = 20 (the duplicated crossings, e.g.
+11.41/11.42 at w/t = 16, are that retrace, not a second locus); IOIIIO fold 2,
+207 points, 382 s, w/t 1.06..20.
+
 Run:  python benchmarks/ring_phase.py [--only NAME ...] [--plot-only]
-      (each locus takes a few minutes on this 2-core machine)
+      (each locus takes 5-25 minutes on this loaded 2-core machine)
 """
 
 from __future__ import annotations
