@@ -37,6 +37,11 @@ def test_a_node_force_enters_only_its_force_balance():
 
 
 def test_node_loads_are_checked():
+    from rodnet.registry import scene_from_description
+
+    loaded = ring(6, 8.0, node_loads=((2, (0, 0, 1), (0.5, 0, 0)),))
+    # a stored branch's description rebuilds the same (cached) problem, loads included
+    assert scene_from_description(loaded.problem.description).problem is loaded.problem
     with pytest.raises(NetworkError, match="free nodes 1..5"):
         ring(6, 8.0, node_loads=((6, (0, 0, 1), (0, 0, 0)),))
     with pytest.raises(NetworkError, match="3 finite components"):
