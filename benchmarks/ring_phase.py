@@ -94,8 +94,9 @@ def crossings(gamma, w, value):
         elif a * b < 0:
             t = a / (a - b)
             out.append(gamma[i - 1] + t * (gamma[i] - gamma[i - 1]))
-    if len(w) and w[-1] == value:
-        out.append(gamma[-1])
+    for end in (0, -1):  # a locus ending exactly on a bound
+        if len(w) and w[end] == value:
+            out.append(gamma[end])
     return sorted(set(round(g, 12) for g in out))
 
 
