@@ -95,7 +95,7 @@ def crossings(gamma, w, value):
             t = a / (a - b)
             out.append(gamma[i - 1] + t * (gamma[i] - gamma[i - 1]))
     for end in (0, -1):  # a locus ending exactly on a bound
-        if len(w) and w[end] == value:
+        if len(w) and abs(w[end] - value) <= 1e-9 * value:
             out.append(gamma[end])
     return sorted(set(round(g, 12) for g in out))
 
