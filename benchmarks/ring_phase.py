@@ -26,7 +26,8 @@ finally retraces the same curve up to w/t = 20 (the duplicated crossings, e.g.
 11.41/11.42 at w/t = 16, are that retrace, not a second locus); IOIIIO fold 2,
 207 points, 382 s, w/t 1.06..20; IIOIIO fold, 60 points, 196 s, w/t 1..20;
 IOIOIO fold, 156 points, 270 s, w/t 1.06..20. The pitchfork loci (IOOIOO,
-IOIOOI, IIIIIO's two) and the IIIIIO_1 fold were still running after 30 min.
+IOIOOI, IIIIIO's two) and the IIIIIO_1 fold are not computed: the run ended
+without a message during the IOOIOO pitchfork locus (after ~35 min; killed, cause unknown).
 
 Run:  python benchmarks/ring_phase.py [--only NAME ...] [--plot-only]
       (each locus takes 5-25 minutes on this loaded 2-core machine)
