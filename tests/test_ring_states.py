@@ -4,7 +4,11 @@ The paper's w/t = 8 angles sit 0.005-0.01 deg below ours throughout (fold 1: pri
 ours 16.0066; the three-loop branch point: 48.46 against 48.4704), while its Table 1 rows for
 other w/t match ours to every printed digit; ours are converged to 1e-5 deg under refinement
 (segments 2 -> 4, steps 8 -> 16; benchmarks/ring.py). The tests compare with the printed values
-to 0.015 deg and with our converged values to 1e-3 deg.
+to 0.015 deg and with our converged values to 1e-3 deg. The IIIIIO_1,2 fold is 98.2004746 deg
+(paper 98.21) and the ISIIIO fold 53.0705976 deg (paper 53.11), both unchanged to 1e-7 deg from
+(segments, steps) = (2, 8) to (4, 16) (benchmarks/ring.py, Table E); the ISIIIO test allows the
+paper 0.05 deg. Run time on the shared 2-core machine (load ~15): the two tests of ISIIIO and
+IIIIIO_1,2 together 18 min wall, 3 min CPU.
 """
 
 import math
@@ -19,6 +23,9 @@ from rodnet.scenes.ring_states import build_state
 from rodnet.study import DEFAULT_OPTIONS
 
 pytestmark = pytest.mark.slow
+
+ISIIIO_FOLD = 53.0706
+"""Our ISIIIO fold (deg) at the default accuracy; the paper prints 53.11 (see test_isiiio_fold)."""
 
 
 def _trace(cells, g_deg, lo_deg, hi_deg, direction):
@@ -54,3 +61,32 @@ def test_two_outward_cells_folds(cells, fold, printed):
     assert up.specials("bp") == [] and up.specials("fold") == []  # stable up to 180 deg: nothing on the way
     end = up.point(len(up) - 1)
     assert cell_pattern(scene, end.u, as_param_dict(end.params)) == cells
+
+
+def test_iiiiio_pair_fold():
+    """IIIIIO_1,2 (the O cell out of plane, a mirror pair) from the subcritical branch point 98.7872 deg
+    down to their fold (paper 98.21 deg) and back up; the halves are mirror images (theta_5, z)."""
+    scene = ring(6, 8.0)
+    g = math.radians(110.0)
+    p = as_param_dict(scene.problem.param_values({"gamma": g}))
+    u1, u2 = (build_state(6, name, g, w_over_t=8.0) for name in ("IIIIIO_1", "IIIIIO_2"))
+    th = [float(scene.problem.measures["theta_5"](u, p)) for u in (u1, u2)]
+    assert float(scene.problem.measures["z_max"](u1, p)) > 1e-2 and th[0] == pytest.approx(-th[1], abs=1e-8)
+    assert abs(th[0]) > 1e-3
+    b = C.trace(scene.problem, u1, "gamma", params={"gamma": g, "w_over_t": 8.0},
+                bounds=(math.radians(95.0), g), direction=-1, name="IIIIIO_1", **{**DEFAULT_OPTIONS, "max_points": 400})
+    fold = _first(b, "fold")
+    assert fold == pytest.approx(98.2005, abs=1e-3) and abs(fold - 98.21) < 0.015
+
+
+def test_isiiio_fold():
+    """ISIIIO (one O cell of IOIIIO driven into S): stable at 60 deg, fold (paper 53.11 deg) on the way down."""
+    import rodnet
+
+    scene, down = _trace("ISIIIO", 60.0, 40.0, 60.0, -1)
+    got = _first(down, "fold")
+    # the paper's 53.11 is 0.04 deg above ours; the refinement (benchmarks/ring.py, Table D/F)
+    # keeps ours: we compare with ours to 1e-3 and with the printed value to 0.05
+    assert got == pytest.approx(ISIIIO_FOLD, abs=1e-3) and abs(got - 53.11) < 0.05
+    first = down.point(0)
+    assert rodnet.stability(scene, (first.u, first.params)).index == 0

@@ -15,9 +15,33 @@ r"""Named states of a bigon ring, built automatically (paper section 7).
   pattern; otherwise the next ``(L, gamma_b)`` of a short list is tried.
   Finally the state is continued in ``gamma`` to the asked angle.
 
-``S`` cells and the twisted states ``T2``, ``T3`` need other loads (a transverse
-force couple, a twist); they are not built here yet and are refused with a
-message saying so.
+* ``"IIIIIO_1"``, ``"IIIIIO_2"`` (6 cells): the mirror pair in which the ``O``
+  cell has popped out of plane, on ``98.20 <= gamma <= 124.13 deg`` at
+  ``w/t = 8``. ``IIIIIO`` is traced up to its subcritical branch point ``B1``
+  (98.79 deg); :func:`continuation.switch` gives the bifurcated line, whose two
+  halves (``_1``: the start direction, ``_2``: its reverse) first run *down* in
+  ``gamma`` to the fold at 98.20 deg (the unstable part) and then up to the
+  supercritical branch point at 124.13 deg (the stable part). The state is the
+  one on the part after the fold.
+
+* one ``S`` cell (``"ISIIIO"``): the paper's route, "deforming one of the ``O``
+  cells of ``IOIIIO`` into ``S``", made automatic. The pattern with the ``S``
+  cell read as ``O`` is built at :data:`S_GAMMA` (60 deg); a self-equilibrated
+  load (:func:`s_cell_loads`: equal moments ``sigma load e_z`` at both nodes of
+  another ``O`` cell and ``-2 sigma load e_z`` at the node of the ``S``-to-be cell
+  that faces it) is continued in ``load`` from 0 through all its folds over
+  ``|load| <= 15``. Wherever the loaded branch crosses ``load = 0`` the free ring
+  is in equilibrium; Newton corrects that state without the load, and it is the
+  result if :func:`rodnet.scenes.ring.cell_pattern` reads the asked pattern and
+  the state is stable (index 0, :func:`rodnet.stability`): the ``S`` cell has two
+  orientations and the paper's ``ISIIIO`` is the stable one (at w/t = 8 it gains
+  stability at its fold, 53.11 deg). The loaded ``O`` cell stays ``O``: the load
+  drives the *other* ``O`` cell through its S mode. Then the state is continued
+  in ``gamma``.
+
+The twisted states ``T2``, ``T3`` need an out-of-plane homotopy that is not
+found yet (dead twisting moments about a chord fold back before a cell turns
+over); they are refused with a message saying so.
 """
 
 from __future__ import annotations
@@ -32,12 +56,25 @@ from continuation.problem import as_param_dict
 from rodnet.material import scene_material
 from rodnet.scenes.ring import cell_pattern, check_cells, ring
 
-__all__ = ["build_state", "RingStateError", "BUILD_TRIES"]
+__all__ = ["build_state", "RingStateError", "BUILD_TRIES", "STATE_NAMES", "bifurcated_pair"]
 
 BUILD_TRIES = ((4.0, 60.0), (4.0, 120.0), (6.0, 150.0), (8.0, 120.0), (10.0, 150.0), (2.5, 90.0))
 """``(load L, gamma_b deg)`` tried in turn for an I/O pattern."""
 
 GAMMA_A = math.radians(2.0)
+
+STATE_NAMES = ("IIIIII", "three-loop", "IIIIIO", "IIIIIO_1", "IIIIIO_2", "IOIIIO", "ISIIIO", "IIOIIO", "IOIOIO",
+               "IOIOOI", "IOOIOO", "T2", "T3")
+"""The states of the 6-bigon ring in the paper's Figure SixBigonRingstableAll (``IIIIIO_1,2`` as two names)."""
+
+S_GAMMA = math.radians(60.0)
+"""``gamma`` at which an ``S`` cell is made (ISIIIO is stable there at w/t = 8)."""
+
+S_LOAD_BOUND = 15.0
+"""The load of the ``S`` homotopy stays in ``[-S_LOAD_BOUND, S_LOAD_BOUND]``."""
+
+PAIR_WINDOW_DEG = (95.0, 101.0)
+"""Where ``IIIIIO`` is traced to find the branch point ``B1`` of the pair ``IIIIIO_1,2`` (w/t = 8: 98.79 deg)."""
 
 
 class RingStateError(C.ContinuationError):
@@ -77,12 +114,116 @@ def all_inward(scene, gamma: float, rig: dict) -> np.ndarray:
     return _continue(scene, r.u, {**rig, "gamma": g_a}, "gamma", float(gamma), "all-I state")
 
 
+def s_cell_loads(cells: str, s_cell: int, o_cell: int) -> tuple:
+    r"""The ``node_loads`` (:func:`rodnet.scenes.ring.ring`) that turn cell ``s_cell`` into ``S``.
+
+    Cells are numbered ``1..n``; cell ``i`` joins node ``i-1`` (node ``0`` is the clamp
+    ``n``) to node ``i``. With ``sigma = -1`` when ``o_cell`` follows ``s_cell`` on the
+    shorter way round the ring (``+1`` when it precedes), both nodes of ``o_cell``
+    carry ``sigma load e_z`` and the node of ``s_cell`` on the side of ``o_cell``
+    carries ``-2 sigma load e_z``: the loads sum to zero (the clamp takes no
+    moment in the end), and a mirror image of the ring maps the two cases onto each
+    other. A load at the clamp is dropped (the clamp takes it).
+    """
+    n = len(cells)
+    forward = (o_cell - s_cell) % n
+    follows = forward <= n - forward
+    sigma = -1.0 if follows else 1.0
+    facing = s_cell if follows else s_cell - 1
+    moments = {}
+    for node, m in ((o_cell - 1, sigma), (o_cell, sigma), (facing, -2.0 * sigma)):
+        node = node % n or n
+        moments[node] = moments.get(node, 0.0) + m
+    return tuple((j, (0.0, 0.0, m), (0.0, 0.0, 0.0)) for j, m in sorted(moments.items()) if j != n and m != 0.0)
+
+
+def one_s_cell(n: int, cells: str, rig: dict, *, segments: int = 2, steps: int = 8) -> np.ndarray:
+    """The pattern ``cells`` (one ``S`` cell) at :data:`S_GAMMA`, stable, or :class:`RingStateError`."""
+    from rodnet.stability import stability
+
+    s_cell = cells.index("S") + 1
+    base = cells.replace("S", "O")
+    scene = ring(n, segments=segments, steps=steps, **rig)
+    params = {**rig, "gamma": S_GAMMA}
+    values = scene.problem.param_values(params)
+    u_base = build_state(n, base, S_GAMMA, segments=segments, steps=steps, **rig)
+    o_cells = sorted((i + 1 for i, c in enumerate(base) if c == "O" and i + 1 != s_cell),
+                     key=lambda j: min((j - s_cell) % n, (s_cell - j) % n))
+    if not o_cells:
+        raise RingStateError(f"pattern {cells!r}: an S cell is made by loading another O cell, and there is none")
+    reached = []
+    for o_cell in o_cells:
+        loaded = ring(n, segments=segments, steps=steps, node_loads=s_cell_loads(cells, s_cell, o_cell), **rig)
+        b = C.trace(loaded.problem, u_base, "load", params={**params, "load": 0.0},
+                    bounds=(-S_LOAD_BOUND, S_LOAD_BOUND), direction=1, detect_bps=False,
+                    name=f"S load on cell {o_cell}", **{**_opts(), "max_points": 700})
+        lam = b.params["load"]
+        for i in range(1, len(b)):
+            if lam[i - 1] * lam[i] > 0 or lam[i - 1] == 0.0:
+                continue
+            r = newton(scene.problem, b.point(i).u, values, tol=1e-12, max_iter=30)
+            if not bool(r.converged):
+                continue
+            u = np.asarray(r.u)
+            got = cell_pattern(scene, u, as_param_dict(values))
+            if got != cells:
+                reached.append(got)
+                continue
+            index = stability(scene, (u, params)).index
+            if index == 0:
+                return u
+            reached.append(f"{got} (unstable, index {index})")
+    raise RingStateError(f"could not build the ring state {cells}: the S load at {math.degrees(S_GAMMA):g} deg "
+                         f"reached only {', '.join(reached) or 'nothing'} at zero load")
+
+
+def bifurcated_pair(scene, gamma: float, rig: dict, half: int, *, segments: int = 2, steps: int = 8):
+    """``IIIIIO_1`` (``half = 1``) or ``IIIIIO_2`` (``half = 2``) of a 6-ring at ``gamma`` (rad).
+
+    See the module docstring. Raises :class:`RingStateError` when ``IIIIIO`` has no
+    branch point in :data:`PAIR_WINDOW_DEG` or ``gamma`` is outside the stable part
+    of the bifurcated branch (between its fold and the branch point where it ends).
+    """
+    lo, hi = (math.radians(v) for v in PAIR_WINDOW_DEG)
+    u = build_state(6, "IIIIIO", lo, segments=segments, steps=steps, **rig)
+    b = C.trace(scene.problem, u, "gamma", params={**rig, "gamma": lo}, bounds=(lo, hi), name="IIIIIO",
+                **{**_opts(), "locate_tol": 1e-10})
+    bps = b.specials("bp")
+    if not bps:
+        raise RingStateError(f"IIIIIO has no branch point between {PAIR_WINDOW_DEG[0]} and {PAIR_WINDOW_DEG[1]} deg "
+                             f"({rig}): the pair IIIIIO_1,2 does not bifurcate there")
+    start = C.switch(b, bps[0].label)[0]
+    start = start if half == 1 else start.reversed()
+    g_bp = bps[0].params["gamma"]
+    # the bifurcated half runs down to its fold and back up; it ends just above the
+    # branch point, on the stable part (small steps: the fold is 0.6 deg away)
+    pair = C.trace(scene.problem, start, bounds=(math.radians(60.0), g_bp + math.radians(0.05)),
+                   name=f"IIIIIO_{half}", detect_bps=False,
+                   **{**_opts(), "ds": 0.01, "ds_max": 0.1, "max_points": 1500})
+    folds = pair.specials("fold")
+    g_end = pair.point(len(pair) - 1).params["gamma"]
+    if not folds or abs(g_end - (g_bp + math.radians(0.05))) > 1e-9:
+        raise RingStateError(f"the bifurcated branch IIIIIO_{half} from {math.degrees(g_bp):.4f} deg did not turn at a "
+                             f"fold and come back ({pair.status}, {len(folds)} folds)")
+    g_fold = folds[0].params["gamma"]
+    if gamma < g_fold:
+        raise RingStateError(f"IIIIIO_{half} exists from its fold at {math.degrees(g_fold):.4f} deg; "
+                             f"asked for {math.degrees(gamma):.4f} deg")
+    u_end = np.asarray(pair.point(len(pair) - 1).u)
+    u = _continue(scene, u_end, {**rig, "gamma": g_end}, "gamma", float(gamma), f"IIIIIO_{half}")
+    z = float(scene.problem.measures["z_max"](u, as_param_dict(scene.problem.param_values({**rig, "gamma": gamma}))))
+    if z < 1e-6:  # past the supercritical branch point (124.13 deg) the pair has merged into IIIIIO
+        raise RingStateError(f"IIIIIO_{half} at {math.degrees(gamma):.4f} deg is planar (z_max = {z:.2g}): the pair "
+                             f"exists only up to its branch point on IIIIIO (124.13 deg at w/t = 8)")
+    return u
+
+
 def build_state(n: int, cells: str, gamma: float, *, w_over_t: float | None = 8.0, a=None, b=None,
                 segments: int = 2, steps: int = 8, tries=BUILD_TRIES) -> np.ndarray:
     """The ring state named ``cells`` at ``gamma`` (rad), ``u`` float64 for ``ring(n, ...)``.
 
     Raises:
-        ValueError: a malformed name, or ``S``/``T`` states (not built yet).
+        ValueError: a malformed name, more than one ``S`` cell, or ``T2``/``T3`` (not built yet).
         RingStateError: no homotopy reached the pattern, or it does not extend to ``gamma``.
     """
     _, rig = scene_material(w_over_t, a=a, b=b)  # the parameter values: {"w_over_t"} or {"a", "b"}
@@ -90,11 +231,19 @@ def build_state(n: int, cells: str, gamma: float, *, w_over_t: float | None = 8.
     scene = ring(n, **kw)
     if cells == "three-loop":
         return np.asarray(scene.start(gamma, "three-loop"))
+    if cells in ("IIIIIO_1", "IIIIIO_2"):
+        if n != 6:
+            raise ValueError(f"{cells} is a state of the 6-bigon ring, not of n = {n}")
+        return bifurcated_pair(scene, float(gamma), rig, int(cells[-1]), segments=segments, steps=steps)
     if cells in ("T2", "T3"):
-        raise ValueError(f"the twisted state {cells} is not built automatically yet; available: I/O patterns and 'three-loop'")
+        raise ValueError(f"the twisted state {cells} is not built automatically yet; available: 'three-loop', "
+                         f"IIIIIO_1, IIIIIO_2 and patterns of I and O with at most one S cell")
     cells = check_cells(cells, n)
+    if cells.count("S") > 1:
+        raise ValueError(f"pattern {cells!r}: one S cell is built automatically, not {cells.count('S')}")
     if "S" in cells:
-        raise ValueError(f"pattern {cells!r}: S cells are not built automatically yet; use I and O cells")
+        u = one_s_cell(n, cells, rig, segments=segments, steps=steps)
+        return _continue(scene, u, {**rig, "gamma": S_GAMMA}, "gamma", float(gamma), f"state {cells}")
     if set(cells) == {"I"}:
         return all_inward(scene, gamma, rig)
     loaded = ring(n, load_cells=cells, **kw)
