@@ -219,17 +219,17 @@ def switch(branch: Branch, label: str, *, problem=None) -> list[BranchStart]:
     ]
 
 
-def branch_tangent(branch: Branch, index: int) -> np.ndarray:
+def branch_tangent(branch: Branch, index: int, agree: float = 0.99) -> np.ndarray:
     """The branch's own unit tangent ``(n+1,)`` at row ``index`` (a located special point).
 
     At a branch point the kernel of ``F_z`` has dimension ``m + 1`` and the tangent the
-    corrector computed there is *some* vector of it, not necessarily the branch's;
-    switching away from it can send the "new" branch back along the old one. The
-    branch's tangent is the mean of the tangents at the nearest rows before and after
-    that are not special points (regular points, oriented alike): along a smooth
-    branch it is ``O(ds^2)`` from the tangent at the point, and
-    :func:`branch_directions` projects it into the kernel. With one neighbour its
-    tangent is used; with none, the stored tangent.
+    corrector computed there is *some* vector of it, not necessarily the branch's
+    (on the 15-ring's double point 1+ it was 69 deg off); switching away from it can
+    send the "new" branch back along the old one. The stored tangent is kept when it
+    agrees (``|cos| >= agree``) with the mean of the tangents at the nearest regular
+    rows before and after (oriented alike) -- it is then exact where a symmetry holds
+    it on the old branch, while the mean is ``O(ds^2)`` off, enough to spoil a
+    symmetric pitchfork's first steps -- and replaced by that mean otherwise.
     """
     special_rows = {s.index for s in branch.special if s.kind != "end"}
     own = np.asarray(branch.point(index).tangent, dtype=np.float64)
@@ -243,7 +243,13 @@ def branch_tangent(branch: Branch, index: int) -> np.ndarray:
     ref = picked[0]
     t = sum(v if float(v @ ref) >= 0 else -v for v in picked)
     norm = float(np.linalg.norm(t))
-    return t / norm if norm > 0 else own
+    if norm == 0.0:
+        return own
+    t = t / norm
+    own_norm = float(np.linalg.norm(own))
+    if own_norm > 0 and abs(float(own @ t)) / own_norm >= agree:
+        return own
+    return t
 
 
 def kernel_at(problem, param: str, z0, t0, pfixed: dict, multiplicity: int) -> np.ndarray:
