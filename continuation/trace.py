@@ -831,8 +831,8 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
                 record(a, pending[2], pending[3])
             special("end", a, 0.0, ds, label="END", info={"reason": "max_points"}, index=len(branch) - 1)
             return finish("complete")
-        folds = [sp for sp in branch.special if sp.kind == "fold"]
-        if options.max_folds and len(folds) >= options.max_folds and len(branch) - 1 > folds[-1].index:
+        if (options.max_folds and counters["fold"] >= options.max_folds
+                and len(branch) - 1 > next(sp.index for sp in reversed(branch.special) if sp.kind == "fold")):
             # a point past the k-th fold is written (its stability too): end with the pending one
             if pending:
                 write_specials(*pending[:2], pending[2])

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import time
 
 import numpy as np
@@ -267,9 +268,9 @@ def six_ring_states(names=tuple(STATE_RANGES), *, path=None, log=None, **kwargs)
     from continuation.store import list_branches, load
 
     out = {}
+    stored = set(list_branches(path)) if path is not None and os.path.exists(path) else set()
     for name in names:
         start, lo, hi = STATE_RANGES[name]
-        stored = set(list_branches(path)) if path is not None and _exists(path) else set()
         legs = {leg: f"{name}-{leg}" for leg in ("down", "up")}
         if all(v in stored for v in legs.values()):
             res = {"name": name, "u0": None, "seconds": {}}
@@ -286,12 +287,6 @@ def six_ring_states(names=tuple(STATE_RANGES), *, path=None, log=None, **kwargs)
                     res[leg].save(path, key, force=True)
         out[name] = res
     return out
-
-
-def _exists(path) -> bool:
-    import os
-
-    return os.path.exists(path)
 
 
 def interval_table(results: dict[str, dict]) -> list[dict]:
