@@ -7,10 +7,10 @@ stability (its double branch point) at 50 deg (from w/t = 8, 48.47 deg), confirm
 tracing the three-loop branch at that w/t.
 Part C -- inverse problem: the per-cell angles of a 5-cell arch (both ends clamped,
 w/t = 8) recovered from its node positions, from a start 20 deg away from every angle.
-Part D -- shape design: per-cell angles of the arch for a given span (the supports) and
-rise (the crown nodes' height over the chord, half-way between the start's and that of the
-arch at 50-55-60-55-50 deg); the final shape is drawn beside the target
-(benchmarks/results/design_arch_shape.png).
+Part D -- shape design: per-cell angles of the arch whose nodes lie on a target outline,
+the half-ellipse of rise 0.9 x half-span on the supports' chord (the start, all cells at
+52 deg, is near the half-circle); the designed arch is checked not to cross itself and
+drawn beside the target (benchmarks/results/design_arch_shape.png).
 
 Each row: the answer, the independent check, L-BFGS iterations (accepted iterates),
 wall time of the optimisation alone (the setup -- tracing, locating the start point,
@@ -102,49 +102,20 @@ def part_d():
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
-    from rodnet.studies.design import arch_shape
+    from rodnet.studies.design import arch_shape, draw_arch_shape
 
     t0 = time.perf_counter()
     r = arch_shape(callback=progress, save_to=os.path.join(RESULTS, "design_D.h5"))
     total = time.perf_counter() - t0
-    print(f"D  arch with span {r['span']:.6f} and rise {r['rise']:.6f}: angles "
-          f"{[round(v, 6) for v in r['angles_deg']]} deg; crown fit error {r['fit_error']:.2e} (start "
-          f"{r['start_fit_error']:.2e}); {r['iterations']} iterations, {r['seconds']:.1f} s optimisation, "
-          f"{total - r['seconds']:.1f} s setup")
-    fig = draw_arch_shape(r, plt)
-    fig.savefig(os.path.join(RESULTS, "design_arch_shape.png"), dpi=90)
+    print(f"D  arch on a half-ellipse, span {r['span']:.6f}, rise {r['rise']:.6f}: angles "
+          f"{[round(v, 6) for v in r['angles_deg']]} deg; node gap {r['fit_error']:.2e} (start "
+          f"{r['start_fit_error']:.2e}); clearance {r['clearance']:.3f} (start {r['start_clearance']:.3f}); "
+          f"{r['iterations']} iterations, {r['seconds']:.1f} s optimisation, {total - r['seconds']:.1f} s setup")
+    draw_arch_shape(r).savefig(os.path.join(RESULTS, "design_arch_shape.png"), dpi=90)
     return {"span": r["span"], "rise": r["rise"], "fit_error": r["fit_error"],
-            "start_fit_error": r["start_fit_error"], "angles_deg": r["angles_deg"], "iterations": r["iterations"],
-            "seconds": r["seconds"], "total_s": total}
-
-
-def draw_arch_shape(r, plt):
-    """The start and the designed arch (strips in the x-y plane, nodes as dots) beside the target:
-    the supports' chord and the line at the target rise over it (dashed)."""
-    import jax.numpy as jnp
-
-    from rodnet.scenes.chain import node_positions
-
-    sc = r["scene"]
-    fig, axes = plt.subplots(1, 2, figsize=(10, 5))
-    (p0, p1), nrm = r["chord"], r["normal"]
-    for ax, u, p, title in ((axes[0], r["u_start"], r["params_start"], "start"),
-                            (axes[1], r["u"], r["params"], f"designed (rise error {r['fit_error']:.1e})")):
-        X, _ = sc.centerlines(u, p, 33)
-        for k in range(X.shape[0]):
-            ax.plot(X[k, :, 0], X[k, :, 1], color=f"C{k // 2}")
-        N = np.asarray(node_positions(sc, jnp.asarray(u), sc.params(**p)))
-        ax.plot(N[:, 0], N[:, 1], "ko", ms=4)
-        ax.plot([p0[0], p1[0]], [p0[1], p1[1]], "k-", lw=0.8, label="span (supports)")
-        q0, q1 = p0 + r["rise"] * nrm, p1 + r["rise"] * nrm
-        ax.plot([q0[0], q1[0]], [q0[1], q1[1]], "k--", lw=0.8, label="target rise")
-        ax.set_aspect("equal")
-        ax.set_title(title)
-        ax.legend(loc="best", fontsize=8)
-    fig.tight_layout()
-    return fig
+            "start_fit_error": r["start_fit_error"], "clearance": r["clearance"], "angles_deg": r["angles_deg"],
+            "iterations": r["iterations"], "seconds": r["seconds"], "total_s": total}
 
 
 PARTS = {"A": part_a, "B": part_b, "C": part_c, "D": part_d}

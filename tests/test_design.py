@@ -236,12 +236,28 @@ def test_arch_inverse_problem_recovers_hidden_angles():
 
 
 @pytest.mark.slow
-def test_arch_shape_reaches_the_target_rise():
+def test_arch_shape_puts_the_nodes_on_the_half_ellipse_without_crossing():
     from rodnet.studies.design import arch_shape
 
-    r = arch_shape()
-    assert r["start_fit_error"] > 1e-2
-    assert r["fit_error"] < 1e-6
+    r = arch_shape(rise_ratio=0.9)
+    assert r["start_fit_error"] > 1e-2  # the target is not the start
+    assert r["fit_error"] < 1e-8
+    assert r["clearance"] > 0.05  # no two cells that share no node come near each other
+
+
+def test_ellipse_radial_gap_is_the_distance_along_the_ray():
+    """A point at ``(1 + f) r_e(theta)`` lies ``f r_e`` outside the ellipse, ``r_e = ab/sqrt(b^2c^2 + a^2s^2)``;
+    points on the ellipse ``(a cos t, b sin t)`` have gap 0."""
+    from rodnet.studies.design import ellipse_radial_gap
+
+    a, b = 2.0, 1.0
+    for theta in (0.0, 0.7, 1.5, 2.9):
+        r_e = a * b / np.hypot(b * np.cos(theta), a * np.sin(theta))
+        for f in (-0.3, 0.1):
+            gap = float(ellipse_radial_gap((1 + f) * r_e * np.cos(theta), (1 + f) * r_e * np.sin(theta), a, b))
+            assert abs(gap - f * r_e) < 1e-13
+    t = np.linspace(0.1, 3.0, 7)
+    assert np.max(np.abs(np.asarray(ellipse_radial_gap(a * np.cos(t), b * np.sin(t), a, b)))) < 1e-14
 
 
 def test_implicit_derivatives_of_textbook_problems_are_analytic():
