@@ -18,10 +18,11 @@ the branch point, to the printed difference.
 
 Table D -- cost: compile time of the stability kernels (first call minus a warm
 call) and the warm time of one evaluation at the default resolution (32, 64)
-(median of 7), for the column (one strip) and the bigon (two strips), with the
-size of the admissible space.
+(median of 7), for the column (one strip), the bigon (two strips) and the 6-bigon
+ring (twelve strips, five free rigid nodes; its exact three-loop state at 60 deg,
+w/t = 8), with the size of the admissible space.
 
-Run:  python benchmarks/stability.py [--quick]   (about 2-3 minutes on 2 shared cores)
+Run:  python benchmarks/stability.py [--quick] [--tables DABC]   (about 2-3 minutes on 2 shared cores)
 """
 
 from __future__ import annotations
@@ -127,13 +128,20 @@ def table_c(levels):
 
 def table_d(repeats):
     print("Table D: cost of one stability evaluation at elements (32, 64) (cold compile, warm median)")
-    print(f"{'scene':<22} {'admissible dim':>14} {'compile s':>10} {'warm ms':>9}")
+    print(f"{'scene':<24} {'admissible dim':>14} {'compile s':>10} {'warm ms':>9}")
     for label, name, kw, pname, value in (
         ("column clamped-free", "column", dict(ends="clamped-free"), "P", 1.0),
         ("bigon w/t=2", "bigon", dict(w_over_t=2.0), "gamma", 100 * DEG),
+        ("6-ring three-loop w/t=8", "ring", dict(n=6, w_over_t=8.0), "gamma", 60 * DEG),
     ):
-        scene = build_scene(name, **kw)
-        u = scene.start(value)
+        if name == "ring":
+            from rodnet.scenes.ring import ring
+
+            scene = ring(**kw)
+            u = scene.start(value, state="three-loop")
+        else:
+            scene = build_scene(name, **kw)
+            u = scene.start(value)
         scene.jitted("sample")(u, scene.params(**{pname: value}), np.linspace(0, 1, 33))  # not part of the test
         t0 = time.perf_counter()
         r = stability(scene, u, {pname: value})
@@ -144,18 +152,27 @@ def table_d(repeats):
             stability(scene, u, {pname: value})
             times.append(time.perf_counter() - t0)
         warm = statistics.median(times)
-        print(f"{label:<22} {r.null_dim:>14} {first - warm:10.2f} {1e3 * warm:9.1f}")
+        print(f"{label:<24} {r.null_dim:>14} {first - warm:10.2f} {1e3 * warm:9.1f}")
     print()
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer resolutions")
+    ap.add_argument("--tables", default="DABC", help="which tables to print, e.g. D (default DABC)")
     args = ap.parse_args()
-    table_d(7)
-    table_a([8, 16, 32, 64] if args.quick else [8, 16, 32, 64, 128])
-    table_b([16, 32, 64] if args.quick else [16, 32, 64, 128, 256])
-    table_c([64] if args.quick else [32, 64, 128])
+    bad = set(args.tables.upper()) - set("ABCD")
+    if bad:
+        ap.error(f"--tables takes letters of ABCD, got {''.join(sorted(bad))!r}")
+    for t in args.tables.upper():
+        if t == "D":
+            table_d(7)
+        elif t == "A":
+            table_a([8, 16, 32, 64] if args.quick else [8, 16, 32, 64, 128])
+        elif t == "B":
+            table_b([16, 32, 64] if args.quick else [16, 32, 64, 128, 256])
+        else:
+            table_c([64] if args.quick else [32, 64, 128])
 
 
 if __name__ == "__main__":
