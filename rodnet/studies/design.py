@@ -272,32 +272,35 @@ def arch_shape(rise_ratio: float = 0.9, start_deg=(52.0, 52.0, 52.0, 52.0, 52.0)
 
 
 def draw_arch_shape(result: dict, fig=None):
-    """The start and the designed arch of :func:`arch_shape` side by side (strips in the ``x-y``
-    plane coloured by cell, nodes as dots) over the target half-ellipse (dashed) and the supports'
-    chord; returns the matplotlib figure."""
+    """The start and the designed arch of :func:`arch_shape` side by side, drawn in the frame of the
+    supports' chord (``x`` along it from its midpoint, ``y`` towards the arch): strips coloured by
+    cell, nodes as dots, the target half-ellipse dashed; returns the matplotlib figure."""
     import matplotlib.pyplot as plt
 
     from rodnet.scenes.chain import node_positions
 
     sc = result["scene"]
-    fig = fig or plt.figure(figsize=(10, 5))
+    fig = fig or plt.figure(figsize=(10, 4.2))
     axes = fig.subplots(1, 2)
+    frame = np.asarray(result["axes"]).T  # columns e1, e2
+
+    def local(P):
+        return (np.asarray(P)[..., :2] - result["center"]) @ frame
+
     t = np.linspace(0.0, math.pi, 181)
-    e1, e2 = result["axes"]
     a, b = 0.5 * result["span"], result["rise"]
-    outline = result["center"] + np.outer(a * np.cos(t), e1) + np.outer(b * np.sin(t), e2)
-    ends = result["center"] + np.outer([-a, a], e1)
     for ax, u, p, title, err, clear in (
             (axes[0], result["u_start"], result["params_start"], "start", result["start_fit_error"],
              result["start_clearance"]),
             (axes[1], result["u"], result["params"], "designed", result["fit_error"], result["clearance"])):
         X, _ = sc.centerlines(u, p, 33)
         for k in range(X.shape[0]):
-            ax.plot(X[k, :, 0], X[k, :, 1], color=f"C{k // 2}")
-        N = np.asarray(node_positions(sc, jnp.asarray(u), sc.params(**p)))
+            L = local(X[k])
+            ax.plot(L[:, 0], L[:, 1], color=f"C{k // 2}")
+        N = local(node_positions(sc, jnp.asarray(u), sc.params(**p)))
         ax.plot(N[:, 0], N[:, 1], "ko", ms=4)
-        ax.plot(outline[:, 0], outline[:, 1], "k--", lw=0.8, label="target outline")
-        ax.plot(ends[:, 0], ends[:, 1], "k-", lw=0.8, label="span (supports)")
+        ax.plot(a * np.cos(t), b * np.sin(t), "k--", lw=0.8, label="target outline")
+        ax.plot([-a, a], [0.0, 0.0], "k-", lw=0.8, label="span (supports)")
         ax.set_aspect("equal")
         ax.set_title(f"{title}: node gap {err:.1e}, clearance {clear:.2f}", fontsize=9)
         ax.legend(loc="lower center", fontsize=8)
