@@ -30,6 +30,11 @@ its own; it is *well posed* when that equals its condition count.
 * :class:`SlidingClamp` ``(axis, position, frame, force)``: ``7n`` conditions, no
   unknowns: the frame is fixed, the position only across ``axis``; an applied
   axial ``force`` (an ``Expr``) balances the strips' axial forces.
+* :class:`RotationControl` ``(axis, reference, angle | torque)``: a free rigid node
+  whose twist about ``axis`` is prescribed by ``angle`` (the work-conjugate moment
+  ``torque`` one more unknown, the twist one more condition: ``7n+4``) or loaded by
+  a prescribed ``torque`` (``7n+3``); for twisting a node by a continuation
+  parameter and releasing it.
 
 Sign conventions: ``N(s)``, ``M(s)`` are the force and moment exerted by the
 material at ``s+`` on the material at ``s-`` (so that ``N' + f = 0``). At a
@@ -58,7 +63,7 @@ import numpy as np
 
 from rodnet.material import AspectRatio, Material, Rigidities, material_from_json
 from rodnet.params import Expr, ExprLike, as_expr
-from rodnet.rotations import directors, euler312_to_quat, rotate_about_d2
+from rodnet.rotations import directors, euler312_to_quat, quat_conj, quat_mul, quat_to_euler312_same_sign, rotate_about_d2
 from rodnet.strip import SLICE_Q, SLICE_X, StripParams, force_cartesian, moment_cartesian
 
 __all__ = [
@@ -69,6 +74,9 @@ __all__ = [
     "Clamped",
     "FreeRigid",
     "SlidingClamp",
+    "RotationControl",
+    "twist_about",
+    "twist_gradient",
     "Pin",
     "Flexible",
     "AngleLaw",
@@ -372,6 +380,186 @@ class SlidingClamp(NodeKind):
                 "frame": list(self.frame), "force": self.force.to_json()}
 
 
+def _frame_with_d1(axis: np.ndarray) -> tuple[float, float, float, float]:
+    """A unit quaternion whose frame has ``d1 = R e3 = axis``: the shortest rotation from ``e3``."""
+    e3 = np.array([0.0, 0.0, 1.0])
+    c = float(np.dot(e3, axis))
+    if c < -1.0 + 1e-12:  # axis = -e3: half a turn about e1
+        return (0.0, 1.0, 0.0, 0.0)
+    # q = (1 + c, e3 x axis) normalised: the rotation by acos(c) about e3 x axis
+    q = np.concatenate([[1.0 + c], np.cross(e3, axis)])
+    return tuple(float(v) for v in q / np.linalg.norm(q))
+
+
+def twist_about(r, axis):
+    r"""The twist ``t`` of the rotation ``r`` (unit quaternion) about the unit vector ``axis``.
+
+    Swing--twist split ``r = s (x) q_axis(t)`` with ``s`` a rotation about an axis
+    orthogonal to ``axis``: ``t = 2 atan2(a . v, w)`` for ``r = (w, v)``
+    (``t in (-2 pi, 2 pi]``; ``-r`` gives ``t -+ 2 pi``, the same rotation).
+    Twists add under rotations about the same axis: ``twist(q_axis(c) (x) r) = c + twist(r)``.
+    """
+    a = jnp.asarray(axis, dtype=jnp.float64)
+    return 2.0 * jnp.arctan2(jnp.dot(a, r[1:]), r[0])
+
+
+def twist_gradient(r, axis):
+    r"""The gradient of :func:`twist_about` with respect to a spatial rotation increment.
+
+    With ``r -> (1, delta/2) (x) r`` (the rotation ``delta`` applied in space after
+    ``r``), ``delta t = g . delta`` with
+
+    .. math::  g = \frac{w\,(w\,a + v \times a) + (a\cdot v)\,v}{w^2 + (a\cdot v)^2},
+
+    ``r = (w, v)``; ``g = a`` when ``r`` is a pure twist about ``a``. A moment ``T g``
+    on a body does the virtual work ``T delta t``: ``T`` is the moment work-conjugate
+    to the twist.
+    """
+    a = jnp.asarray(axis, dtype=jnp.float64)
+    w, v = r[0], r[1:]
+    s = jnp.dot(a, v)
+    return (w * (w * a + jnp.cross(v, a)) + s * v) / (w * w + s * s)
+
+
+@register_node_kind
+@dataclasses.dataclass(frozen=True)
+class RotationControl(NodeKind):
+    r"""A free rigid node whose rotation about a fixed ``axis`` is prescribed (or loaded).
+
+    The node moves and rotates freely (the strips share the normal ``d2`` there, as at
+    :class:`FreeRigid`) except that its *twist* about the spatial unit vector ``axis``
+    ``a``, relative to the ``reference`` frame ``q_ref``, is controlled: with
+    ``r = q_node (x) q_ref^*`` (the rotation from the reference to the node frame, in
+    space) the twist is ``t = 2 atan2(a . v, w)`` (:func:`twist_about`). Exactly one of:
+
+    * ``angle`` (an ``Expr``, rad): *rotation control*, ``t = angle``. The moment
+      ``T g(r)`` (:func:`twist_gradient`; ``g = a`` for a pure twist) that holds the
+      node there is one more unknown, ``torque`` -- a Lagrange multiplier: the work
+      done on the node is ``T delta t``, so ``T = dE/d angle`` along an equilibrium
+      family (``E`` the energy minus the work of dead loads). One more unknown,
+      one more condition, ``2 (a . v cos(angle/2) - w sin(angle/2)) = 0`` (smooth,
+      ``= t - angle`` to first order; ``2 sin((t - angle)/2)`` for unit ``r``).
+    * ``torque`` (an ``Expr``): *moment control*: the conservative moment ``T g(r)``
+      with ``T = torque(p)`` is applied; the twist is free. Together the two modes
+      let a continuation twist a node by ``angle`` and then release it by
+      continuing ``torque`` to 0 (or find ``T = 0`` on the rotation-controlled path).
+
+    Own unknowns: 3-1-2 Euler angles ``(psi, theta, phi)`` of the node frame relative
+    to ``base``: ``q_node = base (x) q_312(psi, theta, phi)``, where ``base`` is a frame
+    with ``d1 = R e3 = a`` (the shortest turn of the identity). The Euler angles are
+    singular where the node's ``d2`` is parallel to ``base``'s ``d1``, i.e. to ``a``;
+    a twist about ``a`` keeps ``d2 . a`` fixed, so a node twisted about an axis
+    across its normal (its chain direction ``d3``, say) never gets there, however
+    far it turns. (A :class:`FreeRigid` node twisted about its ``d3`` meets its gimbal
+    lock at a quarter turn.)
+
+    Optional dead ``force`` and ``moment`` (3 ``Expr`` each, Cartesian) as at
+    :class:`FreeRigid`. Conditions, in this order: force balance (3), moment balance
+    ``sum sigma_j M_j + moment + T g = 0`` (3), ``X_j - X_1`` (``j = 2..n``),
+    ``q_j - q_node (x) about_d2(beta_j)`` (``4n``), and in rotation control the
+    twist condition (1): ``7n + 3`` or ``7n + 4``, equal to the unknowns.
+    The stability test (:mod:`rodnet.stability`) has no rule for this kind: release
+    the node and test the free network.
+    """
+
+    kind: ClassVar[str] = "rotation_control"
+    axis: tuple[float, float, float] = (1.0, 0.0, 0.0)
+    reference: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+    angle: Expr | None = None
+    torque: Expr | None = None
+    force: tuple[Expr, Expr, Expr] | None = None
+    moment: tuple[Expr, Expr, Expr] | None = None
+
+    def __post_init__(self):
+        ax = np.asarray([float(v) for v in self.axis], dtype=np.float64)
+        norm = float(np.linalg.norm(ax)) if ax.shape == (3,) else 0.0
+        if ax.shape != (3,) or not np.all(np.isfinite(ax)) or norm == 0.0:
+            raise NetworkError(f"a rotation-control axis has 3 finite entries, not all zero, got {self.axis!r}")
+        object.__setattr__(self, "axis", tuple(float(v) for v in ax / norm))
+        object.__setattr__(self, "reference", _unit_quaternion(self.reference))
+        if (self.angle is None) == (self.torque is None):
+            raise NetworkError("a rotation-control node takes exactly one of angle (rotation control: the torque "
+                               "becomes an unknown) and torque (moment control: the twist is free), "
+                               f"got angle={self.angle!r}, torque={self.torque!r}")
+        for name in ("angle", "torque"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, as_expr(getattr(self, name)))
+        if self.force is not None:
+            object.__setattr__(self, "force", _vec3(self.force, "an applied force"))
+        if self.moment is not None:
+            object.__setattr__(self, "moment", _vec3(self.moment, "an applied moment"))
+
+    @property
+    def controls_angle(self) -> bool:
+        """True in rotation control (``angle`` given, ``torque`` an unknown)."""
+        return self.angle is not None
+
+    @property
+    def base(self) -> tuple[float, float, float, float]:
+        """The frame of the Euler angles: ``d1 = a`` (see the class docstring)."""
+        return _frame_with_d1(np.asarray(self.axis))
+
+    @property
+    def unknown_names(self) -> tuple[str, ...]:
+        return ("psi", "theta", "phi") + (("torque",) if self.controls_angle else ())
+
+    @property
+    def unknown_units(self) -> dict[str, str]:
+        return {"psi": "rad", "theta": "rad", "phi": "rad", "torque": ""}
+
+    def n_conditions(self, n_ends: int) -> int:
+        return 7 * n_ends + 3 + (1 if self.controls_angle else 0)
+
+    def frame(self, own) -> jax.Array:
+        """The node frame ``q_node = base (x) q_312(psi, theta, phi)`` from the own unknowns."""
+        return quat_mul(jnp.asarray(self.base), euler312_to_quat(own[0], own[1], own[2]))
+
+    def relative(self, q_node) -> jax.Array:
+        """``r = q_node (x) q_ref^*``, the rotation from the reference frame, in space."""
+        return quat_mul(jnp.asarray(q_node, dtype=jnp.float64), quat_conj(jnp.asarray(self.reference)))
+
+    def twist(self, q_node) -> jax.Array:
+        """The twist ``t`` of the node frame about ``axis`` from the reference (rad)."""
+        return twist_about(self.relative(q_node), self.axis)
+
+    def own_from_frame(self, q_node, torque: float = 0.0) -> np.ndarray:
+        """The own unknowns that give the frame ``q_node`` exactly (its sign included),
+        with ``torque`` appended in rotation control."""
+        rel = quat_mul(quat_conj(jnp.asarray(self.base)), jnp.asarray(q_node, dtype=jnp.float64))
+        angles = [float(v) for v in quat_to_euler312_same_sign(rel)]
+        return np.asarray(angles + ([float(torque)] if self.controls_angle else []), dtype=np.float64)
+
+    def residual(self, ends: EndData, own, p):
+        fsum = jnp.sum(ends.sign[:, None] * ends.force, axis=0)
+        msum = jnp.sum(ends.sign[:, None] * ends.moment, axis=0)
+        if self.force is not None:
+            fsum = fsum + jnp.stack([e(p) for e in self.force])
+        if self.moment is not None:
+            msum = msum + jnp.stack([e(p) for e in self.moment])
+        q_node = self.frame(own)
+        r = self.relative(q_node)
+        torque = own[3] if self.controls_angle else self.torque(p)
+        msum = msum + torque * twist_gradient(r, self.axis)  # the moment conjugate to the twist
+        target = rotate_about_d2(jnp.broadcast_to(q_node, ends.q.shape), ends.angle)
+        rows = [fsum, msum, (ends.x[1:] - ends.x[:1]).reshape(-1), (ends.q - target).reshape(-1)]
+        if self.controls_angle:
+            half = 0.5 * self.angle(p)
+            s = jnp.dot(jnp.asarray(self.axis), r[1:])
+            # 2 sin((t - angle)/2) |r|: zero iff the twist t = angle (mod 2 pi), either sign of r
+            rows.append((2.0 * (s * jnp.cos(half) - r[0] * jnp.sin(half)))[None])
+        return jnp.concatenate(rows)
+
+    def to_json(self) -> dict:
+        out: dict[str, Any] = {"kind": self.kind, "axis": list(self.axis), "reference": list(self.reference)}
+        for name in ("angle", "torque"):
+            if getattr(self, name) is not None:
+                out[name] = getattr(self, name).to_json()
+        for name in ("force", "moment"):
+            if getattr(self, name) is not None:
+                out[name] = [e.to_json() for e in getattr(self, name)]
+        return out
+
+
 # ----------------------------------------------------------------------------- angle laws
 _LAWS: dict[str, tuple[Any, tuple[str, ...]]] = {}
 
@@ -608,6 +796,15 @@ def _kind_from_json(obj: Mapping) -> NodeKind:
     if cls is Clamped:
         return Clamped(position=tuple(obj.get("position", (0, 0, 0))), frame=tuple(obj.get("frame", (1, 0, 0, 0))),
                        motion=None if obj.get("motion") is None else tuple(obj["motion"]))
+    if cls is RotationControl:
+        extra = sorted(set(obj) - {"axis", "reference", "angle", "torque", "force", "moment"})
+        if extra:
+            raise NetworkError(f"a rotation_control node does not take {extra}")
+        kw = {key: obj[key] for key in ("axis", "reference", "angle", "torque") if obj.get(key) is not None}
+        for key in ("force", "moment"):
+            if obj.get(key) is not None:
+                kw[key] = tuple(as_expr(e) for e in obj[key])
+        return RotationControl(**kw)
     if issubclass(cls, _Hinged):
         extra = sorted(set(obj) - {"groups", "force", "moment", "laws"})
         if extra or (cls is Pin and "laws" in obj):

@@ -55,6 +55,7 @@ __all__ = [
     "tangent",
     "euler312_to_quat",
     "quat_to_euler312",
+    "quat_to_euler312_same_sign",
     "euler312_elementary",
     "rotate_about_d2",
     "about_d2",
@@ -160,6 +161,19 @@ def quat_to_euler312(q):
     psi = jnp.arctan2(-R[..., 0, 1], R[..., 1, 1])
     phi = jnp.arctan2(-R[..., 2, 0], R[..., 2, 2])
     return psi, theta, phi
+
+
+def quat_to_euler312_same_sign(q):
+    """Euler angles ``(psi, theta, phi)`` of :func:`quat_to_euler312` whose quaternion is ``+q``.
+
+    :func:`euler312_to_quat` of the angles of :func:`quat_to_euler312` is ``+q`` or
+    ``-q``; node conditions compare quaternions, not rotations, so where it is ``-q``
+    ``psi`` is moved by ``2 pi`` (``q_e3(psi + 2 pi) = -q_e3(psi)``). ``q`` of shape ``(4,)``.
+    """
+    q = jnp.asarray(q, dtype=jnp.float64)
+    psi, theta, phi = quat_to_euler312(q)
+    flip = jnp.dot(euler312_to_quat(psi, theta, phi), q) < 0.0
+    return jnp.where(flip, psi + 2.0 * jnp.pi, psi), theta, phi
 
 
 def about_d2(beta):
