@@ -35,6 +35,11 @@ its own; it is *well posed* when that equals its condition count.
   ``torque`` one more unknown, the twist one more condition: ``7n+4``) or loaded by
   a prescribed ``torque`` (``7n+3``); for twisting a node by a continuation
   parameter and releasing it.
+* :class:`PrescribedFrame` ``(axis, reference, angle)``: a node free to move whose frame
+  is the reference turned about ``axis`` by ``angle``; own unknowns the holding moment
+  ``(Mx, My, Mz)`` (``7n+3``).
+* :class:`FrameSpring` ``(target, stiffness)``: a free rigid node tied to a fixed frame
+  by a conservative rotational spring (``7n+3``); ``stiffness -> 0`` releases it.
 
 Sign conventions: ``N(s)``, ``M(s)`` are the force and moment exerted by the
 material at ``s+`` on the material at ``s-`` (so that ``N' + f = 0``). At a
@@ -63,7 +68,8 @@ import numpy as np
 
 from rodnet.material import AspectRatio, Material, Rigidities, material_from_json
 from rodnet.params import Expr, ExprLike, as_expr
-from rodnet.rotations import directors, euler312_to_quat, quat_conj, quat_mul, quat_to_euler312_same_sign, rotate_about_d2
+from rodnet.rotations import directors, euler312_to_quat, quat_conj, quat_mul, quat_to_euler312_same_sign, \
+    rotate_about_d2, rotation_matrix
 from rodnet.strip import SLICE_Q, SLICE_X, StripParams, force_cartesian, moment_cartesian
 
 __all__ = [
@@ -75,8 +81,12 @@ __all__ = [
     "FreeRigid",
     "SlidingClamp",
     "RotationControl",
+    "PrescribedFrame",
+    "FrameSpring",
     "twist_about",
     "twist_gradient",
+    "roll_about",
+    "roll_gradient",
     "Pin",
     "Flexible",
     "AngleLaw",
@@ -421,6 +431,29 @@ def twist_gradient(r, axis):
     return (w * (w * a + jnp.cross(v, a)) + s * v) / (w * w + s * s)
 
 
+def roll_about(q, direction):
+    r"""The roll of the frame ``q`` about its own ``d3`` relative to the spatial unit vector ``direction``.
+
+    With ``b = R(q)^T e`` (``e = direction`` in body components; ``d1 = R e3``,
+    ``d2 = -R e2``) the roll is ``atan2(b_2, b_3) = atan2(-d2 . e, d1 . e)``: the angle
+    by which ``d1`` has turned about ``d3`` away from ``e``. It is unchanged by turns
+    about ``e`` and singular only where ``d3`` is parallel to ``e``.
+    """
+    b = rotation_matrix(q).T @ jnp.asarray(direction, dtype=jnp.float64)
+    return jnp.arctan2(b[1], b[2])
+
+
+def roll_gradient(q, direction):
+    r"""The gradient of :func:`roll_about` with respect to a spatial rotation increment ``delta``:
+    ``delta roll = g . delta`` with ``g = (R c) x e``, ``c = (0, b_3, -b_2) / (b_2^2 + b_3^2)``,
+    ``b = R^T e`` (from ``delta b = R^T (e x delta)``)."""
+    e = jnp.asarray(direction, dtype=jnp.float64)
+    R = rotation_matrix(q)
+    b = R.T @ e
+    c = jnp.stack([jnp.zeros(()), b[2], -b[1]]) / (b[1] * b[1] + b[2] * b[2])
+    return jnp.cross(R @ c, e)
+
+
 @register_node_kind
 @dataclasses.dataclass(frozen=True)
 class RotationControl(NodeKind):
@@ -469,6 +502,8 @@ class RotationControl(NodeKind):
     torque: Expr | None = None
     force: tuple[Expr, Expr, Expr] | None = None
     moment: tuple[Expr, Expr, Expr] | None = None
+    measure: str = "twist"
+    base_axis: tuple[float, float, float] | None = None
 
     def __post_init__(self):
         ax = np.asarray([float(v) for v in self.axis], dtype=np.float64)
@@ -477,6 +512,13 @@ class RotationControl(NodeKind):
             raise NetworkError(f"a rotation-control axis has 3 finite entries, not all zero, got {self.axis!r}")
         object.__setattr__(self, "axis", tuple(float(v) for v in ax / norm))
         object.__setattr__(self, "reference", _unit_quaternion(self.reference))
+        if self.measure not in ("twist", "roll"):
+            raise NetworkError(f"a rotation-control measure is 'twist' or 'roll', got {self.measure!r}")
+        if self.base_axis is not None:
+            bx = np.asarray([float(v) for v in self.base_axis], dtype=np.float64)
+            if bx.shape != (3,) or not np.all(np.isfinite(bx)) or float(np.linalg.norm(bx)) == 0.0:
+                raise NetworkError(f"a base axis has 3 finite entries, not all zero, got {self.base_axis!r}")
+            object.__setattr__(self, "base_axis", tuple(float(v) for v in bx / np.linalg.norm(bx)))
         if (self.angle is None) == (self.torque is None):
             raise NetworkError("a rotation-control node takes exactly one of angle (rotation control: the torque "
                                "becomes an unknown) and torque (moment control: the twist is free), "
@@ -496,8 +538,8 @@ class RotationControl(NodeKind):
 
     @property
     def base(self) -> tuple[float, float, float, float]:
-        """The frame of the Euler angles: ``d1 = a`` (see the class docstring)."""
-        return _frame_with_d1(np.asarray(self.axis))
+        """The frame of the Euler angles: ``d1 = base_axis`` (default ``a``; see the class docstring)."""
+        return _frame_with_d1(np.asarray(self.axis if self.base_axis is None else self.base_axis))
 
     @property
     def unknown_names(self) -> tuple[str, ...]:
@@ -519,8 +561,18 @@ class RotationControl(NodeKind):
         return quat_mul(jnp.asarray(q_node, dtype=jnp.float64), quat_conj(jnp.asarray(self.reference)))
 
     def twist(self, q_node) -> jax.Array:
-        """The twist ``t`` of the node frame about ``axis`` from the reference (rad)."""
+        """The controlled angle of the node frame from the reference (rad): the twist about
+        ``axis`` (``measure="twist"``) or the roll relative to ``axis`` (``"roll"``), less the
+        reference's roll."""
+        if self.measure == "roll":
+            return roll_about(q_node, self.axis) - roll_about(jnp.asarray(self.reference), self.axis)
         return twist_about(self.relative(q_node), self.axis)
+
+    def gradient(self, q_node) -> jax.Array:
+        """The gradient of :meth:`twist` with respect to a spatial rotation increment (3,)."""
+        if self.measure == "roll":
+            return roll_gradient(q_node, self.axis)
+        return twist_gradient(self.relative(q_node), self.axis)
 
     def own_from_frame(self, q_node, torque: float = 0.0) -> np.ndarray:
         """The own unknowns that give the frame ``q_node`` exactly (its sign included),
@@ -537,26 +589,167 @@ class RotationControl(NodeKind):
         if self.moment is not None:
             msum = msum + jnp.stack([e(p) for e in self.moment])
         q_node = self.frame(own)
-        r = self.relative(q_node)
         torque = own[3] if self.controls_angle else self.torque(p)
-        msum = msum + torque * twist_gradient(r, self.axis)  # the moment conjugate to the twist
+        msum = msum + torque * self.gradient(q_node)  # the moment conjugate to the controlled angle
         target = rotate_about_d2(jnp.broadcast_to(q_node, ends.q.shape), ends.angle)
         rows = [fsum, msum, (ends.x[1:] - ends.x[:1]).reshape(-1), (ends.q - target).reshape(-1)]
         if self.controls_angle:
-            half = 0.5 * self.angle(p)
-            s = jnp.dot(jnp.asarray(self.axis), r[1:])
-            # 2 sin((t - angle)/2) |r|: zero iff the twist t = angle (mod 2 pi), either sign of r
-            rows.append((2.0 * (s * jnp.cos(half) - r[0] * jnp.sin(half)))[None])
+            rows.append(self._angle_condition(q_node, self.angle(p))[None])
         return jnp.concatenate(rows)
+
+    def _angle_condition(self, q_node, angle):
+        """Zero iff the controlled angle equals ``angle`` (mod ``2 pi``), smooth in ``q_node``.
+
+        Twist: ``2 (a . v cos(angle/2) - w sin(angle/2)) = 2 sin((t - angle)/2) |r|`` for
+        ``r = (w, v)``, either sign of ``r``. Roll: ``b_2 cos(rho) - b_3 sin(rho) =
+        sin(roll - rho) |(b_2, b_3)|`` with ``rho`` the reference roll plus ``angle``.
+        """
+        if self.measure == "roll":
+            b = rotation_matrix(q_node).T @ jnp.asarray(self.axis)
+            rho = roll_about(jnp.asarray(self.reference), self.axis) + angle
+            return b[1] * jnp.cos(rho) - b[2] * jnp.sin(rho)
+        r = self.relative(q_node)
+        half = 0.5 * angle
+        return 2.0 * (jnp.dot(jnp.asarray(self.axis), r[1:]) * jnp.cos(half) - r[0] * jnp.sin(half))
 
     def to_json(self) -> dict:
         out: dict[str, Any] = {"kind": self.kind, "axis": list(self.axis), "reference": list(self.reference)}
+        if self.measure != "twist":
+            out["measure"] = self.measure
+        if self.base_axis is not None:
+            out["base_axis"] = list(self.base_axis)
         for name in ("angle", "torque"):
             if getattr(self, name) is not None:
                 out[name] = getattr(self, name).to_json()
         for name in ("force", "moment"):
             if getattr(self, name) is not None:
                 out[name] = [e.to_json() for e in getattr(self, name)]
+        return out
+
+
+@register_node_kind
+@dataclasses.dataclass(frozen=True)
+class PrescribedFrame(NodeKind):
+    r"""A node free to move whose frame is prescribed: ``q_node = q_axis(angle) (x) reference``.
+
+    The frame is the ``reference`` frame (a unit quaternion) turned in space about the
+    fixed unit ``axis`` by ``angle`` (an ``Expr``, rad, e.g. a continuation parameter);
+    the position is free. The moment that holds the frame, ``M`` (Cartesian, applied
+    on the node), is the node's own unknowns ``(Mx, My, Mz)`` -- the Lagrange
+    multipliers of the three rotation constraints, in place of :class:`FreeRigid`'s
+    Euler angles, so the count is :class:`FreeRigid`'s, ``7n + 3``, and no Euler angle
+    can lock however far the frame turns. ``M . axis`` is the moment work-conjugate
+    to ``angle``. Releasing the node: a :class:`FreeRigid` node with the dead moment
+    ``M* release`` (``release`` from 1 to 0) and Euler angles of the same frame.
+
+    Optional dead ``force`` (3 ``Expr``). Conditions, in this order: force balance (3),
+    moment balance ``sum sigma_j M_j + M = 0`` (3), ``X_j - X_1`` (``j = 2..n``),
+    ``q_j - q_node (x) about_d2(beta_j)`` (``4n``). The stability test has no rule for
+    this kind.
+    """
+
+    kind: ClassVar[str] = "prescribed_frame"
+    axis: tuple[float, float, float] = (1.0, 0.0, 0.0)
+    reference: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+    angle: Expr = Expr()
+    force: tuple[Expr, Expr, Expr] | None = None
+
+    def __post_init__(self):
+        ax = np.asarray([float(v) for v in self.axis], dtype=np.float64)
+        norm = float(np.linalg.norm(ax)) if ax.shape == (3,) else 0.0
+        if ax.shape != (3,) or not np.all(np.isfinite(ax)) or norm == 0.0:
+            raise NetworkError(f"a prescribed-frame axis has 3 finite entries, not all zero, got {self.axis!r}")
+        object.__setattr__(self, "axis", tuple(float(v) for v in ax / norm))
+        object.__setattr__(self, "reference", _unit_quaternion(self.reference))
+        object.__setattr__(self, "angle", as_expr(self.angle))
+        if self.force is not None:
+            object.__setattr__(self, "force", _vec3(self.force, "an applied force"))
+
+    @property
+    def unknown_names(self) -> tuple[str, ...]:
+        return ("Mx", "My", "Mz")
+
+    def n_conditions(self, n_ends: int) -> int:
+        return 7 * n_ends + 3
+
+    def frame(self, p) -> jax.Array:
+        """``q_axis(angle(p)) (x) reference``."""
+        half = 0.5 * self.angle(p)
+        turn = jnp.concatenate([jnp.cos(half)[None], jnp.sin(half) * jnp.asarray(self.axis)])
+        return quat_mul(turn, jnp.asarray(self.reference))
+
+    def residual(self, ends: EndData, own, p):
+        fsum = jnp.sum(ends.sign[:, None] * ends.force, axis=0)
+        if self.force is not None:
+            fsum = fsum + jnp.stack([e(p) for e in self.force])
+        msum = jnp.sum(ends.sign[:, None] * ends.moment, axis=0) + own[:3]
+        target = rotate_about_d2(jnp.broadcast_to(self.frame(p), ends.q.shape), ends.angle)
+        return jnp.concatenate([fsum, msum, (ends.x[1:] - ends.x[:1]).reshape(-1), (ends.q - target).reshape(-1)])
+
+    def to_json(self) -> dict:
+        out: dict[str, Any] = {"kind": self.kind, "axis": list(self.axis), "reference": list(self.reference),
+                               "angle": self.angle.to_json()}
+        if self.force is not None:
+            out["force"] = [e.to_json() for e in self.force]
+        return out
+
+
+@register_node_kind
+@dataclasses.dataclass(frozen=True)
+class FrameSpring(NodeKind):
+    r"""A free rigid node tied to a fixed ``target`` frame by a rotational spring of ``stiffness`` ``k``.
+
+    As :class:`FreeRigid` (own unknowns the Euler angles ``(psi, theta, phi)``, ``7n+3``
+    conditions), plus the moment ``M_s = 2 k w v`` on the node, ``(w, v) = q_target (x)
+    q_node^*`` (the rotation from the node to the target, in space): the restoring
+    moment of the potential ``V = 2 k (1 - w^2) = k (1 - cos alpha)`` (``alpha`` the
+    angle between the frames), so it is conservative: ``k sin(alpha)`` about the
+    rotation axis. ``k -> infinity`` prescribes the frame, ``k = 0`` is the free node:
+    continuing ``k`` (an ``Expr``) to 0 releases a node whose frame was prescribed
+    (:class:`PrescribedFrame`) without the folds of a dead-moment release. Optional
+    dead ``force`` (3 ``Expr``). The stability test has no rule for this kind.
+    """
+
+    kind: ClassVar[str] = "frame_spring"
+    target: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+    stiffness: Expr = Expr()
+    force: tuple[Expr, Expr, Expr] | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "target", _unit_quaternion(self.target))
+        object.__setattr__(self, "stiffness", as_expr(self.stiffness))
+        if self.force is not None:
+            object.__setattr__(self, "force", _vec3(self.force, "an applied force"))
+
+    @property
+    def unknown_names(self) -> tuple[str, ...]:
+        return ("psi", "theta", "phi")
+
+    @property
+    def unknown_units(self) -> dict[str, str]:
+        return {"psi": "rad", "theta": "rad", "phi": "rad"}
+
+    def n_conditions(self, n_ends: int) -> int:
+        return 7 * n_ends + 3
+
+    def spring_moment(self, q_node, p) -> jax.Array:
+        """``2 k w v`` for ``(w, v) = q_target (x) q_node^*`` (Cartesian, on the node)."""
+        r = quat_mul(jnp.asarray(self.target), quat_conj(q_node))
+        return 2.0 * self.stiffness(p) * r[0] * r[1:]
+
+    def residual(self, ends: EndData, own, p):
+        q_node = euler312_to_quat(own[0], own[1], own[2])
+        fsum = jnp.sum(ends.sign[:, None] * ends.force, axis=0)
+        if self.force is not None:
+            fsum = fsum + jnp.stack([e(p) for e in self.force])
+        msum = jnp.sum(ends.sign[:, None] * ends.moment, axis=0) + self.spring_moment(q_node, p)
+        target = rotate_about_d2(jnp.broadcast_to(q_node, ends.q.shape), ends.angle)
+        return jnp.concatenate([fsum, msum, (ends.x[1:] - ends.x[:1]).reshape(-1), (ends.q - target).reshape(-1)])
+
+    def to_json(self) -> dict:
+        out: dict[str, Any] = {"kind": self.kind, "target": list(self.target), "stiffness": self.stiffness.to_json()}
+        if self.force is not None:
+            out["force"] = [e.to_json() for e in self.force]
         return out
 
 
@@ -796,11 +989,28 @@ def _kind_from_json(obj: Mapping) -> NodeKind:
     if cls is Clamped:
         return Clamped(position=tuple(obj.get("position", (0, 0, 0))), frame=tuple(obj.get("frame", (1, 0, 0, 0))),
                        motion=None if obj.get("motion") is None else tuple(obj["motion"]))
+    if cls is FrameSpring:
+        extra = sorted(set(obj) - {"target", "stiffness", "force"})
+        if extra:
+            raise NetworkError(f"a frame_spring node does not take {extra}")
+        kw = {key: obj[key] for key in ("target", "stiffness") if obj.get(key) is not None}
+        if obj.get("force") is not None:
+            kw["force"] = tuple(as_expr(e) for e in obj["force"])
+        return FrameSpring(**kw)
+    if cls is PrescribedFrame:
+        extra = sorted(set(obj) - {"axis", "reference", "angle", "force"})
+        if extra:
+            raise NetworkError(f"a prescribed_frame node does not take {extra}")
+        kw = {key: obj[key] for key in ("axis", "reference", "angle") if obj.get(key) is not None}
+        if obj.get("force") is not None:
+            kw["force"] = tuple(as_expr(e) for e in obj["force"])
+        return PrescribedFrame(**kw)
     if cls is RotationControl:
-        extra = sorted(set(obj) - {"axis", "reference", "angle", "torque", "force", "moment"})
+        extra = sorted(set(obj) - {"axis", "reference", "angle", "torque", "force", "moment", "measure", "base_axis"})
         if extra:
             raise NetworkError(f"a rotation_control node does not take {extra}")
-        kw = {key: obj[key] for key in ("axis", "reference", "angle", "torque") if obj.get(key) is not None}
+        kw = {key: obj[key] for key in ("axis", "reference", "angle", "torque", "measure", "base_axis")
+              if obj.get(key) is not None}
         for key in ("force", "moment"):
             if obj.get(key) is not None:
                 kw[key] = tuple(as_expr(e) for e in obj[key])

@@ -1,7 +1,9 @@
 """The rotation-control node (rodnet.network.RotationControl) on a single strip.
 
-The default run has the pure twist (the multiplier against the exact torsional moment)
-and the JSON/error checks; the work-conjugacy check (three compiled problems, ~1 min) is slow.
+The default run has the pure twist (the multiplier against the exact torsional moment;
+one compiled problem, 12-30 s on the shared machine) and the JSON/error checks; the
+work-conjugacy check (three compiled problems, ~1 min) and the PrescribedFrame and
+FrameSpring checks (one problem each) are slow.
 """
 
 import math
@@ -17,7 +19,8 @@ import continuation as C  # noqa: E402
 from continuation.problem import Problem  # noqa: E402
 from rodnet.integrate import Integrator  # noqa: E402
 from rodnet.material import AspectRatio  # noqa: E402
-from rodnet.network import Attach, Clamped, Network, NetworkError, Node, RotationControl, Strip  # noqa: E402
+from rodnet.network import Attach, Clamped, FrameSpring, Network, NetworkError, Node, PrescribedFrame, RotationControl, \
+    Strip  # noqa: E402
 from rodnet.rotations import axis_angle  # noqa: E402
 from rodnet.shooting import Shooting  # noqa: E402
 
@@ -133,3 +136,40 @@ def test_rotation_control_json_and_errors():
         RotationControl(axis=(1.0, 0.0, 0.0), angle="phi", torque="T")
     with pytest.raises(NetworkError, match="axis"):
         RotationControl(axis=(0.0, 0.0, 0.0), angle="phi")
+
+
+def _pure_twist_start(sh, own):
+    return _straight(sh, jnp.asarray(own, dtype=jnp.float64))
+
+
+@pytest.mark.slow
+def test_prescribed_frame_holding_moment_is_the_torsional_moment():
+    """A strip whose tip frame is turned by ``phi`` about its axis (position free): the
+    holding moment (the node's unknowns) is ``(phi, 0, 0)`` exactly (``GJ = 1``, ``L = 1``)."""
+    sh, prob = _strip(PrescribedFrame(axis=(1.0, 0.0, 0.0), angle="phi"))
+    u = _pure_twist_start(sh, np.zeros(3))
+    phi = 2.5
+    for step in np.linspace(0.0, phi, 4):
+        u = _solve(prob, u, {"phi": step})
+    Y, _, own = sh.unpack(jnp.asarray(u))
+    np.testing.assert_allclose(np.asarray(own), [phi, 0.0, 0.0], atol=1e-10)
+    np.testing.assert_allclose(np.asarray(Y[0, :, 5]), phi, atol=1e-10)
+
+
+@pytest.mark.slow
+def test_frame_spring_pure_twist():
+    """A strip tied at its tip by a rotational spring of stiffness ``k`` to the frame turned by
+    ``phi`` about its axis: it twists by ``alpha`` with ``k sin(phi - alpha) = alpha`` (the
+    spring's moment against the torsional one); bisection gives the reference."""
+    phi, k = 1.5, 3.0  # alpha = 1.12 rad: clear of the Euler angles' lock at a quarter turn
+    sh, prob = _strip(FrameSpring(target=tuple(float(v) for v in axis_angle(jnp.array([1.0, 0.0, 0.0]), phi)),
+                                  stiffness="T"))
+    u = _pure_twist_start(sh, np.zeros(3))
+    for step in np.linspace(0.0, k, 4):
+        u = _solve(prob, u, {"T": step})
+    Y, _, own = sh.unpack(jnp.asarray(u))
+    lo, hi = 0.0, phi
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if k * math.sin(phi - mid) - mid > 0 else (lo, mid)
+    np.testing.assert_allclose(np.asarray(Y[0, :, 5]), 0.5 * (lo + hi), atol=1e-10)

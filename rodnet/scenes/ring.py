@@ -67,7 +67,8 @@ import numpy as np
 from continuation.problem import Problem
 from rodnet.integrate import Integrator
 from rodnet.material import scene_material
-from rodnet.network import Attach, Clamped, FreeRigid, Network, NetworkError, Node, Strip
+from rodnet.network import Attach, Clamped, FrameSpring, FreeRigid, Network, NetworkError, Node, PrescribedFrame, \
+    RotationControl, Strip
 from rodnet.params import Expr
 from rodnet.rotations import about_d2, axis_angle, quat_mul, rotation_matrix
 from rodnet.scenes.scene import Scene
@@ -105,15 +106,47 @@ def check_cells(cells: str, n: int | None = None) -> str:
     return cells
 
 
+TWIST_PARAM = "twist"
+"""The parameter of the prescribed twist of rotation-controlled nodes (``twist_nodes``), rad."""
+
+STIFFNESS_PARAM = "stiffness"
+"""The stiffness parameter of the rotational springs of ``spring_nodes``."""
+
+RELEASE_PARAM = "release"
+"""The parameter that scales the torques of moment-controlled nodes (``twist_nodes``)."""
+
+
 def ring_network(n: int, material, *, load_pattern: tuple[int, ...] | None = None,
                  load_param: str = "load", gravity: bool = False,
-                 node_loads: tuple | None = None) -> Network:
+                 node_loads: tuple | None = None, twist_nodes: tuple | None = None,
+                 frame_nodes: tuple | None = None, spring_nodes: tuple | None = None) -> Network:
     """The :class:`Network` of an ``n``-cell bigon ring (see the module docstring).
 
     ``node_loads``: applied loads proportional to the parameter ``load_param``, a
     tuple of ``(j, moment, force)`` with ``j`` a free node (``1 .. n-1``) and
     ``moment``, ``force`` 3 Cartesian coefficients each (dead loads: node ``j``
     carries ``load * moment`` and ``load * force``); they add to ``load_pattern``.
+
+    ``twist_nodes``: free nodes made :class:`rodnet.network.RotationControl`, a tuple
+    of ``(j, axis, reference, angle, torque)``, exactly one of ``angle``, ``torque`` a
+    number and the other ``None``: node ``j``'s roll about its own chain direction
+    ``d3`` relative to the ring's normal ``z`` (``measure="roll"``), counted from the
+    ``reference`` frame (a unit quaternion), is ``angle * twist`` (rotation control,
+    parameter :data:`TWIST_PARAM`, the torque an unknown; ``angle = 0`` holds the
+    node's roll while others turn), or the node carries the work-conjugate moment
+    ``torque * release`` (moment control, parameter :data:`RELEASE_PARAM`).
+    ``axis`` (the node's chain direction in the reference) is the ``d1`` of the
+    Euler angles' base frame, so the node's Euler angles do not lock when its
+    normal turns vertical.
+
+    ``frame_nodes``: free nodes made :class:`rodnet.network.PrescribedFrame`, a tuple of
+    ``(j, axis, reference, angle)``: node ``j``'s frame is ``reference`` turned about the
+    spatial ``axis`` by ``angle * twist`` (parameter :data:`TWIST_PARAM`; ``angle = 0``
+    holds the frame); its position is free and the holding moment is its unknowns.
+
+    ``spring_nodes``: free nodes made :class:`rodnet.network.FrameSpring`, a tuple of
+    ``(j, target)``: node ``j`` is tied to the frame ``target`` (a unit quaternion) by a
+    rotational spring of stiffness parameter :data:`STIFFNESS_PARAM`.
     """
     if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n < 2:
         raise NetworkError(f"a bigon ring needs an integer number of cells n >= 2, got {n!r}")
@@ -135,6 +168,13 @@ def ring_network(n: int, material, *, load_pattern: tuple[int, ...] | None = Non
             if any(vec):
                 old = target.get(j, [Expr(), Expr(), Expr()])
                 target[j] = [Expr(coef=e.coef + c, param=load_param) if (e.coef + c) else Expr() for e, c in zip(old, vec)]
+    twists = {j: rest for j, *rest in check_twist_nodes(twist_nodes, n)}
+    frames = {j: rest for j, *rest in check_frame_nodes(frame_nodes, n)}
+    springs = dict(check_spring_nodes(spring_nodes, n))
+    if (set(twists) | set(frames)) & set(springs):
+        raise NetworkError(f"nodes {sorted((set(twists) | set(frames)) & set(springs))} have two controls")
+    if set(twists) & set(frames):
+        raise NetworkError(f"nodes {sorted(set(twists) & set(frames))} are both twisted and frame-prescribed")
     nodes = []
     for j in range(1, n + 1):
         arriving, leaving = j, j + 1 if j < n else 1  # cells entering / leaving node j
@@ -149,6 +189,27 @@ def ring_network(n: int, material, *, load_pattern: tuple[int, ...] | None = Non
         )
         if j == n:
             kind = Clamped()
+        elif j in springs:
+            if j in moments:
+                raise NetworkError(f"node {j}: a spring-tied node takes no applied moment")
+            kind = FrameSpring(target=springs[j], stiffness=Expr(coef=1.0, param=STIFFNESS_PARAM),
+                               force=tuple(forces[j]) if j in forces else None)
+        elif j in frames:
+            axis, reference, angle = frames[j]
+            if j in moments:
+                raise NetworkError(f"node {j}: a frame-prescribed node takes no applied moment")
+            kind = PrescribedFrame(axis=axis, reference=reference, angle=Expr(coef=angle, param=TWIST_PARAM),
+                                   force=tuple(forces[j]) if j in forces else None)
+        elif j in twists:
+            axis, reference, angle, torque = twists[j]
+            control = (dict(angle=Expr(coef=angle, param=TWIST_PARAM)) if torque is None
+                       else dict(torque=Expr(coef=torque, param=RELEASE_PARAM)))
+            # the roll about the node's own d3 relative to the ring's normal z (a twist
+            # about a fixed axis lets the node turn in the plane instead); Euler angles
+            # about a base with d1 along the chain direction ``axis`` (no lock when d2 is vertical)
+            kind = RotationControl(axis=(0.0, 0.0, 1.0), measure="roll", base_axis=axis, reference=reference, **control,
+                                   moment=tuple(moments[j]) if j in moments else None,
+                                   force=tuple(forces[j]) if j in forces else None)
         else:
             kind = FreeRigid(moment=tuple(moments[j]) if j in moments else None,
                              force=tuple(forces[j]) if j in forces else None)
@@ -181,6 +242,77 @@ def check_node_loads(node_loads, n: int) -> tuple:
         if len(m) != 3 or len(f) != 3 or not all(map(math.isfinite, m + f)):
             raise NetworkError(f"node {j}: a moment and a force have 3 finite components each, got {m!r}, {f!r}")
         out.append((int(j), m, f))
+    return tuple(out)
+
+
+def check_twist_nodes(twist_nodes, n: int) -> tuple:
+    """Validate ``twist_nodes`` (see :func:`ring_network`), normalised to a hashable tuple
+    ``((int j, (3 floats), (4 floats), float | None, float | None), ...)``; ``None`` gives ``()``."""
+    if twist_nodes is None:
+        return ()
+    out = []
+    for item in twist_nodes:
+        try:
+            j, axis, ref, angle, torque = item
+            axis = tuple(float(c) for c in axis)
+            ref = tuple(float(c) for c in ref)
+            angle = None if angle is None else float(angle)
+            torque = None if torque is None else float(torque)
+        except (TypeError, ValueError):
+            raise NetworkError(f"a twisted node is (node, (ax, ay, az), (q1, q2, q3, q4), angle, torque), "
+                               f"got {item!r}") from None
+        if (angle is None) == (torque is None):
+            raise NetworkError(f"node {j}: give exactly one of the twist's angle coefficient and its torque, "
+                               f"got {item!r}")
+        if isinstance(j, bool) or not isinstance(j, (int, np.integer)) or not 1 <= int(j) <= n - 1:
+            raise NetworkError(f"twisted nodes are free nodes 1..{n - 1} (node {n} is clamped), got node {j!r}")
+        if len(axis) != 3 or len(ref) != 4:
+            raise NetworkError(f"node {j}: a twist axis has 3 components and a reference frame 4, got {item!r}")
+        out.append((int(j), axis, ref, angle, torque))
+    if len({j for j, *_ in out}) != len(out):
+        raise NetworkError(f"a node is twisted at most once, got nodes {[j for j, *_ in out]}")
+    return tuple(out)
+
+
+def check_spring_nodes(spring_nodes, n: int) -> tuple:
+    """Validate ``spring_nodes`` (see :func:`ring_network`): ``((int j, (4 floats)), ...)``; ``None`` gives ``()``."""
+    if spring_nodes is None:
+        return ()
+    out = []
+    for item in spring_nodes:
+        try:
+            j, target = item
+            target = tuple(float(c) for c in target)
+        except (TypeError, ValueError):
+            raise NetworkError(f"a spring-tied node is (node, (q1, q2, q3, q4)), got {item!r}") from None
+        if isinstance(j, bool) or not isinstance(j, (int, np.integer)) or not 1 <= int(j) <= n - 1 or len(target) != 4:
+            raise NetworkError(f"spring-tied nodes are free nodes 1..{n - 1} with a target quaternion, got {item!r}")
+        out.append((int(j), target))
+    if len({j for j, _ in out}) != len(out):
+        raise NetworkError(f"a node is spring-tied at most once, got nodes {[j for j, _ in out]}")
+    return tuple(out)
+
+
+def check_frame_nodes(frame_nodes, n: int) -> tuple:
+    """Validate ``frame_nodes`` (see :func:`ring_network`), normalised to a hashable tuple
+    ``((int j, (3 floats), (4 floats), float), ...)``; ``None`` gives ``()``."""
+    if frame_nodes is None:
+        return ()
+    out = []
+    for item in frame_nodes:
+        try:
+            j, axis, ref, angle = item
+            axis, ref, angle = tuple(float(c) for c in axis), tuple(float(c) for c in ref), float(angle)
+        except (TypeError, ValueError):
+            raise NetworkError(f"a frame-prescribed node is (node, (ax, ay, az), (q1, q2, q3, q4), angle), "
+                               f"got {item!r}") from None
+        if isinstance(j, bool) or not isinstance(j, (int, np.integer)) or not 1 <= int(j) <= n - 1:
+            raise NetworkError(f"frame-prescribed nodes are free nodes 1..{n - 1}, got node {j!r}")
+        if len(axis) != 3 or len(ref) != 4:
+            raise NetworkError(f"node {j}: an axis has 3 components and a reference frame 4, got {item!r}")
+        out.append((int(j), axis, ref, angle))
+    if len({j for j, *_ in out}) != len(out):
+        raise NetworkError(f"a node's frame is prescribed at most once, got nodes {[j for j, *_ in out]}")
     return tuple(out)
 
 
@@ -235,6 +367,9 @@ def ring(
     gravity: bool = False,
     cells: str | None = None,
     node_loads: tuple | None = None,
+    twist_nodes: tuple | None = None,
+    frame_nodes: tuple | None = None,
+    spring_nodes: tuple | None = None,
 ) -> Scene:
     """Build the ``n``-cell bigon ring scene.
 
@@ -253,6 +388,14 @@ def ring(
             the parameter ``load``: a tuple of ``(j, (mx, my, mz), (fx, fy, fz))``
             (Cartesian dead loads, see :func:`ring_network`); they add to the
             pairs of ``load_cells``.
+        twist_nodes: rotation- or moment-controlled free nodes (see
+            :func:`ring_network`): parameter ``twist`` (rad) or ``release``, and a
+            measure ``torque_<j>`` (the multiplier) for each rotation-controlled node.
+        frame_nodes: free nodes with a prescribed frame turned by ``twist`` (see
+            :func:`ring_network`); measures ``torque_<j>``: the holding moment about
+            the node's axis.
+        spring_nodes: free nodes tied to target frames by rotational springs of
+            stiffness ``stiffness`` (see :func:`ring_network`).
         gravity: compile the gravity load ``-g z`` per unit length (parameter ``g``).
         cells: what ``start(gamma)`` builds. ``None``: ``start(gamma, state)`` with
             ``state`` ``"circle"`` (a guess near the doubly covered circle) or
@@ -269,7 +412,10 @@ def ring(
     core = _ring_core(int(n) if isinstance(n, (int, np.integer)) and not isinstance(n, bool) else n,
                       None if w_over_t is None or a is not None else float(w_over_t), a, b, segments, steps,
                       solver, method, float(gamma), load_cells, bool(gravity),
-                      check_node_loads(node_loads, int(n)) if isinstance(n, (int, np.integer)) else node_loads)
+                      check_node_loads(node_loads, int(n)) if isinstance(n, (int, np.integer)) else node_loads,
+                      check_twist_nodes(twist_nodes, int(n)) if isinstance(n, (int, np.integer)) else twist_nodes,
+                      check_frame_nodes(frame_nodes, int(n)) if isinstance(n, (int, np.integer)) else frame_nodes,
+                      check_spring_nodes(spring_nodes, int(n)) if isinstance(n, (int, np.integer)) else spring_nodes)
     if cells is None:
         return core
     if cells not in NAMED_STATES:
@@ -288,7 +434,8 @@ def ring(
 
 
 @functools.lru_cache(maxsize=64)
-def _ring_core(n, w_over_t, a, b, segments, steps, solver, method, gamma, load_cells, gravity, node_loads=()) -> Scene:
+def _ring_core(n, w_over_t, a, b, segments, steps, solver, method, gamma, load_cells, gravity, node_loads=(),
+               twist_nodes=(), frame_nodes=(), spring_nodes=()) -> Scene:
     """The ring scene of :func:`ring` without a named state, cached by its structure
     (``start(gamma, state="circle" | "three-loop")``)."""
     if not math.isfinite(float(gamma)):
@@ -302,7 +449,15 @@ def _ring_core(n, w_over_t, a, b, segments, steps, solver, method, gamma, load_c
         params["load"] = 0.0
     if gravity:
         params["g"] = 0.0
-    network = ring_network(n, material, load_pattern=load_pattern, gravity=gravity, node_loads=node_loads or None)
+    if any(t is None for *_, t in twist_nodes) or frame_nodes:
+        params[TWIST_PARAM] = 0.0
+    if spring_nodes:
+        params[STIFFNESS_PARAM] = 0.0
+    if any(t is not None for *_, t in twist_nodes):
+        params[RELEASE_PARAM] = 1.0
+    network = ring_network(n, material, load_pattern=load_pattern, gravity=gravity, node_loads=node_loads or None,
+                           twist_nodes=twist_nodes or None, frame_nodes=frame_nodes or None,
+                           spring_nodes=spring_nodes or None)
     network.check_params(params)
     shooting = Shooting(network, segments, Integrator(solver, steps, method))
     K, M = shooting.K, shooting.M
@@ -376,7 +531,16 @@ def _ring_core(n, w_over_t, a, b, segments, steps, solver, method, gamma, load_c
         "z_max": z_max,
         "mu_max": mu_max,
     }
+    for j, *_, torque in twist_nodes:
+        if torque is None:  # the multiplier of node j's twist
+            at = network.node_unknown_offset[network.node_index(str(j))] + 3
+            measures[f"torque_{j}"] = lambda u, p, at=at: shooting.unpack(u)[2][at]
+    for j, axis, *_ in frame_nodes:  # the holding moment about the turning axis
+        at = network.node_unknown_offset[network.node_index(str(j))]
+        measures[f"torque_{j}"] = lambda u, p, at=at, ax=jnp.asarray(axis): jnp.dot(ax, shooting.unpack(u)[2][at:at + 3])
     units = {"gamma": "rad", f"psi_{tag}": "rad", f"theta_{tag}": "rad", f"phi_{tag}": "rad"}
+    if TWIST_PARAM in params:
+        units[TWIST_PARAM] = "rad"
     description = {
         "scene": "ring",
         "n": int(n),
@@ -390,6 +554,12 @@ def _ring_core(n, w_over_t, a, b, segments, steps, solver, method, gamma, load_c
         description["load_cells"] = check_cells(load_cells, n)
     if node_loads:
         description["node_loads"] = [[j, list(m), list(f)] for j, m, f in node_loads]
+    if spring_nodes:
+        description["spring_nodes"] = [[j, list(t)] for j, t in spring_nodes]
+    if frame_nodes:
+        description["frame_nodes"] = [[j, list(ax), list(ref), c] for j, ax, ref, c in frame_nodes]
+    if twist_nodes:
+        description["twist_nodes"] = [[j, list(ax), list(ref), c, t] for j, ax, ref, c, t in twist_nodes]
     if gravity:
         description["gravity"] = True
     problem = Problem(

@@ -39,22 +39,40 @@ r"""Named states of a bigon ring, built automatically (paper section 7).
   drives the *other* ``O`` cell through its S mode. Then the state is continued
   in ``gamma``.
 
-The twisted states ``T2``, ``T3`` need an out-of-plane homotopy that is not
-found yet (dead twisting moments about a chord fold back before a cell turns
-over); they are refused with a message saying so.
+The twisted states ``T2``, ``T3`` ("twisting two (three) consecutive cells out of
+plane") are not reached yet and are refused with a message saying so.
+:func:`twisted` is the last homotopy tried, kept because its parts are general
+(the node kinds :class:`rodnet.network.RotationControl`, ``PrescribedFrame`` and
+``FrameSpring``): at 60 deg the frames of nodes ``1..k-1`` are prescribed and turned
+about their chain directions ``d3`` by half a turn (node ``k`` held or not), then
+released through rotational springs whose stiffness is continued to 0. At
+w/t = 8 (M = 2, 8 steps) every variant reaches half a turn, but the release folds
+back before the springs vanish: T2 at stiffness 8.7 (node 2 held) and 5.9 (not
+held), T3 (not held) at 3.0; a full turn with node 1 prescribed folds at 288 deg.
+Tried before that: dead twisting moments about a chord (fold before a cell turns
+over); one rotation constraint per node (``RotationControl``): the twist about the
+fixed chain direction folds at 70 deg of twist at 60 deg (72 deg with node 2
+free), at 117 deg at 20 deg, and at 5 deg reaches half a turn only by turning node 1
+*in the plane* (a half turn about ``z`` is also a twist of ``pi`` about an in-plane
+axis in the swing--twist split, where that measure is singular); the free ring
+then falls onto a planar state. The roll about ``d3`` relative to ``z`` instead:
+at 5 deg node 1's ``d3`` rises to vertical (the roll's singular set) at 124 deg.
 """
 
 from __future__ import annotations
 
 import math
 
+import jax.numpy as jnp
 import numpy as np
 
 import continuation as C
 from continuation.newton import newton
 from continuation.problem import as_param_dict
 from rodnet.material import scene_material
-from rodnet.scenes.ring import cell_pattern, check_cells, ring
+from rodnet.network import PrescribedFrame, RotationControl
+from rodnet.rotations import euler312_to_quat, quat_to_euler312_same_sign, rotation_matrix
+from rodnet.scenes.ring import STIFFNESS_PARAM, TWIST_PARAM, cell_pattern, check_cells, ring
 
 __all__ = ["build_state", "RingStateError", "BUILD_TRIES", "STATE_NAMES", "bifurcated_pair"]
 
@@ -218,6 +236,156 @@ def bifurcated_pair(scene, gamma: float, rig: dict, half: int, *, segments: int 
     return u
 
 
+TWIST_GAMMA = math.radians(60.0)
+"""``gamma`` at which a twisted state is made (T2 and T3 are stable there at w/t = 8)."""
+
+RELEASE_STIFFNESS = 100.0
+"""Stiffness of the rotational springs that replace the prescribed frames at the start of the
+release (the holding moments are ~10, so the frames give by ~0.1 rad)."""
+
+TWIST_TARGET = math.pi
+"""How far the twisted nodes are turned about their chain directions before the release (half a turn)."""
+
+
+def _node_frame(kind, own, p) -> jnp.ndarray:
+    """The frame quaternion of a free node from its own unknowns and the parameters ``p``."""
+    if isinstance(kind, PrescribedFrame):
+        return kind.frame(p)
+    if isinstance(kind, RotationControl):
+        return kind.frame(own)
+    return euler312_to_quat(own[0], own[1], own[2])
+
+
+def _own_for_frame(kind, q) -> np.ndarray:
+    """The own unknowns of ``kind`` that give the frame ``q`` exactly (a prescribed frame's
+    holding moment starts at 0)."""
+    if isinstance(kind, PrescribedFrame):
+        return np.zeros(3)
+    if isinstance(kind, RotationControl):
+        return kind.own_from_frame(q)
+    return np.asarray([float(v) for v in quat_to_euler312_same_sign(q)])
+
+
+def convert_nodes(src, dst, u, params) -> np.ndarray:
+    """``u`` of scene ``src`` (at ``params``) as a ``u`` of ``dst``: the same ring but for the
+    kinds of some free nodes (FreeRigid, PrescribedFrame, RotationControl). Strip states
+    are kept; each node keeps its frame."""
+    p = as_param_dict(src.problem.param_values(params))
+    Y, mu, node_u = src.shooting.unpack(jnp.asarray(u, dtype=jnp.float64))
+    snet, dnet = src.shooting.network, dst.shooting.network
+    out = []
+    for node in dnet.nodes:
+        if not node.kind.unknown_names:
+            continue
+        i = snet.node_index(node.name)
+        off = snet.node_unknown_offset[i]
+        q = _node_frame(snet.nodes[i].kind, node_u[off:off + len(snet.nodes[i].kind.unknown_names)], p)
+        out.append(_own_for_frame(node.kind, q))
+    return np.asarray(dst.shooting.pack(Y, mu, jnp.asarray(np.concatenate(out))))
+
+
+def holding_moments(scene, u) -> dict[int, tuple]:
+    """The holding moments ``(Mx, My, Mz)`` of the frame-prescribed nodes of ``scene`` at ``u``."""
+    net = scene.shooting.network
+    node_u = np.asarray(scene.shooting.unpack(jnp.asarray(u))[2])
+    return {int(node.name): tuple(float(v) for v in node_u[net.node_unknown_offset[i]:net.node_unknown_offset[i] + 3])
+            for i, node in enumerate(net.nodes) if isinstance(node.kind, PrescribedFrame)}
+
+
+def frame_spec(scene, u, k: int, hold: bool = True) -> tuple:
+    """``frame_nodes`` (:func:`rodnet.scenes.ring.ring`) that twist cells ``1..k`` of the ring state ``u``.
+
+    Nodes ``1..k-1`` turn by ``twist`` about their chain directions ``d3`` (axis and
+    reference frame from ``u``); node ``k`` keeps its frame (coefficient 0), so the twist
+    stays in the ``k`` cells between node ``0`` (the clamp) and node ``k``.
+    """
+    net = scene.shooting.network
+    node_u = np.asarray(scene.shooting.unpack(jnp.asarray(u))[2])
+    spec = []
+    for j in range(1, k + 1 if hold else k):
+        off = net.node_unknown_offset[net.node_index(str(j))]
+        q = np.asarray(euler312_to_quat(*node_u[off:off + 3]))
+        axis = tuple(float(v) for v in np.asarray(rotation_matrix(jnp.asarray(q)))[:, 0])
+        spec.append((j, axis, tuple(float(v) for v in q), 1.0 if j < k else 0.0))
+    return tuple(spec)
+
+
+def twisted_planarity(scene, u, p) -> tuple[float, float]:
+    """``(z_max, d1z_min)``: the nodes' largest ``|z|`` and the smallest ``d1 . z`` of the free
+    nodes' frames. A planar untwisted state has ``(0, 1)``; a node turned over has ``d1 . z < 0``."""
+    z = float(scene.problem.measures["z_max"](jnp.asarray(u), p))
+    node_u = np.asarray(scene.shooting.unpack(jnp.asarray(u))[2]).reshape(-1, 3)
+    d1z = min(float(np.asarray(rotation_matrix(euler312_to_quat(*a)))[2, 2]) for a in node_u)
+    return z, d1z
+
+
+def twisted(n: int, k: int, rig: dict, *, segments: int = 2, steps: int = 8, hold: bool = True,
+            target: float | None = None, log=None) -> np.ndarray:
+    """The homotopy tried for ``T<k>`` at :data:`TWIST_GAMMA`: the state if it is out of plane
+    and stable, else :class:`RingStateError` (at w/t = 8 it is the error; see the module docstring).
+
+    The frames of nodes ``1..k-1`` of the all-``I`` state are prescribed
+    (:class:`rodnet.network.PrescribedFrame`) and turned about their chain directions by
+    ``twist`` from 0 to ``target`` (default :data:`TWIST_TARGET`), node ``k``'s frame held
+    when ``hold`` (:func:`frame_spec`). The prescribed frames are then replaced by
+    rotational springs (:class:`rodnet.network.FrameSpring`) to the same frames, whose
+    stiffness is continued from :data:`RELEASE_STIFFNESS` towards 0; wherever it crosses
+    0 the free ring is Newton-corrected and accepted if it is out of plane (nodes off
+    the plane, or a node turned over: ``d1 . z < 0``) and its index is 0. ``log``:
+    a callable taking one line per stage.
+    """
+    from rodnet.stability import stability
+
+    say = log or (lambda *_: None)
+    turned_to = TWIST_TARGET if target is None else float(target)
+    g = TWIST_GAMMA
+    params = {**rig, "gamma": g}
+    scene = ring(n, segments=segments, steps=steps, **rig)
+    values = scene.problem.param_values(params)
+    u0 = all_inward(scene, g, rig)
+    turn = ring(n, segments=segments, steps=steps, frame_nodes=frame_spec(scene, u0, k, hold), **rig)
+    tparams = {**params, TWIST_PARAM: 0.0}
+    b = C.trace(turn.problem, convert_nodes(scene, turn, u0, params), TWIST_PARAM, params=tparams,
+                bounds=(-turned_to, turned_to), direction=1, detect_bps=False, name=f"T{k} twist",
+                **{**_opts(), "max_points": 600})
+    tw = b.params[TWIST_PARAM]
+    say(f"T{k}: twist path {b.status}, {len(b)} points, twist max {math.degrees(tw.max()):.2f} deg")
+    u_turned = _end(b, TWIST_PARAM, turned_to, f"twisting T{k}")
+    moments = holding_moments(turn, u_turned)
+    say(f"T{k}: holding moments at {math.degrees(turned_to):g} deg: {moments}")
+    tp = as_param_dict(turn.problem.param_values({**params, TWIST_PARAM: turned_to}))
+    targets = {int(node.name): tuple(float(v) for v in node.kind.frame(tp)) for node in turn.shooting.network.nodes
+               if isinstance(node.kind, PrescribedFrame)}
+    tied = ring(n, segments=segments, steps=steps, spring_nodes=tuple(targets.items()), **rig)
+    u_tied = convert_nodes(turn, tied, u_turned, {**params, TWIST_PARAM: turned_to})
+    k0 = RELEASE_STIFFNESS
+    r0 = newton(tied.problem, u_tied, tied.problem.param_values({**params, STIFFNESS_PARAM: k0}), tol=1e-12, max_iter=30)
+    if not bool(r0.converged):
+        raise RingStateError(f"T{k}: Newton did not converge with the springs of stiffness {k0:g} at the twisted frames")
+    rel = C.trace(tied.problem, np.asarray(r0.u), STIFFNESS_PARAM, params={**params, STIFFNESS_PARAM: k0},
+                  bounds=(-0.5 * k0, 2.0 * k0), direction=-1, detect_bps=False, name=f"T{k} release",
+                  **{**_opts(), "max_points": 600, "ds": 1.0, "ds_max": 20.0})
+    lam = rel.params[STIFFNESS_PARAM]
+    say(f"T{k}: release path {rel.status}, {len(rel)} points, stiffness in [{lam.min():.3g}, {lam.max():.3g}]")
+    reached = []
+    for i in range(1, len(rel)):
+        if lam[i - 1] * lam[i] > 0 or lam[i - 1] == 0.0:
+            continue
+        res = newton(scene.problem, rel.point(i).u, values, tol=1e-12, max_iter=30)
+        if not bool(res.converged):
+            reached.append("no convergence")
+            continue
+        u = np.asarray(res.u)
+        z, d1z = twisted_planarity(scene, u, as_param_dict(values))
+        index = stability(scene, (u, params)).index
+        say(f"T{k}: release crossing {i} (load {lam[i - 1]:.3g} .. {lam[i]:.3g}): nodes' z_max {z:.4g}, "
+            f"min d1.z {d1z:.3g}, index {index}")
+        if (z > 1e-4 or d1z < 0.0) and index == 0:
+            return u
+        reached.append(f"z_max {z:.3g}, min d1.z {d1z:.3g}, index {index}")
+    raise RingStateError(f"could not build T{k}: releasing the twisted nodes reached {', '.join(reached) or 'nothing'}")
+
+
 def build_state(n: int, cells: str, gamma: float, *, w_over_t: float | None = 8.0, a=None, b=None,
                 segments: int = 2, steps: int = 8, tries=BUILD_TRIES) -> np.ndarray:
     """The ring state named ``cells`` at ``gamma`` (rad), ``u`` float64 for ``ring(n, ...)``.
@@ -236,8 +404,10 @@ def build_state(n: int, cells: str, gamma: float, *, w_over_t: float | None = 8.
             raise ValueError(f"{cells} is a state of the 6-bigon ring, not of n = {n}")
         return bifurcated_pair(scene, float(gamma), rig, int(cells[-1]), segments=segments, steps=steps)
     if cells in ("T2", "T3"):
-        raise ValueError(f"the twisted state {cells} is not built automatically yet; available: 'three-loop', "
-                         f"IIIIIO_1, IIIIIO_2 and patterns of I and O with at most one S cell")
+        raise ValueError(f"the twisted state {cells} is not built automatically yet: the homotopies tried (twisting "
+                         f"nodes by rotation control, then releasing them; rodnet.scenes.ring_states.twisted) fold "
+                         f"back before the free ring is reached; available: 'three-loop', IIIIIO_1, IIIIIO_2 and "
+                         f"patterns of I and O with at most one S cell")
     cells = check_cells(cells, n)
     if cells.count("S") > 1:
         raise ValueError(f"pattern {cells!r}: one S cell is built automatically, not {cells.count('S')}")
