@@ -46,9 +46,12 @@ plane") are not reached yet and are refused with a message saying so.
 ``FrameSpring``): at 60 deg the frames of nodes ``1..k-1`` are prescribed and turned
 about their chain directions ``d3`` by half a turn (node ``k`` held or not), then
 released through rotational springs whose stiffness is continued to 0. At
-w/t = 8 (M = 2, 8 steps) every variant reaches half a turn, but the release folds
-back before the springs vanish: T2 at stiffness 8.7 (node 2 held) and 5.9 (not
-held), T3 (not held) at 3.0; a full turn with node 1 prescribed folds at 288 deg.
+w/t = 8 (M = 2, 8 steps) no variant reaches the free ring. At 60 deg the twist
+reaches half a turn for T2 (node 2 held or not) and T3 (node 3 not held), but
+the release folds back before the springs vanish: T2 at stiffness 8.7 (held) and
+5.9 (not held), T3 at 3.0; with node 3 held T3's twist folds at 141 deg; a full
+turn of node 1 folds at 288 deg; at 110 deg (where T2 has two mirror symmetries)
+the twist of node 1 folds at 102 deg.
 Tried before that: dead twisting moments about a chord (fold before a cell turns
 over); one rotation constraint per node (``RotationControl``): the twist about the
 fixed chain direction folds at 70 deg of twist at 60 deg (72 deg with node 2
@@ -320,7 +323,7 @@ def twisted_planarity(scene, u, p) -> tuple[float, float]:
 
 
 def twisted(n: int, k: int, rig: dict, *, segments: int = 2, steps: int = 8, hold: bool = True,
-            target: float | None = None, log=None) -> np.ndarray:
+            target: float | None = None, gamma: float | None = None, log=None) -> np.ndarray:
     """The homotopy tried for ``T<k>`` at :data:`TWIST_GAMMA`: the state if it is out of plane
     and stable, else :class:`RingStateError` (at w/t = 8 it is the error; see the module docstring).
 
@@ -332,13 +335,13 @@ def twisted(n: int, k: int, rig: dict, *, segments: int = 2, steps: int = 8, hol
     stiffness is continued from :data:`RELEASE_STIFFNESS` towards 0; wherever it crosses
     0 the free ring is Newton-corrected and accepted if it is out of plane (nodes off
     the plane, or a node turned over: ``d1 . z < 0``) and its index is 0. ``log``:
-    a callable taking one line per stage.
+    a callable taking one line per stage; ``gamma`` (rad) replaces :data:`TWIST_GAMMA`.
     """
     from rodnet.stability import stability
 
     say = log or (lambda *_: None)
     turned_to = TWIST_TARGET if target is None else float(target)
-    g = TWIST_GAMMA
+    g = TWIST_GAMMA if gamma is None else float(gamma)
     params = {**rig, "gamma": g}
     scene = ring(n, segments=segments, steps=steps, **rig)
     values = scene.problem.param_values(params)
