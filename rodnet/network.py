@@ -30,6 +30,16 @@ its own; it is *well posed* when that equals its condition count.
 * :class:`SlidingClamp` ``(axis, position, frame, force)``: ``7n`` conditions, no
   unknowns: the frame is fixed, the position only across ``axis``; an applied
   axial ``force`` (an ``Expr``) balances the strips' axial forces.
+* :class:`RotationControl` ``(axis, reference, angle | torque)``: a free rigid node
+  whose twist about ``axis`` is prescribed by ``angle`` (the work-conjugate moment
+  ``torque`` one more unknown, the twist one more condition: ``7n+4``) or loaded by
+  a prescribed ``torque`` (``7n+3``); for twisting a node by a continuation
+  parameter and releasing it.
+* :class:`PrescribedFrame` ``(axis, reference, angle)``: a node free to move whose frame
+  is the reference turned about ``axis`` by ``angle``; own unknowns the holding moment
+  ``(Mx, My, Mz)`` (``7n+3``).
+* :class:`FrameSpring` ``(target, stiffness)``: a free rigid node tied to a fixed frame
+  by a conservative rotational spring (``7n+3``); ``stiffness -> 0`` releases it.
 
 Sign conventions: ``N(s)``, ``M(s)`` are the force and moment exerted by the
 material at ``s+`` on the material at ``s-`` (so that ``N' + f = 0``). At a
@@ -58,7 +68,8 @@ import numpy as np
 
 from rodnet.material import AspectRatio, Material, Rigidities, material_from_json
 from rodnet.params import Expr, ExprLike, as_expr
-from rodnet.rotations import directors, euler312_to_quat, rotate_about_d2
+from rodnet.rotations import directors, euler312_to_quat, quat_conj, quat_mul, quat_to_euler312_same_sign, \
+    rotate_about_d2, rotation_matrix
 from rodnet.strip import SLICE_Q, SLICE_X, StripParams, force_cartesian, moment_cartesian
 
 __all__ = [
@@ -69,6 +80,13 @@ __all__ = [
     "Clamped",
     "FreeRigid",
     "SlidingClamp",
+    "RotationControl",
+    "PrescribedFrame",
+    "FrameSpring",
+    "twist_about",
+    "twist_gradient",
+    "roll_about",
+    "roll_gradient",
     "Pin",
     "Flexible",
     "AngleLaw",
@@ -372,6 +390,369 @@ class SlidingClamp(NodeKind):
                 "frame": list(self.frame), "force": self.force.to_json()}
 
 
+def _frame_with_d1(axis: np.ndarray) -> tuple[float, float, float, float]:
+    """A unit quaternion whose frame has ``d1 = R e3 = axis``: the shortest rotation from ``e3``."""
+    e3 = np.array([0.0, 0.0, 1.0])
+    c = float(np.dot(e3, axis))
+    if c < -1.0 + 1e-12:  # axis = -e3: half a turn about e1
+        return (0.0, 1.0, 0.0, 0.0)
+    # q = (1 + c, e3 x axis) normalised: the rotation by acos(c) about e3 x axis
+    q = np.concatenate([[1.0 + c], np.cross(e3, axis)])
+    return tuple(float(v) for v in q / np.linalg.norm(q))
+
+
+def twist_about(r, axis):
+    r"""The twist ``t`` of the rotation ``r`` (unit quaternion) about the unit vector ``axis``.
+
+    Swing--twist split ``r = s (x) q_axis(t)`` with ``s`` a rotation about an axis
+    orthogonal to ``axis``: ``t = 2 atan2(a . v, w)`` for ``r = (w, v)``
+    (``t in (-2 pi, 2 pi]``; ``-r`` gives ``t -+ 2 pi``, the same rotation).
+    Twists add under rotations about the same axis: ``twist(q_axis(c) (x) r) = c + twist(r)``.
+    """
+    a = jnp.asarray(axis, dtype=jnp.float64)
+    return 2.0 * jnp.arctan2(jnp.dot(a, r[1:]), r[0])
+
+
+def twist_gradient(r, axis):
+    r"""The gradient of :func:`twist_about` with respect to a spatial rotation increment.
+
+    With ``r -> (1, delta/2) (x) r`` (the rotation ``delta`` applied in space after
+    ``r``), ``delta t = g . delta`` with
+
+    .. math::  g = \frac{w\,(w\,a + v \times a) + (a\cdot v)\,v}{w^2 + (a\cdot v)^2},
+
+    ``r = (w, v)``; ``g = a`` when ``r`` is a pure twist about ``a``. A moment ``T g``
+    on a body does the virtual work ``T delta t``: ``T`` is the moment work-conjugate
+    to the twist.
+    """
+    a = jnp.asarray(axis, dtype=jnp.float64)
+    w, v = r[0], r[1:]
+    s = jnp.dot(a, v)
+    return (w * (w * a + jnp.cross(v, a)) + s * v) / (w * w + s * s)
+
+
+def roll_about(q, direction):
+    r"""The roll of the frame ``q`` about its own ``d3`` relative to the spatial unit vector ``direction``.
+
+    With ``b = R(q)^T e`` (``e = direction`` in body components; ``d1 = R e3``,
+    ``d2 = -R e2``) the roll is ``atan2(b_2, b_3) = atan2(-d2 . e, d1 . e)``: the angle
+    by which ``d1`` has turned about ``d3`` away from ``e``. It is unchanged by turns
+    about ``e`` and singular only where ``d3`` is parallel to ``e``.
+    """
+    b = rotation_matrix(q).T @ jnp.asarray(direction, dtype=jnp.float64)
+    return jnp.arctan2(b[1], b[2])
+
+
+def roll_gradient(q, direction):
+    r"""The gradient of :func:`roll_about` with respect to a spatial rotation increment ``delta``:
+    ``delta roll = g . delta`` with ``g = (R c) x e``, ``c = (0, b_3, -b_2) / (b_2^2 + b_3^2)``,
+    ``b = R^T e`` (from ``delta b = R^T (e x delta)``)."""
+    e = jnp.asarray(direction, dtype=jnp.float64)
+    R = rotation_matrix(q)
+    b = R.T @ e
+    c = jnp.stack([jnp.zeros(()), b[2], -b[1]]) / (b[1] * b[1] + b[2] * b[2])
+    return jnp.cross(R @ c, e)
+
+
+@register_node_kind
+@dataclasses.dataclass(frozen=True)
+class RotationControl(NodeKind):
+    r"""A free rigid node whose rotation about a fixed ``axis`` is prescribed (or loaded).
+
+    The node moves and rotates freely (the strips share the normal ``d2`` there, as at
+    :class:`FreeRigid`) except that its *twist* about the spatial unit vector ``axis``
+    ``a``, relative to the ``reference`` frame ``q_ref``, is controlled: with
+    ``r = q_node (x) q_ref^*`` (the rotation from the reference to the node frame, in
+    space) the twist is ``t = 2 atan2(a . v, w)`` (:func:`twist_about`). Exactly one of:
+
+    * ``angle`` (an ``Expr``, rad): *rotation control*, ``t = angle``. The moment
+      ``T g(r)`` (:func:`twist_gradient`; ``g = a`` for a pure twist) that holds the
+      node there is one more unknown, ``torque`` -- a Lagrange multiplier: the work
+      done on the node is ``T delta t``, so ``T = dE/d angle`` along an equilibrium
+      family (``E`` the energy minus the work of dead loads). One more unknown,
+      one more condition, ``2 (a . v cos(angle/2) - w sin(angle/2)) = 0`` (smooth,
+      ``= t - angle`` to first order; ``2 sin((t - angle)/2)`` for unit ``r``).
+    * ``torque`` (an ``Expr``): *moment control*: the conservative moment ``T g(r)``
+      with ``T = torque(p)`` is applied; the twist is free. Together the two modes
+      let a continuation twist a node by ``angle`` and then release it by
+      continuing ``torque`` to 0 (or find ``T = 0`` on the rotation-controlled path).
+
+    Own unknowns: 3-1-2 Euler angles ``(psi, theta, phi)`` of the node frame relative
+    to ``base``: ``q_node = base (x) q_312(psi, theta, phi)``, where ``base`` is a frame
+    with ``d1 = R e3 = a`` (the shortest turn of the identity). The Euler angles are
+    singular where the node's ``d2`` is parallel to ``base``'s ``d1``, i.e. to ``a``;
+    a twist about ``a`` keeps ``d2 . a`` fixed, so a node twisted about an axis
+    across its normal (its chain direction ``d3``, say) never gets there, however
+    far it turns. (A :class:`FreeRigid` node twisted about its ``d3`` meets its gimbal
+    lock at a quarter turn.)
+
+    Optional dead ``force`` and ``moment`` (3 ``Expr`` each, Cartesian) as at
+    :class:`FreeRigid`. Conditions, in this order: force balance (3), moment balance
+    ``sum sigma_j M_j + moment + T g = 0`` (3), ``X_j - X_1`` (``j = 2..n``),
+    ``q_j - q_node (x) about_d2(beta_j)`` (``4n``), and in rotation control the
+    twist condition (1): ``7n + 3`` or ``7n + 4``, equal to the unknowns.
+    The stability test (:mod:`rodnet.stability`) has no rule for this kind: release
+    the node and test the free network.
+    """
+
+    kind: ClassVar[str] = "rotation_control"
+    axis: tuple[float, float, float] = (1.0, 0.0, 0.0)
+    reference: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+    angle: Expr | None = None
+    torque: Expr | None = None
+    force: tuple[Expr, Expr, Expr] | None = None
+    moment: tuple[Expr, Expr, Expr] | None = None
+    measure: str = "twist"
+    base_axis: tuple[float, float, float] | None = None
+
+    def __post_init__(self):
+        ax = np.asarray([float(v) for v in self.axis], dtype=np.float64)
+        norm = float(np.linalg.norm(ax)) if ax.shape == (3,) else 0.0
+        if ax.shape != (3,) or not np.all(np.isfinite(ax)) or norm == 0.0:
+            raise NetworkError(f"a rotation-control axis has 3 finite entries, not all zero, got {self.axis!r}")
+        object.__setattr__(self, "axis", tuple(float(v) for v in ax / norm))
+        object.__setattr__(self, "reference", _unit_quaternion(self.reference))
+        if self.measure not in ("twist", "roll"):
+            raise NetworkError(f"a rotation-control measure is 'twist' or 'roll', got {self.measure!r}")
+        if self.base_axis is not None:
+            bx = np.asarray([float(v) for v in self.base_axis], dtype=np.float64)
+            if bx.shape != (3,) or not np.all(np.isfinite(bx)) or float(np.linalg.norm(bx)) == 0.0:
+                raise NetworkError(f"a base axis has 3 finite entries, not all zero, got {self.base_axis!r}")
+            object.__setattr__(self, "base_axis", tuple(float(v) for v in bx / np.linalg.norm(bx)))
+        if (self.angle is None) == (self.torque is None):
+            raise NetworkError("a rotation-control node takes exactly one of angle (rotation control: the torque "
+                               "becomes an unknown) and torque (moment control: the twist is free), "
+                               f"got angle={self.angle!r}, torque={self.torque!r}")
+        for name in ("angle", "torque"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, as_expr(getattr(self, name)))
+        if self.force is not None:
+            object.__setattr__(self, "force", _vec3(self.force, "an applied force"))
+        if self.moment is not None:
+            object.__setattr__(self, "moment", _vec3(self.moment, "an applied moment"))
+
+    @property
+    def controls_angle(self) -> bool:
+        """True in rotation control (``angle`` given, ``torque`` an unknown)."""
+        return self.angle is not None
+
+    @property
+    def base(self) -> tuple[float, float, float, float]:
+        """The frame of the Euler angles: ``d1 = base_axis`` (default ``a``; see the class docstring)."""
+        return _frame_with_d1(np.asarray(self.axis if self.base_axis is None else self.base_axis))
+
+    @property
+    def unknown_names(self) -> tuple[str, ...]:
+        return ("psi", "theta", "phi") + (("torque",) if self.controls_angle else ())
+
+    @property
+    def unknown_units(self) -> dict[str, str]:
+        return {"psi": "rad", "theta": "rad", "phi": "rad", "torque": ""}
+
+    def n_conditions(self, n_ends: int) -> int:
+        return 7 * n_ends + 3 + (1 if self.controls_angle else 0)
+
+    def frame(self, own) -> jax.Array:
+        """The node frame ``q_node = base (x) q_312(psi, theta, phi)`` from the own unknowns."""
+        return quat_mul(jnp.asarray(self.base), euler312_to_quat(own[0], own[1], own[2]))
+
+    def relative(self, q_node) -> jax.Array:
+        """``r = q_node (x) q_ref^*``, the rotation from the reference frame, in space."""
+        return quat_mul(jnp.asarray(q_node, dtype=jnp.float64), quat_conj(jnp.asarray(self.reference)))
+
+    def twist(self, q_node) -> jax.Array:
+        """The controlled angle of the node frame from the reference (rad): the twist about
+        ``axis`` (``measure="twist"``) or the roll relative to ``axis`` (``"roll"``), less the
+        reference's roll."""
+        if self.measure == "roll":
+            return roll_about(q_node, self.axis) - roll_about(jnp.asarray(self.reference), self.axis)
+        return twist_about(self.relative(q_node), self.axis)
+
+    def gradient(self, q_node) -> jax.Array:
+        """The gradient of :meth:`twist` with respect to a spatial rotation increment (3,)."""
+        if self.measure == "roll":
+            return roll_gradient(q_node, self.axis)
+        return twist_gradient(self.relative(q_node), self.axis)
+
+    def own_from_frame(self, q_node, torque: float = 0.0) -> np.ndarray:
+        """The own unknowns that give the frame ``q_node`` exactly (its sign included),
+        with ``torque`` appended in rotation control."""
+        rel = quat_mul(quat_conj(jnp.asarray(self.base)), jnp.asarray(q_node, dtype=jnp.float64))
+        angles = [float(v) for v in quat_to_euler312_same_sign(rel)]
+        return np.asarray(angles + ([float(torque)] if self.controls_angle else []), dtype=np.float64)
+
+    def residual(self, ends: EndData, own, p):
+        fsum = jnp.sum(ends.sign[:, None] * ends.force, axis=0)
+        msum = jnp.sum(ends.sign[:, None] * ends.moment, axis=0)
+        if self.force is not None:
+            fsum = fsum + jnp.stack([e(p) for e in self.force])
+        if self.moment is not None:
+            msum = msum + jnp.stack([e(p) for e in self.moment])
+        q_node = self.frame(own)
+        torque = own[3] if self.controls_angle else self.torque(p)
+        msum = msum + torque * self.gradient(q_node)  # the moment conjugate to the controlled angle
+        target = rotate_about_d2(jnp.broadcast_to(q_node, ends.q.shape), ends.angle)
+        rows = [fsum, msum, (ends.x[1:] - ends.x[:1]).reshape(-1), (ends.q - target).reshape(-1)]
+        if self.controls_angle:
+            rows.append(self._angle_condition(q_node, self.angle(p))[None])
+        return jnp.concatenate(rows)
+
+    def _angle_condition(self, q_node, angle):
+        """Zero iff the controlled angle equals ``angle`` (mod ``2 pi``), smooth in ``q_node``.
+
+        Twist: ``2 (a . v cos(angle/2) - w sin(angle/2)) = 2 sin((t - angle)/2) |r|`` for
+        ``r = (w, v)``, either sign of ``r``. Roll: ``b_2 cos(rho) - b_3 sin(rho) =
+        sin(roll - rho) |(b_2, b_3)|`` with ``rho`` the reference roll plus ``angle``.
+        """
+        if self.measure == "roll":
+            b = rotation_matrix(q_node).T @ jnp.asarray(self.axis)
+            rho = roll_about(jnp.asarray(self.reference), self.axis) + angle
+            return b[1] * jnp.cos(rho) - b[2] * jnp.sin(rho)
+        r = self.relative(q_node)
+        half = 0.5 * angle
+        return 2.0 * (jnp.dot(jnp.asarray(self.axis), r[1:]) * jnp.cos(half) - r[0] * jnp.sin(half))
+
+    def to_json(self) -> dict:
+        out: dict[str, Any] = {"kind": self.kind, "axis": list(self.axis), "reference": list(self.reference)}
+        if self.measure != "twist":
+            out["measure"] = self.measure
+        if self.base_axis is not None:
+            out["base_axis"] = list(self.base_axis)
+        for name in ("angle", "torque"):
+            if getattr(self, name) is not None:
+                out[name] = getattr(self, name).to_json()
+        for name in ("force", "moment"):
+            if getattr(self, name) is not None:
+                out[name] = [e.to_json() for e in getattr(self, name)]
+        return out
+
+
+@register_node_kind
+@dataclasses.dataclass(frozen=True)
+class PrescribedFrame(NodeKind):
+    r"""A node free to move whose frame is prescribed: ``q_node = q_axis(angle) (x) reference``.
+
+    The frame is the ``reference`` frame (a unit quaternion) turned in space about the
+    fixed unit ``axis`` by ``angle`` (an ``Expr``, rad, e.g. a continuation parameter);
+    the position is free. The moment that holds the frame, ``M`` (Cartesian, applied
+    on the node), is the node's own unknowns ``(Mx, My, Mz)`` -- the Lagrange
+    multipliers of the three rotation constraints, in place of :class:`FreeRigid`'s
+    Euler angles, so the count is :class:`FreeRigid`'s, ``7n + 3``, and no Euler angle
+    can lock however far the frame turns. ``M . axis`` is the moment work-conjugate
+    to ``angle``. Releasing the node: a :class:`FreeRigid` node with the dead moment
+    ``M* release`` (``release`` from 1 to 0) and Euler angles of the same frame.
+
+    Optional dead ``force`` (3 ``Expr``). Conditions, in this order: force balance (3),
+    moment balance ``sum sigma_j M_j + M = 0`` (3), ``X_j - X_1`` (``j = 2..n``),
+    ``q_j - q_node (x) about_d2(beta_j)`` (``4n``). The stability test has no rule for
+    this kind.
+    """
+
+    kind: ClassVar[str] = "prescribed_frame"
+    axis: tuple[float, float, float] = (1.0, 0.0, 0.0)
+    reference: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+    angle: Expr = Expr()
+    force: tuple[Expr, Expr, Expr] | None = None
+
+    def __post_init__(self):
+        ax = np.asarray([float(v) for v in self.axis], dtype=np.float64)
+        norm = float(np.linalg.norm(ax)) if ax.shape == (3,) else 0.0
+        if ax.shape != (3,) or not np.all(np.isfinite(ax)) or norm == 0.0:
+            raise NetworkError(f"a prescribed-frame axis has 3 finite entries, not all zero, got {self.axis!r}")
+        object.__setattr__(self, "axis", tuple(float(v) for v in ax / norm))
+        object.__setattr__(self, "reference", _unit_quaternion(self.reference))
+        object.__setattr__(self, "angle", as_expr(self.angle))
+        if self.force is not None:
+            object.__setattr__(self, "force", _vec3(self.force, "an applied force"))
+
+    @property
+    def unknown_names(self) -> tuple[str, ...]:
+        return ("Mx", "My", "Mz")
+
+    def n_conditions(self, n_ends: int) -> int:
+        return 7 * n_ends + 3
+
+    def frame(self, p) -> jax.Array:
+        """``q_axis(angle(p)) (x) reference``."""
+        half = 0.5 * self.angle(p)
+        turn = jnp.concatenate([jnp.cos(half)[None], jnp.sin(half) * jnp.asarray(self.axis)])
+        return quat_mul(turn, jnp.asarray(self.reference))
+
+    def residual(self, ends: EndData, own, p):
+        fsum = jnp.sum(ends.sign[:, None] * ends.force, axis=0)
+        if self.force is not None:
+            fsum = fsum + jnp.stack([e(p) for e in self.force])
+        msum = jnp.sum(ends.sign[:, None] * ends.moment, axis=0) + own[:3]
+        target = rotate_about_d2(jnp.broadcast_to(self.frame(p), ends.q.shape), ends.angle)
+        return jnp.concatenate([fsum, msum, (ends.x[1:] - ends.x[:1]).reshape(-1), (ends.q - target).reshape(-1)])
+
+    def to_json(self) -> dict:
+        out: dict[str, Any] = {"kind": self.kind, "axis": list(self.axis), "reference": list(self.reference),
+                               "angle": self.angle.to_json()}
+        if self.force is not None:
+            out["force"] = [e.to_json() for e in self.force]
+        return out
+
+
+@register_node_kind
+@dataclasses.dataclass(frozen=True)
+class FrameSpring(NodeKind):
+    r"""A free rigid node tied to a fixed ``target`` frame by a rotational spring of ``stiffness`` ``k``.
+
+    As :class:`FreeRigid` (own unknowns the Euler angles ``(psi, theta, phi)``, ``7n+3``
+    conditions), plus the moment ``M_s = 2 k w v`` on the node, ``(w, v) = q_target (x)
+    q_node^*`` (the rotation from the node to the target, in space): the restoring
+    moment of the potential ``V = 2 k (1 - w^2) = k (1 - cos alpha)`` (``alpha`` the
+    angle between the frames), so it is conservative: ``k sin(alpha)`` about the
+    rotation axis. ``k -> infinity`` prescribes the frame, ``k = 0`` is the free node:
+    continuing ``k`` (an ``Expr``) to 0 releases a node whose frame was prescribed
+    (:class:`PrescribedFrame`) without the folds of a dead-moment release. Optional
+    dead ``force`` (3 ``Expr``). The stability test has no rule for this kind.
+    """
+
+    kind: ClassVar[str] = "frame_spring"
+    target: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+    stiffness: Expr = Expr()
+    force: tuple[Expr, Expr, Expr] | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "target", _unit_quaternion(self.target))
+        object.__setattr__(self, "stiffness", as_expr(self.stiffness))
+        if self.force is not None:
+            object.__setattr__(self, "force", _vec3(self.force, "an applied force"))
+
+    @property
+    def unknown_names(self) -> tuple[str, ...]:
+        return ("psi", "theta", "phi")
+
+    @property
+    def unknown_units(self) -> dict[str, str]:
+        return {"psi": "rad", "theta": "rad", "phi": "rad"}
+
+    def n_conditions(self, n_ends: int) -> int:
+        return 7 * n_ends + 3
+
+    def spring_moment(self, q_node, p) -> jax.Array:
+        """``2 k w v`` for ``(w, v) = q_target (x) q_node^*`` (Cartesian, on the node)."""
+        r = quat_mul(jnp.asarray(self.target), quat_conj(q_node))
+        return 2.0 * self.stiffness(p) * r[0] * r[1:]
+
+    def residual(self, ends: EndData, own, p):
+        q_node = euler312_to_quat(own[0], own[1], own[2])
+        fsum = jnp.sum(ends.sign[:, None] * ends.force, axis=0)
+        if self.force is not None:
+            fsum = fsum + jnp.stack([e(p) for e in self.force])
+        msum = jnp.sum(ends.sign[:, None] * ends.moment, axis=0) + self.spring_moment(q_node, p)
+        target = rotate_about_d2(jnp.broadcast_to(q_node, ends.q.shape), ends.angle)
+        return jnp.concatenate([fsum, msum, (ends.x[1:] - ends.x[:1]).reshape(-1), (ends.q - target).reshape(-1)])
+
+    def to_json(self) -> dict:
+        out: dict[str, Any] = {"kind": self.kind, "target": list(self.target), "stiffness": self.stiffness.to_json()}
+        if self.force is not None:
+            out["force"] = [e.to_json() for e in self.force]
+        return out
+
+
 # ----------------------------------------------------------------------------- angle laws
 _LAWS: dict[str, tuple[Any, tuple[str, ...]]] = {}
 
@@ -608,6 +989,32 @@ def _kind_from_json(obj: Mapping) -> NodeKind:
     if cls is Clamped:
         return Clamped(position=tuple(obj.get("position", (0, 0, 0))), frame=tuple(obj.get("frame", (1, 0, 0, 0))),
                        motion=None if obj.get("motion") is None else tuple(obj["motion"]))
+    if cls is FrameSpring:
+        extra = sorted(set(obj) - {"target", "stiffness", "force"})
+        if extra:
+            raise NetworkError(f"a frame_spring node does not take {extra}")
+        kw = {key: obj[key] for key in ("target", "stiffness") if obj.get(key) is not None}
+        if obj.get("force") is not None:
+            kw["force"] = tuple(as_expr(e) for e in obj["force"])
+        return FrameSpring(**kw)
+    if cls is PrescribedFrame:
+        extra = sorted(set(obj) - {"axis", "reference", "angle", "force"})
+        if extra:
+            raise NetworkError(f"a prescribed_frame node does not take {extra}")
+        kw = {key: obj[key] for key in ("axis", "reference", "angle") if obj.get(key) is not None}
+        if obj.get("force") is not None:
+            kw["force"] = tuple(as_expr(e) for e in obj["force"])
+        return PrescribedFrame(**kw)
+    if cls is RotationControl:
+        extra = sorted(set(obj) - {"axis", "reference", "angle", "torque", "force", "moment", "measure", "base_axis"})
+        if extra:
+            raise NetworkError(f"a rotation_control node does not take {extra}")
+        kw = {key: obj[key] for key in ("axis", "reference", "angle", "torque", "measure", "base_axis")
+              if obj.get(key) is not None}
+        for key in ("force", "moment"):
+            if obj.get(key) is not None:
+                kw[key] = tuple(as_expr(e) for e in obj[key])
+        return RotationControl(**kw)
     if issubclass(cls, _Hinged):
         extra = sorted(set(obj) - {"groups", "force", "moment", "laws"})
         if extra or (cls is Pin and "laws" in obj):
