@@ -26,6 +26,10 @@ class ContinuationOptions:
         max_folds: ``k > 0`` ends the branch (``complete``) a point or two past
             its ``k``-th fold (past it, so its stability is known on both sides) -- e.g. a state traced towards the fold where it is born,
             without the way back along the other half; ``0``: no limit.
+        max_bps: the same for branch points: ``k > 0`` ends the branch a point or two
+            past its ``k``-th branch point -- e.g. a bifurcated branch traced to the
+            pitchfork where it rejoins its parent, without the mirror half beyond it
+            (there a symmetric pitchfork is also a turning point in the parameter).
     Corrector:
         tol: convergence threshold on ``max|F|``; max_iterations per correction.
     Detection:
@@ -53,6 +57,7 @@ class ContinuationOptions:
     max_turn: float = 0.6
     max_points: int = 2000
     max_folds: int = 0
+    max_bps: int = 0
     tol: float = 1e-10
     max_iterations: int = 10
     detect_folds: bool = True
@@ -82,8 +87,10 @@ class ContinuationOptions:
             v = getattr(self, name)
             if not isinstance(v, int) or v < 1:
                 raise ProblemError(f"option {name} must be a positive integer, got {v!r}")
-        if not isinstance(self.max_folds, int) or self.max_folds < 0:
-            raise ProblemError(f"option max_folds must be a non-negative integer (0: no limit), got {self.max_folds!r}")
+        for name in ("max_folds", "max_bps"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or v < 0:
+                raise ProblemError(f"option {name} must be a non-negative integer (0: no limit), got {v!r}")
         object.__setattr__(self, "events", tuple(self.events))
 
     def replace(self, **changes) -> "ContinuationOptions":

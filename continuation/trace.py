@@ -831,13 +831,16 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
                 record(a, pending[2], pending[3])
             special("end", a, 0.0, ds, label="END", info={"reason": "max_points"}, index=len(branch) - 1)
             return finish("complete")
-        if (options.max_folds and counters["fold"] >= options.max_folds
-                and len(branch) - 1 > next(sp.index for sp in reversed(branch.special) if sp.kind == "fold")):
-            # a point past the k-th fold is written (its stability too): end with the pending one
+        reached = next((kind for kind, limit in (("fold", options.max_folds), ("bp", options.max_bps))
+                        if limit and counters[kind] >= limit
+                        and len(branch) - 1 > next(sp.index for sp in reversed(branch.special) if sp.kind == kind)),
+                       None)
+        if reached is not None:
+            # a point past the k-th fold / branch point is written (its stability too): end with the pending one
             if pending:
                 write_specials(*pending[:2], pending[2])
                 record(a, pending[2], pending[3])
-            special("end", a, 0.0, ds, label="END", info={"reason": "max_folds"}, index=len(branch) - 1)
+            special("end", a, 0.0, ds, label="END", info={"reason": f"max_{reached}s"}, index=len(branch) - 1)
             return finish("complete")
         # next to a branch point the Jacobian is nearly singular: polish the first step off it
         b = tr.point_at(a, ds, polish=1 if skip_first_detection else 0)

@@ -321,6 +321,26 @@ def test_double_branch_point_locus_held_by_symmetry():
     assert np.max(loc.measures["g_split"]) < 1e-10  # the symmetry keeps G = g I
 
 
+def test_max_bps_ends_a_bifurcated_branch_just_past_the_pitchfork():
+    # x (lam - x^2) = 0 traced on its bifurcated branch lam = x^2 from x = 1 downwards: at the
+    # pitchfork (0, 0) it meets x = 0 and, in lam, turns back up along the mirror half x < 0
+    prob = C.Problem(lambda u, p: jnp.array([u[0] * (p["lam"] - u[0] ** 2)]), 1, {"lam": 1.0},
+                     measures={"x": lambda u, p: u[0]})
+    full = C.trace(prob, np.ones(1), "lam", bounds=(-0.5, 1.0), direction=-1, tol=1e-12, max_points=60)
+    once = C.trace(prob, np.ones(1), "lam", bounds=(-0.5, 1.0), direction=-1, tol=1e-12, max_bps=1)
+    (bp,) = once.specials("bp")
+    # F = x (lam - x^2) is O(|x| |lam|) near the point, so max|F| <= tol places it only to ~1e-5
+    assert abs(bp.params["lam"]) < 1e-4
+    assert once.status == "complete" and once.special[-1].info["reason"] == "max_bps"
+    # a few points past it (the same point is a fold in lam: both are written), then the end,
+    # where the full trace runs on up the mirror half to the bound lam = 1
+    assert bp.index + 2 <= len(once) <= bp.index + 5
+    assert once.measures["x"][-1] < 0 and once.params["lam"][-1] < 0.1
+    assert full.measures["x"][-1] < 0 and full.params["lam"][-1] > 0.9
+    with pytest.raises(C.ProblemError, match="max_bps"):
+        C.trace(prob, np.ones(1), "lam", bounds=(-0.5, 1.0), max_bps=-1)
+
+
 def test_max_folds_ends_the_branch_just_past_the_fold():
     # x^2 + lam^2 = 1 traced from (x, lam) = (1, 0) upwards in lam: its fold at lam = 1
     prob = C.Problem(lambda u, p: jnp.array([u[0] ** 2 + p["lam"] ** 2 - 1.0]), 1, {"lam": 0.0},

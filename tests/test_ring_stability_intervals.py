@@ -60,3 +60,21 @@ def test_no_located_point_leaves_a_bracket():
     (iv,) = stable_intervals(br)
     assert iv.upper.what == "bracket" and abs(iv.upper.gamma_deg - 30.0) <= 2.5
     assert abs(math.degrees(iv.upper.width) - 5.0) < 1e-9
+
+
+def test_a_pair_stopped_past_the_pitchfork_where_it_rejoins_its_parent_ends_there():
+    # a bifurcated pair traced upwards, stable all along, stopped just past the branch point
+    # where it rejoins its parent (option max_bps): the interval ends at that branch point,
+    # not at the last point written (which lies a little back down, on the mirror half)
+    g = np.concatenate([np.linspace(110.0, 124.0, 29), [124.13, 124.12, 124.10]])
+    bp_row = 29
+    br = _branch(g, lambda x: 0, [(bp_row, "bp", 1)], set(range(0, len(g), 4)) | {bp_row - 1, bp_row + 1, len(g) - 1})
+    br.add_special(SpecialPoint(kind="end", label="END", index=len(g) - 1,
+                                params={"gamma": math.radians(g[-1])}, measures={}, info={"reason": "max_bps"}))
+    (iv,) = stable_intervals(br)
+    assert iv.upper.what == "bp" and iv.upper.label == "B1"
+    assert abs(iv.upper.gamma_deg - 124.13) < 1e-12
+    # without the stop reason the run simply reaches the end of the branch
+    br2 = _branch(g, lambda x: 0, [(bp_row, "bp", 1)], set(range(0, len(g), 4)) | {len(g) - 1})
+    (iv2,) = stable_intervals(br2)
+    assert iv2.upper.what == "end" and abs(iv2.upper.gamma_deg - 124.10) < 1e-12

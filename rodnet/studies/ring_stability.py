@@ -137,6 +137,14 @@ def _bound(branch, known: list[int], k_in: int, k_out: int | None) -> Bound:
     g = np.asarray(branch.params[branch.param])
     i_in = known[k_in]
     if k_out is None:
+        # a branch stopped just past its k-th fold or branch point (options max_folds, max_bps)
+        # ends there as a state: a pair that rejoins its parent at a pitchfork exists up to it
+        end = branch.special[-1] if branch.special else None
+        reason = (end.info or {}).get("reason", "") if end is not None and end.kind == "end" else ""
+        kind = {"max_folds": "fold", "max_bps": "bp"}.get(reason)
+        last = [sp for sp in branch.special if sp.kind == kind] if kind else []
+        if last:
+            return Bound(float(last[-1].params[branch.param]), 0.0, _what(last[-1]), last[-1].label)
         return Bound(float(g[i_in]), 0.0, "end")
     i_out = known[k_out]
     stab = np.asarray(branch.stability)
@@ -204,7 +212,7 @@ def state_branch(name: str, *, gamma_start_deg: float, lo_deg: float, hi_deg: fl
     scene = ring(6, w_over_t, segments=segments, steps=steps)
     g0, lo, hi = (math.radians(v) for v in (gamma_start_deg, lo_deg, hi_deg))
     t0 = time.perf_counter()
-    u0 = build_state(6, name, g0, w_over_t=w_over_t, segments=segments, steps=steps)
+    u0 = build_state(6, BUILT_AS.get(name, name), g0, w_over_t=w_over_t, segments=segments, steps=steps)
     seconds = {"build": time.perf_counter() - t0}
     hook = stability_index(scene, elements=elements)
     opts = {**DEFAULT_OPTIONS, "max_points": 400, **(options or {})}
@@ -217,7 +225,8 @@ def state_branch(name: str, *, gamma_start_deg: float, lo_deg: float, hi_deg: fl
         t0 = time.perf_counter()
         out[leg] = C.trace(scene.problem, np.asarray(u0), "gamma", params=params, bounds=bounds,
                            direction=direction, name=f"{name}-{leg}", stability=hook,
-                           stability_every=stability_every, **{"max_folds": 1 if leg == "down" else 0, **opts})
+                           stability_every=stability_every,
+                           **{"max_folds": 1 if leg == "down" else 0, **opts, **LEG_LIMITS.get(name, {}).get(leg, {})})
         seconds[leg] = time.perf_counter() - t0
         if log:
             log(f"{name} {leg}: {len(out[leg])} points, {out[leg].status}, {seconds[leg]:.0f} s")
@@ -256,6 +265,15 @@ STATE_RANGES = {  # state: (gamma_start, lo, hi) in deg -- the start inside the 
     "T3": (30.0, 0.001, 180.0),
 }
 """Where :func:`six_ring_states` starts each of the twelve states and how far it traces them."""
+
+BUILT_AS = {"IIIIIO_1,2": "IIIIIO_1"}
+"""The name :func:`rodnet.scenes.ring_states.build_state` builds for a study state: the mirror pair
+``IIIIIO_1,2`` shares one curve in (gamma, epsilon) and one stability, so one half is traced."""
+
+LEG_LIMITS = {"IIIIIO_1,2": {"up": {"max_bps": 1}}}
+"""Extra trace options per state and leg: the pair ``IIIIIO_1,2`` rejoins ``IIIIIO`` at the
+supercritical branch point (124.13 deg at w/t = 8), which is also its turning point in gamma;
+past it the trace would run back down along the mirror half, so the upward leg ends there."""
 
 
 def six_ring_states(names=tuple(STATE_RANGES), *, path=None, log=None, **kwargs) -> dict[str, dict]:
