@@ -40,7 +40,10 @@ run leg by leg (the script itself was not run end to end before the deadline):
     2.5408, 7.9563 (all double).
   Table C (refinement of 1+) was not run: the 0.15 deg against the paper is not resolved.
 
-Run:  python benchmarks/fifteen_ring.py [--part A|B|C|D|E] [--out FILE.h5]
+Part X -- regenerates benchmarks/results/fifteen_cascade.npz, the data of notebook 03 (Tables B, D, E
+run again and stored with export_summary; see table_x).
+
+Run:  python benchmarks/fifteen_ring.py [--part A|B|C|D|E|X] [--out FILE.h5] [--max-loops 7]
       (each part several minutes on this 2-core machine, far more under load)
 """
 
@@ -59,7 +62,8 @@ from continuation.linalg import eigs_nearest_zero, lu_factor, smallest_singular_
 from continuation.newton import newton
 from continuation.problem import as_param_dict
 from rodnet.scenes.ring import ring
-from rodnet.studies.fifteen import PAPER_ALL_I, closed_strip_circles, fold_cascade, gravity_route
+from rodnet.studies.fifteen import (PAPER_ALL_I, closed_strip_circles, export_summary, fold_cascade, gravity_route,
+                                    overcurvature_curve)
 from rodnet.study import DEFAULT_OPTIONS
 
 
@@ -170,9 +174,74 @@ def table_c(settings=((1, 8), (2, 8), (2, 16), (3, 16))):
     print(f"paper: {PAPER_ALL_I['1+']}")
 
 
+def _nearest(branch, gamma_deg):
+    """``(u, params)`` of the row of ``branch`` nearest to ``gamma_deg``."""
+    i = int(np.argmin(np.abs(np.degrees(branch.params["gamma"]) - gamma_deg)))
+    pt = branch.point(i)
+    return np.asarray(pt.u), {"gamma": float(pt.params["gamma"])}
+
+
+def table_x(npz="benchmarks/results/fifteen_cascade.npz", max_loops=7, path=None):
+    """Regenerate the notebook 03 data: the cascade (Table B), the gravity route (D), the closed strip (E).
+
+    Stored by :func:`rodnet.studies.fifteen.export_summary`: per branch every parameter and
+    measure plus ``overcurvature_ring`` (``N_b alpha / 180`` from :func:`overcurvature_curve`),
+    the closed strip's circles as ``strip<m>/...``, the located points (``points_name``,
+    ``points_deg``) and a few states (``marked/<name>/u``, ``gamma`` and ``g = 0``): the
+    planar single loop and the gravity-free folded state at 30 deg, the folded branch at
+    12 deg, the 3-loop at 60 deg and the ends of the 5- and 7-loops (the states the
+    notebook renders and benchmarks/fifteen_refinement.py starts from).
+    """
+    print(f"Export X: the data of notebook 03 -> {npz} (cascade to {max_loops} loops, gravity route, closed strip)")
+    t0 = time.perf_counter()
+    say = lambda s: print(f"  [{time.perf_counter() - t0:7.1f} s] {s}", flush=True)  # noqa: E731
+    c = fold_cascade(max_loops=max_loops, path=path, log=say)
+    r = gravity_route(path=path, log=say)
+    strips = closed_strip_circles((1, 3, 5), log=say)
+    branches = {}
+    for leg in c.legs:
+        branches[f"{leg.loops}-loop"] = leg.planar
+        if leg.folded is not None:
+            branches[f"{leg.loops}-loop_folded"] = leg.folded
+    branches["gravity_on"] = r.on
+    if r.down is not None:
+        branches["gravity_off_folded"] = r.down
+    curve = overcurvature_curve()
+    extra = {f"{lab}/overcurvature_ring": curve(b.params["gamma"]) for lab, b in branches.items()}
+    for m, b in strips.items():
+        for k in ("overcurvature", "epsilon", "z_max"):
+            extra[f"strip{m}/{k}"] = np.asarray(b.params[k] if k in b.params else b.measures[k])
+        for k, attr in (("kind", "kind"), ("label", "label"), ("index", "index"), ("multiplicity", "multiplicity")):
+            extra[f"strip{m}/special_{k}"] = np.array([getattr(s, attr) for s in b.special])
+    pts = c.points_deg()
+    fold = r.on.specials("fold")
+    if fold:
+        pts["fold under g = 3e-5"] = math.degrees(fold[0].params["gamma"])
+    if r.minus is not None:
+        pts["3- (gravity route)"] = math.degrees(r.minus.params["gamma"])
+    extra["points_name"] = np.array(list(pts))
+    extra["points_deg"] = np.array(list(pts.values()), dtype=np.float64)
+    marked = {"a_1loop_30": _nearest(c.legs[0].planar, 30.0), "b_folded_30": (r.u_off, {"gamma": math.radians(30.0)})}
+    if c.legs[0].folded is not None:
+        marked["c_folded_12"] = _nearest(c.legs[0].folded, 12.0)
+    for leg in c.legs[1:]:
+        if leg.loops == 3:
+            marked["d_3loop_60"] = _nearest(leg.planar, 60.0)
+        else:
+            last = leg.planar.point(len(leg.planar) - 1)
+            marked[f"d_{leg.loops}-loop_end"] = (np.asarray(last.u), {"gamma": float(last.params["gamma"])})
+    marked = {k: (u, {**p, "g": 0.0}) for k, (u, p) in marked.items()}  # the notebook renders with ring(gravity=True)
+    export_summary(npz, branches, marked, extra)
+    print(f"  wrote {npz}: {len(branches)} branches, {len(marked)} states, points {pts}; "
+          f"{time.perf_counter() - t0:.0f} s")
+
+
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--part", choices=["A", "B", "C", "D", "E"], action="append")
+    ap.add_argument("--part", choices=["A", "B", "C", "D", "E", "X"], action="append",
+                    help="X: regenerate benchmarks/results/fifteen_cascade.npz (notebook 03's data; B, D and E in one run)")
+    ap.add_argument("--npz", default="benchmarks/results/fifteen_cascade.npz", help="output of part X")
+    ap.add_argument("--max-loops", type=int, default=7, help="last planar loop of the cascade in parts B and X")
     ap.add_argument("--out", default=None, help="HDF5 file for the branches of Tables B and D")
     args = ap.parse_args()
     parts = args.part or ["A", "C", "B", "D", "E"]
@@ -181,8 +250,10 @@ if __name__ == "__main__":
     if "C" in parts:
         table_c()
     if "B" in parts:
-        table_b(args.out)
+        table_b(args.out, args.max_loops)
     if "D" in parts:
         table_d(args.out)
     if "E" in parts:
         table_e()
+    if "X" in parts:
+        table_x(args.npz, args.max_loops, args.out)

@@ -183,3 +183,22 @@ def test_cascade_without_gravity_agrees_with_the_gravity_route(gravity):
     # the same 3-, reached from 1+ by the switch and by the paper's gravity route
     assert pts["3-"] == pytest.approx(math.degrees(gravity.minus.params["gamma"]), abs=1e-4)
     assert pts["3-"] == pytest.approx(12.0, abs=0.35)  # the paper's 12.0 (see the module docstring)
+
+
+@pytest.mark.slow
+def test_1plus_is_converged_in_the_shooting_resolution():
+    """1+ located on the planar single loop at M = 2 and M = 4 segments per strip (8 Dopri8 steps
+    each, the state carried over by Shooting.resample): measured 43.5521198 and 43.5521199 deg
+    (benchmarks/fifteen_refinement.py), so the 0.15 deg against the paper's 43.4 is not a
+    discretisation error of ours. Tolerance 1e-5 deg: a hundred times the measured change."""
+    from rodnet.studies.fifteen import continue_to, refine_point
+
+    scene = ring(15, 8.0)
+    P, g0 = scene.problem, math.radians(2.0)
+    r = newton(P, scene.start(g0, "circle"), P.param_values({"gamma": g0}), tol=1e-12, max_iter=40)
+    u = continue_to(scene, r.u, g0, math.radians(42.0))
+    coarse, fine = refine_point(u, math.radians(42.0), math.radians(45.0), label="1+", branch="1-loop",
+                                resolutions=((2, 8), (4, 8)))
+    assert coarse.multiplicity == fine.multiplicity == 2
+    assert math.degrees(coarse.gamma) == pytest.approx(ONE_PLUS_DEG, abs=1e-3)
+    assert math.degrees(fine.gamma) == pytest.approx(math.degrees(coarse.gamma), abs=1e-5)

@@ -50,6 +50,7 @@ from rodnet.scenes.ring import ring
 from rodnet.study import DEFAULT_OPTIONS
 
 __all__ = ["CascadeLeg", "Cascade", "GravityRoute", "planar_single_loop", "fold_cascade", "gravity_route", "switch_starts",
+           "RefinedPoint", "REFINEMENT_RESOLUTIONS", "continue_to", "refine_point",
            "PAPER_ALL_I"]
 
 PAPER_ALL_I = {"1+": 43.4, "3-": 12.0, "3+": 95.4, "5-": 42.3, "5+": 175.8, "7-": 86.52}
@@ -557,3 +558,250 @@ def phase_data(problem, u, params) -> dict:
     J = np.asarray(jax.jit(problem.jac_u)(np.asarray(u), as_param_dict(problem.param_values(params))))
     U, s, Vt = np.linalg.svd(J)
     return {"phase_l": U[:, -1], "phase_r": Vt[-1], "phase_u0": np.asarray(u, dtype=np.float64)}
+
+
+# -- refinement of located points ------------------------------------------------------------------
+
+REFINEMENT_RESOLUTIONS = ((2, 8), (4, 8), (4, 16))
+"""``(segments per strip M, Dopri8 steps per segment)`` of :func:`refine_point`, coarse to fine."""
+
+
+@dataclasses.dataclass(frozen=True)
+class RefinedPoint:
+    """A branch point located at one shooting resolution.
+
+    Attributes:
+        label: the point's name (``"1+"``, ...).
+        branch: the branch it is on (``"1-loop"``, ...).
+        segments, steps: the resolution (``M`` segments per strip, RK steps per segment).
+        n_unknowns: the size of ``u`` at that resolution.
+        gamma: the located ``gamma`` (rad); ``nan`` when the window held no branch point.
+        multiplicity: its kernel dimension (0 when none was found).
+        seconds: wall time of the resample, the Newton solve and the window's trace.
+    """
+
+    label: str
+    branch: str
+    segments: int
+    steps: int
+    n_unknowns: int
+    gamma: float
+    multiplicity: int
+    seconds: float
+
+
+def continue_to(scene, u, gamma_from: float, gamma_to: float, *, w_over_t: float = 8.0, options=None) -> np.ndarray:
+    """The state of ``scene`` continued in ``gamma`` from ``(u, gamma_from)`` to exactly ``gamma_to`` (rad).
+
+    No branch-point test (the approach to a window need not locate anything); folds are followed.
+    """
+    if gamma_to == gamma_from:
+        return np.asarray(u)
+    lo, hi = sorted((gamma_from, gamma_to))
+    b = C.trace(scene.problem, np.asarray(u), "gamma", params={"w_over_t": w_over_t, "gamma": gamma_from},
+                bounds=(lo, hi), direction=1 if gamma_to > gamma_from else -1, name="approach",
+                **{**_opts(options), "detect_bps": False})
+    last = b.point(len(b) - 1)
+    if abs(last.params["gamma"] - gamma_to) > 1e-9:
+        raise C.ContinuationError(f"the approach to {math.degrees(gamma_to):.4f} deg stopped at "
+                                  f"{math.degrees(last.params['gamma']):.4f} deg ({b.status})")
+    return np.asarray(last.u)
+
+
+def refine_point(u, gamma_a: float, gamma_b: float, *, label: str, branch: str, source=(2, 8),
+                 resolutions=REFINEMENT_RESOLUTIONS, n: int = 15, w_over_t: float = 8.0, locate_tol: float = 1e-10,
+                 options=None, log: Callable[[str], None] | None = None) -> list[RefinedPoint]:
+    """The first branch point between ``gamma_a`` and ``gamma_b`` (rad) of a planar branch, per resolution.
+
+    ``u`` solves ``ring(n, w_over_t, segments=source[0], steps=source[1])`` at ``gamma_a``.
+    For each ``(M, steps)`` of ``resolutions`` it is carried over by
+    :meth:`rodnet.shooting.Shooting.resample` (the states at the new segment starts
+    integrated from the old ones, the node unknowns copied), corrected by Newton at
+    ``gamma_a`` and traced towards ``gamma_b`` with branch points located to
+    ``locate_tol`` in ``gamma``: only the short window is traced, so a fine resolution
+    costs a few dozen points. The branch must be regular at ``gamma_a`` (Newton lands
+    on the same branch because the resolutions differ by ``O(h^8)``).
+    """
+    say = log or (lambda s: None)
+    src = ring(n, w_over_t, segments=source[0], steps=source[1])
+    p = src.params(gamma=gamma_a, w_over_t=w_over_t)
+    out = []
+    for M, steps in resolutions:
+        t0 = time.perf_counter()
+        tgt = ring(n, w_over_t, segments=M, steps=steps)
+        P = tgt.problem
+        guess = np.asarray(src.shooting.resample(np.asarray(u), p, tgt.shooting))
+        r = newton(P, guess, P.param_values({"w_over_t": w_over_t, "gamma": gamma_a}), tol=1e-12, max_iter=30)
+        if not bool(r.converged):
+            raise C.ContinuationError(f"{label}: Newton from the resampled state did not converge at M = {M}, "
+                                      f"{steps} steps ({math.degrees(gamma_a):.4f} deg)")
+        lo, hi = sorted((gamma_a, gamma_b))
+        b = C.trace(P, np.asarray(r.u), "gamma", params={"w_over_t": w_over_t, "gamma": gamma_a}, bounds=(lo, hi),
+                    direction=1 if gamma_b > gamma_a else -1, name=f"{branch} M={M} steps={steps}",
+                    **{**_opts(options), "locate_tol": locate_tol})
+        bps = b.specials("bp")
+        g = float(bps[0].params["gamma"]) if bps else float("nan")
+        out.append(RefinedPoint(label, branch, M, steps, P.n_unknowns, g, bps[0].multiplicity if bps else 0,
+                                time.perf_counter() - t0))
+        say(f"{label} on {branch}, M = {M}, {steps} steps ({P.n_unknowns} unknowns): "
+            + (f"{math.degrees(g):.7f} deg (x{out[-1].multiplicity})" if bps else "no branch point")
+            + f", {len(b)} points, {out[-1].seconds:.1f} s")
+    return out
+
+
+# -- rings with O cells ----------------------------------------------------------------------------
+
+ONE_O_CELL = "IIIIIIIIIIIIIIO"
+"""The 15-ring with one cell bending outward (paper Figure bigonRingloopingmore (a-c))."""
+
+TWO_O_CELLS = "IIIIIIIOIIIIIIO"
+"""Two outward cells dividing the other 13 into runs of 7 and 6 (paper Figure bigonRingloopingmore (d-f))."""
+
+PAPER_ONE_O = {"1": 54.8, "2": 19.4, "3": 103.9, "fold": 54.5, "4": 155.4}
+"""The paper's numbered points of the one-O ring (deg, w/t = 8): 1 on the planar single loop, 2 where
+its out-of-plane branch meets the planar three-offset-loop branch, 3 on that branch, a fold on the
+out-of-plane branch from 3, 4 where the seven-offset-loop branch appears."""
+
+PAPER_TWO_O = {"5": 65.2, "6": 17.7, "7": 166.7, "8": 68.5}
+"""The two-O ring's points (deg): 5 on the single loop, 6 where its out-of-plane branch meets the
+planar two-offset-loop branch, 7 on that branch, 8 where the out-of-plane branch from 7 meets the
+branch continued to 180 deg."""
+
+
+@dataclasses.dataclass
+class OCellLeg:
+    """One planar branch of an O-cell ring and the out-of-plane branch born on it.
+
+    Attributes:
+        planar: the planar branch, traced up in ``gamma``.
+        plus: the branch point where ``folded`` leaves it (``None``: not switched there).
+        folded: the out-of-plane branch from ``plus``.
+        minus: the first branch point of ``folded`` at which the ring is planar again.
+        phase: whether ``folded`` was traced with :func:`phase_fixed` (its states a
+            continuous family, ``F_u`` singular) or with the plain problem.
+        smin: ``s_min / s_max`` of ``F_u`` on the folded branch where that was decided.
+        seconds: wall time of the leg.
+    """
+
+    planar: C.Branch
+    plus: C.SpecialPoint | None = None
+    folded: C.Branch | None = None
+    minus: C.SpecialPoint | None = None
+    phase: bool = False
+    smin: float = float("nan")
+    seconds: float = 0.0
+
+
+@dataclasses.dataclass
+class OCellCascade:
+    cells: str
+    legs: list[OCellLeg]
+    seconds: float
+
+    def rows(self) -> list[tuple[str, str, float, int]]:
+        """``(branch, kind, gamma deg, multiplicity)`` of every special point of every traced branch."""
+        out = []
+        for k, leg in enumerate(self.legs):
+            for b in (leg.planar, leg.folded):
+                if b is None:
+                    continue
+                out += [(b.name, s.kind, math.degrees(s.params["gamma"]), s.multiplicity) for s in b.special
+                        if s.kind in ("bp", "fold")]
+        return out
+
+
+def _relative_smin(problem, u, values) -> float:
+    """``s_min / s_max`` of ``F_u`` at ``u``: ~1e-9 or below on a continuous family of solutions."""
+    import jax
+
+    from continuation.problem import as_param_dict
+
+    J = np.asarray(jax.jit(problem.jac_u)(np.asarray(u), as_param_dict(problem.param_values(values))))
+    s = np.linalg.svd(J, compute_uv=False)
+    return float(s[-1] / s[0])
+
+
+def o_cell_cascade(cells: str, *, n: int = 15, w_over_t: float = 8.0, legs: int = 2, fold_last: bool = True,
+                   skip: tuple[int, ...] = (), gamma_start: float = math.radians(30.0), gamma_lo: float = math.radians(2.0),
+                   gamma_hi: float = math.pi, planar_tol: float = 0.02, offset: float = 0.1, lead_points: int = 6,
+                   delta: float = 1e-3, family_tol: float = 1e-9, folded_points: int = 600, u0=None, options=None,
+                   log: Callable[[str], None] | None = None) -> OCellCascade:
+    """The folding of a ring with ``O`` cells (pattern ``cells``), without gravity.
+
+    The planar single loop is built by :func:`rodnet.scenes.ring_states.build_state`
+    at ``gamma_start`` (or given as ``u0``) and traced up to ``gamma_hi``. Then for each
+    of ``legs`` planar branches:
+
+    1. its branch point where the folded branch leaves is the ``skip[k] + 1``-th branch
+       point above the branch's start (``skip[k]`` default 0: the first);
+    2. :func:`switch_starts` there (``offset`` along the first direction), ``lead_points``
+       points with the plain problem; if ``F_u`` is singular at the last one
+       (``s_min / s_max < family_tol``: a continuous family, as on the all-``I`` ring) the
+       branch is traced on with :func:`phase_fixed`, else with the plain problem, until its
+       first branch point where the ring is planar (``z_max < planar_tol``), at most
+       ``folded_points`` points;
+    3. the next planar branch is solved ``delta`` below that junction and traced up.
+
+    The last planar branch is switched at only with ``fold_last``. With an ``O`` cell the
+    ring keeps only a mirror symmetry (through the ``O`` cell, for one cell) and the mirror
+    in ``z``, so the all-``I`` ring's double points split into pairs of simple ones.
+    """
+    from rodnet.scenes.ring_states import build_state
+
+    say = log or (lambda s: None)
+    opts = _opts(options)
+    t_all = time.perf_counter()
+    scene = ring(n, w_over_t)
+    P = scene.problem
+    X = None
+    t0 = time.perf_counter()
+    u = np.asarray(u0) if u0 is not None else build_state(n, cells, gamma_start, w_over_t=w_over_t)
+    say(f"{cells}: planar state at {math.degrees(gamma_start):.1f} deg ({time.perf_counter() - t0:.0f} s)")
+    planar = C.trace(P, u, "gamma", params={"w_over_t": w_over_t, "gamma": gamma_start},
+                     bounds=(gamma_start, gamma_hi), name=f"{cells} planar 1", **opts)
+    out: list[OCellLeg] = []
+    for k in range(legs):
+        leg = OCellLeg(planar=planar)
+        out.append(leg)
+        bps = [s for s in planar.specials("bp") if k == 0 or s.params["gamma"] > planar.params["gamma"][0] + 2 * delta]
+        say(f"{planar.name}: {len(planar)} points, {planar.status}; branch points at "
+            f"{[round(math.degrees(s.params['gamma']), 4) for s in bps]} deg")
+        j = skip[k] if k < len(skip) else 0
+        if (k == legs - 1 and not fold_last) or len(bps) <= j:
+            leg.seconds = time.perf_counter() - t0
+            break
+        leg.plus = bps[j]
+        start = switch_starts(planar, leg.plus.label, P, offset)[0]
+        lead = C.trace(P, start, bounds=(gamma_lo, gamma_hi), name=f"{planar.name} lead",
+                       **{**opts, "max_points": lead_points, "detect_bps": False})
+        last = lead.point(len(lead) - 1)
+        values = {"w_over_t": w_over_t, "gamma": float(last.params["gamma"])}
+        direction = 1 if last.tangent[-1] >= 0 else -1
+        leg.smin = _relative_smin(P, last.u, values)
+        leg.phase = leg.smin < family_tol
+        fopts = {**opts, "max_points": folded_points}
+        name = f"{cells} folded {k + 1}"
+        if leg.phase:
+            X = X or phase_fixed(P)
+            leg.folded = _trace_to_planar(X, np.concatenate([last.u, [0.0]]), values, phase_data(P, last.u, values),
+                                          direction, (gamma_lo, gamma_hi), planar_tol, fopts, name, None)
+        else:
+            leg.folded = _trace_to_planar(P, np.asarray(last.u), values, None, direction, (gamma_lo, gamma_hi),
+                                          planar_tol, fopts, name, None)
+        leg.minus = _first_bp(leg.folded, planar_tol=planar_tol)
+        say(f"  from {math.degrees(leg.plus.params['gamma']):.4f} deg (s_min/s_max = {leg.smin:.1e}, "
+            f"{'phase condition' if leg.phase else 'plain'}): {len(leg.folded)} points, {leg.folded.status}; "
+            f"folds {[round(math.degrees(s.params['gamma']), 4) for s in leg.folded.specials('fold')]}; planar again at "
+            + (f"{math.degrees(leg.minus.params['gamma']):.4f} deg" if leg.minus else "none"))
+        leg.seconds = time.perf_counter() - t0
+        if leg.minus is None or k == legs - 1:
+            break
+        t0 = time.perf_counter()
+        planar = _planar_from_junction(P, leg.folded, leg.minus, w_over_t, delta, gamma_hi, opts,
+                                       f"{cells} planar {k + 2}", None)
+        if k + 1 == legs - 1 and not fold_last:
+            out.append(OCellLeg(planar=planar, seconds=time.perf_counter() - t0))
+            say(f"{planar.name}: {len(planar)} points, {planar.status}; branch points at "
+                f"{[round(math.degrees(s.params['gamma']), 4) for s in planar.specials('bp')]} deg")
+            break
+    return OCellCascade(cells=cells, legs=out, seconds=time.perf_counter() - t_all)
