@@ -62,7 +62,8 @@ from continuation.linalg import eigs_nearest_zero, lu_factor, smallest_singular_
 from continuation.newton import newton
 from continuation.problem import as_param_dict
 from rodnet.scenes.ring import ring
-from rodnet.studies.fifteen import (PAPER_ALL_I, closed_strip_circles, export_summary, fold_cascade, gravity_route,
+from rodnet.studies.fifteen import (ONE_O_CELL, PAPER_ALL_I, PAPER_ONE_O, PAPER_TWO_O, TWO_O_CELLS,
+                                    closed_strip_circles, export_summary, fold_cascade, gravity_route, o_cell_cascade,
                                     overcurvature_curve)
 from rodnet.study import DEFAULT_OPTIONS
 
@@ -174,6 +175,43 @@ def table_c(settings=((1, 8), (2, 8), (2, 16), (3, 16))):
     print(f"paper: {PAPER_ALL_I['1+']}")
 
 
+O_CELL_RUNS = {
+    # part: (cells, o_cell_cascade keywords, paper points)
+    "O1": (ONE_O_CELL, dict(legs=2, fold_last=True, skip=(1,)), PAPER_ONE_O),
+    "O2": (TWO_O_CELLS, dict(legs=3, fold_last=False), PAPER_TWO_O),
+}
+
+
+def table_o(part, state=None):
+    """The folding of the ring with one (O1) or two (O2) O cells (rodnet.studies.fifteen.o_cell_cascade).
+
+    ``state``: an ``.npz`` with ``u`` (the planar state at 30 deg); built by
+    rodnet.scenes.ring_states.build_state and written there when the file does not exist.
+    """
+    import os
+
+    cells, kw, paper = O_CELL_RUNS[part]
+    print(f"Table {part}: the 15-ring {cells} (w/t = 8, M = 2, 8 steps) without gravity")
+    t0 = time.perf_counter()
+    say = lambda s: print(f"  [{time.perf_counter() - t0:7.1f} s] {s}", flush=True)  # noqa: E731
+    u0 = None
+    if state is not None and os.path.exists(state):
+        u0 = np.load(state)["u"]
+    if u0 is None:
+        from rodnet.scenes.ring_states import build_state
+
+        u0 = build_state(15, cells, math.radians(30.0))
+        say(f"built {cells} at 30 deg")
+        if state is not None:
+            np.savez(state, u=u0)
+    c = o_cell_cascade(cells, u0=u0, log=say, **kw)
+    print(f"  total {c.seconds:.1f} s; special points of every traced branch:")
+    for name, kind, g, mult in c.rows():
+        print(f"  {name:>28} {kind:>4} {g:10.4f} deg (x{mult})")
+    print("  paper (deg): " + ", ".join(f"{k} {v}" for k, v in paper.items()))
+    return c
+
+
 def _nearest(branch, gamma_deg):
     """``(u, params)`` of the row of ``branch`` nearest to ``gamma_deg``."""
     i = int(np.argmin(np.abs(np.degrees(branch.params["gamma"]) - gamma_deg)))
@@ -238,8 +276,9 @@ def table_x(npz="benchmarks/results/fifteen_cascade.npz", max_loops=7, path=None
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--part", choices=["A", "B", "C", "D", "E", "X"], action="append",
+    ap.add_argument("--part", choices=["A", "B", "C", "D", "E", "X", "O1", "O2"], action="append",
                     help="X: regenerate benchmarks/results/fifteen_cascade.npz (notebook 03's data; B, D and E in one run)")
+    ap.add_argument("--state", default=None, help="parts O1, O2: .npz of the planar state at 30 deg (read, or written)")
     ap.add_argument("--npz", default="benchmarks/results/fifteen_cascade.npz", help="output of part X")
     ap.add_argument("--max-loops", type=int, default=7, help="last planar loop of the cascade in parts B and X")
     ap.add_argument("--out", default=None, help="HDF5 file for the branches of Tables B and D")
@@ -255,5 +294,8 @@ if __name__ == "__main__":
         table_d(args.out)
     if "E" in parts:
         table_e()
+    for part in ("O1", "O2"):
+        if part in parts:
+            table_o(part, args.state)
     if "X" in parts:
         table_x(args.npz, args.max_loops, args.out)
