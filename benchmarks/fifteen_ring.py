@@ -177,8 +177,10 @@ def table_c(settings=((1, 8), (2, 8), (2, 16), (3, 16))):
 
 O_CELL_RUNS = {
     # part: (cells, o_cell_cascade keywords, paper points)
-    "O1": (ONE_O_CELL, dict(legs=2, fold_last=True, skip=(1,)), PAPER_ONE_O),
-    "O2": (TWO_O_CELLS, dict(legs=3, fold_last=False), PAPER_TWO_O),
+    "O1": (ONE_O_CELL, dict(legs=2, fold_last=True, skip=(1, 2)), PAPER_ONE_O),
+    # the paper's points 5 and 7 among the planar branches' simple branch points
+    "O2": (TWO_O_CELLS, dict(legs=3, fold_last=False, near=tuple(math.radians(PAPER_TWO_O[k]) for k in ("5", "7"))),
+           PAPER_TWO_O),
 }
 
 
@@ -208,6 +210,13 @@ def table_o(part, state=None):
     print(f"  total {c.seconds:.1f} s; special points of every traced branch:")
     for name, kind, g, mult in c.rows():
         print(f"  {name:>28} {kind:>4} {g:10.4f} deg (x{mult})")
+    for leg in c.legs:
+        for b in (leg.planar, leg.folded):
+            if b is not None:
+                g = np.degrees(b.params["gamma"])
+                print(f"  {b.name:>28}: {len(b)} points, gamma {g.min():.2f} .. {g.max():.2f} deg, max z_max "
+                      f"{np.max(b.measures['z_max']):.3g}, epsilon {b.measures['epsilon'][0]:.4f} -> "
+                      f"{b.measures['epsilon'][-1]:.4f}, {b.status}")
     print("  paper (deg): " + ", ".join(f"{k} {v}" for k, v in paper.items()))
     return c
 

@@ -202,3 +202,29 @@ def test_1plus_is_converged_in_the_shooting_resolution():
     assert coarse.multiplicity == fine.multiplicity == 2
     assert math.degrees(coarse.gamma) == pytest.approx(ONE_PLUS_DEG, abs=1e-3)
     assert math.degrees(fine.gamma) == pytest.approx(math.degrees(coarse.gamma), abs=1e-5)
+
+
+ONE_O_BPS_DEG = (39.8589, 54.7512)  # the planar single loop of IIIIIIIIIIIIIIO, M = 2, 8 steps
+ONE_O_POINT_2_DEG = 19.3757  # its out-of-plane branch from 54.7512 meets the planar three-offset-loop branch
+
+
+@pytest.mark.slow
+def test_one_o_cell_splits_the_double_point_and_folds_to_three_offset_loops():
+    """With one O cell the ring keeps a mirror symmetry only: the all-I double point 1+ (43.55 deg)
+    is replaced by two simple branch points on the planar single loop, 39.86 and 54.75 deg (the
+    paper's point 1 at 54.8); the out-of-plane branch born at 54.75 returns to the plane at 19.38
+    deg (the paper's point 2 at 19.4), at a fold in gamma. About 10 min (the state's build 4-5)."""
+    from rodnet.scenes.ring_states import build_state
+    from rodnet.studies.fifteen import ONE_O_CELL, PAPER_ONE_O, o_cell_cascade
+
+    u = build_state(15, ONE_O_CELL, math.radians(30.0))
+    c = o_cell_cascade(ONE_O_CELL, u0=u, legs=1, skip=(1,), gamma_hi=math.radians(60.0))
+    (leg,) = c.legs
+    bps = leg.planar.specials("bp")
+    assert [round(math.degrees(s.params["gamma"]), 4) for s in bps] == pytest.approx(ONE_O_BPS_DEG, abs=1e-3)
+    assert all(s.multiplicity == 1 and s.info["det_changes"] for s in bps)
+    assert math.degrees(leg.plus.params["gamma"]) == pytest.approx(PAPER_ONE_O["1"], abs=0.1)
+    assert np.max(leg.folded.measures["z_max"]) > 1.0  # out of plane between the two points
+    assert leg.minus is not None and leg.minus.measures["z_max"] < 0.02
+    assert math.degrees(leg.minus.params["gamma"]) == pytest.approx(ONE_O_POINT_2_DEG, abs=1e-3)
+    assert math.degrees(leg.minus.params["gamma"]) == pytest.approx(PAPER_ONE_O["2"], abs=0.1)

@@ -212,7 +212,7 @@ def _away_from(starts: list[C.BranchStart], tangent: np.ndarray) -> C.BranchStar
     return min(starts, key=lambda s: abs(float(np.asarray(s.direction) @ tangent)))
 
 
-def _planar_from_junction(P, folded, minus, w_over_t, delta, gamma_hi, opts, name, path):
+def _planar_from_junction(P, folded, minus, w_over_t, delta, gamma_hi, opts, name, path, phase=True):
     """The planar loop through the junction ``minus`` of ``folded``, traced up from ``delta`` below it.
 
     The folded branch meets the planar loop at a fold in ``gamma`` and exists only above
@@ -221,7 +221,8 @@ def _planar_from_junction(P, folded, minus, w_over_t, delta, gamma_hi, opts, nam
     """
     junction = folded.point(minus.index)
     g1 = float(junction.params["gamma"]) - delta
-    return C.trace(P, np.asarray(junction.u[:-1]), "gamma", params={"w_over_t": w_over_t, "gamma": g1},
+    u = np.asarray(junction.u[:-1] if phase else junction.u)  # the phase-fixed unknowns end with sigma
+    return C.trace(P, u, "gamma", params={"w_over_t": w_over_t, "gamma": g1},
                    bounds=(g1, gamma_hi), name=name, path=path, force=path is not None, **opts)
 
 
@@ -722,9 +723,9 @@ def _relative_smin(problem, u, values) -> float:
 
 
 def o_cell_cascade(cells: str, *, n: int = 15, w_over_t: float = 8.0, legs: int = 2, fold_last: bool = True,
-                   skip: tuple[int, ...] = (), gamma_start: float = math.radians(30.0), gamma_lo: float = math.radians(2.0),
+                   skip: tuple[int, ...] = (), near: tuple[float, ...] = (), gamma_start: float = math.radians(30.0), gamma_lo: float = math.radians(2.0),
                    gamma_hi: float = math.pi, planar_tol: float = 0.02, offset: float = 0.1, lead_points: int = 6,
-                   delta: float = 1e-3, family_tol: float = 1e-9, folded_points: int = 600, u0=None, options=None,
+                   delta: float = 1e-3, phase: bool = False, folded_points: int = 600, u0=None, options=None,
                    log: Callable[[str], None] | None = None) -> OCellCascade:
     """The folding of a ring with ``O`` cells (pattern ``cells``), without gravity.
 
@@ -733,13 +734,16 @@ def o_cell_cascade(cells: str, *, n: int = 15, w_over_t: float = 8.0, legs: int 
     of ``legs`` planar branches:
 
     1. its branch point where the folded branch leaves is the ``skip[k] + 1``-th branch
-       point above the branch's start (``skip[k]`` default 0: the first);
+       point above the branch's start (``skip[k]`` default 0: the first), or, where
+       ``near[k]`` (rad) is given, the one nearest to it (with ``O`` cells a planar branch has
+       several simple branch points, and the paper numbers one of them);
     2. :func:`switch_starts` there (``offset`` along the first direction), ``lead_points``
-       points with the plain problem; if ``F_u`` is singular at the last one
-       (``s_min / s_max < family_tol``: a continuous family, as on the all-``I`` ring) the
-       branch is traced on with :func:`phase_fixed`, else with the plain problem, until its
-       first branch point where the ring is planar (``z_max < planar_tol``), at most
-       ``folded_points`` points;
+       points with the plain problem, then on (with :func:`phase_fixed` if ``phase``, for a
+       continuous family of solutions as on the all-``I`` ring; else the plain problem)
+       until its first branch point where the ring is planar (``z_max < planar_tol``), at
+       most ``folded_points`` points. ``s_min / s_max`` of ``F_u`` at the last lead point is
+       recorded (``OCellLeg.smin``): with one ``O`` cell it is 2e-9 from point 1, yet the
+       plain continuation went through (271 points, no stall);
     3. the next planar branch is solved ``delta`` below that junction and traced up.
 
     The last planar branch is switched at only with ``fold_last``. With an ``O`` cell the
@@ -767,6 +771,8 @@ def o_cell_cascade(cells: str, *, n: int = 15, w_over_t: float = 8.0, legs: int 
         say(f"{planar.name}: {len(planar)} points, {planar.status}; branch points at "
             f"{[round(math.degrees(s.params['gamma']), 4) for s in bps]} deg")
         j = skip[k] if k < len(skip) else 0
+        if k < len(near) and bps:  # the branch point nearest to the asked angle
+            j = int(np.argmin([abs(s.params["gamma"] - near[k]) for s in bps]))
         if (k == legs - 1 and not fold_last) or len(bps) <= j:
             leg.seconds = time.perf_counter() - t0
             break
@@ -778,7 +784,7 @@ def o_cell_cascade(cells: str, *, n: int = 15, w_over_t: float = 8.0, legs: int 
         values = {"w_over_t": w_over_t, "gamma": float(last.params["gamma"])}
         direction = 1 if last.tangent[-1] >= 0 else -1
         leg.smin = _relative_smin(P, last.u, values)
-        leg.phase = leg.smin < family_tol
+        leg.phase = phase
         fopts = {**opts, "max_points": folded_points}
         name = f"{cells} folded {k + 1}"
         if leg.phase:
@@ -798,7 +804,7 @@ def o_cell_cascade(cells: str, *, n: int = 15, w_over_t: float = 8.0, legs: int 
             break
         t0 = time.perf_counter()
         planar = _planar_from_junction(P, leg.folded, leg.minus, w_over_t, delta, gamma_hi, opts,
-                                       f"{cells} planar {k + 2}", None)
+                                       f"{cells} planar {k + 2}", None, phase=leg.phase)
         if k + 1 == legs - 1 and not fold_last:
             out.append(OCellLeg(planar=planar, seconds=time.perf_counter() - t0))
             say(f"{planar.name}: {len(planar)} points, {planar.status}; branch points at "
