@@ -40,10 +40,27 @@ run leg by leg (the script itself was not run end to end before the deadline):
     2.5408, 7.9563 (all double).
   Table C (refinement of 1+) was not run: the 0.15 deg against the paper is not resolved.
 
+Tables O1, O2 -- rings with O cells (paper Figure bigonRingloopingmore; rodnet.studies.fifteen.o_cell_cascade):
+the planar single loop of IIIIIIIIIIIIIIO (one O cell) or IIIIIIIOIIIIIIO (two, with 7 and 6 I cells
+between them) built at 30 deg (rodnet.scenes.ring_states.build_state, 4-5 min; --state caches it),
+traced to 180 deg; at the paper's numbered branch point the out-of-plane branch is switched onto and
+traced (plain problem) to its first planar branch point, the planar branch there traced up, and so on.
+Measured 2026-12-17 (M = 2, 8 steps; load ~3-5), `--part O1 --state out/state_O1.npz`, 444 s
+after the build (271 s):
+  planar single loop: simple branch points 39.8589, 54.7512 (paper's 1: 54.8), 174.4557, 175.4149
+    (the all-I double 1+ at 43.55 splits into 39.86 and 54.75);
+  out-of-plane branch from 54.7512 (z_max up to 2.49): a fold at 14.6554, back up to the plane at
+    19.3757 (paper's 2: 19.4), where it meets the planar three-offset-loop branch at a fold;
+  three-offset-loop branch: simple branch points 34.9463, 75.1135, 103.9592 (paper's 3: 103.9);
+  out-of-plane branch from 103.9592: branch points 78.2529, 55.3999, a fold at 54.5428 (paper's
+    fold: 54.5), then up to 180 deg without another branch point (z_max up to 0.84).
+  The paper's 4 (155.4, the seven-offset-loop branch) is on none of these branches: not found.
+
 Part X -- regenerates benchmarks/results/fifteen_cascade.npz, the data of notebook 03 (Tables B, D, E
 run again and stored with export_summary; see table_x).
 
-Run:  python benchmarks/fifteen_ring.py [--part A|B|C|D|E|X] [--out FILE.h5] [--max-loops 7]
+Run:  python benchmarks/fifteen_ring.py [--part A|B|C|D|E|X|O1|O2] [--out FILE.h5] [--max-loops 7]
+      [--state FILE.npz]
       (each part several minutes on this 2-core machine, far more under load)
 """
 
