@@ -55,6 +55,14 @@ after the build (271 s):
   out-of-plane branch from 103.9592: branch points 78.2529, 55.3999, a fold at 54.5428 (paper's
     fold: 54.5), then up to 180 deg without another branch point (z_max up to 0.84).
   The paper's 4 (155.4, the seven-offset-loop branch) is on none of these branches: not found.
+`--part O2 --state out/state_O2.npz`, 301 s with the build (123 s):
+  planar single loop: simple branch points 65.2100 (paper's 5: 65.2), 120.2797;
+  out-of-plane branch from 65.2100 (z_max up to 1.86): branch points 39.9422, 17.8770, folds at
+    17.4370 and 17.6587, planar again at 17.6586 (paper's 6: 17.7) on the two-offset-loop branch;
+  two-offset-loop branch: one branch point above its junction, 166.7299 (paper's 7: 166.7);
+  out-of-plane branch from 166.7299 (z_max up to 0.77): down to the plane at 68.5488 (paper's 8:
+    68.5), no fold or other branch point on the way;
+  the planar branch there: traced to 180 deg, no branch point but its junction (as the paper says).
 
 Part X -- regenerates benchmarks/results/fifteen_cascade.npz, the data of notebook 03 (Tables B, D, E
 run again and stored with export_summary; see table_x).

@@ -228,3 +228,32 @@ def test_one_o_cell_splits_the_double_point_and_folds_to_three_offset_loops():
     assert leg.minus is not None and leg.minus.measures["z_max"] < 0.02
     assert math.degrees(leg.minus.params["gamma"]) == pytest.approx(ONE_O_POINT_2_DEG, abs=1e-3)
     assert math.degrees(leg.minus.params["gamma"]) == pytest.approx(PAPER_ONE_O["2"], abs=0.1)
+
+
+TWO_O_POINTS_DEG = {"5": 65.2100, "6": 17.6586, "7": 166.7299, "8": 68.5488}  # M = 2, 8 steps
+
+
+@pytest.mark.slow
+def test_two_o_cells_fold_through_points_5_to_8():
+    """IIIIIIIOIIIIIIO (runs of 7 and 6 I cells between the O cells): the planar single loop's branch
+    point 5, its out-of-plane branch back in the plane at 6 (planar two-offset-loop branch), that
+    branch's point 7, the out-of-plane branch from 7 in the plane again at 8, and the planar branch
+    there continued to 180 deg with no further branch point, as in the paper (65.2, 17.7, 166.7,
+    68.5 deg). About 5 min (the state's build 2-5)."""
+    from rodnet.studies.fifteen import PAPER_TWO_O, TWO_O_CELLS, o_cell_cascade
+
+    c = o_cell_cascade(TWO_O_CELLS, legs=3, fold_last=False,
+                       near=(math.radians(PAPER_TWO_O["5"]), math.radians(PAPER_TWO_O["7"])))
+    first, second, third = c.legs
+    got = {"5": first.plus, "6": first.minus, "7": second.plus, "8": second.minus}
+    for k, sp in got.items():
+        assert sp is not None and sp.multiplicity == 1, k
+        assert math.degrees(sp.params["gamma"]) == pytest.approx(TWO_O_POINTS_DEG[k], abs=1e-3), k
+        assert math.degrees(sp.params["gamma"]) == pytest.approx(PAPER_TWO_O[k], abs=0.1), k
+    for leg in (first, second):
+        assert np.max(leg.folded.measures["z_max"]) > 0.5 and leg.minus.measures["z_max"] < 0.02
+    assert third.planar.status == "complete" and third.planar.params["gamma"][-1] == pytest.approx(math.pi)
+    # the last planar branch: no branch point but its junction with the out-of-plane branch
+    assert [round(math.degrees(s.params["gamma"]), 3) for s in third.planar.specials("bp")] == [
+        pytest.approx(TWO_O_POINTS_DEG["8"], abs=1e-3)]
+    assert np.max(third.planar.measures["z_max"]) < 1e-4
