@@ -88,8 +88,8 @@ from continuation.newton import newton
 from continuation.problem import as_param_dict
 from rodnet.scenes.ring import ring
 from rodnet.studies.fifteen import (ONE_O_CELL, PAPER_ALL_I, PAPER_ONE_O, PAPER_TWO_O, TWO_O_CELLS,
-                                    closed_strip_circles, export_summary, fold_cascade, gravity_route, o_cell_cascade,
-                                    overcurvature_curve)
+                                    closed_strip_circles, export_summary, fold_cascade, gravity_route, one_o_cell,
+                                    overcurvature_curve, two_o_cells)
 from rodnet.study import DEFAULT_OPTIONS
 
 
@@ -200,13 +200,8 @@ def table_c(settings=((1, 8), (2, 8), (2, 16), (3, 16))):
     print(f"paper: {PAPER_ALL_I['1+']}")
 
 
-O_CELL_RUNS = {
-    # part: (cells, o_cell_cascade keywords, paper points)
-    "O1": (ONE_O_CELL, dict(legs=2, fold_last=True, skip=(1, 2)), PAPER_ONE_O),
-    # the paper's points 5 and 7 among the planar branches' simple branch points
-    "O2": (TWO_O_CELLS, dict(legs=3, fold_last=False, near=tuple(math.radians(PAPER_TWO_O[k]) for k in ("5", "7"))),
-           PAPER_TWO_O),
-}
+O_CELL_RUNS = {"O1": (ONE_O_CELL, one_o_cell, PAPER_ONE_O), "O2": (TWO_O_CELLS, two_o_cells, PAPER_TWO_O)}
+"""part: (cells, the study function, the paper's points)."""
 
 
 def table_o(part, state=None):
@@ -217,7 +212,7 @@ def table_o(part, state=None):
     """
     import os
 
-    cells, kw, paper = O_CELL_RUNS[part]
+    cells, study, paper = O_CELL_RUNS[part]
     print(f"Table {part}: the 15-ring {cells} (w/t = 8, M = 2, 8 steps) without gravity")
     t0 = time.perf_counter()
     say = lambda s: print(f"  [{time.perf_counter() - t0:7.1f} s] {s}", flush=True)  # noqa: E731
@@ -231,7 +226,7 @@ def table_o(part, state=None):
         say(f"built {cells} at 30 deg")
         if state is not None:
             np.savez(state, u=u0)
-    c = o_cell_cascade(cells, u0=u0, log=say, **kw)
+    c = study(u0=u0, log=say)
     print(f"  total {c.seconds:.1f} s; special points of every traced branch:")
     for name, kind, g, mult in c.rows():
         print(f"  {name:>28} {kind:>4} {g:10.4f} deg (x{mult})")

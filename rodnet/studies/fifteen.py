@@ -50,7 +50,8 @@ from rodnet.scenes.ring import ring
 from rodnet.study import DEFAULT_OPTIONS
 
 __all__ = ["CascadeLeg", "Cascade", "GravityRoute", "planar_single_loop", "fold_cascade", "gravity_route", "switch_starts",
-           "RefinedPoint", "REFINEMENT_RESOLUTIONS", "continue_to", "refine_point",
+           "RefinedPoint", "REFINEMENT_RESOLUTIONS", "continue_to", "refine_point", "OCellLeg", "OCellCascade",
+           "o_cell_cascade", "one_o_cell", "two_o_cells", "ONE_O_CELL", "TWO_O_CELLS", "PAPER_ONE_O", "PAPER_TWO_O",
            "PAPER_ALL_I"]
 
 PAPER_ALL_I = {"1+": 43.4, "3-": 12.0, "3+": 95.4, "5-": 42.3, "5+": 175.8, "7-": 86.52}
@@ -811,3 +812,25 @@ def o_cell_cascade(cells: str, *, n: int = 15, w_over_t: float = 8.0, legs: int 
                 f"{[round(math.degrees(s.params['gamma']), 4) for s in planar.specials('bp')]} deg")
             break
     return OCellCascade(cells=cells, legs=out, seconds=time.perf_counter() - t_all)
+
+
+def one_o_cell(**kw) -> OCellCascade:
+    """:func:`o_cell_cascade` of :data:`ONE_O_CELL` as in the paper: switched at its points 1 and 3.
+
+    Two planar branches (the single loop, the three-offset-loop branch) and the
+    out-of-plane branches from the branch points nearest to the paper's 1 (54.8 deg) and
+    3 (103.9 deg); keywords go to :func:`o_cell_cascade`.
+    """
+    near = tuple(math.radians(PAPER_ONE_O[k]) for k in ("1", "3"))
+    return o_cell_cascade(ONE_O_CELL, **{"legs": 2, "fold_last": True, "near": near, **kw})
+
+
+def two_o_cells(**kw) -> OCellCascade:
+    """:func:`o_cell_cascade` of :data:`TWO_O_CELLS` as in the paper: switched at its points 5 and 7.
+
+    Three planar branches (the single loop, the two-offset-loop branch, the branch from 8
+    continued to ``gamma_hi``) and the out-of-plane branches from the branch points nearest
+    to the paper's 5 (65.2 deg) and 7 (166.7 deg).
+    """
+    near = tuple(math.radians(PAPER_TWO_O[k]) for k in ("5", "7"))
+    return o_cell_cascade(TWO_O_CELLS, **{"legs": 3, "fold_last": False, "near": near, **kw})
