@@ -232,7 +232,8 @@ class _Stop(Exception):
 
 
 def _trace_to_planar(X, w0, values, data, direction, bounds, planar_tol, opts, name, path):
-    """Trace the phase-fixed folded branch until its first branch point where the ring is planar."""
+    """Trace the folded branch (phase-fixed ``X`` with ``data``, or the plain problem) until its first
+    branch point where the ring is planar."""
     holder = {}
 
     def stop(branch, index):
@@ -696,6 +697,8 @@ class OCellLeg:
 
 @dataclasses.dataclass
 class OCellCascade:
+    """The branches of :func:`o_cell_cascade`: ``legs`` in the order traced, ``seconds`` in all."""
+
     cells: str
     legs: list[OCellLeg]
     seconds: float
@@ -703,7 +706,7 @@ class OCellCascade:
     def rows(self) -> list[tuple[str, str, float, int]]:
         """``(branch, kind, gamma deg, multiplicity)`` of every special point of every traced branch."""
         out = []
-        for k, leg in enumerate(self.legs):
+        for leg in self.legs:
             for b in (leg.planar, leg.folded):
                 if b is None:
                     continue
