@@ -54,7 +54,11 @@ after the build (271 s):
   three-offset-loop branch: simple branch points 34.9463, 75.1135, 103.9592 (paper's 3: 103.9);
   out-of-plane branch from 103.9592: branch points 78.2529, 55.3999, a fold at 54.5428 (paper's
     fold: 54.5), then up to 180 deg without another branch point (z_max up to 0.84).
-  The paper's 4 (155.4, the seven-offset-loop branch) is on none of these branches: not found.
+  The paper's 4 (155.4, the seven-offset-loop branch) is on none of these branches: not found. Nor on
+  the out-of-plane branches from the single loop's 174.4556 and 175.4149 (300 points each, a one-off
+  search not kept as a part): from 174.4556 down to 67.88 deg with one branch point off the plane
+  (146.11, z_max 0.66); from 175.4149 folds at 104.867 and 115.281 and a branch point at 133.919
+  (z_max 0.81); neither comes back to the plane.
 `--part O2 --state out/state_O2.npz`, 301 s with the build (123 s):
   planar single loop: simple branch points 65.2100 (paper's 5: 65.2), 120.2797;
   out-of-plane branch from 65.2100 (z_max up to 1.86): branch points 39.9422, 17.8770, folds at
