@@ -38,7 +38,9 @@ run leg by leg (the script itself was not run end to end before the deadline):
     (11.70779 by the switch); energy constant to 1e-10 while gravity is removed.
   closed strip: 1+ at 4.8421 (x2), 3-covered circle 0.7134, 6.1144; 5-covered 0.6018,
     2.5408, 7.9563 (all double).
-  Table C (refinement of 1+) was not run: the 0.15 deg against the paper is not resolved.
+  Table C (refinement of 1+) was not run; the refinement of every point is benchmarks/fifteen_refinement.py
+    (2026-12-17: each point moves by < 2e-7 deg from M = 2 to M = 4 and 8 to 16 steps, so the 0.15 deg
+    against the paper at 1+ is not a discretisation error of ours).
 
 Tables O1, O2 -- rings with O cells (paper Figure bigonRingloopingmore; rodnet.studies.fifteen.o_cell_cascade):
 the planar single loop of IIIIIIIIIIIIIIO (one O cell) or IIIIIIIOIIIIIIO (two, with 7 and 6 I cells

@@ -27,7 +27,7 @@ from rodnet.scenes.ring import ring
 from rodnet.studies.fifteen import switch_starts
 from rodnet.study import DEFAULT_OPTIONS
 
-ONE_PLUS_DEG = 43.5521  # M = 2, 8 steps; converged to the digits in benchmarks/fifteen_ring.py Table C
+ONE_PLUS_DEG = 43.5521  # M = 2, 8 steps; 43.5521199 at M = 4 (benchmarks/fifteen_refinement.py)
 
 
 @pytest.fixture(scope="module")
