@@ -38,9 +38,43 @@ run leg by leg (the script itself was not run end to end before the deadline):
     (11.70779 by the switch); energy constant to 1e-10 while gravity is removed.
   closed strip: 1+ at 4.8421 (x2), 3-covered circle 0.7134, 6.1144; 5-covered 0.6018,
     2.5408, 7.9563 (all double).
-  Table C (refinement of 1+) was not run: the 0.15 deg against the paper is not resolved.
+  Table C (refinement of 1+) was not run; the refinement of every point is benchmarks/fifteen_refinement.py
+    (2026-12-17: each point moves by < 2e-7 deg from M = 2 to M = 4 and 8 to 16 steps, so the 0.15 deg
+    against the paper at 1+ is not a discretisation error of ours).
 
-Run:  python benchmarks/fifteen_ring.py [--part A|B|C|D|E] [--out FILE.h5]
+Tables O1, O2 -- rings with O cells (paper Figure bigonRingloopingmore; rodnet.studies.fifteen.o_cell_cascade):
+the planar single loop of IIIIIIIIIIIIIIO (one O cell) or IIIIIIIOIIIIIIO (two, with 7 and 6 I cells
+between them) built at 30 deg (rodnet.scenes.ring_states.build_state, 4-5 min; --state caches it),
+traced to 180 deg; at the paper's numbered branch point the out-of-plane branch is switched onto and
+traced (plain problem) to its first planar branch point, the planar branch there traced up, and so on.
+Measured 2026-12-17 (M = 2, 8 steps; load ~3-5), `--part O1 --state out/state_O1.npz`, 444 s
+after the build (271 s):
+  planar single loop: simple branch points 39.8589, 54.7512 (paper's 1: 54.8), 174.4557, 175.4149
+    (the all-I double 1+ at 43.55 splits into 39.86 and 54.75);
+  out-of-plane branch from 54.7512 (z_max up to 2.49): a fold at 14.6554, back up to the plane at
+    19.3757 (paper's 2: 19.4), where it meets the planar three-offset-loop branch at a fold;
+  three-offset-loop branch: simple branch points 34.9463, 75.1135, 103.9592 (paper's 3: 103.9);
+  out-of-plane branch from 103.9592: branch points 78.2529, 55.3999, a fold at 54.5428 (paper's
+    fold: 54.5), then up to 180 deg without another branch point (z_max up to 0.84).
+  The paper's 4 (155.4, the seven-offset-loop branch) is on none of these branches: not found. Nor on
+  the out-of-plane branches from the single loop's 174.4556 and 175.4149 (300 points each, a one-off
+  search not kept as a part): from 174.4556 down to 67.88 deg with one branch point off the plane
+  (146.11, z_max 0.66); from 175.4149 folds at 104.867 and 115.281 and a branch point at 133.919
+  (z_max 0.81); neither comes back to the plane.
+`--part O2 --state out/state_O2.npz`, 301 s with the build (123 s):
+  planar single loop: simple branch points 65.2100 (paper's 5: 65.2), 120.2797;
+  out-of-plane branch from 65.2100 (z_max up to 1.86): branch points 39.9422, 17.8770, folds at
+    17.4370 and 17.6587, planar again at 17.6586 (paper's 6: 17.7) on the two-offset-loop branch;
+  two-offset-loop branch: one branch point above its junction, 166.7299 (paper's 7: 166.7);
+  out-of-plane branch from 166.7299 (z_max up to 0.77): down to the plane at 68.5488 (paper's 8:
+    68.5), no fold or other branch point on the way;
+  the planar branch there: traced to 180 deg, no branch point but its junction (as the paper says).
+
+Part X -- regenerates benchmarks/results/fifteen_cascade.npz, the data of notebook 03 (Tables B, D, E
+run again and stored with export_summary; see table_x).
+
+Run:  python benchmarks/fifteen_ring.py [--part A|B|C|D|E|X|O1|O2] [--out FILE.h5] [--max-loops 7]
+      [--state FILE.npz]
       (each part several minutes on this 2-core machine, far more under load)
 """
 
@@ -59,7 +93,9 @@ from continuation.linalg import eigs_nearest_zero, lu_factor, smallest_singular_
 from continuation.newton import newton
 from continuation.problem import as_param_dict
 from rodnet.scenes.ring import ring
-from rodnet.studies.fifteen import PAPER_ALL_I, closed_strip_circles, fold_cascade, gravity_route
+from rodnet.studies.fifteen import (ONE_O_CELL, PAPER_ALL_I, PAPER_ONE_O, PAPER_TWO_O, TWO_O_CELLS,
+                                    closed_strip_circles, export_summary, fold_cascade, gravity_route, one_o_cell,
+                                    overcurvature_curve, two_o_cells)
 from rodnet.study import DEFAULT_OPTIONS
 
 
@@ -170,9 +206,116 @@ def table_c(settings=((1, 8), (2, 8), (2, 16), (3, 16))):
     print(f"paper: {PAPER_ALL_I['1+']}")
 
 
+O_CELL_RUNS = {"O1": (ONE_O_CELL, one_o_cell, PAPER_ONE_O), "O2": (TWO_O_CELLS, two_o_cells, PAPER_TWO_O)}
+"""part: (cells, the study function, the paper's points)."""
+
+
+def table_o(part, state=None):
+    """The folding of the ring with one (O1) or two (O2) O cells (rodnet.studies.fifteen.o_cell_cascade).
+
+    ``state``: an ``.npz`` with ``u`` (the planar state at 30 deg); built by
+    rodnet.scenes.ring_states.build_state and written there when the file does not exist.
+    """
+    import os
+
+    cells, study, paper = O_CELL_RUNS[part]
+    print(f"Table {part}: the 15-ring {cells} (w/t = 8, M = 2, 8 steps) without gravity")
+    t0 = time.perf_counter()
+    say = lambda s: print(f"  [{time.perf_counter() - t0:7.1f} s] {s}", flush=True)  # noqa: E731
+    u0 = None
+    if state is not None and os.path.exists(state):
+        u0 = np.load(state)["u"]
+    if u0 is None:
+        from rodnet.scenes.ring_states import build_state
+
+        u0 = build_state(15, cells, math.radians(30.0))
+        say(f"built {cells} at 30 deg")
+        if state is not None:
+            np.savez(state, u=u0)
+    c = study(u0=u0, log=say)
+    print(f"  total {c.seconds:.1f} s; special points of every traced branch:")
+    for name, kind, g, mult in c.rows():
+        print(f"  {name:>28} {kind:>4} {g:10.4f} deg (x{mult})")
+    for leg in c.legs:
+        for b in (leg.planar, leg.folded):
+            if b is not None:
+                g = np.degrees(b.params["gamma"])
+                print(f"  {b.name:>28}: {len(b)} points, gamma {g.min():.2f} .. {g.max():.2f} deg, max z_max "
+                      f"{np.max(b.measures['z_max']):.3g}, epsilon {b.measures['epsilon'][0]:.4f} -> "
+                      f"{b.measures['epsilon'][-1]:.4f}, {b.status}")
+    print("  paper (deg): " + ", ".join(f"{k} {v}" for k, v in paper.items()))
+    return c
+
+
+def _nearest(branch, gamma_deg):
+    """``(u, params)`` of the row of ``branch`` nearest to ``gamma_deg``."""
+    i = int(np.argmin(np.abs(np.degrees(branch.params["gamma"]) - gamma_deg)))
+    pt = branch.point(i)
+    return np.asarray(pt.u), {"gamma": float(pt.params["gamma"])}
+
+
+def table_x(npz="benchmarks/results/fifteen_cascade.npz", max_loops=7, path=None):
+    """Regenerate the notebook 03 data: the cascade (Table B), the gravity route (D), the closed strip (E).
+
+    Stored by :func:`rodnet.studies.fifteen.export_summary`: per branch every parameter and
+    measure plus ``overcurvature_ring`` (``N_b alpha / 180`` from :func:`overcurvature_curve`),
+    the closed strip's circles as ``strip<m>/...``, the located points (``points_name``,
+    ``points_deg``) and a few states (``marked/<name>/u``, ``gamma`` and ``g = 0``): the
+    planar single loop and the gravity-free folded state at 30 deg, the folded branch at
+    12 deg, the 3-loop at 60 deg and the ends of the 5- and 7-loops (the states the
+    notebook renders and benchmarks/fifteen_refinement.py starts from).
+    """
+    print(f"Export X: the data of notebook 03 -> {npz} (cascade to {max_loops} loops, gravity route, closed strip)")
+    t0 = time.perf_counter()
+    say = lambda s: print(f"  [{time.perf_counter() - t0:7.1f} s] {s}", flush=True)  # noqa: E731
+    c = fold_cascade(max_loops=max_loops, path=path, log=say)
+    r = gravity_route(path=path, log=say)
+    strips = closed_strip_circles((1, 3, 5), log=say)
+    branches = {}
+    for leg in c.legs:
+        branches[f"{leg.loops}-loop"] = leg.planar
+        if leg.folded is not None:
+            branches[f"{leg.loops}-loop_folded"] = leg.folded
+    branches["gravity_on"] = r.on
+    if r.down is not None:
+        branches["gravity_off_folded"] = r.down
+    curve = overcurvature_curve()
+    extra = {f"{lab}/overcurvature_ring": curve(b.params["gamma"]) for lab, b in branches.items()}
+    for m, b in strips.items():
+        for k in ("overcurvature", "epsilon", "z_max"):
+            extra[f"strip{m}/{k}"] = np.asarray(b.params[k] if k in b.params else b.measures[k])
+        for k, attr in (("kind", "kind"), ("label", "label"), ("index", "index"), ("multiplicity", "multiplicity")):
+            extra[f"strip{m}/special_{k}"] = np.array([getattr(s, attr) for s in b.special])
+    pts = c.points_deg()
+    fold = r.on.specials("fold")
+    if fold:
+        pts["fold under g = 3e-5"] = math.degrees(fold[0].params["gamma"])
+    if r.minus is not None:
+        pts["3- (gravity route)"] = math.degrees(r.minus.params["gamma"])
+    extra["points_name"] = np.array(list(pts))
+    extra["points_deg"] = np.array(list(pts.values()), dtype=np.float64)
+    marked = {"a_1loop_30": _nearest(c.legs[0].planar, 30.0), "b_folded_30": (r.u_off, {"gamma": math.radians(30.0)})}
+    if c.legs[0].folded is not None:
+        marked["c_folded_12"] = _nearest(c.legs[0].folded, 12.0)
+    for leg in c.legs[1:]:
+        if leg.loops == 3:
+            marked["d_3loop_60"] = _nearest(leg.planar, 60.0)
+        else:
+            last = leg.planar.point(len(leg.planar) - 1)
+            marked[f"d_{leg.loops}-loop_end"] = (np.asarray(last.u), {"gamma": float(last.params["gamma"])})
+    marked = {k: (u, {**p, "g": 0.0}) for k, (u, p) in marked.items()}  # the notebook renders with ring(gravity=True)
+    export_summary(npz, branches, marked, extra)
+    print(f"  wrote {npz}: {len(branches)} branches, {len(marked)} states, points {pts}; "
+          f"{time.perf_counter() - t0:.0f} s")
+
+
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--part", choices=["A", "B", "C", "D", "E"], action="append")
+    ap.add_argument("--part", choices=["A", "B", "C", "D", "E", "X", "O1", "O2"], action="append",
+                    help="X: regenerate benchmarks/results/fifteen_cascade.npz (notebook 03's data; B, D and E in one run)")
+    ap.add_argument("--state", default=None, help="parts O1, O2: .npz of the planar state at 30 deg (read, or written)")
+    ap.add_argument("--npz", default="benchmarks/results/fifteen_cascade.npz", help="output of part X")
+    ap.add_argument("--max-loops", type=int, default=7, help="last planar loop of the cascade in parts B and X")
     ap.add_argument("--out", default=None, help="HDF5 file for the branches of Tables B and D")
     args = ap.parse_args()
     parts = args.part or ["A", "C", "B", "D", "E"]
@@ -181,8 +324,13 @@ if __name__ == "__main__":
     if "C" in parts:
         table_c()
     if "B" in parts:
-        table_b(args.out)
+        table_b(args.out, args.max_loops)
     if "D" in parts:
         table_d(args.out)
     if "E" in parts:
         table_e()
+    for part in ("O1", "O2"):
+        if part in parts:
+            table_o(part, args.state)
+    if "X" in parts:
+        table_x(args.npz, args.max_loops, args.out)

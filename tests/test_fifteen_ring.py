@@ -27,7 +27,7 @@ from rodnet.scenes.ring import ring
 from rodnet.studies.fifteen import switch_starts
 from rodnet.study import DEFAULT_OPTIONS
 
-ONE_PLUS_DEG = 43.5521  # M = 2, 8 steps; converged to the digits in benchmarks/fifteen_ring.py Table C
+ONE_PLUS_DEG = 43.5521  # M = 2, 8 steps; 43.5521199 at M = 4 (benchmarks/fifteen_refinement.py)
 
 
 @pytest.fixture(scope="module")
@@ -183,3 +183,77 @@ def test_cascade_without_gravity_agrees_with_the_gravity_route(gravity):
     # the same 3-, reached from 1+ by the switch and by the paper's gravity route
     assert pts["3-"] == pytest.approx(math.degrees(gravity.minus.params["gamma"]), abs=1e-4)
     assert pts["3-"] == pytest.approx(12.0, abs=0.35)  # the paper's 12.0 (see the module docstring)
+
+
+@pytest.mark.slow
+def test_1plus_is_converged_in_the_shooting_resolution():
+    """1+ located on the planar single loop at M = 2 and M = 4 segments per strip (8 Dopri8 steps
+    each, the state carried over by Shooting.resample): measured 43.5521198 and 43.5521199 deg
+    (benchmarks/fifteen_refinement.py), so the 0.15 deg against the paper's 43.4 is not a
+    discretisation error of ours. Tolerance 1e-5 deg: a hundred times the measured change."""
+    from rodnet.studies.fifteen import continue_to, refine_point
+
+    scene = ring(15, 8.0)
+    P, g0 = scene.problem, math.radians(2.0)
+    r = newton(P, scene.start(g0, "circle"), P.param_values({"gamma": g0}), tol=1e-12, max_iter=40)
+    u = continue_to(scene, r.u, g0, math.radians(42.0))
+    coarse, fine = refine_point(u, math.radians(42.0), math.radians(45.0), label="1+", branch="1-loop",
+                                resolutions=((2, 8), (4, 8)))
+    assert coarse.multiplicity == fine.multiplicity == 2
+    assert math.degrees(coarse.gamma) == pytest.approx(ONE_PLUS_DEG, abs=1e-3)
+    assert math.degrees(fine.gamma) == pytest.approx(math.degrees(coarse.gamma), abs=1e-5)
+
+
+ONE_O_BPS_DEG = (39.8589, 54.7512)  # the planar single loop of IIIIIIIIIIIIIIO, M = 2, 8 steps
+ONE_O_POINT_2_DEG = 19.3757  # its out-of-plane branch from 54.7512 meets the planar three-offset-loop branch
+
+
+@pytest.mark.slow
+def test_one_o_cell_splits_the_double_point_and_folds_to_three_offset_loops():
+    """With one O cell the ring keeps a mirror symmetry only: the all-I double point 1+ (43.55 deg)
+    is replaced by two simple branch points on the planar single loop, 39.86 and 54.75 deg (the
+    paper's point 1 at 54.8); the out-of-plane branch born at 54.75 returns to the plane at 19.38
+    deg (the paper's point 2 at 19.4), at a fold in gamma. About 10 min (the state's build 4-5)."""
+    from rodnet.scenes.ring_states import build_state
+    from rodnet.studies.fifteen import ONE_O_CELL, PAPER_ONE_O, o_cell_cascade
+
+    u = build_state(15, ONE_O_CELL, math.radians(30.0))
+    c = o_cell_cascade(ONE_O_CELL, u0=u, legs=1, skip=(1,), gamma_hi=math.radians(60.0))
+    (leg,) = c.legs
+    bps = leg.planar.specials("bp")
+    assert [round(math.degrees(s.params["gamma"]), 4) for s in bps] == pytest.approx(ONE_O_BPS_DEG, abs=1e-3)
+    assert all(s.multiplicity == 1 and s.info["det_changes"] for s in bps)
+    assert math.degrees(leg.plus.params["gamma"]) == pytest.approx(PAPER_ONE_O["1"], abs=0.1)
+    assert np.max(leg.folded.measures["z_max"]) > 1.0  # out of plane between the two points
+    assert leg.minus is not None and leg.minus.measures["z_max"] < 0.02
+    assert math.degrees(leg.minus.params["gamma"]) == pytest.approx(ONE_O_POINT_2_DEG, abs=1e-3)
+    assert math.degrees(leg.minus.params["gamma"]) == pytest.approx(PAPER_ONE_O["2"], abs=0.1)
+
+
+TWO_O_POINTS_DEG = {"5": 65.2100, "6": 17.6586, "7": 166.7299, "8": 68.5488}  # M = 2, 8 steps
+
+
+@pytest.mark.slow
+def test_two_o_cells_fold_through_points_5_to_8():
+    """IIIIIIIOIIIIIIO (runs of 7 and 6 I cells between the O cells): the planar single loop's branch
+    point 5, its out-of-plane branch back in the plane at 6 (planar two-offset-loop branch), that
+    branch's point 7, the out-of-plane branch from 7 in the plane again at 8, and the planar branch
+    there continued to 180 deg with no further branch point, as in the paper (65.2, 17.7, 166.7,
+    68.5 deg). About 5 min (the state's build 2-5)."""
+    from rodnet.studies.fifteen import PAPER_TWO_O, TWO_O_CELLS, o_cell_cascade
+
+    c = o_cell_cascade(TWO_O_CELLS, legs=3, fold_last=False,
+                       near=(math.radians(PAPER_TWO_O["5"]), math.radians(PAPER_TWO_O["7"])))
+    first, second, third = c.legs
+    got = {"5": first.plus, "6": first.minus, "7": second.plus, "8": second.minus}
+    for k, sp in got.items():
+        assert sp is not None and sp.multiplicity == 1, k
+        assert math.degrees(sp.params["gamma"]) == pytest.approx(TWO_O_POINTS_DEG[k], abs=1e-3), k
+        assert math.degrees(sp.params["gamma"]) == pytest.approx(PAPER_TWO_O[k], abs=0.1), k
+    for leg in (first, second):
+        assert np.max(leg.folded.measures["z_max"]) > 0.5 and leg.minus.measures["z_max"] < 0.02
+    assert third.planar.status == "complete" and third.planar.params["gamma"][-1] == pytest.approx(math.pi)
+    # the last planar branch: no branch point but its junction with the out-of-plane branch
+    assert [round(math.degrees(s.params["gamma"]), 3) for s in third.planar.specials("bp")] == [
+        pytest.approx(TWO_O_POINTS_DEG["8"], abs=1e-3)]
+    assert np.max(third.planar.measures["z_max"]) < 1e-4
