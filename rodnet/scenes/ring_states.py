@@ -60,6 +60,30 @@ free), at 117 deg at 20 deg, and at 5 deg reaches half a turn only by turning no
 axis in the swing--twist split, where that measure is singular); the free ring
 then falls onto a planar state. The roll about ``d3`` relative to ``z`` instead:
 at 5 deg node 1's ``d3`` rises to vertical (the roll's singular set) at 124 deg.
+
+Second attempt, the paper's order (twist at small ``gamma``, open with the frames
+held, release), w/t = 8, M = 2, 8 steps; frames prescribed (``PrescribedFrame``)
+from the all-``I`` state at 2 deg, every stage a continuation:
+
+* T2, node 1 turned by half a turn about ``d3``, node 2 held: the twist reaches
+  180 deg at 2 deg and the held ring opens to 60 deg (holding moments fall from
+  ~10 to ~2 on node 1, rise to ~8 on node 2); Newton on the free ring from it
+  does not converge; the spring release folds at stiffness 11.6.
+* the same with node 2 free: twist and opening reach 60 deg (holding moment
+  ~2); the spring release folds at stiffness 4.09, the dead-moment release
+  (``node_loads`` = the holding moment times ``load``, ``load`` 1 -> 0) at load
+  0.816. Past each fold the path runs back up to the bound.
+* a full turn over two cells (node 1 by ``pi``, node 2 by ``2 pi``: both cells
+  twisted the same way): reaches, opens to 60 deg (holding moments ~7); the
+  spring release folds at stiffness 8.49.
+* T3 as a full turn over three cells (nodes 1, 2, 3 by ``2 pi / 3``, ``4 pi / 3``,
+  ``2 pi``): reaches, opens to 60 deg (holding moments ~15); folds at stiffness 64.6.
+* a quarter turn (T2: node 1, node 2 free; T3: nodes 1 and 2, node 3 held):
+  the twist and the opening to 60 deg reach (holding moments 8 (T2) and 15 (T3));
+  the release cannot start: the residual of the free (or spring) ring is NaN at
+  the converted state; a quarter turn about ``d3`` is ``theta = 90 deg``, the lock
+  of the nodes' 3-1-2 Euler angles, so this release needs axis-based angles (as in
+  ``RotationControl``); not done.
 """
 
 from __future__ import annotations
