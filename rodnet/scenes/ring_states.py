@@ -72,7 +72,8 @@ from the all-``I`` state at 2 deg, every stage a continuation:
 * the same with node 2 free: twist and opening reach 60 deg (holding moment
   ~2); the spring release folds at stiffness 4.09, the dead-moment release
   (``node_loads`` = the holding moment times ``load``, ``load`` 1 -> 0) at load
-  0.816. Past each fold the path runs back up to the bound.
+  0.816. Past each fold the path runs back up to the bound. Opened to 110 deg
+  instead (holding moment ~4), the spring release folds at stiffness 6.05.
 * a full turn over two cells (node 1 by ``pi``, node 2 by ``2 pi``: both cells
   twisted the same way): reaches, opens to 60 deg (holding moments ~7); the
   spring release folds at stiffness 8.49.
@@ -83,7 +84,10 @@ from the all-``I`` state at 2 deg, every stage a continuation:
   the release cannot start: the residual of the free (or spring) ring is NaN at
   the converted state; a quarter turn about ``d3`` is ``theta = 90 deg``, the lock
   of the nodes' 3-1-2 Euler angles, so this release needs axis-based angles (as in
-  ``RotationControl``); not done.
+  ``RotationControl``); not done. With node 1 turned by 80 deg instead (T2, node 2
+  free; holding moment ~8 at 60 deg) the spring release does cross stiffness 0,
+  but onto a planar state (nodes' ``z_max`` 1e-15, every ``d1 . z = 1``, index 0):
+  the free ring untwists.
 """
 
 from __future__ import annotations
