@@ -86,8 +86,9 @@ from the all-``I`` state at 2 deg, every stage a continuation:
   of the nodes' 3-1-2 Euler angles, so this release needs axis-based angles (as in
   ``RotationControl``); not done. With node 1 turned by 80 deg instead (T2, node 2
   free; holding moment ~8 at 60 deg) the spring release does cross stiffness 0,
-  but onto a planar state (nodes' ``z_max`` 1e-15, every ``d1 . z = 1``, index 0):
-  the free ring untwists.
+  three times, each onto a planar state (nodes' ``z_max`` < 1e-14, every
+  ``d1 . z = 1``): ``IIIIII`` (index 0), a pattern read ``IIIIII`` of higher
+  energy (index 1) and ``OIIIII`` (index 0): the free ring untwists.
 """
 
 from __future__ import annotations
