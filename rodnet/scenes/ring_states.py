@@ -81,10 +81,12 @@ from the all-``I`` state at 2 deg, every stage a continuation:
   ``2 pi``): reaches, opens to 60 deg (holding moments ~15); folds at stiffness 64.6.
 * a quarter turn (T2: node 1, node 2 free; T3: nodes 1 and 2, node 3 held):
   the twist and the opening to 60 deg reach (holding moments 8 (T2) and 15 (T3));
-  the release cannot start: the residual of the free (or spring) ring is NaN at
-  the converted state; a quarter turn about ``d3`` is ``theta = 90 deg``, the lock
-  of the nodes' 3-1-2 Euler angles, so this release needs axis-based angles (as in
-  ``RotationControl``); not done. With node 1 turned by 80 deg instead (T2, node 2
+  the spring release cannot start (``trace``: the residual is NaN at the initial
+  guess). The converted free node sits at ``theta = 90 deg``, the lock of its 3-1-2
+  Euler angles (a turn about ``d3`` is a turn in ``theta``), so this release needs
+  axis-based angles (as in ``RotationControl``); not done. T3 with nodes 1, 2 turned
+  by 80 deg (node 3 held, holding moments ~15 at 60 deg) gives the same NaN at the
+  spring start, cause not found. With node 1 turned by 80 deg instead (T2, node 2
   free; holding moment ~8 at 60 deg) the spring release does cross stiffness 0,
   three times, each onto a planar state (nodes' ``z_max`` < 1e-14, every
   ``d1 . z = 1``): ``IIIIII`` (index 0), a pattern read ``IIIIII`` of higher
