@@ -60,6 +60,37 @@ free), at 117 deg at 20 deg, and at 5 deg reaches half a turn only by turning no
 axis in the swing--twist split, where that measure is singular); the free ring
 then falls onto a planar state. The roll about ``d3`` relative to ``z`` instead:
 at 5 deg node 1's ``d3`` rises to vertical (the roll's singular set) at 124 deg.
+
+Second attempt, the paper's order (twist at small ``gamma``, open with the frames
+held, release), w/t = 8, M = 2, 8 steps; frames prescribed (``PrescribedFrame``)
+from the all-``I`` state at 2 deg, every stage a continuation:
+
+* T2, node 1 turned by half a turn about ``d3``, node 2 held: the twist reaches
+  180 deg at 2 deg and the held ring opens to 60 deg (holding moments fall from
+  ~10 to ~2 on node 1, rise to ~8 on node 2); Newton on the free ring from it
+  does not converge; the spring release folds at stiffness 11.6.
+* the same with node 2 free: twist and opening reach 60 deg (holding moment
+  ~2); the spring release folds at stiffness 4.09, the dead-moment release
+  (``node_loads`` = the holding moment times ``load``, ``load`` 1 -> 0) at load
+  0.816. Past each fold the path runs back up to the bound. Opened to 110 deg
+  instead (holding moment ~4), the spring release folds at stiffness 6.05.
+* a full turn over two cells (node 1 by ``pi``, node 2 by ``2 pi``: both cells
+  twisted the same way): reaches, opens to 60 deg (holding moments ~7); the
+  spring release folds at stiffness 8.49.
+* T3 as a full turn over three cells (nodes 1, 2, 3 by ``2 pi / 3``, ``4 pi / 3``,
+  ``2 pi``): reaches, opens to 60 deg (holding moments ~15); folds at stiffness 64.6.
+* a quarter turn (T2: node 1, node 2 free; T3: nodes 1 and 2, node 3 held):
+  the twist and the opening to 60 deg reach (holding moments 8 (T2) and 15 (T3));
+  the spring release cannot start (``trace``: the residual is NaN at the initial
+  guess). The converted free node sits at ``theta = 90 deg``, the lock of its 3-1-2
+  Euler angles (a turn about ``d3`` is a turn in ``theta``), so this release needs
+  axis-based angles (as in ``RotationControl``); not done. T3 with nodes 1, 2 turned
+  by 80 deg (node 3 held, holding moments ~15 at 60 deg) gives the same NaN at the
+  spring start, cause not found. With node 1 turned by 80 deg instead (T2, node 2
+  free; holding moment ~8 at 60 deg) the spring release does cross stiffness 0,
+  three times, each onto a planar state (nodes' ``z_max`` < 1e-14, every
+  ``d1 . z = 1``): ``IIIIII`` (index 0), a pattern read ``IIIIII`` of higher
+  energy (index 1) and ``OIIIII`` (index 0): the free ring untwists.
 """
 
 from __future__ import annotations
