@@ -61,6 +61,23 @@ after the build (271 s):
   search not kept as a part): from 174.4556 down to 67.88 deg with one branch point off the plane
   (146.11, z_max 0.66); from 175.4149 folds at 104.867 and 115.281 and a branch point at 133.919
   (z_max 0.81); neither comes back to the plane.
+  Search for 4 extended 2026-12-17 (a one-off, scripts not kept as parts; plain problem, DEFAULT_OPTIONS,
+  switched with switch_starts at offset 0.1, each direction and its reverse, 250-400 points a branch):
+  - out-of-plane branch from 103.9592 (the fold-1 branch), all 376 points: s_min/s_max of F_u is
+    below 1e-11 only at its located points (78.2529, 55.3999, fold 54.5428); from the fold to 180 deg
+    it stays above 4.6e-7 (2.2e-6..2.8e-6 above 140 deg: no branch point missed near 155); a near miss
+    of 2.3e-8 at 65.175 deg, between 78.25 and 55.40;
+  - switched at 78.2529: a closed loop 78.25 -> fold 73.525 -> branch point on a fold 84.710 -> back;
+    at 55.3999: a closed loop 55.40 -> branch point on a fold 49.954 -> back (z_max 0.43..0.82);
+  - out-of-plane branch from the three-offset-loop branch's 75.1135: fold 97.410, through the
+    branch points 84.709 and 49.954 above (so the pieces are one network), fold 49.710, then up to
+    180 deg without a branch point (z_max 0.29..0.42, epsilon 114.7 at 148 deg);
+  - the three-offset-loop branch itself: no branch point above 103.9592 up to 180 deg;
+  - the crossing branch at 146.11 (on the branch from the single loop's 174.4556): one half runs up
+    through the single loop at 174.4558 and on down to 143.28, the other down to 40.68 deg (250 points, z_max up to 1.81),
+    no branch point on either.
+  So 4 (155.4) is still not found; not searched: the out-of-plane branches from the single loop's
+  39.8589 and from the three-offset-loop branch's 34.9463.
 `--part O2 --state out/state_O2.npz`, 301 s with the build (123 s):
   planar single loop: simple branch points 65.2100 (paper's 5: 65.2), 120.2797;
   out-of-plane branch from 65.2100 (z_max up to 1.86): branch points 39.9422, 17.8770, folds at
