@@ -74,10 +74,16 @@ after the build (271 s):
     180 deg without a branch point (z_max 0.29..0.42, epsilon 114.7 at 148 deg);
   - the three-offset-loop branch itself: no branch point above 103.9592 up to 180 deg;
   - the crossing branch at 146.11 (on the branch from the single loop's 174.4556): one half runs up
-    through the single loop at 174.4558 and on down to 143.28, the other down to 40.68 deg (250 points, z_max up to 1.81),
-    no branch point on either.
-  So 4 (155.4) is still not found; not searched: the out-of-plane branches from the single loop's
-  39.8589 and from the three-offset-loop branch's 34.9463.
+    through the single loop at 174.4558 and on down to 143.28, the other down to 40.68 deg (250
+    points, z_max up to 1.81), no branch point on either;
+  - the crossing branch at 133.9188 (on the branch from 175.4149): one half runs up through the
+    single loop at 175.4149 and on; the other down to 60.32 deg (250 points, z_max 0.80..1.51,
+    epsilon 159..220, far above the folded branches' ~115 at 150 deg) with folds at 115.281 and
+    104.867 and branch points at 111.511 and 88.753, all off the plane.
+  - out-of-plane branch from the three-offset-loop branch's 34.9463: a fold at 15.118 (z_max up to
+    2.0), then up to the single loop's 39.8589 (so that branch point is covered too).
+  So 4 (155.4) is still not found on any branch reachable from the single loop's branch points;
+  a seven-offset-loop state may have to be built directly (not tried).
 `--part O2 --state out/state_O2.npz`, 301 s with the build (123 s):
   planar single loop: simple branch points 65.2100 (paper's 5: 65.2), 120.2797;
   out-of-plane branch from 65.2100 (z_max up to 1.86): branch points 39.9422, 17.8770, folds at
