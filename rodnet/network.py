@@ -271,6 +271,23 @@ class Clamped(NodeKind):
         return out
 
 
+def _rigid_rows(ends: EndData, q_node, p, force=None, moment=None, extra_moment=None) -> list:
+    """The conditions of a rigid node whose frame is ``q_node``: force balance (3, with the
+    applied ``force``), moment balance (3, with the applied ``moment`` and ``extra_moment``, a
+    traced ``(3,)`` such as a spring's or a constraint's moment), ``X_j - X_1`` for ``j = 2..n``
+    and ``q_j - q_node (x) about_d2(beta_j)`` for ``j = 1..n``; a list of the four row blocks."""
+    fsum = jnp.sum(ends.sign[:, None] * ends.force, axis=0)
+    msum = jnp.sum(ends.sign[:, None] * ends.moment, axis=0)
+    if force is not None:
+        fsum = fsum + jnp.stack([e(p) for e in force])
+    if moment is not None:
+        msum = msum + jnp.stack([e(p) for e in moment])
+    if extra_moment is not None:
+        msum = msum + extra_moment
+    target = rotate_about_d2(jnp.broadcast_to(q_node, ends.q.shape), ends.angle)
+    return [fsum, msum, (ends.x[1:] - ends.x[:1]).reshape(-1), (ends.q - target).reshape(-1)]
+
+
 @register_node_kind
 @dataclasses.dataclass(frozen=True)
 class FreeRigid(NodeKind):
@@ -305,17 +322,8 @@ class FreeRigid(NodeKind):
         return 7 * n_ends + 3
 
     def residual(self, ends: EndData, own, p):
-        fsum = jnp.sum(ends.sign[:, None] * ends.force, axis=0)
-        msum = jnp.sum(ends.sign[:, None] * ends.moment, axis=0)
-        if self.force is not None:
-            fsum = fsum + jnp.stack([e(p) for e in self.force])
-        if self.moment is not None:
-            msum = msum + jnp.stack([e(p) for e in self.moment])
         q_node = euler312_to_quat(own[0], own[1], own[2])
-        target = rotate_about_d2(jnp.broadcast_to(q_node, ends.q.shape), ends.angle)
-        return jnp.concatenate(
-            [fsum, msum, (ends.x[1:] - ends.x[:1]).reshape(-1), (ends.q - target).reshape(-1)]
-        )
+        return jnp.concatenate(_rigid_rows(ends, q_node, p, self.force, self.moment))
 
     def to_json(self) -> dict:
         out: dict[str, Any] = {"kind": self.kind}
@@ -582,17 +590,10 @@ class RotationControl(NodeKind):
         return np.asarray(angles + ([float(torque)] if self.controls_angle else []), dtype=np.float64)
 
     def residual(self, ends: EndData, own, p):
-        fsum = jnp.sum(ends.sign[:, None] * ends.force, axis=0)
-        msum = jnp.sum(ends.sign[:, None] * ends.moment, axis=0)
-        if self.force is not None:
-            fsum = fsum + jnp.stack([e(p) for e in self.force])
-        if self.moment is not None:
-            msum = msum + jnp.stack([e(p) for e in self.moment])
         q_node = self.frame(own)
         torque = own[3] if self.controls_angle else self.torque(p)
-        msum = msum + torque * self.gradient(q_node)  # the moment conjugate to the controlled angle
-        target = rotate_about_d2(jnp.broadcast_to(q_node, ends.q.shape), ends.angle)
-        rows = [fsum, msum, (ends.x[1:] - ends.x[:1]).reshape(-1), (ends.q - target).reshape(-1)]
+        # the moment conjugate to the controlled angle joins the balance
+        rows = _rigid_rows(ends, q_node, p, self.force, self.moment, torque * self.gradient(q_node))
         if self.controls_angle:
             rows.append(self._angle_condition(q_node, self.angle(p))[None])
         return jnp.concatenate(rows)
@@ -679,12 +680,7 @@ class PrescribedFrame(NodeKind):
         return quat_mul(turn, jnp.asarray(self.reference))
 
     def residual(self, ends: EndData, own, p):
-        fsum = jnp.sum(ends.sign[:, None] * ends.force, axis=0)
-        if self.force is not None:
-            fsum = fsum + jnp.stack([e(p) for e in self.force])
-        msum = jnp.sum(ends.sign[:, None] * ends.moment, axis=0) + own[:3]
-        target = rotate_about_d2(jnp.broadcast_to(self.frame(p), ends.q.shape), ends.angle)
-        return jnp.concatenate([fsum, msum, (ends.x[1:] - ends.x[:1]).reshape(-1), (ends.q - target).reshape(-1)])
+        return jnp.concatenate(_rigid_rows(ends, self.frame(p), p, self.force, extra_moment=own[:3]))
 
     def to_json(self) -> dict:
         out: dict[str, Any] = {"kind": self.kind, "axis": list(self.axis), "reference": list(self.reference),
@@ -739,12 +735,7 @@ class FrameSpring(NodeKind):
 
     def residual(self, ends: EndData, own, p):
         q_node = euler312_to_quat(own[0], own[1], own[2])
-        fsum = jnp.sum(ends.sign[:, None] * ends.force, axis=0)
-        if self.force is not None:
-            fsum = fsum + jnp.stack([e(p) for e in self.force])
-        msum = jnp.sum(ends.sign[:, None] * ends.moment, axis=0) + self.spring_moment(q_node, p)
-        target = rotate_about_d2(jnp.broadcast_to(q_node, ends.q.shape), ends.angle)
-        return jnp.concatenate([fsum, msum, (ends.x[1:] - ends.x[:1]).reshape(-1), (ends.q - target).reshape(-1)])
+        return jnp.concatenate(_rigid_rows(ends, q_node, p, self.force, extra_moment=self.spring_moment(q_node, p)))
 
     def to_json(self) -> dict:
         out: dict[str, Any] = {"kind": self.kind, "target": list(self.target), "stiffness": self.stiffness.to_json()}
