@@ -217,6 +217,11 @@ def ring_network(n: int, material, *, load_pattern: tuple[int, ...] | None = Non
     return Network(tuple(nodes), strips, gravity=Expr(coef=1.0, param="g") if gravity else None)
 
 
+def _is_free_node(j, n: int) -> bool:
+    """Whether ``j`` names a free node of an ``n``-cell ring: an integer (not a bool) in ``1..n-1``."""
+    return not isinstance(j, bool) and isinstance(j, (int, np.integer)) and 1 <= int(j) <= n - 1
+
+
 def check_node_loads(node_loads, n: int) -> tuple:
     """Validate ``node_loads`` (see :func:`ring_network`): a tuple of ``(j, moment, force)``.
 
@@ -237,7 +242,7 @@ def check_node_loads(node_loads, n: int) -> tuple:
             f = tuple(float(c) for c in f)
         except (TypeError, ValueError):
             raise NetworkError(f"a node load is (node, (mx, my, mz), (fx, fy, fz)), got {item!r}") from None
-        if isinstance(j, bool) or not isinstance(j, (int, np.integer)) or not 1 <= int(j) <= n - 1:
+        if not _is_free_node(j, n):
             raise NetworkError(f"node loads act on the free nodes 1..{n - 1} (node {n} is clamped), got node {j!r}")
         if len(m) != 3 or len(f) != 3 or not all(map(math.isfinite, m + f)):
             raise NetworkError(f"node {j}: a moment and a force have 3 finite components each, got {m!r}, {f!r}")
@@ -264,7 +269,7 @@ def check_twist_nodes(twist_nodes, n: int) -> tuple:
         if (angle is None) == (torque is None):
             raise NetworkError(f"node {j}: give exactly one of the twist's angle coefficient and its torque, "
                                f"got {item!r}")
-        if isinstance(j, bool) or not isinstance(j, (int, np.integer)) or not 1 <= int(j) <= n - 1:
+        if not _is_free_node(j, n):
             raise NetworkError(f"twisted nodes are free nodes 1..{n - 1} (node {n} is clamped), got node {j!r}")
         if len(axis) != 3 or len(ref) != 4:
             raise NetworkError(f"node {j}: a twist axis has 3 components and a reference frame 4, got {item!r}")
@@ -285,7 +290,7 @@ def check_spring_nodes(spring_nodes, n: int) -> tuple:
             target = tuple(float(c) for c in target)
         except (TypeError, ValueError):
             raise NetworkError(f"a spring-tied node is (node, (q1, q2, q3, q4)), got {item!r}") from None
-        if isinstance(j, bool) or not isinstance(j, (int, np.integer)) or not 1 <= int(j) <= n - 1 or len(target) != 4:
+        if not _is_free_node(j, n) or len(target) != 4:
             raise NetworkError(f"spring-tied nodes are free nodes 1..{n - 1} with a target quaternion, got {item!r}")
         out.append((int(j), target))
     if len({j for j, _ in out}) != len(out):
@@ -306,7 +311,7 @@ def check_frame_nodes(frame_nodes, n: int) -> tuple:
         except (TypeError, ValueError):
             raise NetworkError(f"a frame-prescribed node is (node, (ax, ay, az), (q1, q2, q3, q4), angle), "
                                f"got {item!r}") from None
-        if isinstance(j, bool) or not isinstance(j, (int, np.integer)) or not 1 <= int(j) <= n - 1:
+        if not _is_free_node(j, n):
             raise NetworkError(f"frame-prescribed nodes are free nodes 1..{n - 1}, got node {j!r}")
         if len(axis) != 3 or len(ref) != 4:
             raise NetworkError(f"node {j}: an axis has 3 components and a reference frame 4, got {item!r}")
