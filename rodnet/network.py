@@ -288,23 +288,44 @@ def _rigid_rows(ends: EndData, q_node, p, force=None, moment=None, extra_moment=
     return [fsum, msum, (ends.x[1:] - ends.x[:1]).reshape(-1), (ends.q - target).reshape(-1)]
 
 
+def _charted_frame(chart, own) -> jax.Array:
+    """``chart (x) q_312(own[0], own[1], own[2])``: a node frame from Euler angles in a chart."""
+    q = euler312_to_quat(own[0], own[1], own[2])
+    if tuple(chart) == (1.0, 0.0, 0.0, 0.0):
+        return q
+    return quat_mul(jnp.asarray(chart, dtype=jnp.float64), q)
+
+
+def _chart_angles(chart, q_node) -> np.ndarray:
+    """The Euler angles ``(psi, theta, phi)`` with ``chart (x) q_312 = +q_node``."""
+    rel = quat_mul(quat_conj(jnp.asarray(chart, dtype=jnp.float64)), jnp.asarray(q_node, dtype=jnp.float64))
+    return np.asarray([float(v) for v in quat_to_euler312_same_sign(rel)], dtype=np.float64)
+
+
 @register_node_kind
 @dataclasses.dataclass(frozen=True)
 class FreeRigid(NodeKind):
     """A rigid node free to move and rotate; the strips share the normal ``d2`` there.
 
-    Own unknowns: ``(psi, theta, phi)``, 3-1-2 Euler angles of the node frame.
-    Optional applied ``force`` and ``moment`` (3 ``Expr`` each, Cartesian); ``None``
-    means none and compiles nothing. Conditions (``7n+3``), in this order:
-    force balance (3), moment balance (3), ``X_j - X_1`` for ``j = 2..n``,
-    ``q_j - q_node (x) about_d2(beta_j)`` for ``j = 1..n``.
+    Own unknowns: ``(psi, theta, phi)``, 3-1-2 Euler angles of the node frame
+    relative to a fixed ``chart`` frame: ``q_node = chart (x) q_312(psi, theta, phi)``.
+    The default chart is the identity (the angles are the paper's). The angles lock
+    at ``theta = +-pi/2``, where a turn about the node's ``d3`` is a turn in ``theta``;
+    a state whose node has its chain direction turned by a quarter turn about ``d3``
+    (a cell stood out of plane) sits on that lock, so such a node is given its own
+    frame as its chart, which puts its angles at 0. Optional applied ``force`` and
+    ``moment`` (3 ``Expr`` each, Cartesian); ``None`` means none and compiles nothing.
+    Conditions (``7n+3``), in this order: force balance (3), moment balance (3),
+    ``X_j - X_1`` for ``j = 2..n``, ``q_j - q_node (x) about_d2(beta_j)`` for ``j = 1..n``.
     """
 
     kind: ClassVar[str] = "free_rigid"
     force: tuple[Expr, Expr, Expr] | None = None
     moment: tuple[Expr, Expr, Expr] | None = None
+    chart: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
 
     def __post_init__(self):
+        object.__setattr__(self, "chart", _unit_quaternion(self.chart))
         if self.force is not None:
             object.__setattr__(self, "force", _vec3(self.force, "an applied force"))
         if self.moment is not None:
@@ -321,12 +342,21 @@ class FreeRigid(NodeKind):
     def n_conditions(self, n_ends: int) -> int:
         return 7 * n_ends + 3
 
+    def frame(self, own) -> jax.Array:
+        """The node frame ``q_node = chart (x) q_312(psi, theta, phi)`` from the own unknowns."""
+        return _charted_frame(self.chart, own)
+
+    def own_from_frame(self, q_node) -> np.ndarray:
+        """The Euler angles that give the frame ``q_node`` exactly (its sign included)."""
+        return _chart_angles(self.chart, q_node)
+
     def residual(self, ends: EndData, own, p):
-        q_node = euler312_to_quat(own[0], own[1], own[2])
-        return jnp.concatenate(_rigid_rows(ends, q_node, p, self.force, self.moment))
+        return jnp.concatenate(_rigid_rows(ends, self.frame(own), p, self.force, self.moment))
 
     def to_json(self) -> dict:
         out: dict[str, Any] = {"kind": self.kind}
+        if self.chart != (1.0, 0.0, 0.0, 0.0):
+            out["chart"] = list(self.chart)
         if self.force is not None:
             out["force"] = [e.to_json() for e in self.force]
         if self.moment is not None:
@@ -710,9 +740,11 @@ class FrameSpring(NodeKind):
     target: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
     stiffness: Expr = Expr()
     force: tuple[Expr, Expr, Expr] | None = None
+    chart: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
 
     def __post_init__(self):
         object.__setattr__(self, "target", _unit_quaternion(self.target))
+        object.__setattr__(self, "chart", _unit_quaternion(self.chart))
         object.__setattr__(self, "stiffness", as_expr(self.stiffness))
         if self.force is not None:
             object.__setattr__(self, "force", _vec3(self.force, "an applied force"))
@@ -733,12 +765,22 @@ class FrameSpring(NodeKind):
         r = quat_mul(jnp.asarray(self.target), quat_conj(q_node))
         return 2.0 * self.stiffness(p) * r[0] * r[1:]
 
+    def frame(self, own) -> jax.Array:
+        """The node frame ``chart (x) q_312(psi, theta, phi)`` (chart as in :class:`FreeRigid`)."""
+        return _charted_frame(self.chart, own)
+
+    def own_from_frame(self, q_node) -> np.ndarray:
+        """The Euler angles that give the frame ``q_node`` exactly (its sign included)."""
+        return _chart_angles(self.chart, q_node)
+
     def residual(self, ends: EndData, own, p):
-        q_node = euler312_to_quat(own[0], own[1], own[2])
+        q_node = self.frame(own)
         return jnp.concatenate(_rigid_rows(ends, q_node, p, self.force, extra_moment=self.spring_moment(q_node, p)))
 
     def to_json(self) -> dict:
         out: dict[str, Any] = {"kind": self.kind, "target": list(self.target), "stiffness": self.stiffness.to_json()}
+        if self.chart != (1.0, 0.0, 0.0, 0.0):
+            out["chart"] = list(self.chart)
         if self.force is not None:
             out["force"] = [e.to_json() for e in self.force]
         return out
@@ -976,15 +1018,16 @@ def _kind_from_json(obj: Mapping) -> NodeKind:
         return FreeRigid(
             force=None if obj.get("force") is None else tuple(as_expr(e) for e in obj["force"]),
             moment=None if obj.get("moment") is None else tuple(as_expr(e) for e in obj["moment"]),
+            chart=tuple(obj.get("chart", (1.0, 0.0, 0.0, 0.0))),
         )
     if cls is Clamped:
         return Clamped(position=tuple(obj.get("position", (0, 0, 0))), frame=tuple(obj.get("frame", (1, 0, 0, 0))),
                        motion=None if obj.get("motion") is None else tuple(obj["motion"]))
     if cls is FrameSpring:
-        extra = sorted(set(obj) - {"target", "stiffness", "force"})
+        extra = sorted(set(obj) - {"target", "stiffness", "force", "chart"})
         if extra:
             raise NetworkError(f"a frame_spring node does not take {extra}")
-        kw = {key: obj[key] for key in ("target", "stiffness") if obj.get(key) is not None}
+        kw = {key: obj[key] for key in ("target", "stiffness", "chart") if obj.get(key) is not None}
         if obj.get("force") is not None:
             kw["force"] = tuple(as_expr(e) for e in obj["force"])
         return FrameSpring(**kw)

@@ -70,7 +70,7 @@ from rodnet.material import scene_material
 from rodnet.network import Attach, Clamped, FrameSpring, FreeRigid, Network, NetworkError, Node, PrescribedFrame, \
     RotationControl, Strip
 from rodnet.params import Expr
-from rodnet.rotations import about_d2, axis_angle, quat_mul, rotation_matrix
+from rodnet.rotations import about_d2, axis_angle, quat_mul, quat_to_euler312, rotation_matrix
 from rodnet.scenes.scene import Scene
 from rodnet.shooting import Shooting
 
@@ -119,7 +119,8 @@ RELEASE_PARAM = "release"
 def ring_network(n: int, material, *, load_pattern: tuple[int, ...] | None = None,
                  load_param: str = "load", gravity: bool = False,
                  node_loads: tuple | None = None, twist_nodes: tuple | None = None,
-                 frame_nodes: tuple | None = None, spring_nodes: tuple | None = None) -> Network:
+                 frame_nodes: tuple | None = None, spring_nodes: tuple | None = None,
+                 charts: tuple | None = None) -> Network:
     """The :class:`Network` of an ``n``-cell bigon ring (see the module docstring).
 
     ``node_loads``: applied loads proportional to the parameter ``load_param``, a
@@ -146,7 +147,13 @@ def ring_network(n: int, material, *, load_pattern: tuple[int, ...] | None = Non
 
     ``spring_nodes``: free nodes made :class:`rodnet.network.FrameSpring`, a tuple of
     ``(j, target)``: node ``j`` is tied to the frame ``target`` (a unit quaternion) by a
-    rotational spring of stiffness parameter :data:`STIFFNESS_PARAM`.
+    rotational spring of stiffness parameter :data:`STIFFNESS_PARAM`. The node's Euler
+    angles are counted from ``target`` (its chart, see :class:`rodnet.network.FreeRigid`).
+
+    ``charts``: free nodes whose Euler angles are counted from a given frame, a tuple of
+    ``(j, chart)`` (a unit quaternion): ``q_node = chart (x) q_312(psi, theta, phi)``.
+    Give a node its own frame as chart where it stands near the angles' lock
+    ``theta = +-pi/2`` (a cell turned out of plane by a quarter turn about its chain).
     """
     if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n < 2:
         raise NetworkError(f"a bigon ring needs an integer number of cells n >= 2, got {n!r}")
@@ -171,6 +178,10 @@ def ring_network(n: int, material, *, load_pattern: tuple[int, ...] | None = Non
     twists = {j: rest for j, *rest in check_twist_nodes(twist_nodes, n)}
     frames = {j: rest for j, *rest in check_frame_nodes(frame_nodes, n)}
     springs = dict(check_spring_nodes(spring_nodes, n))
+    chart_of = dict(check_charts(charts, n))
+    if set(chart_of) & (set(twists) | set(frames) | set(springs)):
+        raise NetworkError(f"nodes {sorted(set(chart_of) & (set(twists) | set(frames) | set(springs)))} are charted "
+                           f"and controlled; charts are for free nodes (a spring-tied node's chart is its target)")
     if (set(twists) | set(frames)) & set(springs):
         raise NetworkError(f"nodes {sorted((set(twists) | set(frames)) & set(springs))} have two controls")
     if set(twists) & set(frames):
@@ -193,7 +204,7 @@ def ring_network(n: int, material, *, load_pattern: tuple[int, ...] | None = Non
             if j in moments:
                 raise NetworkError(f"node {j}: a spring-tied node takes no applied moment")
             kind = FrameSpring(target=springs[j], stiffness=Expr(coef=1.0, param=STIFFNESS_PARAM),
-                               force=tuple(forces[j]) if j in forces else None)
+                               force=tuple(forces[j]) if j in forces else None, chart=springs[j])
         elif j in frames:
             axis, reference, angle = frames[j]
             if j in moments:
@@ -212,7 +223,8 @@ def ring_network(n: int, material, *, load_pattern: tuple[int, ...] | None = Non
                                    force=tuple(forces[j]) if j in forces else None)
         else:
             kind = FreeRigid(moment=tuple(moments[j]) if j in moments else None,
-                             force=tuple(forces[j]) if j in forces else None)
+                             force=tuple(forces[j]) if j in forces else None,
+                             chart=chart_of.get(j, (1.0, 0.0, 0.0, 0.0)))
         nodes.append(Node(str(j), kind, ends))
     return Network(tuple(nodes), strips, gravity=Expr(coef=1.0, param="g") if gravity else None)
 
@@ -279,6 +291,34 @@ def check_twist_nodes(twist_nodes, n: int) -> tuple:
     return tuple(out)
 
 
+def _unit(q, what) -> tuple[float, float, float, float]:
+    """``q`` (4 floats, unit norm to 1e-6) normalised exactly."""
+    q = np.asarray(q, dtype=np.float64)
+    norm = float(np.linalg.norm(q))
+    if q.shape != (4,) or not np.all(np.isfinite(q)) or abs(norm - 1.0) > 1e-6:
+        raise NetworkError(f"{what} is a unit quaternion (q1, q2, q3, q4), got {q.tolist()!r}")
+    return tuple(float(v) for v in q / norm)
+
+
+def check_charts(charts, n: int) -> tuple:
+    """Validate ``charts`` (see :func:`ring_network`): ``((int j, (4 floats, unit)), ...)``; ``None`` gives ``()``."""
+    if charts is None:
+        return ()
+    out = []
+    for item in charts:
+        try:
+            j, chart = item
+            chart = tuple(float(c) for c in chart)
+        except (TypeError, ValueError):
+            raise NetworkError(f"a node chart is (node, (q1, q2, q3, q4)), got {item!r}") from None
+        if not _is_free_node(j, n):
+            raise NetworkError(f"charted nodes are free nodes 1..{n - 1} (node {n} is clamped), got node {j!r}")
+        out.append((int(j), _unit(chart, f"node {j}'s chart")))
+    if len({j for j, _ in out}) != len(out):
+        raise NetworkError(f"a node has at most one chart, got nodes {[j for j, _ in out]}")
+    return tuple(out)
+
+
 def check_spring_nodes(spring_nodes, n: int) -> tuple:
     """Validate ``spring_nodes`` (see :func:`ring_network`): ``((int j, (4 floats)), ...)``; ``None`` gives ``()``."""
     if spring_nodes is None:
@@ -292,7 +332,7 @@ def check_spring_nodes(spring_nodes, n: int) -> tuple:
             raise NetworkError(f"a spring-tied node is (node, (q1, q2, q3, q4)), got {item!r}") from None
         if not _is_free_node(j, n) or len(target) != 4:
             raise NetworkError(f"spring-tied nodes are free nodes 1..{n - 1} with a target quaternion, got {item!r}")
-        out.append((int(j), target))
+        out.append((int(j), _unit(target, f"node {j}'s spring target")))
     if len({j for j, _ in out}) != len(out):
         raise NetworkError(f"a node is spring-tied at most once, got nodes {[j for j, _ in out]}")
     return tuple(out)
@@ -375,6 +415,7 @@ def ring(
     twist_nodes: tuple | None = None,
     frame_nodes: tuple | None = None,
     spring_nodes: tuple | None = None,
+    charts: tuple | None = None,
 ) -> Scene:
     """Build the ``n``-cell bigon ring scene.
 
@@ -401,6 +442,9 @@ def ring(
             the node's axis.
         spring_nodes: free nodes tied to target frames by rotational springs of
             stiffness ``stiffness`` (see :func:`ring_network`).
+        charts: ``(j, chart)`` pairs: free node ``j``'s Euler angles are counted from the
+            frame ``chart`` (see :func:`ring_network`), so a node turned near the angles'
+            lock can be followed.
         gravity: compile the gravity load ``-g z`` per unit length (parameter ``g``).
         cells: what ``start(gamma)`` builds. ``None``: ``start(gamma, state)`` with
             ``state`` ``"circle"`` (a guess near the doubly covered circle) or
@@ -420,7 +464,8 @@ def ring(
                       check_node_loads(node_loads, int(n)) if isinstance(n, (int, np.integer)) else node_loads,
                       check_twist_nodes(twist_nodes, int(n)) if isinstance(n, (int, np.integer)) else twist_nodes,
                       check_frame_nodes(frame_nodes, int(n)) if isinstance(n, (int, np.integer)) else frame_nodes,
-                      check_spring_nodes(spring_nodes, int(n)) if isinstance(n, (int, np.integer)) else spring_nodes)
+                      check_spring_nodes(spring_nodes, int(n)) if isinstance(n, (int, np.integer)) else spring_nodes,
+                      check_charts(charts, int(n)) if isinstance(n, (int, np.integer)) else charts)
     if cells is None:
         return core
     if cells not in NAMED_STATES:
@@ -440,7 +485,7 @@ def ring(
 
 @functools.lru_cache(maxsize=64)
 def _ring_core(n, w_over_t, a, b, segments, steps, solver, method, gamma, load_cells, gravity, node_loads=(),
-               twist_nodes=(), frame_nodes=(), spring_nodes=()) -> Scene:
+               twist_nodes=(), frame_nodes=(), spring_nodes=(), charts=()) -> Scene:
     """The ring scene of :func:`ring` without a named state, cached by its structure
     (``start(gamma, state="circle" | "three-loop")``)."""
     if not math.isfinite(float(gamma)):
@@ -462,7 +507,7 @@ def _ring_core(n, w_over_t, a, b, segments, steps, solver, method, gamma, load_c
         params[RELEASE_PARAM] = 1.0
     network = ring_network(n, material, load_pattern=load_pattern, gravity=gravity, node_loads=node_loads or None,
                            twist_nodes=twist_nodes or None, frame_nodes=frame_nodes or None,
-                           spring_nodes=spring_nodes or None)
+                           spring_nodes=spring_nodes or None, charts=charts or None)
     network.check_params(params)
     shooting = Shooting(network, segments, Integrator(solver, steps, method))
     K, M = shooting.K, shooting.M
@@ -517,8 +562,14 @@ def _ring_core(n, w_over_t, a, b, segments, steps, solver, method, gamma, load_c
     def epsilon(u, p):
         return jnp.sum(shooting.strip_energies(u, p))
 
-    def node_angle(j):
-        return lambda u, p: shooting.unpack(u)[2][last + j]
+    last_kind = network.nodes[network.node_index(str(n - 1))].kind
+    if getattr(last_kind, "chart", (1.0, 0.0, 0.0, 0.0)) != (1.0, 0.0, 0.0, 0.0):
+        def node_angle(j):
+            # the paper's (absolute) Euler angles of a charted node, from its frame
+            return lambda u, p: quat_to_euler312(last_kind.frame(shooting.unpack(u)[2][last:last + 3]))[j]
+    else:
+        def node_angle(j):
+            return lambda u, p: shooting.unpack(u)[2][last + j]
 
     def z_max(u, p):
         Y = shooting.unpack(u)[0]
@@ -561,6 +612,8 @@ def _ring_core(n, w_over_t, a, b, segments, steps, solver, method, gamma, load_c
         description["node_loads"] = [[j, list(m), list(f)] for j, m, f in node_loads]
     if spring_nodes:
         description["spring_nodes"] = [[j, list(t)] for j, t in spring_nodes]
+    if charts:
+        description["charts"] = [[j, list(c)] for j, c in charts]
     if frame_nodes:
         description["frame_nodes"] = [[j, list(ax), list(ref), c] for j, ax, ref, c in frame_nodes]
     if twist_nodes:

@@ -105,7 +105,7 @@ from continuation.newton import newton
 from continuation.problem import as_param_dict
 from rodnet.material import scene_material
 from rodnet.network import PrescribedFrame, RotationControl
-from rodnet.rotations import euler312_to_quat, quat_to_euler312_same_sign, rotation_matrix
+from rodnet.rotations import rotation_matrix
 from rodnet.scenes.ring import STIFFNESS_PARAM, TWIST_PARAM, cell_pattern, check_cells, ring
 
 __all__ = ["build_state", "RingStateError", "BUILD_TRIES", "STATE_NAMES", "bifurcated_pair"]
@@ -285,9 +285,7 @@ def _node_frame(kind, own, p) -> jnp.ndarray:
     """The frame quaternion of a free node from its own unknowns and the parameters ``p``."""
     if isinstance(kind, PrescribedFrame):
         return kind.frame(p)
-    if isinstance(kind, RotationControl):
-        return kind.frame(own)
-    return euler312_to_quat(own[0], own[1], own[2])
+    return kind.frame(own)
 
 
 def _own_for_frame(kind, q) -> np.ndarray:
@@ -295,9 +293,7 @@ def _own_for_frame(kind, q) -> np.ndarray:
     holding moment starts at 0)."""
     if isinstance(kind, PrescribedFrame):
         return np.zeros(3)
-    if isinstance(kind, RotationControl):
-        return kind.own_from_frame(q)
-    return np.asarray([float(v) for v in quat_to_euler312_same_sign(q)])
+    return np.asarray(kind.own_from_frame(q), dtype=np.float64)
 
 
 def convert_nodes(src, dst, u, params) -> np.ndarray:
@@ -337,8 +333,9 @@ def frame_spec(scene, u, k: int, hold: bool = True) -> tuple:
     node_u = np.asarray(scene.shooting.unpack(jnp.asarray(u))[2])
     spec = []
     for j in range(1, k + 1 if hold else k):
-        off = net.node_unknown_offset[net.node_index(str(j))]
-        q = np.asarray(euler312_to_quat(*node_u[off:off + 3]))
+        i = net.node_index(str(j))
+        off = net.node_unknown_offset[i]
+        q = np.asarray(net.nodes[i].kind.frame(jnp.asarray(node_u[off:off + 3])))
         axis = tuple(float(v) for v in np.asarray(rotation_matrix(jnp.asarray(q)))[:, 0])
         spec.append((j, axis, tuple(float(v) for v in q), 1.0 if j < k else 0.0))
     return tuple(spec)
@@ -348,8 +345,11 @@ def twisted_planarity(scene, u, p) -> tuple[float, float]:
     """``(z_max, d1z_min)``: the nodes' largest ``|z|`` and the smallest ``d1 . z`` of the free
     nodes' frames. A planar untwisted state has ``(0, 1)``; a node turned over has ``d1 . z < 0``."""
     z = float(scene.problem.measures["z_max"](jnp.asarray(u), p))
-    node_u = np.asarray(scene.shooting.unpack(jnp.asarray(u))[2]).reshape(-1, 3)
-    d1z = min(float(np.asarray(rotation_matrix(euler312_to_quat(*a)))[2, 2]) for a in node_u)
+    net = scene.shooting.network
+    node_u = scene.shooting.unpack(jnp.asarray(u))[2]
+    d1z = min(float(np.asarray(rotation_matrix(_node_frame(node.kind, node_u[net.node_unknown_offset[i]:
+                                                                              net.node_unknown_offset[i] + 3], p)))[2, 2])
+              for i, node in enumerate(net.nodes) if node.kind.unknown_names)
     return z, d1z
 
 
