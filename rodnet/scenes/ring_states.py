@@ -84,13 +84,37 @@ from the all-``I`` state at 2 deg, every stage a continuation:
   the spring release cannot start (``trace``: the residual is NaN at the initial
   guess). The converted free node sits at ``theta = 90 deg``, the lock of its 3-1-2
   Euler angles (a turn about ``d3`` is a turn in ``theta``), so this release needs
-  axis-based angles (as in ``RotationControl``); not done. T3 with nodes 1, 2 turned
+  charted angles: since done (``FreeRigid(chart=...)``, ring option ``charts``;
+  spring nodes are charted at their targets), see the third attempt below. T3 with nodes 1, 2 turned
   by 80 deg (node 3 held, holding moments ~15 at 60 deg) gives the same NaN at the
   spring start, cause not found. With node 1 turned by 80 deg instead (T2, node 2
   free; holding moment ~8 at 60 deg) the spring release does cross stiffness 0,
   three times, each onto a planar state (nodes' ``z_max`` < 1e-14, every
   ``d1 . z = 1``): ``IIIIII`` (index 0), a pattern read ``IIIIII`` of higher
   energy (index 1) and ``OIIIII`` (index 0): the free ring untwists.
+
+Third attempt (w/t = 8, M = 2, 8 steps; scripts not kept, results here):
+
+* quarter turns with charted nodes at 60 deg (nodes ``1..k-1`` turned by 90 deg about
+  ``d3``, node ``k`` held, then the spring release with the nodes charted at their
+  targets): T3 (``k = 3``, holding moments ~11) folds at stiffness 8.43; T2 (``k = 2``,
+  holding moments ~10) crosses stiffness 0 eight times: once onto ``IIIIII`` (index 0,
+  epsilon 32.55) and otherwise onto two out-of-plane states with a node turned over
+  (``d1 . z = -0.97``), epsilon 47.780 (index 1) and 47.910 (index 2), each met in its
+  mirror images. Traced in ``gamma``, the index-1 state runs down into the bifurcated
+  branches of the three-loop pitchfork (folds 47.948 and 48.470 deg, epsilon 42.72 there)
+  and up to 180 deg with index 1, then 2 past a branch point at 85.18 deg: not T2.
+* the "doubly covered twisted ring" of the paper (T3 at ``gamma = 0``) read as a closed
+  band with twist: the exact isotropic twisted circles at ``w/t = 1``, ``gamma = 2 deg``,
+  corrected by Levenberg--Marquardt (the isotropic ring is a near-family, smallest
+  singular value ~1e-5, so plain Newton diverges), then continued in ``w/t``. With two
+  full turns of twist (the same quaternion class as the planar ring; one full turn is
+  not representable: the clamp compares quaternions, and the frame's turn round the
+  ring must stay an odd multiple of ``2 pi``) the circle is stable at ``w/t = 1``
+  (epsilon 36.7) and folds at ``w/t = 1.437``. The circle covered twice with one full
+  turn of twist is unstable (index 3 at ``w/t = 1``); at ``w/t = 8`` it and the branches
+  from its five branch points in ``w/t`` (1.0002 .. 2.246) have index 3, epsilon 39-42,
+  and traced in ``gamma`` index 3-4 up to 180 deg. Neither is T3.
 """
 
 from __future__ import annotations
