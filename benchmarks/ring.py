@@ -36,6 +36,12 @@ Measured (2-core machine shared with ~10 other processes, so slow): ISIIIO
 to 1e-7 deg, 0.039 deg below the printed 53.11; IIIIIO_1 98.2004746 (2, 8; 21 s)
 and 98.2004746 deg (4, 16; 161 s), 0.0095 deg below the printed 98.21 (like the
 other w/t = 8 offsets, about 0.01 deg).
+Measured Table D (2026-12-17, this 2-core machine at load ~3, persistent JAX cache
+warm): build / trace seconds IIIIII 9.0 / 8.4, three-loop 0.2 / 2.0 (bp 48.4704),
+IIIIIO 17.2 / 5.6 (fold 16.0066, bp 16.3908), IIIIIO_1 23.9 / 4.9 (fold 98.2005),
+IOIIIO 52.6 / 5.0 (fold 22.7355), ISIIIO 65.6 / 0.9 (fold 53.0706), IIOIIO 56.1 / 7.8
+(fold 13.3587), IOIOIO 55.9 / 9.0 (fold 18.0738), IOIOOI 68.3 / 2.1 (bp 104.4259),
+IOOIOO 18.7 / 10.3 (bp 33.8160); T2, T3 not built.
 
 Run:  python benchmarks/ring.py [--quick]
       (about 10-15 minutes on 2 cores for A-C, D about 30 minutes; --quick: two
