@@ -190,12 +190,62 @@ def augmented_problem(problem: Problem, param: str, kind: str, multiplicity: int
     return aug
 
 
-def locus_data(problem: Problem, u_star, params: dict, multiplicity: int = 1) -> dict:
+ALIGN_STEP = 1e-5
+"""Step ``h`` of the central difference ``(F_u(z + h d) - F_u(z - h d)) / 2h`` that gives the
+derivative of the Jacobian used to align the kernel bases of a double point (error ``O(h^2)``
+plus rounding ``O(eps / h)``, both far below what a polar factor needs)."""
+
+
+def _align_left_kernel(problem: Problem, u_star, params: dict, param: str, direction, b_vec, c_vec):
+    """The left kernel basis ``B O`` (``O`` orthogonal ``m x m``) for which ``(B O)^T dF_u C`` is
+    symmetric positive definite, ``dF_u`` the derivative of ``F_u`` along ``direction``.
+
+    Why: ``_null_vectors`` returns orthonormal bases ``B, C`` of the left and right kernels,
+    each fixed only up to its own orthogonal ``m x m`` factor (the ``m`` singular values are
+    equal up to noise, so the SVD may rotate or reflect either basis). Near the point the Schur
+    block is ``G = -B^T (dF_u) C`` to first order. When a symmetry holds the point double,
+    ``W^T dF_u V = mu I`` in bases ``V, W`` that transform alike (Schur's lemma), so
+    ``B^T dF_u C = mu Q`` with ``Q`` orthogonal but arbitrary: if ``Q`` is a reflection,
+    ``tr G`` vanishes identically, the test function ``g = tr G / m`` is blind to the
+    singularity and the locus system is degenerate (a curve with ``G != 0`` solves it). With
+    ``B <- B O``, ``O`` the orthogonal polar factor of ``K = B^T dF_u C = P S R^T`` (``O = P R^T``),
+    ``O^T K = R S R^T`` is symmetric positive definite, ``= s I`` for a point the symmetry
+    holds double: ``G = g I`` as the module docstring requires.
+
+    ``direction`` is the unit tangent ``(du, dlam)`` of the branch at the point (the crossing
+    that makes the point singular), or ``None`` for ``d/dlam`` at fixed ``u``.
+    """
+    n = len(u_star)
+    d = np.zeros(n + 1) if direction is None else np.asarray(direction, dtype=np.float64)
+    if direction is None:
+        d[-1] = 1.0
+    lam = float(params[param])
+
+    def fu_at(e):
+        q = problem.inputs(problem.param_values({**params, param: lam + e * d[-1]}))
+        return np.asarray(problem.jac_u(jnp.asarray(np.asarray(u_star) + e * d[:n]), q))
+
+    h = ALIGN_STEP
+    k = b_vec.T @ ((fu_at(h) - fu_at(-h)) / (2.0 * h)) @ c_vec
+    p, _, rt = np.linalg.svd(k)
+    return b_vec @ (p @ rt)
+
+
+def locus_data(problem: Problem, u_star, params: dict, multiplicity: int = 1, *, param: str | None = None,
+               direction=None) -> dict:
     """Bordering vectors at a singular point: ``b`` the left and ``c`` the right null
     vector(s) of ``F_u`` (its ``multiplicity`` smallest singular pairs; ``(n,)`` for 1,
-    ``(n, m)`` otherwise), and ``u_0 = u_star``."""
+    ``(n, m)`` otherwise), and ``u_0 = u_star``.
+
+    For ``multiplicity > 1`` with the branch parameter ``param`` given, the left basis is
+    rotated so that ``b^T dF_u c`` is symmetric positive definite (``dF_u`` along
+    ``direction``, the branch tangent ``(du, dlam)``, or along ``param`` at fixed ``u``):
+    see :func:`_align_left_kernel`; without it the test function ``tr G`` can vanish
+    identically."""
     fu = np.asarray(problem.jac_u(jnp.asarray(u_star), problem.inputs(problem.param_values(params))))
     c_vec, b_vec, _ = _null_vectors(fu, multiplicity)
+    if multiplicity > 1 and param is not None:
+        b_vec = _align_left_kernel(problem, u_star, params, param, direction, b_vec, c_vec)
     return {"locus_b": b_vec, "locus_c": c_vec, "locus_u0": np.asarray(u_star, dtype=np.float64)}
 
 
@@ -228,7 +278,7 @@ def locus(branch: Branch, label: str, param2: str, *, problem: Problem | None = 
     augmented problem, whose parameters record both ``branch.param`` and ``param2``.
     """
     problem, sp, pt, m, aug = _locus_setup(branch, label, param2, problem)
-    data = locus_data(problem, pt.u, dict(pt.params), m)
+    data = locus_data(problem, pt.u, dict(pt.params), m, param=branch.param, direction=pt.tangent)
     w0 = _augmented_start(pt.u, pt.params, branch.param, sp.kind, m)
     # Branch points of the augmented system are not the interest of a locus (and cost a
     # bordered eigen-analysis of the augmented Jacobian at every point): off unless asked.
@@ -259,6 +309,7 @@ def locus_values(branch: Branch, label: str, param2: str, values, *, problem: Pr
     n = problem.n_unknowns
     trace_kwargs.setdefault("detect_bps", False)
     u, params = np.asarray(pt.u), dict(pt.params)
+    direction = pt.tangent  # the branch's crossing at the first leg; d/dlam at fixed u after
     out = []
     for value in values:
         value = float(value)
@@ -268,7 +319,9 @@ def locus_values(branch: Branch, label: str, param2: str, values, *, problem: Pr
             continue
         w = _augmented_start(u, params, branch.param, sp.kind, m)
         leg = trace(aug, w, param2, params=params, bounds=(min(cur, value), max(cur, value)),
-                    direction=1 if value > cur else -1, data=locus_data(problem, u, params, m), **trace_kwargs)
+                    direction=1 if value > cur else -1,
+                    data=locus_data(problem, u, params, m, param=branch.param, direction=direction), **trace_kwargs)
+        direction = None
         last = leg.point(len(leg) - 1)
         if abs(last.params[param2] - value) > 1e-9 * max(1.0, abs(value)):
             raise ContinuationError(

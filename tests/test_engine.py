@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import continuation as C
+from continuation.locus import locus_data
 from continuation.problem import ProblemError
 
 
@@ -319,6 +320,31 @@ def test_double_branch_point_locus_held_by_symmetry():
     np.testing.assert_allclose(lam, mu**2 + mu, atol=1e-10)
     assert np.max(np.abs(loc.measures["delta"])) < 1e-12
     assert np.max(loc.measures["g_split"]) < 1e-10  # the symmetry keeps G = g I
+
+
+def test_double_branch_point_locus_aligns_the_kernel_bases():
+    # The problem of the test above with its two equations swapped: F_u = c P at the origin, P the
+    # swap (a reflection). At the exact point (c = 0) F_u = 0 and the SVD returns the identity for
+    # both kernel bases, so B^T dF_u C = P dc and tr G = 0 for every c: the test function alone
+    # cannot see the singularity (the unaligned locus ran off along lam = 0, 1.44 off at mu = 0.8).
+    # locus_data rotates the left basis so that B^T dF_u C is symmetric positive definite.
+    def f(u, p):
+        x, y = u
+        c = p["lam"] - p["mu"] ** 2 - p["mu"]
+        return jnp.array([c * y - y**3 - 2 * y * x**2, c * x - x**3 - 2 * x * y**2])
+
+    prob = C.Problem(f, 2, {"lam": 0.0, "mu": 0.0}, measures={"x": lambda u, p: u[0]})
+    b = C.Branch("lam", ("lam", "mu"), ("x",), 2, problem=prob)  # the point itself, exactly singular
+    b.append(C.Point(u=np.zeros(2), params={"lam": 0.0, "mu": 0.0}, measures={"x": 0.0}, tangent=np.array([0.0, 0.0, 1.0])))
+    b.add_special(C.SpecialPoint("bp", "B1", 0, {"lam": 0.0, "mu": 0.0}, {"x": 0.0}, multiplicity=2))
+    data = locus_data(prob, np.zeros(2), {"lam": 0.0, "mu": 0.0}, 2, param="lam", direction=[0.0, 0.0, 1.0])
+    dfu = np.array([[0.0, 1.0], [1.0, 0.0]])  # d F_u / d lam at the origin
+    np.testing.assert_allclose(data["locus_b"].T @ dfu @ data["locus_c"], np.eye(2), atol=1e-9)
+    loc = C.locus(b, "B1", "mu", bounds=(0.0, 0.8), tol=1e-12)
+    lam, mu = loc.params["lam"], loc.params["mu"]
+    assert loc.status == "complete" and mu.max() == pytest.approx(0.8, abs=1e-12)
+    np.testing.assert_allclose(lam, mu**2 + mu, atol=1e-10)
+    assert np.max(np.abs(loc.measures["delta"])) < 1e-12 and np.max(loc.measures["g_split"]) < 1e-10
 
 
 def test_max_bps_ends_a_bifurcated_branch_just_past_the_pitchfork():
