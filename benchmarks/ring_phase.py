@@ -69,6 +69,16 @@ POINTS = {
 W_ROWS = (20.0, 16.0, 12.0, 8.0, 4.0, 2.0, 1.5, 1.0)
 LOCUS_OPTS = dict(ds=0.1, ds_max=1.0, tol=1e-11, max_points=400)
 
+PITCHFORK_TOL = 1e-8
+"""A pitchfork locus point is one while ``|delta| <= PITCHFORK_TOL`` and (double points)
+``g_split <= PITCHFORK_TOL``. The pitchfork system solves ``F + delta b = 0`` with ``|b| = 1``,
+so ``|delta|`` is the residual ``|F|`` of the equilibrium there: on a symmetric branch with
+antisymmetric borders ``b, c`` it is zero to rounding, and the corrector works to
+``tol = 1e-11``. A growing ``delta`` means the borders are not those of the pitchfork (e.g. an
+SVD mixing nearly equal singular vectors of different symmetry) and the curve solved is no
+longer a locus of singular equilibria; ``g_split`` likewise measures how far the Schur block
+of a double point is from ``g I`` (the two crossings are no longer held together)."""
+
 
 def locate(name):
     """(branch, special point) of ``POINTS[name]`` at w/t = 8."""
@@ -119,33 +129,86 @@ def run(names):
                                       **LOCUS_OPTS))
             except C.ContinuationError as error:
                 print(f"  {name}: locus half {direction:+d} failed: {error}", flush=True)
-        g, w = [], []
+        g, w, checks = [], [], {"delta": [], "g_split": []}
         for k, h in enumerate(halves):  # the -1 half reversed, then the +1 half
-            gg, ww = list(np.degrees(h.params["gamma"])), list(h.params["w_over_t"])
-            if k == 0 and len(halves) == 2:
-                gg, ww = gg[::-1], ww[::-1]
-            g += gg
-            w += ww
-        store[name] = {"gamma_deg": g, "w_over_t": w, "kind": sp.kind, "multiplicity": sp.multiplicity,
-                       "at_8_deg": math.degrees(sp.params["gamma"]), "paper_deg": POINTS[name][5],
-                       "status": [h.status for h in halves], "seconds": time.perf_counter() - t0,
-                       "locate_seconds": t_loc}
+            order = slice(None, None, -1) if k == 0 and len(halves) == 2 else slice(None)
+            g += list(np.degrees(h.params["gamma"]))[order]
+            w += list(h.params["w_over_t"])[order]
+            for m in checks:
+                if m in h.measures:
+                    checks[m] += list(h.measures[m])[order]
+        entry = {"gamma_deg": g, "w_over_t": w, "kind": sp.kind, "multiplicity": sp.multiplicity,
+                 "at_8_deg": math.degrees(sp.params["gamma"]), "paper_deg": POINTS[name][5],
+                 "status": [h.status for h in halves], "seconds": time.perf_counter() - t0,
+                 "locate_seconds": t_loc}
+        entry.update({m: v for m, v in checks.items() if len(v) == len(g)})
+        store[name] = entry
         json.dump(store, open(JSON, "w"), indent=1)
-        print(f"{name}: {sp.kind} at {math.degrees(sp.params['gamma']):.4f} deg (paper {POINTS[name][5]}), "
-              f"locus {len(g)} points, w/t {min(w):.3g}..{max(w):.3g}, {time.perf_counter() - t0:.0f} s "
-              f"(locate {t_loc:.0f} s)", flush=True)
+        lo, hi = trusted_span(entry)
+        print(f"{name}: {sp.kind} (multiplicity {sp.multiplicity}) at {math.degrees(sp.params['gamma']):.4f} deg "
+              f"(paper {POINTS[name][5]}), locus {len(g)} points, w/t {min(w):.3g}..{max(w):.3g}, "
+              f"{trust_note(entry, lo, hi)}, {time.perf_counter() - t0:.0f} s (locate {t_loc:.0f} s)", flush=True)
     return store
 
 
+def trusted_span(d) -> tuple[int, int]:
+    """``(lo, hi)``: the points ``lo..hi-1`` of a stored locus that are still the singular point.
+
+    Folds (and loci stored without the measures) are kept whole. For a pitchfork, the run
+    of points around the start at w/t = 8 where ``|delta|`` (and ``g_split``) stay below
+    :data:`PITCHFORK_TOL`.
+    """
+    n = len(d["w_over_t"])
+    if d["kind"] != "bp" or "delta" not in d:
+        return 0, n
+    bad = np.abs(np.asarray(d["delta"])) > PITCHFORK_TOL
+    if "g_split" in d:
+        bad |= np.asarray(d["g_split"]) > PITCHFORK_TOL
+    w = np.asarray(d["w_over_t"])
+    start = int(np.argmin(np.abs(w - 8.0) + np.where(bad, np.inf, 0.0))) if not bad.all() else 0
+    if bad[start]:
+        return start, start
+    lo, hi = start, start + 1
+    while lo > 0 and not bad[lo - 1]:
+        lo -= 1
+    while hi < n and not bad[hi]:
+        hi += 1
+    return lo, hi
+
+
+def trust_note(d, lo, hi) -> str:
+    if d["kind"] != "bp":
+        return "a fold locus"
+    if "delta" not in d:
+        return "pitchfork checks not recorded"
+    w = np.asarray(d["w_over_t"])
+    dmax = float(np.max(np.abs(d["delta"])))
+    note = f"max|delta| {dmax:.1e}"
+    if "g_split" in d:
+        note += f", max g_split {float(np.max(d['g_split'])):.1e}"
+    if hi - lo == len(w):
+        return note + f" (a pitchfork throughout, tol {PITCHFORK_TOL:g})"
+    if hi <= lo:
+        return note + " (not a pitchfork even at the start)"
+    return note + (f"; a pitchfork (|delta|, g_split <= {PITCHFORK_TOL:g}) only for points {lo}..{hi - 1}, "
+                   f"w/t {w[lo:hi].min():.3g}..{w[lo:hi].max():.3g}")
+
+
 def table(store):
-    print(f"\n{'locus':<20} {'at w/t=8':>9} {'paper':>7} " + " ".join(f"{'w/t=' + format(v, 'g'):>15}" for v in W_ROWS))
+    print("\ncrossings of the trusted part of each locus (pitchforks: where |delta|, g_split <= "
+          f"{PITCHFORK_TOL:g}, see trusted_span)")
+    print(f"{'locus':<20} {'at w/t=8':>9} {'paper':>7} " + " ".join(f"{'w/t=' + format(v, 'g'):>15}" for v in W_ROWS)
+          + "  trusted w/t range")
     for name, d in store.items():
-        g, w = np.asarray(d["gamma_deg"]), np.asarray(d["w_over_t"])
+        lo, hi = trusted_span(d)
+        g, w = np.asarray(d["gamma_deg"])[lo:hi], np.asarray(d["w_over_t"])[lo:hi]
         cells = []
         for v in W_ROWS:
             c = crossings(g, w, v)
             cells.append(",".join(f"{x:.2f}" for x in c) if c else "-")
-        print(f"{name:<20} {d['at_8_deg']:>9.4f} {d['paper_deg']:>7} " + " ".join(f"{c:>15}" for c in cells))
+        span = f"{w.min():.3g}..{w.max():.3g}" if len(w) else "none"
+        print(f"{name:<20} {d['at_8_deg']:>9.4f} {d['paper_deg']:>7} " + " ".join(f"{c:>15}" for c in cells)
+              + f"  {span} ({trust_note(d, lo, hi)})")
 
 
 def plot(store):
@@ -156,13 +219,20 @@ def plot(store):
 
     fig, ax = plt.subplots(figsize=(7, 5))
     for name, d in store.items():
-        ax.plot(d["gamma_deg"], d["w_over_t"], label=name, lw=1.5, ls="-" if d["kind"] == "fold" else "--")
+        lo, hi = trusted_span(d)
+        line, = ax.plot(d["gamma_deg"][lo:hi], d["w_over_t"][lo:hi], label=name, lw=1.5,
+                        ls="-" if d["kind"] == "fold" else "--")
+        if hi - lo < len(d["w_over_t"]):  # where the pitchfork system no longer solves a pitchfork
+            for a, b in ((0, lo + 1), (hi - 1, len(d["w_over_t"]))):
+                if b - a > 1:
+                    ax.plot(d["gamma_deg"][a:b], d["w_over_t"][a:b], color=line.get_color(), lw=0.5, ls=":")
     ax.axhline(1.0, color="k", ls=":", lw=1)
     ax.set_xlim(0, 180)
     ax.set_ylim(0, 21)
     ax.set_xlabel("gamma (deg)")
     ax.set_ylabel("w/t")
-    ax.set_title("6-bigon ring: loci of folds (solid) and pitchforks (dashed)")
+    ax.set_title("6-bigon ring: loci of folds (solid) and pitchforks (dashed)\n"
+                 "thin dotted: the pitchfork system past where it still solves a pitchfork", fontsize=9)
     ax.legend(fontsize=7, loc="upper right")
     fig.tight_layout()
     fig.savefig(PNG, dpi=120)
