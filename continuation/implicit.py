@@ -161,7 +161,7 @@ def special_point_inputs(problem: Problem, param: str, kind: str, u, params: dic
     """
     aug = augmented_problem(problem, param, kind, multiplicity)
     m = int(multiplicity)
-    data = locus_data(problem, u, params, m)
+    data = locus_data(problem, u, params, m, param=param)  # a double point: kernel bases aligned
     w_guess = _augmented_start(u, params, param, kind, m)
     return aug, jnp.asarray(w_guess), aug.inputs(aug.param_values(params), data)
 
