@@ -65,6 +65,8 @@ POINTS = {
     "IOIOIO fold": ("IOIOIO", 60.0, (5.0, 60.0), "fold", 0, 18.07),
     "IOIOOI BP": ("IOIOOI", 120.0, (90.0, 120.0), "bp", 0, 104.4),
     "IOOIOO BP": ("IOOIOO", 60.0, (20.0, 60.0), "bp", 0, 33.8),
+    # the simple branch point 0.003 deg below the double one that "IOOIOO BP" follows
+    "IOOIOO BP (simple)": ("IOOIOO", 60.0, (20.0, 60.0), "bp", 1, 33.8),
 }
 W_ROWS = (20.0, 16.0, 12.0, 8.0, 4.0, 2.0, 1.5, 1.0)
 LOCUS_OPTS = dict(ds=0.1, ds_max=1.0, tol=1e-11, max_points=400)
