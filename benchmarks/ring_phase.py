@@ -19,18 +19,67 @@ are up to ds_max = 1 long, so away from w/t = 8 they are good to ~0.1 deg where
 the curve bends; Table 1 in benchmarks/ring.py follows the three-loop point to
 each w/t exactly instead).
 
-Measured (this shared 2-core machine, load ~15, so slow): three-loop BP 0 locus
-30 points, 344 s; IIIIIO fold 1, 376 points, 1590 s: down to w/t = 1.46 near
+What kind "bp" solves (continuation.locus): with b, c the left and right null
+vectors of F_u at the w/t = 8 point (kept fixed), F(u, gamma) + delta b = 0,
+g(u, gamma) = 0 (g the Schur complement of the bordered [[F_u, b], [c^T, 0]]) and
+c^T (u - u_0) = 0, unknowns (u, delta, gamma), continued in w/t. On a symmetric
+branch with antisymmetric b, c its solutions have delta = 0, and F_u is singular
+with a kernel not orthogonal to c -- a symmetric fold (kernel in the symmetric
+subspace, orthogonal to c) does not solve it, so the locus is the pitchfork's,
+not a nearby fold's. |delta| is the equilibrium residual |F| (|b| = 1): the
+script records it (and, for a double point, g_split = |G - g I|) at every locus
+point, and the table, the crossings and the plot use only the run of points
+around w/t = 8 where both stay below PITCHFORK_TOL = 1e-8; the rest is drawn
+thin and dotted and kept in the JSON.
+
+Measured, first run (this shared 2-core machine, load ~15, so slow): three-loop
+BP 0 locus 30 points, 344 s; IIIIIO fold 1, 376 points, 1590 s: down to w/t = 1.46 near
 113 deg, then near (149 deg, w/t 1.56) the continuation steps back and forth and
 finally retraces the same curve up to w/t = 20 (the duplicated crossings, e.g.
 11.41/11.42 at w/t = 16, are that retrace, not a second locus); IOIIIO fold 2,
 207 points, 382 s, w/t 1.06..20; IIOIIO fold, 60 points, 196 s, w/t 1..20;
-IOIOIO fold, 156 points, 270 s, w/t 1.06..20. The pitchfork loci (IOOIOO,
-IOIOOI, IIIIIO's two) and the IIIIIO_1 fold are not computed: the run ended
-without a message during the IOOIOO pitchfork locus (after ~35 min; killed, cause unknown).
+IOIOIO fold, 156 points, 270 s, w/t 1.06..20. (These five were computed before
+delta was recorded; the three-loop locus is a double point, checked instead by
+Table 1 in benchmarks/ring.py.)
+
+Measured, second run (one locus per process, `--only NAME`, core 1 shared with a
+notebook, load 2-3; times include the JAX compilation, cold for the first two):
+* IOIOOI BP, simple, 104.4259 deg at w/t 8: 47 points, 5.4 min cold (1.9 min
+  warm), |delta| <= 1.4e-16; w/t 6.40..20. Down from w/t 8 the locus turns at
+  w/t 6.40 (103.1 deg) and goes back up through the branch's other pitchfork B2
+  (100.8261 deg at w/t 8, past IOIOOI's fold at 99.8432 deg) to 98.63 deg at
+  w/t 20: below w/t ~ 6.4 the two pitchforks have annihilated.
+* IIIIIO BP (sub) 98.7872 deg and IIIIIO BP (super) 124.1339 deg, simple:
+  81 / 80 points, 4.6 / 3.2 min, |delta| <= 3e-16 throughout. One closed curve:
+  from either pitchfork down to a turn at w/t 2.69 (117.0 deg) and up through the
+  other one (the crossings of the two runs agree to 0.03 deg).
+* IIIIIO_1 fold 98.2005 deg: 142 points, 3.0 min. Down to w/t 2.85 at 114.25 deg,
+  a point of the IIIIIO pitchfork locus (114.28 deg at w/t 2.84), then back up
+  along the same (gamma, w/t) curve to w/t 20 (the doubled crossings; the mirror
+  state IIIIIO_2 has the same fold curve).
+* ISIIIO fold 3 53.0706 deg: 166 points, 9.5 min. Down to w/t 1.30 at 201.8 deg,
+  past gamma = 180, and back up at gamma > 180 deg (314 deg at w/t 20): inside
+  0..180 deg its lowest w/t is ~1.45.
+* IOOIOO BP 33.8160 deg (the branch point where IOOIOO gains stability; found
+  double, two singular values of F_u below 4e-12 at w/t 8): 482 points, 17.6 min
+  cold (6.5 min warm). Not a locus: off w/t 8, g_split and |delta| grow (g_split
+  1e-7 at w/t 7.6 and 4e-7 at 9.1; |delta| 3e-6, g_split 2e-5 at w/t 6.0; ~1
+  below w/t 4) and the two small singular values of F_u grow with them (1e-5 at
+  w/t 5.8), so the double point splits and the curve solved is no longer singular; below w/t ~ 4 it runs out to gamma ~ 300 deg and wanders
+  between w/t 2.2 and 4 until max_points. Trusted part: w/t 7.9..8.1 only.
+* IOOIOO BP (simple), the simple branch point at 33.8130 deg (0.003 deg below):
+  523 points, 4.2 min; |delta| <= 3e-11 for w/t >= 7, <= 1e-8 down to w/t 2.81
+  (about 72 deg), then it grows to 0.2 and the curve is not a locus. Trusted
+  w/t 2.81..20: 28.24 deg at w/t 20, 50.69 at w/t 4.
+The former run that "ended without a message" during the IOOIOO locus: that
+locus alone finishes (peak resident memory 3.75 GB, no step that fails to
+converge; its lower half is the 400-point wander above, which on the loaded
+machine took most of the time). Why the all-loci process was killed was not
+reproduced; an outside time limit or memory (every state's loaded build
+problem compiled in one process) are the candidates.
 
 Run:  python benchmarks/ring_phase.py [--only NAME ...] [--plot-only]
-      (each locus takes 5-25 minutes on this loaded 2-core machine)
+      (each locus 2-18 minutes on this shared 2-core machine, compilation included)
 """
 
 from __future__ import annotations
