@@ -38,12 +38,13 @@ BP 0 locus 30 points, 344 s; IIIIIO fold 1, 376 points, 1590 s: down to w/t = 1.
 finally retraces the same curve up to w/t = 20 (the duplicated crossings, e.g.
 11.41/11.42 at w/t = 16, are that retrace, not a second locus); IOIIIO fold 2,
 207 points, 382 s, w/t 1.06..20; IIOIIO fold, 60 points, 196 s, w/t 1..20;
-IOIOIO fold, 156 points, 270 s, w/t 1.06..20. (These five were computed before
-delta was recorded; the three-loop locus is a double point, checked instead by
-Table 1 in benchmarks/ring.py.)
+IOIOIO fold, 156 points, 270 s, w/t 1.06..20.
 
 Measured, second run (one locus per process, `--only NAME`, core 1 shared with a
 notebook, load 2-3; times include the JAX compilation, cold for the first two):
+* three-loop BP 0 rerun (double, kernel bases aligned): the same 30 points,
+  77 s, |delta| <= 1.8e-16 and g_split <= 5.3e-15 -- the 3-fold rotation holds
+  this double point double all the way from w/t 1 to 20.
 * IOIOOI BP, simple, 104.4259 deg at w/t 8: 47 points, 5.4 min cold (1.9 min
   warm), |delta| <= 1.4e-16; w/t 6.40..20. Down from w/t 8 the locus turns at
   w/t 6.40 (103.1 deg) and goes back up through the branch's other pitchfork B2
