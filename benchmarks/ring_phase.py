@@ -71,7 +71,13 @@ notebook, load 2-3; times include the JAX compilation, cold for the first two):
 * IOOIOO BP (simple), the simple branch point at 33.8130 deg (0.003 deg below):
   523 points, 4.2 min; |delta| <= 3e-11 for w/t >= 7, <= 1e-8 down to w/t 2.81
   (about 72 deg), then it grows to 0.2 and the curve is not a locus. Trusted
-  w/t 2.81..20: 28.24 deg at w/t 20, 50.69 at w/t 4.
+  w/t 2.81..20: 28.24 deg at w/t 20, 50.69 at w/t 4. On a symmetric branch with
+  antisymmetric borders |delta| would stay at rounding (it does, ~1e-16, for
+  IIIIIO and IOIOOI); 1e-11..1e-8 here says the borders are not exactly the
+  pitchfork's -- F_u has three singular values below 1.4e-6 at 33.816 deg (the
+  next is 2.5e-4), and the SVD's vectors mix them. Renewing the borders at each
+  w/t (continuation.locus_values legs 8 -> 7 -> 6 ...) is worse: |delta| 1.5e-6 at
+  w/t 6 and 1.3e-4 at w/t 4 (52.21 deg there), so those values are not used.
 The former run that "ended without a message" during the IOOIOO locus: that
 locus alone finishes (peak resident memory 3.75 GB, no step that fails to
 converge; its lower half is the 400-point wander above, which on the loaded
