@@ -276,6 +276,7 @@ def plot(store):
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(7, 5))
+    ax.set_prop_cycle(color=plt.cm.tab20.colors)  # more loci than the default 10 colours
     for name, d in store.items():
         lo, hi = trusted_span(d)
         line, = ax.plot(d["gamma_deg"][lo:hi], d["w_over_t"][lo:hi], label=name, lw=1.5,
