@@ -19,18 +19,74 @@ are up to ds_max = 1 long, so away from w/t = 8 they are good to ~0.1 deg where
 the curve bends; Table 1 in benchmarks/ring.py follows the three-loop point to
 each w/t exactly instead).
 
-Measured (this shared 2-core machine, load ~15, so slow): three-loop BP 0 locus
-30 points, 344 s; IIIIIO fold 1, 376 points, 1590 s: down to w/t = 1.46 near
+What kind "bp" solves (continuation.locus): with b, c the left and right null
+vectors of F_u at the w/t = 8 point (kept fixed), F(u, gamma) + delta b = 0,
+g(u, gamma) = 0 (g the Schur complement of the bordered [[F_u, b], [c^T, 0]]) and
+c^T (u - u_0) = 0, unknowns (u, delta, gamma), continued in w/t. On a symmetric
+branch with antisymmetric b, c its solutions have delta = 0, and F_u is singular
+with a kernel not orthogonal to c -- a symmetric fold (kernel in the symmetric
+subspace, orthogonal to c) does not solve it, so the locus is the pitchfork's,
+not a nearby fold's. |delta| is the equilibrium residual |F| (|b| = 1): the
+script records it (and, for a double point, g_split = |G - g I|) at every locus
+point, and the table, the crossings and the plot use only the run of points
+around w/t = 8 where both stay below PITCHFORK_TOL = 1e-8; the rest is drawn
+thin and dotted and kept in the JSON.
+
+Measured, first run (this shared 2-core machine, load ~15, so slow): three-loop
+BP 0 locus 30 points, 344 s; IIIIIO fold 1, 376 points, 1590 s: down to w/t = 1.46 near
 113 deg, then near (149 deg, w/t 1.56) the continuation steps back and forth and
 finally retraces the same curve up to w/t = 20 (the duplicated crossings, e.g.
 11.41/11.42 at w/t = 16, are that retrace, not a second locus); IOIIIO fold 2,
 207 points, 382 s, w/t 1.06..20; IIOIIO fold, 60 points, 196 s, w/t 1..20;
-IOIOIO fold, 156 points, 270 s, w/t 1.06..20. The pitchfork loci (IOOIOO,
-IOIOOI, IIIIIO's two) and the IIIIIO_1 fold are not computed: the run ended
-without a message during the IOOIOO pitchfork locus (after ~35 min; killed, cause unknown).
+IOIOIO fold, 156 points, 270 s, w/t 1.06..20.
+
+Measured, second run (one locus per process, `--only NAME`, core 1 shared with a
+notebook, load 2-3; times include the JAX compilation, cold for the first two):
+* three-loop BP 0 rerun (double, kernel bases aligned): the same 30 points,
+  77 s, |delta| <= 1.8e-16 and g_split <= 5.3e-15 -- the 3-fold rotation holds
+  this double point double all the way from w/t 1 to 20.
+* IOIOOI BP, simple, 104.4259 deg at w/t 8: 47 points, 5.4 min cold (1.9 min
+  warm), |delta| <= 1.4e-16; w/t 6.40..20. Down from w/t 8 the locus turns at
+  w/t 6.40 (103.1 deg) and goes back up through the branch's other pitchfork B2
+  (100.8261 deg at w/t 8, past IOIOOI's fold at 99.8432 deg) to 98.63 deg at
+  w/t 20: below w/t ~ 6.4 the two pitchforks have annihilated.
+* IIIIIO BP (sub) 98.7872 deg and IIIIIO BP (super) 124.1339 deg, simple:
+  81 / 80 points, 4.6 / 3.2 min, |delta| <= 3e-16 throughout. One closed curve:
+  from either pitchfork down to a turn at w/t 2.69 (117.0 deg) and up through the
+  other one (the crossings of the two runs agree to 0.03 deg).
+* IIIIIO_1 fold 98.2005 deg: 142 points, 3.0 min. Down to w/t 2.85 at 114.25 deg,
+  a point of the IIIIIO pitchfork locus (114.28 deg at w/t 2.84), then back up
+  along the same (gamma, w/t) curve to w/t 20 (the doubled crossings; the mirror
+  state IIIIIO_2 has the same fold curve).
+* ISIIIO fold 3 53.0706 deg: 166 points, 9.5 min. Down to w/t 1.30 at 201.8 deg,
+  past gamma = 180, and back up at gamma > 180 deg (314 deg at w/t 20): inside
+  0..180 deg its lowest w/t is ~1.45.
+* IOOIOO BP 33.8160 deg (the branch point where IOOIOO gains stability; found
+  double, two singular values of F_u below 4e-12 at w/t 8): 482 points, 17.6 min
+  cold (6.5 min warm). Not a locus: off w/t 8, g_split and |delta| grow (g_split
+  1e-7 at w/t 7.6 and 4e-7 at 9.1; |delta| 3e-6, g_split 2e-5 at w/t 6.0; ~1
+  below w/t 4) and the two small singular values of F_u grow with them (1e-5 at
+  w/t 5.8), so the double point splits and the curve solved is no longer singular; below w/t ~ 4 it runs out to gamma ~ 300 deg and wanders
+  between w/t 2.2 and 4 until max_points. Trusted part: w/t 7.9..8.1 only.
+* IOOIOO BP (simple), the simple branch point at 33.8130 deg (0.003 deg below):
+  523 points, 4.2 min; |delta| <= 3e-11 for w/t >= 7, <= 1e-8 down to w/t 2.81
+  (about 72 deg), then it grows to 0.2 and the curve is not a locus. Trusted
+  w/t 2.81..20: 28.24 deg at w/t 20, 50.69 at w/t 4. On a symmetric branch with
+  antisymmetric borders |delta| would stay at rounding (it does, ~1e-16, for
+  IIIIIO and IOIOOI); 1e-11..1e-8 here says the borders are not exactly the
+  pitchfork's -- F_u has three singular values below 1.4e-6 at 33.816 deg (the
+  next is 2.5e-4), and the SVD's vectors mix them. Renewing the borders at each
+  w/t (continuation.locus_values legs 8 -> 7 -> 6 ...) is worse: |delta| 1.5e-6 at
+  w/t 6 and 1.3e-4 at w/t 4 (52.21 deg there), so those values are not used.
+The former run that "ended without a message" during the IOOIOO locus: that
+locus alone finishes (peak resident memory 3.75 GB, no step that fails to
+converge; its lower half is the 400-point wander above, which on the loaded
+machine took most of the time). Why the all-loci process was killed was not
+reproduced; an outside time limit or memory (every state's loaded build
+problem compiled in one process) are the candidates.
 
 Run:  python benchmarks/ring_phase.py [--only NAME ...] [--plot-only]
-      (each locus takes 5-25 minutes on this loaded 2-core machine)
+      (each locus 2-18 minutes on this shared 2-core machine, compilation included)
 """
 
 from __future__ import annotations
@@ -65,9 +121,21 @@ POINTS = {
     "IOIOIO fold": ("IOIOIO", 60.0, (5.0, 60.0), "fold", 0, 18.07),
     "IOIOOI BP": ("IOIOOI", 120.0, (90.0, 120.0), "bp", 0, 104.4),
     "IOOIOO BP": ("IOOIOO", 60.0, (20.0, 60.0), "bp", 0, 33.8),
+    # the simple branch point 0.003 deg below the double one that "IOOIOO BP" follows
+    "IOOIOO BP (simple)": ("IOOIOO", 60.0, (20.0, 60.0), "bp", 1, 33.8),
 }
 W_ROWS = (20.0, 16.0, 12.0, 8.0, 4.0, 2.0, 1.5, 1.0)
 LOCUS_OPTS = dict(ds=0.1, ds_max=1.0, tol=1e-11, max_points=400)
+
+PITCHFORK_TOL = 1e-8
+"""A pitchfork locus point is one while ``|delta| <= PITCHFORK_TOL`` and (double points)
+``g_split <= PITCHFORK_TOL``. The pitchfork system solves ``F + delta b = 0`` with ``|b| = 1``,
+so ``|delta|`` is the residual ``|F|`` of the equilibrium there: on a symmetric branch with
+antisymmetric borders ``b, c`` it is zero to rounding, and the corrector works to
+``tol = 1e-11``. A growing ``delta`` means the borders are not those of the pitchfork (e.g. an
+SVD mixing nearly equal singular vectors of different symmetry) and the curve solved is no
+longer a locus of singular equilibria; ``g_split`` likewise measures how far the Schur block
+of a double point is from ``g I`` (the two crossings are no longer held together)."""
 
 
 def locate(name):
@@ -119,33 +187,86 @@ def run(names):
                                       **LOCUS_OPTS))
             except C.ContinuationError as error:
                 print(f"  {name}: locus half {direction:+d} failed: {error}", flush=True)
-        g, w = [], []
+        g, w, checks = [], [], {"delta": [], "g_split": []}
         for k, h in enumerate(halves):  # the -1 half reversed, then the +1 half
-            gg, ww = list(np.degrees(h.params["gamma"])), list(h.params["w_over_t"])
-            if k == 0 and len(halves) == 2:
-                gg, ww = gg[::-1], ww[::-1]
-            g += gg
-            w += ww
-        store[name] = {"gamma_deg": g, "w_over_t": w, "kind": sp.kind, "multiplicity": sp.multiplicity,
-                       "at_8_deg": math.degrees(sp.params["gamma"]), "paper_deg": POINTS[name][5],
-                       "status": [h.status for h in halves], "seconds": time.perf_counter() - t0,
-                       "locate_seconds": t_loc}
+            order = slice(None, None, -1) if k == 0 and len(halves) == 2 else slice(None)
+            g += list(np.degrees(h.params["gamma"]))[order]
+            w += list(h.params["w_over_t"])[order]
+            for m in checks:
+                if m in h.measures:
+                    checks[m] += list(h.measures[m])[order]
+        entry = {"gamma_deg": g, "w_over_t": w, "kind": sp.kind, "multiplicity": sp.multiplicity,
+                 "at_8_deg": math.degrees(sp.params["gamma"]), "paper_deg": POINTS[name][5],
+                 "status": [h.status for h in halves], "seconds": time.perf_counter() - t0,
+                 "locate_seconds": t_loc}
+        entry.update({m: v for m, v in checks.items() if len(v) == len(g)})
+        store[name] = entry
         json.dump(store, open(JSON, "w"), indent=1)
-        print(f"{name}: {sp.kind} at {math.degrees(sp.params['gamma']):.4f} deg (paper {POINTS[name][5]}), "
-              f"locus {len(g)} points, w/t {min(w):.3g}..{max(w):.3g}, {time.perf_counter() - t0:.0f} s "
-              f"(locate {t_loc:.0f} s)", flush=True)
+        lo, hi = trusted_span(entry)
+        print(f"{name}: {sp.kind} (multiplicity {sp.multiplicity}) at {math.degrees(sp.params['gamma']):.4f} deg "
+              f"(paper {POINTS[name][5]}), locus {len(g)} points, w/t {min(w):.3g}..{max(w):.3g}, "
+              f"{trust_note(entry, lo, hi)}, {time.perf_counter() - t0:.0f} s (locate {t_loc:.0f} s)", flush=True)
     return store
 
 
+def trusted_span(d) -> tuple[int, int]:
+    """``(lo, hi)``: the points ``lo..hi-1`` of a stored locus that are still the singular point.
+
+    Folds (and loci stored without the measures) are kept whole. For a pitchfork, the run
+    of points around the start at w/t = 8 where ``|delta|`` (and ``g_split``) stay below
+    :data:`PITCHFORK_TOL`.
+    """
+    n = len(d["w_over_t"])
+    if d["kind"] != "bp" or "delta" not in d:
+        return 0, n
+    bad = np.abs(np.asarray(d["delta"])) > PITCHFORK_TOL
+    if "g_split" in d:
+        bad |= np.asarray(d["g_split"]) > PITCHFORK_TOL
+    w = np.asarray(d["w_over_t"])
+    start = int(np.argmin(np.abs(w - 8.0) + np.where(bad, np.inf, 0.0))) if not bad.all() else 0
+    if bad[start]:
+        return start, start
+    lo, hi = start, start + 1
+    while lo > 0 and not bad[lo - 1]:
+        lo -= 1
+    while hi < n and not bad[hi]:
+        hi += 1
+    return lo, hi
+
+
+def trust_note(d, lo, hi) -> str:
+    if d["kind"] != "bp":
+        return "a fold locus"
+    if "delta" not in d:
+        return "pitchfork checks not recorded"
+    w = np.asarray(d["w_over_t"])
+    dmax = float(np.max(np.abs(d["delta"])))
+    note = f"max|delta| {dmax:.1e}"
+    if "g_split" in d:
+        note += f", max g_split {float(np.max(d['g_split'])):.1e}"
+    if hi - lo == len(w):
+        return note + f" (a pitchfork throughout, tol {PITCHFORK_TOL:g})"
+    if hi <= lo:
+        return note + " (not a pitchfork even at the start)"
+    return note + (f"; a pitchfork (|delta|, g_split <= {PITCHFORK_TOL:g}) only for points {lo}..{hi - 1}, "
+                   f"w/t {w[lo:hi].min():.3g}..{w[lo:hi].max():.3g}")
+
+
 def table(store):
-    print(f"\n{'locus':<20} {'at w/t=8':>9} {'paper':>7} " + " ".join(f"{'w/t=' + format(v, 'g'):>15}" for v in W_ROWS))
+    print("\ncrossings of the trusted part of each locus (pitchforks: where |delta|, g_split <= "
+          f"{PITCHFORK_TOL:g}, see trusted_span)")
+    print(f"{'locus':<20} {'at w/t=8':>9} {'paper':>7} " + " ".join(f"{'w/t=' + format(v, 'g'):>15}" for v in W_ROWS)
+          + "  trusted w/t range")
     for name, d in store.items():
-        g, w = np.asarray(d["gamma_deg"]), np.asarray(d["w_over_t"])
+        lo, hi = trusted_span(d)
+        g, w = np.asarray(d["gamma_deg"])[lo:hi], np.asarray(d["w_over_t"])[lo:hi]
         cells = []
         for v in W_ROWS:
             c = crossings(g, w, v)
             cells.append(",".join(f"{x:.2f}" for x in c) if c else "-")
-        print(f"{name:<20} {d['at_8_deg']:>9.4f} {d['paper_deg']:>7} " + " ".join(f"{c:>15}" for c in cells))
+        span = f"{w.min():.3g}..{w.max():.3g}" if len(w) else "none"
+        print(f"{name:<20} {d['at_8_deg']:>9.4f} {d['paper_deg']:>7} " + " ".join(f"{c:>15}" for c in cells)
+              + f"  {span} ({trust_note(d, lo, hi)})")
 
 
 def plot(store):
@@ -155,14 +276,22 @@ def plot(store):
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(7, 5))
+    ax.set_prop_cycle(color=plt.cm.tab20.colors)  # more loci than the default 10 colours
     for name, d in store.items():
-        ax.plot(d["gamma_deg"], d["w_over_t"], label=name, lw=1.5, ls="-" if d["kind"] == "fold" else "--")
+        lo, hi = trusted_span(d)
+        line, = ax.plot(d["gamma_deg"][lo:hi], d["w_over_t"][lo:hi], label=name, lw=1.5,
+                        ls="-" if d["kind"] == "fold" else "--")
+        if hi - lo < len(d["w_over_t"]):  # where the pitchfork system no longer solves a pitchfork
+            for a, b in ((0, lo + 1), (hi - 1, len(d["w_over_t"]))):
+                if b - a > 1:
+                    ax.plot(d["gamma_deg"][a:b], d["w_over_t"][a:b], color=line.get_color(), lw=0.5, ls=":")
     ax.axhline(1.0, color="k", ls=":", lw=1)
     ax.set_xlim(0, 180)
     ax.set_ylim(0, 21)
     ax.set_xlabel("gamma (deg)")
     ax.set_ylabel("w/t")
-    ax.set_title("6-bigon ring: loci of folds (solid) and pitchforks (dashed)")
+    ax.set_title("6-bigon ring: loci of folds (solid) and pitchforks (dashed)\n"
+                 "thin dotted: the pitchfork system past where it still solves a pitchfork", fontsize=9)
     ax.legend(fontsize=7, loc="upper right")
     fig.tight_layout()
     fig.savefig(PNG, dpi=120)
