@@ -86,3 +86,32 @@ def test_charts_round_trip_through_json_and_refuse_a_non_unit_quaternion():
     assert "chart" not in FreeRigid().to_json()
     with pytest.raises(NetworkError, match="unit norm"):
         FreeRigid(chart=(1.0, 1.0, 0.0, 0.0))
+
+
+def test_ring_charts_keep_the_frames_and_the_absolute_angles():
+    """A charted ring node: the same frames after conversion, and ``theta_<n-1>`` etc. still the
+    paper's (absolute) angles of node ``n-1``; charts on the clamp or twice on a node are refused."""
+    from rodnet.rotations import euler312_to_quat, rotation_matrix
+    from rodnet.scenes.ring import ring
+    from rodnet.scenes.ring_states import convert_nodes
+
+    plain = ring(3, segments=1, steps=2)
+    u = np.asarray(plain.start(0.1, "circle"))
+    charts = ((1, QUARTER), (2, tuple(float(v) for v in np.asarray(axis_angle(jnp.array([0.0, 0.6, 0.8]), 2.0)))))
+    charted = ring(3, segments=1, steps=2, charts=charts)
+    params = {"w_over_t": 8.0, "gamma": 0.1}
+    uc = convert_nodes(plain, charted, u, params)
+    own_plain = np.asarray(plain.shooting.unpack(jnp.asarray(u))[2]).reshape(2, 3)
+    own_charted = np.asarray(charted.shooting.unpack(jnp.asarray(uc))[2]).reshape(2, 3)
+    for j in range(2):
+        kind = charted.shooting.network.nodes[charted.shooting.network.node_index(str(j + 1))].kind
+        np.testing.assert_allclose(np.asarray(rotation_matrix(kind.frame(jnp.asarray(own_charted[j])))),
+                                   np.asarray(rotation_matrix(euler312_to_quat(*own_plain[j]))), atol=1e-13)
+    p = plain.problem.param_values(params)
+    angles = [float(charted.problem.measures[m](jnp.asarray(uc), p)) for m in ("psi_2", "theta_2", "phi_2")]
+    np.testing.assert_allclose(np.asarray(rotation_matrix(euler312_to_quat(*angles))),
+                               np.asarray(rotation_matrix(euler312_to_quat(*own_plain[1]))), atol=1e-13)
+    with pytest.raises(NetworkError, match="free nodes 1..2"):
+        ring(3, charts=((3, QUARTER),))
+    with pytest.raises(NetworkError, match="at most one chart"):
+        ring(3, charts=((1, QUARTER), (1, QUARTER)))
