@@ -463,8 +463,9 @@ def build_state(n: int, cells: str, gamma: float, *, w_over_t: float | None = 8.
         return bifurcated_pair(scene, float(gamma), rig, int(cells[-1]), segments=segments, steps=steps)
     if cells in ("T2", "T3"):
         raise ValueError(f"the twisted state {cells} is not built automatically yet: the homotopies tried (twisting "
-                         f"nodes by rotation control, then releasing them; rodnet.scenes.ring_states.twisted) fold "
-                         f"back before the free ring is reached; available: 'three-loop', IIIIIO_1, IIIIIO_2 and "
+                         f"nodes by rotation control or prescribed frames, then releasing them; twisted circles "
+                         f"continued in w/t; see the rodnet.scenes.ring_states docstring) fold back before the free "
+                         f"ring is reached or end on other states; available: 'three-loop', IIIIIO_1, IIIIIO_2 and "
                          f"patterns of I and O with at most one S cell")
     cells = check_cells(cells, n)
     if cells.count("S") > 1:
