@@ -115,6 +115,19 @@ Third attempt (w/t = 8, M = 2, 8 steps; scripts not kept, results here):
   turn of twist is unstable (index 3 at ``w/t = 1``); at ``w/t = 8`` it and the branches
   from its five branch points in ``w/t`` (1.0002 .. 2.246) have index 3, epsilon 39-42,
   and traced in ``gamma`` index 3-4 up to 180 deg. Neither is T3.
+
+**Lead for the next attempt (found at the end of the session, not yet built in):**
+turning a cell over by half a turn about its chain direction makes an ``I`` cell an
+``O`` cell, so "twisting two consecutive cells" may end on the planar pattern
+``IIIIOO`` -- and the paper's T2 above its pitchfork 5 (77.9 deg) has two mirror
+symmetries, as planar ``IIIIOO`` has. Built by :func:`build_state` at 60 deg and traced
+up with the index every 10 points, ``IIIIOO`` has index 1 below and index 0 above a
+branch point at **77.8871 deg**, stable up to 180 deg (w/t = 8, M = 2, 8 steps); below
+60 deg its index is 1-3 (branch points 59.56, 37.70, 34.82 deg, whose branches have no
+stable point in 30-82 deg). To check: the branch switched at 77.8871 deg, traced down,
+should be the stable mirror pair of T2 with its fold 6 near 10.8 deg. ``IIIOOO`` (the
+same reading of T3) is not reached by the load homotopy (its tries end on ``IIIIII``
+and ``IIIOIO``).
 """
 
 from __future__ import annotations
