@@ -124,8 +124,13 @@ symmetries, as planar ``IIIIOO`` has. Built by :func:`build_state` at 60 deg and
 up with the index every 10 points, ``IIIIOO`` has index 1 below and index 0 above a
 branch point at **77.8871 deg**, stable up to 180 deg (w/t = 8, M = 2, 8 steps); below
 60 deg its index is 1-3 (branch points 59.56, 37.70, 34.82 deg, whose branches have no
-stable point in 30-82 deg). To check: the branch switched at 77.8871 deg, traced down,
-should be the stable mirror pair of T2 with its fold 6 near 10.8 deg. ``IIIOOO`` (the
+stable point in 30-82 deg). The branch switched at 77.8871 deg (``continuation.switch``)
+runs *down* in ``gamma`` out of plane (nodes' ``z_max`` 0.14 at 77.35, 0.76 at 63.65 deg)
+with index 0 at every evaluated point checked (77.89 .. 63.65 deg; it reached 40.82 deg
+in 120 points): a supercritical pitchfork whose stable mirror pair merges into the
+planar state above it -- the paper's T2 (pitchfork 5 at 77.9 deg). Still to do: build
+T2 this way in :func:`build_state` (as :func:`bifurcated_pair`), trace the pair down to
+its fold 6 (paper 10.8 deg), compute its interval, and test it. ``IIIOOO`` (the
 same reading of T3) is not reached by the load homotopy (its tries end on ``IIIIII``
 and ``IIIOIO``).
 """
