@@ -592,7 +592,7 @@ class RotationControl(NodeKind):
 
     def frame(self, own) -> jax.Array:
         """The node frame ``q_node = base (x) q_312(psi, theta, phi)`` from the own unknowns."""
-        return quat_mul(jnp.asarray(self.base), euler312_to_quat(own[0], own[1], own[2]))
+        return _charted_frame(self.base, own)
 
     def relative(self, q_node) -> jax.Array:
         """``r = q_node (x) q_ref^*``, the rotation from the reference frame, in space."""
@@ -615,8 +615,7 @@ class RotationControl(NodeKind):
     def own_from_frame(self, q_node, torque: float = 0.0) -> np.ndarray:
         """The own unknowns that give the frame ``q_node`` exactly (its sign included),
         with ``torque`` appended in rotation control."""
-        rel = quat_mul(quat_conj(jnp.asarray(self.base)), jnp.asarray(q_node, dtype=jnp.float64))
-        angles = [float(v) for v in quat_to_euler312_same_sign(rel)]
+        angles = list(_chart_angles(self.base, q_node))
         return np.asarray(angles + ([float(torque)] if self.controls_angle else []), dtype=np.float64)
 
     def residual(self, ends: EndData, own, p):

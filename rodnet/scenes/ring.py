@@ -300,42 +300,40 @@ def _unit(q, what) -> tuple[float, float, float, float]:
     return tuple(float(v) for v in q / norm)
 
 
-def check_charts(charts, n: int) -> tuple:
-    """Validate ``charts`` (see :func:`ring_network`): ``((int j, (4 floats, unit)), ...)``; ``None`` gives ``()``."""
-    if charts is None:
+def _node_quaternions(items, n: int, *, form: str, not_free: str, what: str, twice: str) -> tuple:
+    """Validate ``(node, quaternion)`` pairs for free nodes: ``((int j, (4 floats, unit)), ...)``,
+    ``None`` gives ``()``. The messages: ``form`` (a malformed pair), ``not_free`` (a node that is
+    not free; ``{n}`` and ``{j}`` filled in), ``what`` (the quaternion, ``{j}`` filled in) and
+    ``twice`` (a node given twice)."""
+    if items is None:
         return ()
     out = []
-    for item in charts:
+    for item in items:
         try:
-            j, chart = item
-            chart = tuple(float(c) for c in chart)
+            j, q = item
+            q = tuple(float(c) for c in q)
         except (TypeError, ValueError):
-            raise NetworkError(f"a node chart is (node, (q1, q2, q3, q4)), got {item!r}") from None
+            raise NetworkError(f"{form}, got {item!r}") from None
         if not _is_free_node(j, n):
-            raise NetworkError(f"charted nodes are free nodes 1..{n - 1} (node {n} is clamped), got node {j!r}")
-        out.append((int(j), _unit(chart, f"node {j}'s chart")))
+            raise NetworkError(not_free.format(n=n, free=n - 1, j=j, item=item))
+        out.append((int(j), _unit(q, what.format(j=j))))
     if len({j for j, _ in out}) != len(out):
-        raise NetworkError(f"a node has at most one chart, got nodes {[j for j, _ in out]}")
+        raise NetworkError(f"{twice}, got nodes {[j for j, _ in out]}")
     return tuple(out)
+
+
+def check_charts(charts, n: int) -> tuple:
+    """Validate ``charts`` (see :func:`ring_network`): ``((int j, (4 floats, unit)), ...)``; ``None`` gives ``()``."""
+    return _node_quaternions(charts, n, form="a node chart is (node, (q1, q2, q3, q4))",
+                             not_free="charted nodes are free nodes 1..{free} (node {n} is clamped), got node {j!r}",
+                             what="node {j}'s chart", twice="a node has at most one chart")
 
 
 def check_spring_nodes(spring_nodes, n: int) -> tuple:
-    """Validate ``spring_nodes`` (see :func:`ring_network`): ``((int j, (4 floats)), ...)``; ``None`` gives ``()``."""
-    if spring_nodes is None:
-        return ()
-    out = []
-    for item in spring_nodes:
-        try:
-            j, target = item
-            target = tuple(float(c) for c in target)
-        except (TypeError, ValueError):
-            raise NetworkError(f"a spring-tied node is (node, (q1, q2, q3, q4)), got {item!r}") from None
-        if not _is_free_node(j, n) or len(target) != 4:
-            raise NetworkError(f"spring-tied nodes are free nodes 1..{n - 1} with a target quaternion, got {item!r}")
-        out.append((int(j), _unit(target, f"node {j}'s spring target")))
-    if len({j for j, _ in out}) != len(out):
-        raise NetworkError(f"a node is spring-tied at most once, got nodes {[j for j, _ in out]}")
-    return tuple(out)
+    """Validate ``spring_nodes`` (see :func:`ring_network`): ``((int j, (4 floats, unit)), ...)``; ``None`` gives ``()``."""
+    return _node_quaternions(spring_nodes, n, form="a spring-tied node is (node, (q1, q2, q3, q4))",
+                             not_free="spring-tied nodes are free nodes 1..{free} with a target quaternion, got {item!r}",
+                             what="node {j}'s spring target", twice="a node is spring-tied at most once")
 
 
 def check_frame_nodes(frame_nodes, n: int) -> tuple:
