@@ -39,8 +39,16 @@ r"""Named states of a bigon ring, built automatically (paper section 7).
   drives the *other* ``O`` cell through its S mode. Then the state is continued
   in ``gamma``.
 
-The twisted states ``T2``, ``T3`` ("twisting two (three) consecutive cells out of
-plane") are not reached yet and are refused with a message saying so.
+* ``"T2"`` ("twisting two consecutive cells out of plane", :func:`twisted_two`): a cell
+  turned over by half a turn about its chain direction is an ``O`` cell, so above its
+  supercritical pitchfork 5 (77.8871 deg at w/t = 8, paper 77.9) T2 is the planar, doubly
+  mirror-symmetric pattern ``IIIIOO``, and below it one of the mirror pair born there,
+  which runs down in ``gamma`` out of plane to its fold 6 (paper 10.8 deg). ``IIIIOO`` is
+  traced up through :data:`T2_WINDOW_DEG`, the branch point located, and the pair switched
+  onto and traced down to the asked angle.
+
+The twisted state ``T3`` is not reached yet and is refused with a message saying so. The
+record of what was tried for T2 and T3 before the reading above follows.
 :func:`twisted` is the last homotopy tried, kept because its parts are general
 (the node kinds :class:`rodnet.network.RotationControl`, ``PrescribedFrame`` and
 ``FrameSpring``): at 60 deg the frames of nodes ``1..k-1`` are prescribed and turned
@@ -116,7 +124,7 @@ Third attempt (w/t = 8, M = 2, 8 steps; scripts not kept, results here):
   from its five branch points in ``w/t`` (1.0002 .. 2.246) have index 3, epsilon 39-42,
   and traced in ``gamma`` index 3-4 up to 180 deg. Neither is T3.
 
-**Lead for the next attempt (found at the end of the session, not yet built in):**
+**The lead that built T2** (the reading above; what it found before it was built in):
 turning a cell over by half a turn about its chain direction makes an ``I`` cell an
 ``O`` cell, so "twisting two consecutive cells" may end on the planar pattern
 ``IIIIOO`` -- and the paper's T2 above its pitchfork 5 (77.9 deg) has two mirror
@@ -128,11 +136,10 @@ stable point in 30-82 deg). The branch switched at 77.8871 deg (``continuation.s
 runs *down* in ``gamma`` out of plane (nodes' ``z_max`` 0.14 at 77.35, 0.76 at 63.65 deg)
 with index 0 at every evaluated point checked (77.89 .. 63.65 deg; it reached 40.82 deg
 in 120 points): a supercritical pitchfork whose stable mirror pair merges into the
-planar state above it -- the paper's T2 (pitchfork 5 at 77.9 deg). Still to do: build
-T2 this way in :func:`build_state` (as :func:`bifurcated_pair`), trace the pair down to
-its fold 6 (paper 10.8 deg), compute its interval, and test it. ``IIIOOO`` (the
-same reading of T3) is not reached by the load homotopy (its tries end on ``IIIIII``
-and ``IIIOIO``).
+planar state above it -- the paper's T2 (pitchfork 5 at 77.9 deg). ``IIIOOO`` (the
+same reading of T3) is not reached by the load homotopy from the circle (its tries end
+on ``IIIIII`` and ``IIIOIO``: the moment pairs of three consecutive ``O`` cells cancel at
+their shared nodes, so the middle cell is not pushed).
 """
 
 from __future__ import annotations
@@ -150,7 +157,7 @@ from rodnet.network import PrescribedFrame, RotationControl
 from rodnet.rotations import rotation_matrix
 from rodnet.scenes.ring import STIFFNESS_PARAM, TWIST_PARAM, cell_pattern, check_cells, ring
 
-__all__ = ["build_state", "RingStateError", "BUILD_TRIES", "STATE_NAMES", "bifurcated_pair"]
+__all__ = ["build_state", "RingStateError", "BUILD_TRIES", "STATE_NAMES", "bifurcated_pair", "twisted_two"]
 
 BUILD_TRIES = ((4.0, 60.0), (4.0, 120.0), (6.0, 150.0), (8.0, 120.0), (10.0, 150.0), (2.5, 90.0))
 """``(load L, gamma_b deg)`` tried in turn for an I/O pattern."""
@@ -271,6 +278,30 @@ def one_s_cell(n: int, cells: str, rig: dict, *, segments: int = 2, steps: int =
                          f"reached only {', '.join(reached) or 'nothing'} at zero load")
 
 
+def _switched_half(scene, base: str, window_deg: tuple, rig: dict, half: int, *, segments: int, steps: int):
+    """The start of half ``half`` (1: :func:`continuation.switch`'s direction, 2: its reverse) of the
+    branch bifurcating from the first branch point of the planar pattern ``base`` of the 6-ring in
+    ``window_deg`` (traced upwards), and that branch point's ``gamma`` (rad)."""
+    lo, hi = (math.radians(v) for v in window_deg)
+    u = build_state(6, base, lo, segments=segments, steps=steps, **rig)
+    b = C.trace(scene.problem, u, "gamma", params={**rig, "gamma": lo}, bounds=(lo, hi), name=base,
+                **{**_opts(), "locate_tol": 1e-10})
+    bps = b.specials("bp")
+    if not bps:
+        raise RingStateError(f"{base} has no branch point between {window_deg[0]} and {window_deg[1]} deg "
+                             f"({rig}): the pair born there does not bifurcate")
+    start = C.switch(b, bps[0].label)[0]
+    return (start if half == 1 else start.reversed()), bps[0].params["gamma"]
+
+
+def _planar_check(scene, u, gamma: float, rig: dict, name: str, g_bp: float):
+    z = float(scene.problem.measures["z_max"](u, as_param_dict(scene.problem.param_values({**rig, "gamma": gamma}))))
+    if z < 1e-6:  # the pair has merged into the planar branch
+        raise RingStateError(f"{name} at {math.degrees(gamma):.4f} deg is planar (z_max = {z:.2g}): the pair exists "
+                             f"only on one side of its branch point at {math.degrees(g_bp):.4f} deg")
+    return u
+
+
 def bifurcated_pair(scene, gamma: float, rig: dict, half: int, *, segments: int = 2, steps: int = 8):
     """``IIIIIO_1`` (``half = 1``) or ``IIIIIO_2`` (``half = 2``) of a 6-ring at ``gamma`` (rad).
 
@@ -278,17 +309,7 @@ def bifurcated_pair(scene, gamma: float, rig: dict, half: int, *, segments: int 
     branch point in :data:`PAIR_WINDOW_DEG` or ``gamma`` is outside the stable part
     of the bifurcated branch (between its fold and the branch point where it ends).
     """
-    lo, hi = (math.radians(v) for v in PAIR_WINDOW_DEG)
-    u = build_state(6, "IIIIIO", lo, segments=segments, steps=steps, **rig)
-    b = C.trace(scene.problem, u, "gamma", params={**rig, "gamma": lo}, bounds=(lo, hi), name="IIIIIO",
-                **{**_opts(), "locate_tol": 1e-10})
-    bps = b.specials("bp")
-    if not bps:
-        raise RingStateError(f"IIIIIO has no branch point between {PAIR_WINDOW_DEG[0]} and {PAIR_WINDOW_DEG[1]} deg "
-                             f"({rig}): the pair IIIIIO_1,2 does not bifurcate there")
-    start = C.switch(b, bps[0].label)[0]
-    start = start if half == 1 else start.reversed()
-    g_bp = bps[0].params["gamma"]
+    start, g_bp = _switched_half(scene, "IIIIIO", PAIR_WINDOW_DEG, rig, half, segments=segments, steps=steps)
     # the bifurcated half runs down to its fold and back up; it ends just above the
     # branch point, on the stable part (small steps: the fold is 0.6 deg away)
     pair = C.trace(scene.problem, start, bounds=(math.radians(60.0), g_bp + math.radians(0.05)),
@@ -305,11 +326,40 @@ def bifurcated_pair(scene, gamma: float, rig: dict, half: int, *, segments: int 
                              f"asked for {math.degrees(gamma):.4f} deg")
     u_end = np.asarray(pair.point(len(pair) - 1).u)
     u = _continue(scene, u_end, {**rig, "gamma": g_end}, "gamma", float(gamma), f"IIIIIO_{half}")
-    z = float(scene.problem.measures["z_max"](u, as_param_dict(scene.problem.param_values({**rig, "gamma": gamma}))))
-    if z < 1e-6:  # past the supercritical branch point (124.13 deg) the pair has merged into IIIIIO
-        raise RingStateError(f"IIIIIO_{half} at {math.degrees(gamma):.4f} deg is planar (z_max = {z:.2g}): the pair "
-                             f"exists only up to its branch point on IIIIIO (124.13 deg at w/t = 8)")
-    return u
+    # past the supercritical branch point (124.13 deg at w/t = 8) the pair has merged into IIIIIO
+    return _planar_check(scene, u, float(gamma), rig, f"IIIIIO_{half}", g_bp)
+
+
+T2_WINDOW_DEG = (75.0, 81.0)
+"""Where planar ``IIIIOO`` is traced to find T2's supercritical branch point 5 (w/t = 8: 77.8871 deg)."""
+
+
+def twisted_two(scene, gamma: float, rig: dict, *, half: int = 1, segments: int = 2, steps: int = 8):
+    """``T2`` of a 6-ring at ``gamma`` (rad): two consecutive cells turned over.
+
+    Turning a cell over by half a turn about its chain direction makes an ``I`` cell an
+    ``O`` cell, so above T2's supercritical pitchfork 5 (77.89 deg at w/t = 8) T2 is the
+    planar, doubly mirror-symmetric pattern ``IIIIOO``. Below it, T2 is one of the
+    mirror pair born there, which runs *down* in ``gamma`` out of plane: planar ``IIIIOO``
+    is traced up through :data:`T2_WINDOW_DEG`, the pair is switched onto at the branch
+    point (``half`` 1 or 2: the two mirror images) and traced down to ``gamma``. The pair
+    ends at its fold 6 (paper: 10.8 deg); below it :class:`RingStateError`.
+    """
+    lo, hi = (math.radians(v) for v in T2_WINDOW_DEG)
+    if gamma >= hi:
+        return build_state(6, "IIIIOO", gamma, segments=segments, steps=steps, **rig)
+    start, g_bp = _switched_half(scene, "IIIIOO", T2_WINDOW_DEG, rig, half, segments=segments, steps=steps)
+    if gamma >= g_bp:
+        return build_state(6, "IIIIOO", gamma, segments=segments, steps=steps, **rig)
+    pair = C.trace(scene.problem, start, bounds=(float(gamma), g_bp + math.radians(0.05)), name="T2",
+                   detect_bps=False, **{**_opts(), "max_points": 1000})
+    last = pair.point(len(pair) - 1)
+    if abs(last.params["gamma"] - gamma) > 1e-9 or pair.specials("fold"):
+        folds = pair.specials("fold")
+        where = f"; it folds at {math.degrees(folds[0].params['gamma']):.4f} deg" if folds else ""
+        raise RingStateError(f"the T2 pair from {math.degrees(g_bp):.4f} deg did not reach "
+                             f"{math.degrees(gamma):.4f} deg ({pair.status}){where}")
+    return _planar_check(scene, np.asarray(last.u), float(gamma), rig, "T2", g_bp)
 
 
 TWIST_GAMMA = math.radians(60.0)
@@ -479,11 +529,15 @@ def build_state(n: int, cells: str, gamma: float, *, w_over_t: float | None = 8.
         if n != 6:
             raise ValueError(f"{cells} is a state of the 6-bigon ring, not of n = {n}")
         return bifurcated_pair(scene, float(gamma), rig, int(cells[-1]), segments=segments, steps=steps)
-    if cells in ("T2", "T3"):
-        raise ValueError(f"the twisted state {cells} is not built automatically yet: the homotopies tried (twisting "
+    if cells == "T2":
+        if n != 6:
+            raise ValueError(f"T2 is a state of the 6-bigon ring, not of n = {n}")
+        return twisted_two(scene, float(gamma), rig, segments=segments, steps=steps)
+    if cells == "T3":
+        raise ValueError(f"the twisted state T3 is not built automatically yet: the homotopies tried (twisting "
                          f"nodes by rotation control or prescribed frames, then releasing them; twisted circles "
                          f"continued in w/t; see the rodnet.scenes.ring_states docstring) fold back before the free "
-                         f"ring is reached or end on other states; available: 'three-loop', IIIIIO_1, IIIIIO_2 and "
+                         f"ring is reached or end on other states; available: 'three-loop', IIIIIO_1, IIIIIO_2, T2 and "
                          f"patterns of I and O with at most one S cell")
     cells = check_cells(cells, n)
     if cells.count("S") > 1:

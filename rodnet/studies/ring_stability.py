@@ -205,9 +205,11 @@ def state_branch(name: str, *, gamma_start_deg: float, lo_deg: float, hi_deg: fl
     """Build state ``name`` at ``gamma_start_deg`` and trace it down to ``lo_deg`` and up to
     ``hi_deg`` with the stability index.
 
-    Returns ``{"name", "down", "up", "u0", "seconds": {"build", "down", "up"}}``;
+    Returns ``{"name", "down", "up", "merged", "u0", "seconds": {"build", "down", "up", ...}}``;
     ``down``/``up`` are :class:`continuation.Branch` (``None`` where the start is
-    already at that bound).
+    already at that bound). For a state in :data:`MERGES_INTO` (a pair that merges, at a
+    supercritical pitchfork, into a branch that is the same state beyond it) ``merged`` is
+    that branch traced up from below the pitchfork to ``hi_deg``; otherwise ``None``.
     """
     scene = ring(6, w_over_t, segments=segments, steps=steps)
     g0, lo, hi = (math.radians(v) for v in (gamma_start_deg, lo_deg, hi_deg))
@@ -218,7 +220,7 @@ def state_branch(name: str, *, gamma_start_deg: float, lo_deg: float, hi_deg: fl
     opts = {**DEFAULT_OPTIONS, "max_points": 400, **(options or {})}
     # downwards a state ends at the fold where it is born: the way back is another state
     params = scene.problem.param_values({"gamma": g0, "w_over_t": w_over_t})
-    out = {"name": name, "u0": u0, "seconds": seconds, "down": None, "up": None}
+    out = {"name": name, "u0": u0, "seconds": seconds, "down": None, "up": None, "merged": None}
     for leg, bounds, direction in (("down", (lo, g0), -1), ("up", (g0, hi), 1)):
         if bounds[0] >= bounds[1]:
             continue
@@ -230,6 +232,19 @@ def state_branch(name: str, *, gamma_start_deg: float, lo_deg: float, hi_deg: fl
         seconds[leg] = time.perf_counter() - t0
         if log:
             log(f"{name} {leg}: {len(out[leg])} points, {out[leg].status}, {seconds[leg]:.0f} s")
+    if name in MERGES_INTO:
+        base, start_deg = MERGES_INTO[name]
+        gm = math.radians(start_deg)
+        t0 = time.perf_counter()
+        um = build_state(6, base, gm, w_over_t=w_over_t, segments=segments, steps=steps)
+        out["merged"] = C.trace(scene.problem, np.asarray(um), "gamma",
+                                params=scene.problem.param_values({"gamma": gm, "w_over_t": w_over_t}),
+                                bounds=(gm, hi), direction=1, name=f"{name}-merged", stability=hook,
+                                stability_every=stability_every, **{**opts, "max_folds": 0})
+        seconds["merged"] = time.perf_counter() - t0
+        if log:
+            log(f"{name} merged ({base}): {len(out['merged'])} points, {out['merged'].status}, "
+                f"{seconds['merged']:.0f} s")
     return out
 
 
@@ -247,6 +262,13 @@ def state_interval(result: dict) -> tuple[Bound | None, Bound | None]:
                     lower = iv.upper  # traced downwards: the run's far end is the lower bound
                 else:
                     upper = iv.upper
+    merged = result.get("merged")
+    if merged is not None and upper is not None and upper.what.startswith("bp"):
+        # the pair ends at its supercritical pitchfork; the state goes on along the branch it
+        # merges into, whose stable run starts at that same located point
+        for iv in stable_intervals(merged):
+            if iv.lower.what.startswith("bp") and abs(iv.lower.gamma - upper.gamma) < MERGE_TOL:
+                upper = iv.upper
     return lower, upper
 
 
@@ -270,10 +292,24 @@ BUILT_AS = {"IIIIIO_1,2": "IIIIIO_1"}
 """The name :func:`rodnet.scenes.ring_states.build_state` builds for a study state: the mirror pair
 ``IIIIIO_1,2`` shares one curve in (gamma, epsilon) and one stability, so one half is traced."""
 
-LEG_LIMITS = {"IIIIIO_1,2": {"up": {"max_bps": 1}}}
+LEG_LIMITS = {"IIIIIO_1,2": {"up": {"max_bps": 1}}, "T2": {"up": {"max_bps": 1}}}
 """Extra trace options per state and leg: the pair ``IIIIIO_1,2`` rejoins ``IIIIIO`` at the
 supercritical branch point (124.13 deg at w/t = 8), which is also its turning point in gamma;
 past it the trace would run back down along the mirror half, so the upward leg ends there."""
+
+
+MERGES_INTO = {"T2": ("IIIIOO", 75.0)}
+"""State: ``(pattern, gamma_start deg)`` of the branch it merges into at a supercritical pitchfork
+(leg ``merged`` of :func:`state_branch`). T2's mirror pair (built at 60 deg) rejoins planar
+``IIIIOO`` -- T2's doubly symmetric shape -- at pitchfork 5 (77.89 deg at w/t = 8); the upward
+leg stops there (:data:`LEG_LIMITS`) and ``IIIIOO`` is traced up from 75 deg."""
+
+MERGE_TOL = 1e-6
+"""Two located branch points (rad) closer than this are one: where a pair's upward leg ends and
+where the stable run of the branch it merges into begins."""
+
+LEGS = ("down", "up", "merged")
+"""The legs of a :func:`state_branch` result, in the order they are stored and drawn."""
 
 
 def six_ring_states(names=tuple(STATE_RANGES), *, path=None, log=None, **kwargs) -> dict[str, dict]:
@@ -289,9 +325,9 @@ def six_ring_states(names=tuple(STATE_RANGES), *, path=None, log=None, **kwargs)
     stored = set(list_branches(path)) if path is not None and os.path.exists(path) else set()
     for name in names:
         start, lo, hi = STATE_RANGES[name]
-        legs = {leg: f"{name}-{leg}" for leg in ("down", "up")}
+        legs = {leg: f"{name}-{leg}" for leg in LEGS if leg != "merged" or name in MERGES_INTO}
         if all(v in stored for v in legs.values()):
-            res = {"name": name, "u0": None, "seconds": {}}
+            res = {"name": name, "u0": None, "seconds": {}, "merged": None}
             for leg, key in legs.items():
                 res[leg] = load(path, key)
             out[name] = res
@@ -313,16 +349,21 @@ def interval_table(results: dict[str, dict]) -> list[dict]:
     rows = []
     for name, res in results.items():
         runs = []
-        for leg in ("down", "up"):
+        for leg in LEGS:
             br = res.get(leg)
             if br is None:
                 continue
             g = np.degrees(np.asarray(br.params["gamma"]))
+            upward = leg != "down"
+            _, upper = state_interval(res) if leg == "merged" else (None, None)
             for iv in stable_intervals(br):
                 seg = g[iv.first : iv.last + 1]
-                runs.append({"leg": leg, "lower": iv.lower if leg == "up" else iv.upper,
-                             "upper": iv.upper if leg == "up" else iv.lower,
-                             "min": float(seg.min()), "max": float(seg.max()), "contains_start": iv.contains_point(0)})
+                # a merged leg's run is the start's run when the state's interval was joined to it
+                joined = leg == "merged" and upper is not None and upper == iv.upper
+                runs.append({"leg": leg, "lower": iv.lower if upward else iv.upper,
+                             "upper": iv.upper if upward else iv.lower,
+                             "min": float(seg.min()), "max": float(seg.max()),
+                             "contains_start": iv.contains_point(0) if leg != "merged" else joined})
         rows.append({"state": name, "runs": runs, "paper": PAPER_STABLE.get(name, [])})
     return rows
 
