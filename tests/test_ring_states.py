@@ -90,3 +90,38 @@ def test_isiiio_fold():
     assert got == pytest.approx(ISIIIO_FOLD, abs=1e-3) and abs(got - 53.11) < 0.05
     first = down.point(0)
     assert rodnet.stability(scene, (first.u, first.params)).index == 0
+
+
+T2_FOLD = 10.8287
+"""Our T2 fold 6 (deg) at the default accuracy (paper 10.8)."""
+
+T2_PITCHFORK = 77.8871
+"""Our T2 pitchfork 5 (deg): planar IIIIOO gains stability there (paper 77.9)."""
+
+
+def test_t2_pair_and_planar_branch():
+    """T2: below pitchfork 5 one of the stable mirror pair out of plane (born at the branch point of
+    planar IIIIOO), down to its fold 6; above it the planar, doubly symmetric IIIIOO (stable)."""
+    import rodnet
+
+    scene = ring(6, 8.0)
+    g = math.radians(60.0)
+    params = {"gamma": g, "w_over_t": 8.0}
+    p = as_param_dict(scene.problem.param_values(params))
+    u = build_state(6, "T2", g, w_over_t=8.0)
+    assert float(scene.problem.measures["z_max"](u, p)) > 0.1  # out of plane
+    assert cell_pattern(scene, u, p) == "IIIIOO"
+    assert rodnet.stability(scene, (u, params)).index == 0
+    down = C.trace(scene.problem, u, "gamma", params=params, bounds=(math.radians(5.0), g), direction=-1,
+                   name="T2", detect_bps=False, **{**DEFAULT_OPTIONS, "max_points": 400, "max_folds": 1})
+    fold = _first(down, "fold")
+    assert fold == pytest.approx(T2_FOLD, abs=1e-3) and abs(fold - 10.8) < 0.05
+    up = C.trace(scene.problem, u, "gamma", params=params, bounds=(g, math.radians(100.0)), direction=1, name="T2",
+                 **{**DEFAULT_OPTIONS, "max_points": 200, "max_bps": 1})
+    bp = _first(up, "bp")
+    assert bp == pytest.approx(T2_PITCHFORK, abs=1e-3) and abs(bp - 77.9) < 0.05
+    g_hi = math.radians(110.0)
+    u_hi = build_state(6, "T2", g_hi, w_over_t=8.0)
+    p_hi = as_param_dict(scene.problem.param_values({"gamma": g_hi}))
+    assert float(scene.problem.measures["z_max"](u_hi, p_hi)) < 1e-10  # planar above the pitchfork
+    assert rodnet.stability(scene, (u_hi, {"gamma": g_hi, "w_over_t": 8.0})).index == 0
