@@ -13,7 +13,9 @@ r"""Named states of a bigon ring, built automatically (paper section 7).
   stage is a continuation, so folds on the way are followed. The result is
   accepted only if :func:`rodnet.scenes.ring.cell_pattern` reads the asked
   pattern; otherwise the next ``(L, gamma_b)`` of a short list is tried.
-  Finally the state is continued in ``gamma`` to the asked angle.
+  Finally the state is continued in ``gamma`` to the asked angle. Where no try reads the
+  pattern (three consecutive ``O`` cells: their moment pairs cancel at the shared nodes),
+  :func:`grown_cell` turns one cell of a neighbouring pattern outward at 120 deg instead.
 
 * ``"IIIIIO_1"``, ``"IIIIIO_2"`` (6 cells): the mirror pair in which the ``O``
   cell has popped out of plane, on ``98.20 <= gamma <= 124.13 deg`` at
@@ -513,11 +515,14 @@ def twisted(n: int, k: int, rig: dict, *, segments: int = 2, steps: int = 8, hol
 
 
 def build_state(n: int, cells: str, gamma: float, *, w_over_t: float | None = 8.0, a=None, b=None,
-                segments: int = 2, steps: int = 8, tries=BUILD_TRIES) -> np.ndarray:
+                segments: int = 2, steps: int = 8, tries=BUILD_TRIES, grow: bool = True) -> np.ndarray:
     """The ring state named ``cells`` at ``gamma`` (rad), ``u`` float64 for ``ring(n, ...)``.
 
+    An I/O pattern is built by the load homotopy from the circle (``tries``); if none reads
+    the pattern and ``grow``, by :func:`grown_cell` from a pattern with one ``O`` cell fewer.
+
     Raises:
-        ValueError: a malformed name, more than one ``S`` cell, or ``T2``/``T3`` (not built yet).
+        ValueError: a malformed name, more than one ``S`` cell, or ``T3`` (not built yet).
         RingStateError: no homotopy reached the pattern, or it does not extend to ``gamma``.
     """
     _, rig = scene_material(w_over_t, a=a, b=b)  # the parameter values: {"w_over_t"} or {"a", "b"}
@@ -563,4 +568,63 @@ def build_state(n: int, cells: str, gamma: float, *, w_over_t: float | None = 8.
         if got == cells:
             return _continue(scene, u, {**rig, "gamma": gamma_b}, "gamma", float(gamma), f"state {cells}")
         reached.append(f"L={load:g}, {gamma_b_deg:g} deg: reached {got}")
-    raise RingStateError(f"could not build the ring state {cells}: " + "; ".join(reached))
+    if not grow:
+        raise RingStateError(f"could not build the ring state {cells}: " + "; ".join(reached))
+    try:
+        u = grown_cell(n, cells, rig, segments=segments, steps=steps, tries=tries)
+    except RingStateError as error:
+        raise RingStateError(f"could not build the ring state {cells}: " + "; ".join(reached) + f"; {error}") from None
+    return _continue(scene, u, {**rig, "gamma": GROW_GAMMA}, "gamma", float(gamma), f"state {cells}")
+
+
+GROW_GAMMA = math.radians(120.0)
+"""``gamma`` at which :func:`grown_cell` turns one cell of a neighbouring pattern outward."""
+
+
+def grown_cell(n: int, cells: str, rig: dict, *, segments: int = 2, steps: int = 8, tries=BUILD_TRIES) -> np.ndarray:
+    """The I/O pattern ``cells`` at :data:`GROW_GAMMA`, stable, grown from a pattern with one
+    ``O`` cell fewer; or :class:`RingStateError`.
+
+    The load homotopy from the circle (:func:`build_state`) cannot make three consecutive
+    ``O`` cells: their moment pairs cancel at the shared nodes, so the middle cell is not
+    pushed (``IIIOOO`` ends on ``IIIOIO``). Here, for each ``O`` cell ``c`` in turn, the
+    pattern with ``c`` read ``I`` is built (by the circle homotopy only) and the moment pair
+    of ``c`` alone (``load_cells`` with one ``O``) is continued in ``load`` from 0 over
+    ``|load| <= S_LOAD_BOUND`` in both directions. Wherever the loaded branch crosses
+    ``load = 0`` the free ring is in equilibrium; Newton corrects it without the load, and
+    it is the result if :func:`rodnet.scenes.ring.cell_pattern` reads ``cells`` and its
+    index is 0 (:func:`rodnet.stability`; at w/t = 8, 120 deg, ``IIIOOO`` is met with
+    index 1 and 0).
+    """
+    from rodnet.stability import stability
+
+    scene = ring(n, segments=segments, steps=steps, **rig)
+    params = {**rig, "gamma": GROW_GAMMA}
+    values = scene.problem.param_values(params)
+    reached = []
+    for c in (i for i, k in enumerate(cells) if k == "O"):
+        base = cells[:c] + "I" + cells[c + 1:]
+        try:
+            u_base = build_state(n, base, GROW_GAMMA, segments=segments, steps=steps, tries=tries, grow=False, **rig)
+        except RingStateError:
+            reached.append(f"{base} not built")
+            continue
+        loaded = ring(n, segments=segments, steps=steps, load_cells="I" * c + "O" + "I" * (n - c - 1), **rig)
+        for direction in (1, -1):
+            b = C.trace(loaded.problem, u_base, "load", params={**params, "load": 0.0},
+                        bounds=(-S_LOAD_BOUND, S_LOAD_BOUND), direction=direction, detect_bps=False,
+                        name=f"grow cell {c + 1}", **{**_opts(), "max_points": 500})
+            lam = b.params["load"]
+            for i in range(1, len(b)):
+                if lam[i - 1] * lam[i] > 0 or lam[i - 1] == 0.0:
+                    continue
+                r = newton(scene.problem, b.point(i).u, values, tol=1e-12, max_iter=30)
+                if not bool(r.converged):
+                    continue
+                u = np.asarray(r.u)
+                got = cell_pattern(scene, u, as_param_dict(values))
+                index = stability(scene, (u, params)).index if got == cells else None
+                if index == 0:
+                    return u
+                reached.append(f"{got} from {base}" + (f" (unstable, index {index})" if index else ""))
+    raise RingStateError(f"growing an O cell at {math.degrees(GROW_GAMMA):g} deg reached {', '.join(reached) or 'nothing'}")
