@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from continuation.branch import Branch, Point, SpecialPoint
-from rodnet.studies.ring_stability import stable_intervals, state_interval
+from rodnet.studies.ring_stability import interval_pieces, stable_intervals, state_interval
 
 
 def _branch(gammas_deg, index_of, specials, evaluated):
@@ -78,3 +78,37 @@ def test_a_pair_stopped_past_the_pitchfork_where_it_rejoins_its_parent_ends_ther
     br2 = _branch(g, lambda x: 0, [(bp_row, "bp", 1)], set(range(0, len(g), 4)) | {len(g) - 1})
     (iv2,) = stable_intervals(br2)
     assert iv2.upper.what == "end" and abs(iv2.upper.gamma_deg - 124.10) < 1e-12
+
+
+def _stopped_at_bp(g, bp_row):
+    """Upward, stable all along, stopped just past a branch point (option max_bps)."""
+    br = _branch(g, lambda x: 0, [(bp_row, "bp", 1)], set(range(0, len(g), 4)) | {bp_row - 1, bp_row + 1})
+    br.add_special(SpecialPoint(kind="end", label="END", index=len(g) - 1,
+                                params={"gamma": math.radians(g[-1])}, measures={}, info={"reason": "max_bps"}))
+    return br
+
+
+def test_a_state_followed_through_two_supercritical_pitchforks_joins_the_stable_runs():
+    # T3's pattern: a branch stable from its fold up to a pitchfork (46.58), the pair born
+    # there stable up to the pitchfork where it merges into a planar branch (83.14), and the
+    # planar branch stable from there to 180. Each followed leg starts at the branch point,
+    # where the discrete index is ambiguous (here 1, on purpose).
+    down = _branch(np.linspace(30.0, 1.0, 59), lambda x: 0 if x > 2.0 else 1, [(56, "fold", 1)],
+                   set(range(0, 59, 5)) | {55, 57})
+    up = _stopped_at_bp(np.concatenate([np.linspace(30.0, 46.5, 34), [46.58, 46.59, 46.60]]), 34)
+    g2 = np.concatenate([[46.58], np.linspace(46.7, 83.0, 40), [83.14, 83.13, 83.12]])
+    pair = _stopped_at_bp(g2, 41)
+    pair.set_stability(0, 1)
+    g3 = np.concatenate([[83.14], np.linspace(84.0, 180.0, 30)])
+    planar = _branch(g3, lambda x: 0, [], set(range(0, len(g3), 3)) | {len(g3) - 1})
+    planar.set_stability(0, 1)
+    result = {"down": down, "up": up, "up2": pair, "up3": planar}
+    lower, upper = state_interval(result)
+    assert lower.what == "fold" and abs(lower.gamma_deg - down.params["gamma"][56] * 180 / math.pi) < 1e-9
+    assert upper.what == "end" and abs(upper.gamma_deg - 180.0) < 1e-12
+    assert [leg for leg, _ in interval_pieces(result)] == ["down", "up", "up2", "up3"]
+    # a followed leg that is unstable where it starts does not join: the interval ends at the pitchfork
+    unstable = _branch(g3, lambda x: 1, [], set(range(0, len(g3), 3)))
+    lower, upper = state_interval({**result, "up3": unstable})
+    assert upper.what == "bp" and abs(upper.gamma_deg - 83.14) < 1e-12
+    assert [leg for leg, _ in interval_pieces({**result, "up3": unstable})] == ["down", "up", "up2"]

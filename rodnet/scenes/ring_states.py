@@ -159,7 +159,7 @@ from rodnet.network import PrescribedFrame, RotationControl
 from rodnet.rotations import rotation_matrix
 from rodnet.scenes.ring import STIFFNESS_PARAM, TWIST_PARAM, cell_pattern, check_cells, ring
 
-__all__ = ["build_state", "RingStateError", "BUILD_TRIES", "STATE_NAMES", "bifurcated_pair", "twisted_two"]
+__all__ = ["build_state", "RingStateError", "BUILD_TRIES", "STATE_NAMES", "bifurcated_pair", "twisted_two", "twisted_three"]
 
 BUILD_TRIES = ((4.0, 60.0), (4.0, 120.0), (6.0, 150.0), (8.0, 120.0), (10.0, 150.0), (2.5, 90.0))
 """``(load L, gamma_b deg)`` tried in turn for an I/O pattern."""
@@ -364,6 +364,63 @@ def twisted_two(scene, gamma: float, rig: dict, *, half: int = 1, segments: int 
     return _planar_check(scene, np.asarray(last.u), float(gamma), rig, "T2", g_bp)
 
 
+T3_WINDOW_DEG = (80.0, 86.0)
+"""Where planar ``IIIOOO`` is traced to find T3's supercritical branch point 7 (w/t = 8: 83.1443 deg)."""
+
+T3_SPLIT_FLOOR_DEG = 30.0
+"""The lowest ``gamma`` (deg) to which T3's pair is traced looking for pitchfork 6 (w/t = 8: 46.58 deg)."""
+
+
+def _falling_half(branch, label: str):
+    """The half of the branch crossing ``branch`` at ``label`` that leaves it downwards in ``gamma``."""
+    halves = [h for st in C.switch(branch, label) for h in (st, st.reversed()) if h.direction[-1] < 0.0]
+    if not halves:
+        raise RingStateError(f"no branch leaves {branch.name}'s branch point {label} downwards in gamma")
+    return min(halves, key=lambda h: h.direction[-1])
+
+
+def twisted_three(scene, gamma: float, rig: dict, *, half: int = 1, segments: int = 2, steps: int = 8):
+    """``T3`` of a 6-ring at ``gamma`` (rad): three consecutive cells turned over.
+
+    As for :func:`twisted_two`, a cell turned over is an ``O`` cell: above its supercritical
+    pitchfork 7 (83.14 deg at w/t = 8, paper 83.1) T3 is the planar, doubly mirror-symmetric
+    ``IIIOOO`` (built by :func:`grown_cell`). Below it T3 is one of the pair born there
+    (``half`` 1 or 2), which runs down out of plane to pitchfork 6 (46.58 deg, paper 46.6),
+    where it merges into the ``C_2``-symmetric branch; below that T3 is that branch,
+    switched onto at pitchfork 6 and traced down (paper: it exists from its fold 7 at
+    0.0017 deg, the "doubly covered twisted ring" at 0).
+    """
+    lo, hi = (math.radians(v) for v in T3_WINDOW_DEG)
+    if gamma >= hi:
+        return build_state(6, "IIIOOO", gamma, segments=segments, steps=steps, **rig)
+    start, g7 = _switched_half(scene, "IIIOOO", T3_WINDOW_DEG, rig, half, segments=segments, steps=steps)
+    if gamma >= g7:
+        return build_state(6, "IIIOOO", gamma, segments=segments, steps=steps, **rig)
+    floor = math.radians(T3_SPLIT_FLOOR_DEG)
+    pair = C.trace(scene.problem, start, bounds=(max(float(gamma), floor), g7 + math.radians(0.05)), name="T3 pair",
+                   **{**_opts(), "max_points": 1000, "max_bps": 1})
+    last = pair.point(len(pair) - 1)
+    if abs(last.params["gamma"] - gamma) <= 1e-9 and not pair.specials("bp"):
+        return _planar_check(scene, np.asarray(last.u), float(gamma), rig, "T3", g7)
+    bps = pair.specials("bp")
+    if not bps:
+        raise RingStateError(f"the T3 pair from {math.degrees(g7):.4f} deg met no branch point down to "
+                             f"{math.degrees(last.params['gamma']):.4f} deg ({pair.status})")
+    g6 = float(bps[0].params["gamma"])
+    if gamma >= g6:  # the pair exists above pitchfork 6; it was passed on the way to the branch point
+        return _continue(scene, np.asarray(pair.point(bps[0].index - 1).u),
+                         dict(pair.point(bps[0].index - 1).params), "gamma", float(gamma), "T3 pair")
+    c2 = C.trace(scene.problem, _falling_half(pair, bps[0].label), bounds=(float(gamma), g6 + math.radians(0.05)),
+                 name="T3", detect_bps=False, **{**_opts(), "max_points": 1500})
+    end = c2.point(len(c2) - 1)
+    if abs(end.params["gamma"] - gamma) > 1e-9:
+        folds = c2.specials("fold")
+        where = f"; it folds at {math.degrees(folds[0].params['gamma']):.5f} deg" if folds else ""
+        raise RingStateError(f"T3's C2 branch from {math.degrees(g6):.4f} deg did not reach "
+                             f"{math.degrees(gamma):.5f} deg ({c2.status}){where}")
+    return np.asarray(end.u)
+
+
 TWIST_GAMMA = math.radians(60.0)
 """``gamma`` at which a twisted state is made (T2 and T3 are stable there at w/t = 8)."""
 
@@ -522,7 +579,7 @@ def build_state(n: int, cells: str, gamma: float, *, w_over_t: float | None = 8.
     the pattern and ``grow``, by :func:`grown_cell` from a pattern with one ``O`` cell fewer.
 
     Raises:
-        ValueError: a malformed name, more than one ``S`` cell, or ``T3`` (not built yet).
+        ValueError: a malformed name, more than one ``S`` cell, or ``T2``/``T3``/``IIIIIO_1,2`` for n != 6.
         RingStateError: no homotopy reached the pattern, or it does not extend to ``gamma``.
     """
     _, rig = scene_material(w_over_t, a=a, b=b)  # the parameter values: {"w_over_t"} or {"a", "b"}
@@ -539,11 +596,9 @@ def build_state(n: int, cells: str, gamma: float, *, w_over_t: float | None = 8.
             raise ValueError(f"T2 is a state of the 6-bigon ring, not of n = {n}")
         return twisted_two(scene, float(gamma), rig, segments=segments, steps=steps)
     if cells == "T3":
-        raise ValueError(f"the twisted state T3 is not built automatically yet: the homotopies tried (twisting "
-                         f"nodes by rotation control or prescribed frames, then releasing them; twisted circles "
-                         f"continued in w/t; see the rodnet.scenes.ring_states docstring) fold back before the free "
-                         f"ring is reached or end on other states; available: 'three-loop', IIIIIO_1, IIIIIO_2, T2 and "
-                         f"patterns of I and O with at most one S cell")
+        if n != 6:
+            raise ValueError(f"T3 is a state of the 6-bigon ring, not of n = {n}")
+        return twisted_three(scene, float(gamma), rig, segments=segments, steps=steps)
     cells = check_cells(cells, n)
     if cells.count("S") > 1:
         raise ValueError(f"pattern {cells!r}: one S cell is built automatically, not {cells.count('S')}")

@@ -205,11 +205,11 @@ def state_branch(name: str, *, gamma_start_deg: float, lo_deg: float, hi_deg: fl
     """Build state ``name`` at ``gamma_start_deg`` and trace it down to ``lo_deg`` and up to
     ``hi_deg`` with the stability index.
 
-    Returns ``{"name", "down", "up", "merged", "u0", "seconds": {"build", "down", "up", ...}}``;
+    Returns ``{"name", "down", "up", "up2", ..., "u0", "seconds": {"build", "down", "up", ...}}``;
     ``down``/``up`` are :class:`continuation.Branch` (``None`` where the start is
-    already at that bound). For a state in :data:`MERGES_INTO` (a pair that merges, at a
-    supercritical pitchfork, into a branch that is the same state beyond it) ``merged`` is
-    that branch traced up from below the pitchfork to ``hi_deg``; otherwise ``None``.
+    already at that bound). A state in :data:`FOLLOW_STABLE` is the same state past the
+    supercritical pitchforks where its upward leg ends: ``up2`` (``up3``, ...) is the stable
+    branch leaving each of them upwards (:func:`stable_successor`), traced to ``hi_deg``.
     """
     scene = ring(6, w_over_t, segments=segments, steps=steps)
     g0, lo, hi = (math.radians(v) for v in (gamma_start_deg, lo_deg, hi_deg))
@@ -220,7 +220,7 @@ def state_branch(name: str, *, gamma_start_deg: float, lo_deg: float, hi_deg: fl
     opts = {**DEFAULT_OPTIONS, "max_points": 400, **(options or {})}
     # downwards a state ends at the fold where it is born: the way back is another state
     params = scene.problem.param_values({"gamma": g0, "w_over_t": w_over_t})
-    out = {"name": name, "u0": u0, "seconds": seconds, "down": None, "up": None, "merged": None}
+    out = {"name": name, "u0": u0, "seconds": seconds, **{leg: None for leg in LEGS}}
     for leg, bounds, direction in (("down", (lo, g0), -1), ("up", (g0, hi), 1)):
         if bounds[0] >= bounds[1]:
             continue
@@ -232,19 +232,17 @@ def state_branch(name: str, *, gamma_start_deg: float, lo_deg: float, hi_deg: fl
         seconds[leg] = time.perf_counter() - t0
         if log:
             log(f"{name} {leg}: {len(out[leg])} points, {out[leg].status}, {seconds[leg]:.0f} s")
-    if name in MERGES_INTO:
-        base, start_deg = MERGES_INTO[name]
-        gm = math.radians(start_deg)
+    follow = FOLLOW_STABLE.get(name, 0)
+    for k in range(follow):
+        prev, leg = out[LEGS[k + 1]], LEGS[k + 2]
+        if prev is None:
+            break
         t0 = time.perf_counter()
-        um = build_state(6, base, gm, w_over_t=w_over_t, segments=segments, steps=steps)
-        out["merged"] = C.trace(scene.problem, np.asarray(um), "gamma",
-                                params=scene.problem.param_values({"gamma": gm, "w_over_t": w_over_t}),
-                                bounds=(gm, hi), direction=1, name=f"{name}-merged", stability=hook,
-                                stability_every=stability_every, **{**opts, "max_folds": 0})
-        seconds["merged"] = time.perf_counter() - t0
+        out[leg] = stable_successor(scene, prev, hook, hi, name=f"{name}-{leg}", stability_every=stability_every,
+                                    options={**opts, "max_bps": 1 if k + 1 < follow else opts.get("max_bps", 0)})
+        seconds[leg] = time.perf_counter() - t0
         if log:
-            log(f"{name} merged ({base}): {len(out['merged'])} points, {out['merged'].status}, "
-                f"{seconds['merged']:.0f} s")
+            log(f"{name} {leg}: {len(out[leg])} points, {out[leg].status}, {seconds[leg]:.0f} s")
     return out
 
 
@@ -262,14 +260,39 @@ def state_interval(result: dict) -> tuple[Bound | None, Bound | None]:
                     lower = iv.upper  # traced downwards: the run's far end is the lower bound
                 else:
                     upper = iv.upper
-    merged = result.get("merged")
-    if merged is not None and upper is not None and upper.what.startswith("bp"):
-        # the pair ends at its supercritical pitchfork; the state goes on along the branch it
-        # merges into, whose stable run starts at that same located point
-        for iv in stable_intervals(merged):
-            if iv.lower.what.startswith("bp") and abs(iv.lower.gamma - upper.gamma) < MERGE_TOL:
-                upper = iv.upper
+    for leg in LEGS[2:]:
+        # a state followed through a supercritical pitchfork goes on along the stable branch
+        # leaving it upwards: its run from the start joins the interval
+        nxt = result.get(leg)
+        if nxt is None or upper is None or not upper.what.startswith("bp"):
+            break
+        run = _first_run(nxt)
+        if run is None:
+            break
+        upper = run.upper
     return lower, upper
+
+
+def interval_pieces(result: dict) -> list[tuple[str, Interval]]:
+    """The pieces ``(leg, run)`` of the stable interval through the start of :func:`state_branch`'s
+    ``result``, in the order of :data:`LEGS`: the runs of ``down`` and ``up`` through the
+    start, then the first run of each followed leg its interval was joined to
+    (:func:`state_interval`)."""
+    pieces = []
+    for leg in ("down", "up"):
+        br = result.get(leg)
+        if br is not None:
+            pieces += [(leg, iv) for iv in stable_intervals(br) if iv.contains_point(0)]
+    last = next((iv for leg, iv in reversed(pieces) if leg == "up"), None)
+    for leg in LEGS[2:]:
+        nxt = result.get(leg)
+        if nxt is None or last is None or not last.upper.what.startswith("bp"):
+            break
+        last = _first_run(nxt)
+        if last is None:
+            break
+        pieces.append((leg, last))
+    return pieces
 
 
 STATE_RANGES = {  # state: (gamma_start, lo, hi) in deg -- the start inside the paper's stable interval
@@ -292,24 +315,62 @@ BUILT_AS = {"IIIIIO_1,2": "IIIIIO_1"}
 """The name :func:`rodnet.scenes.ring_states.build_state` builds for a study state: the mirror pair
 ``IIIIIO_1,2`` shares one curve in (gamma, epsilon) and one stability, so one half is traced."""
 
-LEG_LIMITS = {"IIIIIO_1,2": {"up": {"max_bps": 1}}, "T2": {"up": {"max_bps": 1}}}
+LEG_LIMITS = {"IIIIIO_1,2": {"up": {"max_bps": 1}}, "T2": {"up": {"max_bps": 1}}, "T3": {"up": {"max_bps": 1}}}
 """Extra trace options per state and leg: the pair ``IIIIIO_1,2`` rejoins ``IIIIIO`` at the
 supercritical branch point (124.13 deg at w/t = 8), which is also its turning point in gamma;
 past it the trace would run back down along the mirror half, so the upward leg ends there."""
 
 
-MERGES_INTO = {"T2": ("IIIIOO", 75.0)}
-"""State: ``(pattern, gamma_start deg)`` of the branch it merges into at a supercritical pitchfork
-(leg ``merged`` of :func:`state_branch`). T2's mirror pair (built at 60 deg) rejoins planar
-``IIIIOO`` -- T2's doubly symmetric shape -- at pitchfork 5 (77.89 deg at w/t = 8); the upward
-leg stops there (:data:`LEG_LIMITS`) and ``IIIIOO`` is traced up from 75 deg."""
+FOLLOW_STABLE = {"T2": 1, "T3": 2}
+"""State: through how many supercritical pitchforks its upward leg is followed (legs ``up2``,
+``up3``). The paper names each of T2 and T3 one state across pitchforks where a stable pair
+merges into a stable branch or a stable branch splits into stable pairs: T2's mirror pair
+(built at 60 deg) rejoins planar ``IIIIOO`` at pitchfork 5 (77.89 deg at w/t = 8); T3's
+``C_2``-symmetric branch (built at 30 deg) splits at pitchfork 6 (46.58 deg) and each pair
+rejoins planar ``IIIOOO`` at pitchfork 7 (83.14 deg). The legs before the last stop at their
+branch point (:data:`LEG_LIMITS`)."""
 
-MERGE_TOL = 1e-6
-"""Two located branch points (rad) closer than this are one: where a pair's upward leg ends and
-where the stable run of the branch it merges into begins."""
-
-LEGS = ("down", "up", "merged")
+LEGS = ("down", "up", "up2", "up3")
 """The legs of a :func:`state_branch` result, in the order they are stored and drawn."""
+
+
+def _first_run(branch):
+    """The stable run of a followed leg that starts at its first evaluated point past its start
+    row (the start is the branch point itself, where the discrete index is ambiguous)."""
+    stab = np.asarray(branch.stability)
+    known = [i for i in range(1, len(branch)) if stab[i] >= 0]
+    runs = [iv for iv in stable_intervals(branch) if known and iv.first <= known[0]]
+    return runs[0] if runs else None
+
+
+def stable_successor(scene, branch, hook, hi: float, *, name: str, stability_every: int, options: dict):
+    """The branch that leaves ``branch``'s last branch point upwards in ``gamma`` with index 0,
+    traced to ``hi`` (rad) with the stability hook; :class:`continuation.ContinuationError` if
+    none does.
+
+    At a supercritical pitchfork stability passes from the branch that loses it to the one
+    that gains it. Each half of each direction from :func:`continuation.switch` that rises
+    in ``gamma`` is probed by a three-point trace with the index at every point; the first
+    whose last probe point has index 0 is traced.
+    """
+    bps = branch.specials("bp")
+    if not bps:
+        raise C.ContinuationError(f"{branch.name} ended without a branch point to follow ({branch.status})")
+    sp = bps[-1]
+    g_bp = float(sp.params[branch.param])
+    seen = []
+    for start in C.switch(branch, sp.label):
+        for half in (start, start.reversed()):
+            if half.direction[-1] <= 0.0:
+                continue
+            probe = C.trace(scene.problem, half, bounds=(g_bp - 1e-3, hi), name=f"{name}-probe", stability=hook,
+                            stability_every=1, detect_bps=False, **{**options, "max_points": 3, "max_bps": 0})
+            seen.append(int(probe.stability[-1]))
+            if probe.stability[-1] == 0:
+                return C.trace(scene.problem, half, bounds=(g_bp - 1e-3, hi), name=name, stability=hook,
+                               stability_every=stability_every, **{**options, "max_folds": 0})
+    raise C.ContinuationError(f"no stable branch leaves {branch.name}'s branch point {sp.label} "
+                              f"({math.degrees(g_bp):.4f} deg) upwards: the rising halves have index {seen}")
 
 
 def six_ring_states(names=tuple(STATE_RANGES), *, path=None, log=None, **kwargs) -> dict[str, dict]:
@@ -325,9 +386,9 @@ def six_ring_states(names=tuple(STATE_RANGES), *, path=None, log=None, **kwargs)
     stored = set(list_branches(path)) if path is not None and os.path.exists(path) else set()
     for name in names:
         start, lo, hi = STATE_RANGES[name]
-        legs = {leg: f"{name}-{leg}" for leg in LEGS if leg != "merged" or name in MERGES_INTO}
+        legs = {leg: f"{name}-{leg}" for leg in LEGS[:2 + FOLLOW_STABLE.get(name, 0)]}
         if all(v in stored for v in legs.values()):
-            res = {"name": name, "u0": None, "seconds": {}, "merged": None}
+            res = {"name": name, "u0": None, "seconds": {}, **{leg: None for leg in LEGS}}
             for leg, key in legs.items():
                 res[leg] = load(path, key)
             out[name] = res
@@ -355,15 +416,14 @@ def interval_table(results: dict[str, dict]) -> list[dict]:
                 continue
             g = np.degrees(np.asarray(br.params["gamma"]))
             upward = leg != "down"
-            _, upper = state_interval(res) if leg == "merged" else (None, None)
+            first = _first_run(br) if leg in LEGS[2:] else None
             for iv in stable_intervals(br):
                 seg = g[iv.first : iv.last + 1]
-                # a merged leg's run is the start's run when the state's interval was joined to it
-                joined = leg == "merged" and upper is not None and upper == iv.upper
                 runs.append({"leg": leg, "lower": iv.lower if upward else iv.upper,
                              "upper": iv.upper if upward else iv.lower,
                              "min": float(seg.min()), "max": float(seg.max()),
-                             "contains_start": iv.contains_point(0) if leg != "merged" else joined})
+                             # a followed leg's first run continues the start's run
+                             "contains_start": iv.contains_point(0) if leg in LEGS[:2] else iv == first})
         rows.append({"state": name, "runs": runs, "paper": PAPER_STABLE.get(name, [])})
     return rows
 
