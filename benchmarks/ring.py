@@ -90,10 +90,44 @@ def eigen_crossing(scene, lo_deg=47.0, hi_deg=50.0, tol=1e-12):
     return 0.5 * (a + b)
 
 
+
+def table_f():
+    """T3's C2-symmetric branch traced through gamma = 0 at two resolutions (paper: fold 7 at 0.0017 deg)."""
+    import continuation as C
+    from rodnet.scenes.ring_states import build_state
+    from rodnet.stability import stability
+    from rodnet.studies.ring_stability import RING_ELEMENTS
+    from rodnet.study import DEFAULT_OPTIONS
+
+    print("Table F: T3's C2 branch from 0.5 to -0.5 deg (paper: fold 7 at 0.0017 deg, the stable end of T3)")
+    print(f"{'M':>3} {'steps':>5} {'pts':>4} {'folds':>5} {'min dgamma/ds':>14} {'eps at ~0':>12} {'index':>5} "
+          f"{'lowest eig':>11} {'trace s':>8}")
+    coarse = ring(6, 8.0)
+    g = math.radians(0.5)
+    u = build_state(6, "T3", g, w_over_t=8.0)
+    p = as_param_dict(coarse.problem.param_values({"gamma": g}))
+    for M, steps in ((2, 8), (4, 16)):
+        scene = ring(6, 8.0, segments=M, steps=steps)
+        v = u if (M, steps) == (2, 8) else np.asarray(coarse.shooting.resample(u, p, scene.shooting))
+        t0 = time.perf_counter()
+        b = C.trace(scene.problem, v, "gamma", params={"gamma": g, "w_over_t": 8.0},
+                    bounds=(math.radians(-0.5), g), direction=-1, name="T3", detect_bps=False,
+                    **{**DEFAULT_OPTIONS, "max_points": 200})
+        t = time.perf_counter() - t0
+        # traced downwards: dgamma/ds < 0 at every point means no fold on the way
+        slope = max(float(b.point(i).tangent[-1]) for i in range(len(b)))
+        i0 = int(np.argmin(np.abs(b.params["gamma"])))
+        pt = b.point(i0)
+        r = stability(scene, pt.u, pt.params, elements=RING_ELEMENTS)
+        print(f"{M:>3} {steps:>5} {len(b):>4} {len(b.specials('fold')):>5} {-slope:>14.3e} "
+              f"{float(b.measures['epsilon'][i0]):>12.7f} {r.index:>5d} {float(np.asarray(r.eigenvalues)[0]):>11.4e} "
+              f"{t:>8.1f}", flush=True)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--part", choices=["all", "A", "B", "C", "D", "E"], default="all", help="one table only")
+    ap.add_argument("--part", choices=["all", "A", "B", "C", "D", "E", "F"], default="all", help="one table only")
     ap.add_argument("--states", nargs="*", default=None, help="Table D: only these states")
     args = ap.parse_args()
     settings = QUICK if args.quick else FULL
@@ -107,6 +141,8 @@ def main():
         table_d(args.states)
     if args.part in ("all", "E"):
         table_e()
+    if args.part in ("all", "F"):
+        table_f()
 
 
 def table_a(settings):
@@ -180,8 +216,13 @@ STATE_RUNS = {
     "IOIOOI": (120.0, (90.0, 120.0), -1, "BP 104.4"),
     "IOOIOO": (60.0, (20.0, 60.0), -1, "BP 33.8"),
     "T2": (60.0, (5.0, 60.0), -1, "fold 10.8"),
-    "T3": (60.0, (0.001, 60.0), -1, "fold 0.0017, BP 46.6"),
+    "T2 up": (60.0, (60.0, 90.0), 1, "BP 77.9"),
+    "T3": (30.0, (-1.0, 30.0), -1, "fold 0.0017"),
+    "T3 up": (30.0, (30.0, 50.0), 1, "BP 46.6"),
+    "T3 pair up": (60.0, (60.0, 90.0), 1, "BP 83.1"),
 }
+"""Rows of Table D: ``(build gamma deg, trace range deg, direction, the paper's points there)``; a
+row label's first word is the state built (``"T3 pair up"``: ``T3`` at 60 deg, on its pair)."""
 
 
 def table_d(states=None):
@@ -190,16 +231,17 @@ def table_d(states=None):
     from rodnet.study import DEFAULT_OPTIONS
 
     print("Table D: named states of the 6-bigon ring, w/t = 8, default accuracy (M = 2, 8 steps)")
-    print(f"{'state':<11} {'build at':>8} {'build s':>8} {'trace':>13} {'trace s':>8} {'pts':>4}  found / paper")
+    width = max(11, *(len(k) for k in STATE_RUNS))
+    print(f"{'state':<{width}} {'build at':>8} {'build s':>8} {'trace':>13} {'trace s':>8} {'pts':>4}  found / paper")
     scene = ring(6, 8.0)
     for name in states or STATE_RUNS:
         g_deg, (lo, hi), direction, paper = STATE_RUNS[name]
         g = math.radians(g_deg)
         t0 = time.perf_counter()
         try:
-            u = build_state(6, name, g, w_over_t=8.0)
+            u = build_state(6, name.split()[0], g, w_over_t=8.0)
         except (ValueError, C.ContinuationError) as error:
-            print(f"{name:<11} {g_deg:>8.1f} {'-':>8}  not built: {error}", flush=True)
+            print(f"{name:<{width}} {g_deg:>8.1f} {'-':>8}  not built: {error}", flush=True)
             continue
         t_build = time.perf_counter() - t0
         t0 = time.perf_counter()
@@ -209,7 +251,7 @@ def table_d(states=None):
         t_trace = time.perf_counter() - t0
         found = ", ".join(f"{s.kind} {math.degrees(s.params['gamma']):.4f}" for s in b.specials()
                           if s.kind in ("fold", "bp")) or "none"
-        print(f"{name:<11} {g_deg:>8.1f} {t_build:>8.1f} {lo:>5.0f}-{hi:<5.0f}deg {t_trace:>8.1f} {len(b):>4}  "
+        print(f"{name:<{width}} {g_deg:>8.1f} {t_build:>8.1f} {lo:>5.0f}-{hi:<5.0f}deg {t_trace:>8.1f} {len(b):>4}  "
               f"{found} / {paper}", flush=True)
 
 
@@ -218,10 +260,11 @@ def table_e():
     from rodnet.scenes.ring_states import build_state
     from rodnet.study import DEFAULT_OPTIONS
 
-    print("Table E: refinement of the ISIIIO fold (paper 53.11 deg) and the IIIIIO_1,2 fold (paper 98.21 deg)")
+    print("Table E: refinement of the ISIIIO fold (paper 53.11 deg), the IIIIIO_1,2 fold (paper 98.21 deg) "
+          "and T2's fold 6 (paper 10.8 deg)")
     print(f"{'state':<9} {'M':>3} {'steps':>5} {'fold deg':>14} {'change':>9} {'trace s':>8}")
     coarse = ring(6, 8.0)
-    for name, g_deg, lo_deg in (("ISIIIO", 60.0, 45.0), ("IIIIIO_1", 110.0, 95.0)):
+    for name, g_deg, lo_deg in (("ISIIIO", 60.0, 45.0), ("IIIIIO_1", 110.0, 95.0), ("T2", 12.0, 5.0)):
         g = math.radians(g_deg)
         u = build_state(6, name, g, w_over_t=8.0)
         p = as_param_dict(coarse.problem.param_values({"gamma": g}))

@@ -123,6 +123,12 @@ POINTS = {
     "IOOIOO BP": ("IOOIOO", 60.0, (20.0, 60.0), "bp", 0, 33.8),
     # the simple branch point 0.003 deg below the double one that "IOOIOO BP" follows
     "IOOIOO BP (simple)": ("IOOIOO", 60.0, (20.0, 60.0), "bp", 1, 33.8),
+    # T2: its fold 6 on the mirror pair; pitchfork 5 on planar IIIIOO (T2 above it)
+    "T2 fold 6": ("T2", 60.0, (5.0, 60.0), "fold", 0, 10.8),
+    "T2 BP 5": ("IIIIOO", 75.0, (75.0, 81.0), "bp", 0, 77.9),
+    # T3: pitchfork 6 on the C2-symmetric branch; pitchfork 7 on planar IIIOOO (T3 above it)
+    "T3 BP 6": ("T3", 30.0, (30.0, 50.0), "bp", 0, 46.6),
+    "T3 BP 7": ("IIIOOO", 80.0, (80.0, 86.0), "bp", 0, 83.1),
 }
 W_ROWS = (20.0, 16.0, 12.0, 8.0, 4.0, 2.0, 1.5, 1.0)
 LOCUS_OPTS = dict(ds=0.1, ds_max=1.0, tol=1e-11, max_points=400)

@@ -69,8 +69,9 @@ def test_s_cell_loads_of_mirror_images_are_mirror_images():
 def test_states_not_built_are_refused_by_name():
     from rodnet.scenes.ring_states import build_state
 
-    with pytest.raises(ValueError, match="twisted state T2 is not built"):
-        build_state(6, "T2", math.radians(60.0))
+    for name in ("T2", "T3"):
+        with pytest.raises(ValueError, match=f"{name} is a state of the 6-bigon ring, not of n = 5"):
+            build_state(5, name, math.radians(60.0))
     with pytest.raises(ValueError, match="one S cell is built automatically, not 2"):
         build_state(6, "ISIISO", math.radians(60.0))
     with pytest.raises(ValueError, match="state of the 6-bigon ring"):

@@ -125,3 +125,46 @@ def test_t2_pair_and_planar_branch():
     p_hi = as_param_dict(scene.problem.param_values({"gamma": g_hi}))
     assert float(scene.problem.measures["z_max"](u_hi, p_hi)) < 1e-10  # planar above the pitchfork
     assert rodnet.stability(scene, (u_hi, {"gamma": g_hi, "w_over_t": 8.0})).index == 0
+
+
+T3_PITCHFORKS = (46.5821, 83.1443)
+"""Our T3 pitchforks 6 and 7 (deg) at the default accuracy (paper 46.6 and 83.1)."""
+
+
+def test_t3_branches_and_no_fold_near_zero():
+    """T3: the C2-symmetric branch (below pitchfork 6) is stable from 30 deg through gamma = 0 with no
+    fold (the paper prints a fold 7 at 0.0017 deg); it splits at pitchfork 6 into pairs that rejoin
+    planar IIIOOO at pitchfork 7; IIIOOO is stable above it."""
+    import rodnet
+
+    scene = ring(6, 8.0)
+
+    def at(g_deg):
+        g = math.radians(g_deg)
+        return g, {"gamma": g, "w_over_t": 8.0}, build_state(6, "T3", g, w_over_t=8.0)
+
+    g, params, u = at(30.0)
+    p = as_param_dict(scene.problem.param_values(params))
+    assert float(scene.problem.measures["z_max"](u, p)) > 0.1
+    assert rodnet.stability(scene, (u, params)).index == 0
+    down = C.trace(scene.problem, u, "gamma", params=params, bounds=(math.radians(-1.0), g), direction=-1,
+                   name="T3", detect_bps=False, **{**DEFAULT_OPTIONS, "max_points": 300})
+    end = down.point(len(down) - 1)
+    assert down.specials("fold") == [] and abs(math.degrees(end.params["gamma"]) + 1.0) < 1e-9
+    near0 = down.point(int(np.argmin(np.abs(down.params["gamma"]))))
+    assert abs(math.degrees(near0.params["gamma"])) < 0.1
+    assert rodnet.stability(scene, (near0.u, near0.params)).index == 0
+    up = C.trace(scene.problem, u, "gamma", params=params, bounds=(g, math.radians(50.0)), direction=1, name="T3",
+                 **{**DEFAULT_OPTIONS, "max_points": 200, "max_bps": 1})
+    bp6 = _first(up, "bp")
+    assert bp6 == pytest.approx(T3_PITCHFORKS[0], abs=1e-3) and abs(bp6 - 46.6) < 0.05
+    g, params, u = at(60.0)  # one of the pairs
+    assert rodnet.stability(scene, (u, params)).index == 0
+    up = C.trace(scene.problem, u, "gamma", params=params, bounds=(g, math.radians(90.0)), direction=1, name="T3",
+                 **{**DEFAULT_OPTIONS, "max_points": 200, "max_bps": 1})
+    bp7 = _first(up, "bp")
+    assert bp7 == pytest.approx(T3_PITCHFORKS[1], abs=1e-3) and abs(bp7 - 83.1) < 0.05
+    g, params, u = at(110.0)
+    p = as_param_dict(scene.problem.param_values(params))
+    assert float(scene.problem.measures["z_max"](u, p)) < 1e-10 and cell_pattern(scene, u, p) == "IIIOOO"
+    assert rodnet.stability(scene, (u, params)).index == 0

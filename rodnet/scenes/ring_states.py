@@ -49,8 +49,18 @@ r"""Named states of a bigon ring, built automatically (paper section 7).
   traced up through :data:`T2_WINDOW_DEG`, the branch point located, and the pair switched
   onto and traced down to the asked angle.
 
-The twisted state ``T3`` is not reached yet and is refused with a message saying so. The
-record of what was tried for T2 and T3 before the reading above follows.
+* ``"T3"`` ("twisting three consecutive cells", :func:`twisted_three`): the same reading.
+  Above pitchfork 7 (83.1443 deg, paper 83.1) T3 is planar ``IIIOOO``, doubly mirror
+  symmetric and stable (built by :func:`grown_cell`: an ``O`` cell grown onto ``IIIIOO`` at
+  120 deg). Below it T3 is one of the pair born there, stable down to pitchfork 6
+  (46.5821 deg, paper 46.6), where the pair merges into the ``C_2``-symmetric branch; below
+  that, T3 is that branch, stable down to ``gamma = 0``. The paper's fold 7 at 0.0017 deg,
+  where it says T3 gains stability, is not there: traced at (M, steps) = (2, 8) and (4, 16)
+  the branch crosses ``gamma = 0`` with ``d gamma / ds`` of one sign and index 0, to
+  ``gamma = -1 deg`` (``benchmarks/ring.py --part F``). At ``gamma = 0`` it is the paper's
+  "doubly covered twisted ring" (nodes out of plane, ``z_max`` 1.22).
+
+The record of what was tried for T2 and T3 before the reading above follows.
 :func:`twisted` is the last homotopy tried, kept because its parts are general
 (the node kinds :class:`rodnet.network.RotationControl`, ``PrescribedFrame`` and
 ``FrameSpring``): at 60 deg the frames of nodes ``1..k-1`` are prescribed and turned

@@ -307,7 +307,7 @@ STATE_RANGES = {  # state: (gamma_start, lo, hi) in deg -- the start inside the 
     "IOIOOI": (130.0, 90.0, 180.0),
     "IOOIOO": (90.0, 25.0, 180.0),
     "T2": (60.0, 5.0, 180.0),
-    "T3": (30.0, 0.001, 180.0),
+    "T3": (30.0, 0.0, 180.0),
 }
 """Where :func:`six_ring_states` starts each of the twelve states and how far it traces them."""
 
