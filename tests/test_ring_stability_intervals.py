@@ -112,3 +112,21 @@ def test_a_state_followed_through_two_supercritical_pitchforks_joins_the_stable_
     lower, upper = state_interval({**result, "up3": unstable})
     assert upper.what == "bp" and abs(upper.gamma_deg - 83.14) < 1e-12
     assert [leg for leg, _ in interval_pieces({**result, "up3": unstable})] == ["down", "up", "up2"]
+
+
+def test_a_followed_leg_may_read_index_1_only_right_next_to_its_pitchfork():
+    # next to the pitchfork the discrete index is ambiguous: index 1 within JOIN_WINDOW
+    # (0.05 deg) of the start still joins; index 1 farther out means the leg is not the
+    # state's continuation
+    up = _stopped_at_bp(np.concatenate([np.linspace(30.0, 46.5, 34), [46.58, 46.59, 46.60]]), 34)
+    g2 = np.concatenate([[46.58, 46.581, 46.583], np.linspace(46.7, 83.0, 40), [83.14, 83.13, 83.12]])
+    near = _stopped_at_bp(g2, 43)
+    for row in (0, 1, 2):
+        near.set_stability(row, 1)
+    lower, upper = state_interval({"down": None, "up": up, "up2": near})
+    assert upper.what == "bp" and abs(upper.gamma_deg - 83.14) < 1e-12
+    far = _stopped_at_bp(g2, 43)
+    for row in (0, 1, 2, 3, 4):
+        far.set_stability(row, 1)  # row 4: 46.7 + 0.93 deg, beyond the window
+    lower, upper = state_interval({"down": None, "up": up, "up2": far})
+    assert upper.what == "bp" and abs(upper.gamma_deg - 46.58) < 1e-12

@@ -201,9 +201,13 @@ def stable_intervals(branch) -> list[Interval]:
 
 def state_branch(name: str, *, gamma_start_deg: float, lo_deg: float, hi_deg: float, w_over_t: float = 8.0,
                  segments: int = 2, steps: int = 8, stability_every: int = 8, elements: tuple = RING_ELEMENTS,
-                 options: dict | None = None, log=None) -> dict:
+                 options: dict | None = None, log=None, done: dict | None = None, on_leg=None) -> dict:
     """Build state ``name`` at ``gamma_start_deg`` and trace it down to ``lo_deg`` and up to
     ``hi_deg`` with the stability index.
+
+    ``done``: legs already traced (``{leg: Branch}``, e.g. loaded from a file), used as they
+    are; the state is built only when ``down`` or ``up`` is missing. ``on_leg(leg, branch)``
+    is called as soon as each new leg is traced (to store it).
 
     Returns ``{"name", "down", "up", "up2", ..., "u0", "seconds": {"build", "down", "up", ...}}``;
     ``down``/``up`` are :class:`continuation.Branch` (``None`` where the start is
@@ -213,16 +217,21 @@ def state_branch(name: str, *, gamma_start_deg: float, lo_deg: float, hi_deg: fl
     """
     scene = ring(6, w_over_t, segments=segments, steps=steps)
     g0, lo, hi = (math.radians(v) for v in (gamma_start_deg, lo_deg, hi_deg))
+    done = dict(done or {})
+    first = [(leg, bounds, direction) for leg, bounds, direction in (("down", (lo, g0), -1), ("up", (g0, hi), 1))
+             if bounds[0] < bounds[1]]
     t0 = time.perf_counter()
-    u0 = build_state(6, BUILT_AS.get(name, name), g0, w_over_t=w_over_t, segments=segments, steps=steps)
+    u0 = None
+    if any(leg not in done for leg, *_ in first):
+        u0 = build_state(6, BUILT_AS.get(name, name), g0, w_over_t=w_over_t, segments=segments, steps=steps)
     seconds = {"build": time.perf_counter() - t0}
     hook = stability_index(scene, elements=elements)
     opts = {**DEFAULT_OPTIONS, "max_points": 400, **(options or {})}
     # downwards a state ends at the fold where it is born: the way back is another state
     params = scene.problem.param_values({"gamma": g0, "w_over_t": w_over_t})
-    out = {"name": name, "u0": u0, "seconds": seconds, **{leg: None for leg in LEGS}}
-    for leg, bounds, direction in (("down", (lo, g0), -1), ("up", (g0, hi), 1)):
-        if bounds[0] >= bounds[1]:
+    out = {"name": name, "u0": u0, "seconds": seconds, **{leg: None for leg in LEGS}, **done}
+    for leg, bounds, direction in first:
+        if leg in done:
             continue
         t0 = time.perf_counter()
         out[leg] = C.trace(scene.problem, np.asarray(u0), "gamma", params=params, bounds=bounds,
@@ -230,17 +239,21 @@ def state_branch(name: str, *, gamma_start_deg: float, lo_deg: float, hi_deg: fl
                            stability_every=stability_every,
                            **{"max_folds": 1 if leg == "down" else 0, **opts, **LEG_LIMITS.get(name, {}).get(leg, {})})
         seconds[leg] = time.perf_counter() - t0
+        if on_leg:
+            on_leg(leg, out[leg])
         if log:
             log(f"{name} {leg}: {len(out[leg])} points, {out[leg].status}, {seconds[leg]:.0f} s")
     follow = FOLLOW_STABLE.get(name, 0)
     for k in range(follow):
         prev, leg = out[LEGS[k + 1]], LEGS[k + 2]
-        if prev is None:
-            break
+        if prev is None or leg in done:
+            continue
         t0 = time.perf_counter()
         out[leg] = stable_successor(scene, prev, hook, hi, name=f"{name}-{leg}", stability_every=stability_every,
                                     options={**opts, "max_bps": 1 if k + 1 < follow else opts.get("max_bps", 0)})
         seconds[leg] = time.perf_counter() - t0
+        if on_leg:
+            on_leg(leg, out[leg])
         if log:
             log(f"{name} {leg}: {len(out[leg])} points, {out[leg].status}, {seconds[leg]:.0f} s")
     return out
@@ -335,12 +348,22 @@ LEGS = ("down", "up", "up2", "up3")
 
 
 def _first_run(branch):
-    """The stable run of a followed leg that starts at its first evaluated point past its start
-    row (the start is the branch point itself, where the discrete index is ambiguous)."""
+    """The stable run a followed leg's interval continues into: its first run, provided every
+    evaluated point before it (past the start row, the branch point itself) lies within
+    :data:`JOIN_WINDOW` of the start -- there the discrete index is ambiguous."""
     stab = np.asarray(branch.stability)
-    known = [i for i in range(1, len(branch)) if stab[i] >= 0]
-    runs = [iv for iv in stable_intervals(branch) if known and iv.first <= known[0]]
-    return runs[0] if runs else None
+    g = np.asarray(branch.params[branch.param])
+    runs = stable_intervals(branch)
+    if not runs:
+        return None
+    before = [i for i in range(1, runs[0].first) if stab[i] >= 0]
+    return runs[0] if all(abs(g[i] - g[0]) <= JOIN_WINDOW for i in before) else None
+
+
+JOIN_WINDOW = math.radians(0.05)
+"""How far (rad) from the branch point a followed leg may still show index 1 and join. The
+index at :data:`RING_ELEMENTS` is ambiguous next to a pitchfork: on T3's pair leaving pitchfork 6
+(46.5826 deg) it reads 1 for the first 7 points, up to 0.003 deg away, and 0 beyond."""
 
 
 def stable_successor(scene, branch, hook, hi: float, *, name: str, stability_every: int, options: dict):
@@ -349,9 +372,8 @@ def stable_successor(scene, branch, hook, hi: float, *, name: str, stability_eve
     none does.
 
     At a supercritical pitchfork stability passes from the branch that loses it to the one
-    that gains it. Each half of each direction from :func:`continuation.switch` that rises
-    in ``gamma`` is probed by a three-point trace with the index at every point; the first
-    whose last probe point has index 0 is traced.
+    that gains it. Each half of each direction from :func:`continuation.switch` is probed by a short trace (:data:`PROBE_POINTS`) with the index at every
+    point; the first half whose probe ends above the branch point with index 0 is traced.
     """
     bps = branch.specials("bp")
     if not bps:
@@ -359,26 +381,33 @@ def stable_successor(scene, branch, hook, hi: float, *, name: str, stability_eve
     sp = bps[-1]
     g_bp = float(sp.params[branch.param])
     seen = []
-    for start in C.switch(branch, sp.label):
+    for start in C.switch(branch, sp.label, problem=scene.problem):
         for half in (start, start.reversed()):
-            if half.direction[-1] <= 0.0:
-                continue
-            probe = C.trace(scene.problem, half, bounds=(g_bp - 1e-3, hi), name=f"{name}-probe", stability=hook,
-                            stability_every=1, detect_bps=False, **{**options, "max_points": 3, "max_bps": 0})
-            seen.append(int(probe.stability[-1]))
-            if probe.stability[-1] == 0:
-                return C.trace(scene.problem, half, bounds=(g_bp - 1e-3, hi), name=name, stability=hook,
+            # a pair born at a supercritical pitchfork leaves it with d gamma / ds = 0 (it turns
+            # there), so a half is judged by where its probe goes, not by its first tangent
+            probe = C.trace(scene.problem, half, bounds=(g_bp - math.radians(1.0), hi), name=f"{name}-probe",
+                            stability=hook, stability_every=1, detect_bps=False,
+                            **{**options, "max_points": PROBE_POINTS, "max_bps": 0})
+            rise = float(probe.params[branch.param][-1]) - g_bp
+            seen.append((round(math.degrees(rise), 6), int(probe.stability[-1])))
+            if rise > 0.0 and probe.stability[-1] == 0:
+                return C.trace(scene.problem, half, bounds=(g_bp - math.radians(1.0), hi), name=name, stability=hook,
                                stability_every=stability_every, **{**options, "max_folds": 0})
     raise C.ContinuationError(f"no stable branch leaves {branch.name}'s branch point {sp.label} "
-                              f"({math.degrees(g_bp):.4f} deg) upwards: the rising halves have index {seen}")
+                              f"({math.degrees(g_bp):.4f} deg) upwards: the halves' probes (rise in deg, index) "
+                              f"{seen}")
+
+
+PROBE_POINTS = 12
+"""Points of each probe trace in :func:`stable_successor` (the index at the last one decides)."""
 
 
 def six_ring_states(names=tuple(STATE_RANGES), *, path=None, log=None, **kwargs) -> dict[str, dict]:
     """:func:`state_branch` for each of ``names`` over :data:`STATE_RANGES`, keyed by name.
 
-    With ``path`` (HDF5) each state's two legs are stored as ``<name>-down`` and
-    ``<name>-up`` as soon as they are traced, and a state whose legs are already
-    in the file is loaded instead of recomputed (an interrupted run resumes).
+    With ``path`` (HDF5) each state's legs are stored as ``<name>-down``, ``<name>-up``
+    (``<name>-up2``, ...) as soon as each is traced, and legs already in the file are
+    loaded instead of recomputed (an interrupted run resumes from its last stored leg).
     """
     from continuation.store import list_branches, load
 
@@ -387,20 +416,19 @@ def six_ring_states(names=tuple(STATE_RANGES), *, path=None, log=None, **kwargs)
     for name in names:
         start, lo, hi = STATE_RANGES[name]
         legs = {leg: f"{name}-{leg}" for leg in LEGS[:2 + FOLLOW_STABLE.get(name, 0)]}
-        if all(v in stored for v in legs.values()):
-            res = {"name": name, "u0": None, "seconds": {}, **{leg: None for leg in LEGS}}
-            for leg, key in legs.items():
-                res[leg] = load(path, key)
-            out[name] = res
+        done = {leg: load(path, key) for leg, key in legs.items() if key in stored}
+        if len(done) == len(legs):
+            out[name] = {"name": name, "u0": None, "seconds": {}, **{leg: None for leg in LEGS}, **done}
             if log:
                 log(f"{name}: loaded from {path}")
             continue
-        res = state_branch(name, gamma_start_deg=start, lo_deg=lo, hi_deg=hi, log=log, **kwargs)
-        if path is not None:
-            for leg, key in legs.items():
-                if res[leg] is not None:
-                    res[leg].save(path, key, force=True)
-        out[name] = res
+
+        def save(leg, branch, legs=legs):
+            if path is not None:
+                branch.save(path, legs[leg], force=True)
+
+        out[name] = state_branch(name, gamma_start_deg=start, lo_deg=lo, hi_deg=hi, log=log, done=done,
+                                 on_leg=save, **kwargs)
     return out
 
 
