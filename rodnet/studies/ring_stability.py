@@ -19,7 +19,14 @@ with its uncertainty).
 
 The interval that matters for a state is the one containing its start point
 (:func:`state_interval`): the branch traced down from ``gamma_start`` and the
-one traced up share it.
+one traced up share it. T2 and T3 are one state each across supercritical
+pitchforks (the paper's naming): their upward leg stops at the pitchfork and is
+followed onto the stable branch leaving it (:func:`stable_successor`, legs
+``up2``, ``up3``), whose stable run continues the interval.
+
+Measured (w/t = 8, (32, 64) elements, this 2-core machine): T2 [10.8287 (fold),
+180] against the paper's [10.8, 180], through pitchfork 5 at 77.8871 (paper 77.9);
+its three legs 123 + 55 + 80 points, 175 + 102 + 129 s.
 """
 
 from __future__ import annotations
