@@ -101,7 +101,7 @@ def table_f():
 
     print("Table F: T3's C2 branch from 0.5 to -0.5 deg (paper: fold 7 at 0.0017 deg, the stable end of T3)")
     print(f"{'M':>3} {'steps':>5} {'pts':>4} {'folds':>5} {'min dgamma/ds':>14} {'eps at ~0':>12} {'index':>5} "
-          f"{'lowest eig':>11} {'trace s':>8}")
+          f"{'lowest eig':>11} {'trace s':>8}  (lowest eig: Richardson-extrapolated, (32, 64) elements)")
     coarse = ring(6, 8.0)
     g = math.radians(0.5)
     u = build_state(6, "T3", g, w_over_t=8.0)
@@ -119,8 +119,10 @@ def table_f():
         i0 = int(np.argmin(np.abs(b.params["gamma"])))
         pt = b.point(i0)
         r = stability(scene, pt.u, pt.params, elements=RING_ELEMENTS)
+        # the index counts the Richardson-extrapolated eigenvalues (the raw ones carry O(h^2) error)
+        lowest = r.extrapolated if r.extrapolated is not None else r.eigenvalues
         print(f"{M:>3} {steps:>5} {len(b):>4} {len(b.specials('fold')):>5} {-slope:>14.3e} "
-              f"{float(b.measures['epsilon'][i0]):>12.7f} {r.index:>5d} {float(np.asarray(r.eigenvalues)[0]):>11.4e} "
+              f"{float(b.measures['epsilon'][i0]):>12.7f} {r.index:>5d} {float(np.asarray(lowest)[0]):>11.4e} "
               f"{t:>8.1f}", flush=True)
 
 

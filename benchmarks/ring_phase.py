@@ -85,6 +85,20 @@ machine took most of the time). Why the all-loci process was killed was not
 reproduced; an outside time limit or memory (every state's loaded build
 problem compiled in one process) are the candidates.
 
+Measured, third run (2026-12-18, one locus per process on core 0, load ~3, compile
+included): the twisted states, built by branch switching from planar IIIIOO / IIIOOO
+(rodnet.scenes.ring_states.twisted_two, twisted_three):
+* T2 BP 5 (on planar IIIIOO) 77.8871 deg: 121 points, 162 s, |delta| <= 9.4e-16,
+  w/t 1.24..20; 76.43 (and 76.92, the locus bends back) at w/t 20, 80.48 at w/t 4.
+* T2 fold 6 (on the mirror pair) 10.8287 deg: 300 points (max_points), 204 s,
+  w/t 1.65..20; 9.06 at w/t 20, 18.51 at w/t 4, 67.31 at w/t 2.
+* T3 BP 6 (on the C2-symmetric branch) 46.5826 deg: 160 points, 190 s, |delta| <=
+  8.3e-12, w/t 1..20; 42.16 at w/t 20, 59.57 at w/t 4, 99.88 at w/t 2.
+* T3 BP 7 (on planar IIIOOO) 83.1443 deg: 78 points, 157 s, |delta| <= 1.5e-15,
+  w/t 1.85..20; 80.70 at w/t 20, 85.73 at w/t 4.
+* No locus of T3's fold 7 (paper 0.0017 deg): there is no such fold (benchmarks/ring.py
+  --part F).
+
 Run:  python benchmarks/ring_phase.py [--only NAME ...] [--plot-only]
       (each locus 2-18 minutes on this shared 2-core machine, compilation included)
 """
