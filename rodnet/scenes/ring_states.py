@@ -58,7 +58,9 @@ r"""Named states of a bigon ring, built automatically (paper section 7).
   where it says T3 gains stability, is not there: traced at (M, steps) = (2, 8) and (4, 16)
   the branch crosses ``gamma = 0`` with ``d gamma / ds`` of one sign and index 0, to
   ``gamma = -1 deg`` (``benchmarks/ring.py --part F``). At ``gamma = 0`` it is the paper's
-  "doubly covered twisted ring" (nodes out of plane, ``z_max`` 1.22).
+  "doubly covered twisted ring" (nodes out of plane, ``z_max`` 1.22), neutrally stable: the
+  lowest eigenvalue of the second variation falls like ``gamma^2`` to 0 there (0.0025 at
+  0.98 deg, 3e-6 at 0 with 128 elements and still falling under refinement).
 
 The record of what was tried for T2 and T3 before the reading above follows.
 :func:`twisted` is the last homotopy tried, kept because its parts are general
