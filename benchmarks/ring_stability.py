@@ -48,17 +48,21 @@ def main(argv=None) -> int:
             print(f"{name}: not built: {error}", flush=True)
             continue
         results[name] = res
-        legs = [res[k] for k in ("down", "up") if res[k] is not None]
+        legs = [res[k] for k in RS.LEGS if res.get(k) is not None]
         costs.append((name, res["seconds"], sum(len(b) for b in legs),
                       sum(int((np.asarray(b.stability) >= 0).sum()) for b in legs), time.perf_counter() - t0))
     print(f"\nTable A: stable intervals, computed vs paper (w/t = 8, M = 2 segments, 8 steps, "
           f"{'/'.join(map(str, RS.RING_ELEMENTS))} elements per strip)")
     print(RS.format_intervals(results))
     print("\nTable B: cost per state (s; blank: loaded from the file)")
-    print(f"{'state':<11} {'build':>7} {'down':>7} {'up':>7} {'points':>7} {'stab evals':>10} {'total':>7}")
+    print(f"{'state':<11} {'build':>7} {'down':>7} {'up':>7} {'up2, 3':>7} {'points':>7} {'stab evals':>10} "
+          f"{'total':>7}")
     for name, sec, npts, nstab, total in costs:
         f = lambda k: f"{sec[k]:7.1f}" if k in sec else " " * 7
-        print(f"{name:<11} {f('build')} {f('down')} {f('up')} {npts:>7} {nstab:>10} {total:7.1f}")
+        followed = sum(sec[k] for k in RS.LEGS[2:] if k in sec)
+        later = f"{followed:7.1f}" if followed else " " * 7
+        print(f"{name:<11} {f('build')} {f('down')} {f('up')} {later} {npts:>7} "
+              f"{nstab:>10} {total:7.1f}")
     return 0
 
 
