@@ -113,7 +113,7 @@ def table_f():
 
     print("Table F: T3's C2 branch from 0.5 to -0.5 deg (paper: fold 7 at 0.0017 deg, the stable end of T3)")
     print(f"{'M':>3} {'steps':>5} {'pts':>4} {'folds':>5} {'min dgamma/ds':>14} {'eps at ~0':>12} {'index':>5} "
-          f"{'lowest eig':>11} {'trace s':>8}  (lowest eig: Richardson-extrapolated, (32, 64) elements)")
+          f"{'lowest eig':>11} {'trace s':>8}  branch points (deg)   (lowest eig: Richardson-extrapolated, (32, 64) elements)")
     coarse = ring(6, 8.0)
     g = math.radians(0.5)
     u = build_state(6, "T3", g, w_over_t=8.0)
@@ -123,8 +123,8 @@ def table_f():
         v = u if (M, steps) == (2, 8) else np.asarray(coarse.shooting.resample(u, p, scene.shooting))
         t0 = time.perf_counter()
         b = C.trace(scene.problem, v, "gamma", params={"gamma": g, "w_over_t": 8.0},
-                    bounds=(math.radians(-0.5), g), direction=-1, name="T3", detect_bps=False,
-                    **{**DEFAULT_OPTIONS, "max_points": 200})
+                    bounds=(math.radians(-0.5), g), direction=-1, name="T3",
+                    **{**DEFAULT_OPTIONS, "max_points": 200, "locate_tol": 1e-12})
         t = time.perf_counter() - t0
         # traced downwards: dgamma/ds < 0 at every point means no fold on the way
         slope = max(float(b.point(i).tangent[-1]) for i in range(len(b)))
@@ -133,9 +133,10 @@ def table_f():
         r = stability(scene, pt.u, pt.params, elements=RING_ELEMENTS)
         # the index counts the Richardson-extrapolated eigenvalues (the raw ones carry O(h^2) error)
         lowest = r.extrapolated if r.extrapolated is not None else r.eigenvalues
+        bps = ", ".join(f"{math.degrees(sp.params['gamma']):.3e} (x{sp.multiplicity})" for sp in b.specials("bp"))
         print(f"{M:>3} {steps:>5} {len(b):>4} {len(b.specials('fold')):>5} {-slope:>14.3e} "
               f"{float(b.measures['epsilon'][i0]):>12.7f} {r.index:>5d} {float(np.asarray(lowest)[0]):>11.4e} "
-              f"{t:>8.1f}", flush=True)
+              f"{t:>8.1f}  {bps or 'none'}", flush=True)
 
 
 def main():

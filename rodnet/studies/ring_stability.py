@@ -99,13 +99,17 @@ class Bound:
     def gamma_deg(self) -> float:
         return math.degrees(self.gamma)
 
+    def _deg_text(self) -> str:
+        text = f"{self.gamma_deg:.4f}"
+        return text[1:] if text == "-0.0000" else text  # an end at gamma = 0 reached from above
+
     def text(self) -> str:
         if self.what == "bracket":
-            return f"{self.gamma_deg:.4f}+-{math.degrees(self.width) / 2:.2g} (bracket)"
+            return f"{self._deg_text()}+-{math.degrees(self.width) / 2:.2g} (bracket)"
         if self.what == "end":
-            return f"{self.gamma_deg:.4f} (end)"
+            return f"{self._deg_text()} (end)"
         moved = f", index seen {math.degrees(self.width):.2g} deg off" if self.width > 0 else ""
-        return f"{self.gamma_deg:.4f} ({self.what} {self.label}{moved})"
+        return f"{self._deg_text()} ({self.what} {self.label}{moved})"
 
 
 @dataclasses.dataclass(frozen=True)
