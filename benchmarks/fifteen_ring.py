@@ -84,6 +84,28 @@ after the build (271 s):
     2.0), then up to the single loop's 39.8589 (so that branch point is covered too).
   So 4 (155.4) is still not found on any branch reachable from the single loop's branch points;
   a seven-offset-loop state may have to be built directly (not tried).
+  The seven-offset-loop state built directly (2026-12-18, rodnet.studies.fifteen.seven_offset_loops; a
+  one-off search, scripts not kept as parts; M = 2, 8 steps, DEFAULT_OPTIONS, 300 points a trace): from
+  the all-I seven-loop at 180 deg (marked/d_7-loop_end of benchmarks/results/fifteen_cascade.npz)
+  continued to 170 deg, the moment pair of cell 15 alone continued in load (0 up, |load| <= 40): it
+  crosses load = 0 only on all-I states (epsilon 143.68 index 2, 168.90 index 6), and first reads cell 15
+  O at load -11.00; under that load gamma to 130/150/160/178 deg, the load released: at 150 and 160 a
+  planar one-O state (z_max 2e-15), at 130 and 178 a planar state read all-I whose 15th cell is the
+  nearly straight connector. Both are seven offset loops of two bigons each joined by cell 15, the
+  paper's triangle (the loops in a row, the connector spanning it; checked on a drawing):
+  - branch A (built at 160 deg, epsilon 207.668, index 14 by rodnet.stability): up to 180 deg with no
+    special point; down: simple branch points 134.6682, 115.5484, 78.8990, 70.2820, 51.7269, 43.8014, a
+    fold at 38.0518 with a branch point at 38.0537 beside it, then back up through the same points
+    (134.6501 ... 43.8014, the mirror image: the state is not symmetric about the O cell) to 160;
+  - branch B (from the 178 deg state, epsilon 205.104): down through simple branch points 120.7580,
+    119.1862, a fold at 98.8139, up through 122.4440, 129.1598 to 180 deg (epsilon 209.081 there);
+    from the 130 deg state the trace down passes 120.7580, 119.1862 and then 83.19, 74.21, 55.23, 46.20,
+    a fold at 38.0256, 42.24, 48.80, 66.43, 73.00, 102.42, 112.25 back to 130 (so near 120 deg two
+    branches cross and the traces leave on different ones);
+  - between 140 and 172 deg det F_u keeps its sign on A and B and s_min/s_max of F_u stays above 4.9e-7
+    (no branch point missed there).
+  So the seven-offset-loop branches exist and are planar, but neither has a fold or branch point near
+  155.4: the nearest, 134.6682 on A, is 20.7 deg below the paper's 4 (not found).
 `--part O2 --state out/state_O2.npz`, 301 s with the build (123 s):
   planar single loop: simple branch points 65.2100 (paper's 5: 65.2), 120.2797;
   out-of-plane branch from 65.2100 (z_max up to 1.86): branch points 39.9422, 17.8770, folds at

@@ -257,3 +257,39 @@ def test_two_o_cells_fold_through_points_5_to_8():
     assert [round(math.degrees(s.params["gamma"]), 3) for s in third.planar.specials("bp")] == [
         pytest.approx(TWO_O_POINTS_DEG["8"], abs=1e-3)]
     assert np.max(third.planar.measures["z_max"]) < 1e-4
+
+
+SEVEN_OFFSET_DEG = {"bp below 160": 134.6682}  # M = 2, 8 steps; traced 160 -> 38 deg (benchmarks/fifteen_ring.py, O1)
+SEVEN_OFFSET_EPSILON_160 = 207.668  # the built state's energy at 160 deg
+
+
+@pytest.mark.slow
+def test_seven_offset_loops_state_has_no_special_point_near_155():
+    """The one-O ring's planar seven-offset-loop state (two bigons a loop, joined by the O cell),
+    built at 160 deg from the all-I seven-loop (stored by benchmarks/fifteen_ring.py --part X) by
+    the moment pair of cell 15, traced down in gamma: its first special point below 160 deg is a
+    simple branch point at 134.668 deg, not the paper's 4 (155.4; |ours - 155.4| = 20.7 deg), and
+    nothing lies between. About 3.5 min (197 s here)."""
+    from pathlib import Path
+
+    from rodnet.studies.fifteen import ONE_O_CELL, SEVEN_OFFSET_GAMMA, seven_offset_loops
+
+    data = np.load(Path(__file__).parents[1] / "benchmarks" / "results" / "fifteen_cascade.npz")
+    u7, g7 = data["marked/d_7-loop_end/u"], float(data["marked/d_7-loop_end/gamma"])
+    scene = ring(15, 8.0)
+    P = scene.problem
+    params = {"w_over_t": 8.0, "gamma": SEVEN_OFFSET_GAMMA}
+    u = seven_offset_loops(u7, g7)
+    p = as_param_dict(P.param_values(params))
+    from rodnet.scenes.ring import cell_pattern
+
+    assert cell_pattern(scene, u, p) == ONE_O_CELL
+    assert float(np.max(np.abs(P.residual(u, p)))) < 1e-9
+    assert float(P.eval_measures(u, p)["epsilon"]) == pytest.approx(SEVEN_OFFSET_EPSILON_160, abs=1e-3)
+    b = C.trace(P, u, "gamma", params=params, bounds=(math.radians(130.0), SEVEN_OFFSET_GAMMA), direction=-1,
+                name="seven offset loops", **DEFAULT_OPTIONS)
+    assert b.status == "complete"
+    specials = [s for s in b.special if s.kind in ("bp", "fold")]
+    assert [s.kind for s in specials] == ["bp"] and specials[0].multiplicity == 1
+    assert math.degrees(specials[0].params["gamma"]) == pytest.approx(SEVEN_OFFSET_DEG["bp below 160"], abs=1e-3)
+    assert np.max(b.measures["z_max"]) < 1e-6

@@ -52,7 +52,7 @@ from rodnet.study import DEFAULT_OPTIONS
 __all__ = ["CascadeLeg", "Cascade", "GravityRoute", "planar_single_loop", "fold_cascade", "gravity_route", "switch_starts",
            "RefinedPoint", "REFINEMENT_RESOLUTIONS", "continue_to", "refine_point", "OCellLeg", "OCellCascade",
            "o_cell_cascade", "one_o_cell", "two_o_cells", "ONE_O_CELL", "TWO_O_CELLS", "PAPER_ONE_O", "PAPER_TWO_O",
-           "PAPER_ALL_I"]
+           "PAPER_ALL_I", "SEVEN_OFFSET_GAMMA", "seven_loop_state", "seven_offset_loops"]
 
 PAPER_ALL_I = {"1+": 43.4, "3-": 12.0, "3+": 95.4, "5-": 42.3, "5+": 175.8, "7-": 86.52}
 """The all-``I`` 15-ring's folding sequence as printed in the paper (deg, w/t = 8)."""
@@ -837,3 +837,102 @@ def two_o_cells(**kw) -> OCellCascade:
     """
     near = tuple(math.radians(PAPER_TWO_O[k]) for k in ("5", "7"))
     return o_cell_cascade(TWO_O_CELLS, **{"legs": 3, "fold_last": False, "near": near, **kw})
+
+
+# -- the seven-offset-loop state of the one-O ring ----------------------------------------------------
+
+SEVEN_OFFSET_GAMMA = math.radians(160.0)
+"""``gamma`` at which :func:`seven_offset_loops` returns its state (rad)."""
+
+
+def seven_loop_state(*, w_over_t: float = 8.0, options=None,
+                     log: Callable[[str], None] | None = None) -> tuple[np.ndarray, float]:
+    """``(u, gamma)``: the all-``I`` planar seven-loop at 180 deg, the last leg of :func:`fold_cascade`.
+
+    About 35 min on one core; ``benchmarks/results/fifteen_cascade.npz`` (``marked/d_7-loop_end``,
+    written by ``benchmarks/fifteen_ring.py --part X``) stores the same state.
+    """
+    c = fold_cascade(w_over_t=w_over_t, max_loops=7, options=options, log=log)
+    last = c.legs[-1]
+    if last.loops != 7:
+        raise C.ContinuationError(f"the cascade stopped at the {last.loops}-loop, not the seven-loop")
+    pt = last.planar.point(len(last.planar) - 1)
+    return np.asarray(pt.u), float(pt.params["gamma"])
+
+
+def seven_offset_loops(u_seven_loop, gamma_seven_loop: float, *, gamma: float = SEVEN_OFFSET_GAMMA,
+                       gamma_load: float = math.radians(170.0), cell: int = 14, load_bound: float = 40.0,
+                       load_points: int = 700, w_over_t: float = 8.0, options=None,
+                       log: Callable[[str], None] | None = None) -> np.ndarray:
+    """The planar one-``O`` state with seven offset loops of two bigons each, at ``gamma`` (rad).
+
+    The paper's triangle of Figure bigonRingloopingmore (a): fourteen ``I`` cells in seven
+    loops joined by the ``O`` cell. Built from the all-``I`` seven-loop ``u_seven_loop``
+    (at ``gamma_seven_loop``, e.g. :func:`seven_loop_state`) by a moment homotopy:
+
+    1. the seven-loop is continued in ``gamma`` to ``gamma_load`` (170 deg);
+    2. the moment pair of cell ``cell`` alone (``load_cells`` with one ``O``; ``+-load e_z``
+       at its two nodes) is continued in ``load`` from 0, increasing first, within
+       ``|load| <= load_bound``, at most ``load_points`` points; the loaded branch turns
+       back several times (at 170 deg it crosses ``load = 0`` on two all-``I`` states of
+       index 2 and 6) and first reads one ``O`` cell at ``load = -11.0``;
+    3. at that point the loaded ring is continued in ``gamma`` to ``gamma``;
+    4. the load is released: continued in ``load`` first away from 0 (it turns at -11.7 at
+       160 deg), then the other way; at each ``load = 0`` crossing Newton on the free ring
+       gives an equilibrium, returned if it is planar (``z_max < 1e-10``) and
+       :func:`rodnet.scenes.ring.cell_pattern` reads exactly one ``O`` cell (``cell``).
+
+    Raises:
+        ContinuationError: a step did not reach its target, or no crossing is the state.
+    """
+    from continuation.problem import as_param_dict
+    from rodnet.scenes.ring import cell_pattern
+
+    say = log or (lambda s: None)
+    n = 15
+    pattern = "I" * cell + "O" + "I" * (n - cell - 1)
+    scene = ring(n, w_over_t)
+    loaded = ring(n, w_over_t, load_cells=pattern)
+    opts = {**_opts(options), "detect_bps": False}
+    u = continue_to(scene, u_seven_loop, gamma_seven_loop, gamma_load, w_over_t=w_over_t, options=options)
+    b = C.trace(loaded.problem, u, "load", params={"w_over_t": w_over_t, "gamma": gamma_load, "load": 0.0},
+                bounds=(-load_bound, load_bound), direction=1, name="moment pair", **{**opts, "max_points": load_points})
+    lam = b.params["load"]
+    first = next((i for i in range(len(b)) if cell_pattern(
+        loaded, b.point(i).u, as_param_dict(loaded.problem.param_values(
+            {"w_over_t": w_over_t, "gamma": gamma_load, "load": float(lam[i])}))) == pattern), None)
+    if first is None:
+        raise C.ContinuationError(f"the moment pair of cell {cell + 1} never turned it outward "
+                                  f"({len(b)} points, load {lam.min():.3g}..{lam.max():.3g})")
+    load = float(lam[first])
+    say(f"cell {cell + 1} outward at load {load:.4f} (row {first} of {len(b)})")
+    lo, hi = sorted((gamma_load, gamma))
+    bg = C.trace(loaded.problem, b.point(first).u, "gamma", params={"w_over_t": w_over_t, "gamma": gamma_load, "load": load},
+                 bounds=(lo, hi), direction=1 if gamma > gamma_load else -1, name="under load", **opts)
+    end = bg.point(len(bg) - 1)
+    if abs(end.params["gamma"] - gamma) > 1e-9:
+        raise C.ContinuationError(f"under load the ring stopped at {math.degrees(end.params['gamma']):.4f} deg ({bg.status})")
+    P = scene.problem
+    values = P.param_values({"w_over_t": w_over_t, "gamma": gamma})
+    p = as_param_dict(values)
+    reached = []
+    for direction in ((-1, 1) if load < 0 else (1, -1)):  # away from 0 first
+        br = C.trace(loaded.problem, end.u, "load", params={"w_over_t": w_over_t, "gamma": gamma, "load": load},
+                     bounds=(-load_bound, load_bound), direction=direction, name="release",
+                     **{**opts, "max_points": load_points})
+        ll = br.params["load"]
+        for i in range(1, len(br)):
+            if ll[i - 1] * ll[i] > 0 or ll[i - 1] == 0.0:
+                continue
+            r = newton(P, br.point(i).u, values, tol=1e-12, max_iter=30)
+            if not bool(r.converged):
+                continue
+            v = np.asarray(r.u)
+            got = cell_pattern(scene, v, p)
+            z = float(P.eval_measures(v, p)["z_max"])
+            say(f"release {direction:+d}: load = 0 at row {i}: {got}, z_max {z:.2e}")
+            if got == pattern and z < 1e-10:
+                return v
+            reached.append(f"{got} (z_max {z:.2g})")
+    raise C.ContinuationError(f"releasing the moment pair at {math.degrees(gamma):.2f} deg reached "
+                              f"{', '.join(reached) or 'no load = 0 crossing'}, not {pattern}")
