@@ -103,7 +103,14 @@ after the build (271 s):
     a fold at 38.0256, 42.24, 48.80, 66.43, 73.00, 102.42, 112.25 back to 130 (so near 120 deg two
     branches cross and the traces leave on different ones);
   - between 140 and 172 deg det F_u keeps its sign on A and B and s_min/s_max of F_u stays above 4.9e-7
-    (no branch point missed there).
+    (no branch point missed there);
+  - at A's 38.0537 (beside its fold) the kernel direction of F_z orthogonal to A's tangent leads to the
+    branch of the 130 deg state (C): one half through a fold at 38.0256 and 46.2041 ... 120.7580 to 180
+    deg (epsilon 206.170), the other through 42.2403, 48.7999, 66.4263, 72.9974, 102.4176, 112.2486 to
+    180 deg (epsilon 232.921; seven offset loops as well at 155 deg), no special point above 120.76;
+  - switched at A's 134.6682: out-of-plane (z_max to 0.37), folds at 100.084 and 146.491 (off the
+    plane), 500 points; at B's 129.1598 and 122.4439: out-of-plane, folds at 111.66, 115.15 and 107.65,
+    113.74, back to the plane at 129.185 and 122.445, never above 129.2 deg.
   So the seven-offset-loop branches exist and are planar, but neither has a fold or branch point near
   155.4: the nearest, 134.6682 on A, is 20.7 deg below the paper's 4 (not found).
 `--part O2 --state out/state_O2.npz`, 301 s with the build (123 s):
