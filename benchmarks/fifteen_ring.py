@@ -83,7 +83,7 @@ after the build (271 s):
   - out-of-plane branch from the three-offset-loop branch's 34.9463: a fold at 15.118 (z_max up to
     2.0), then up to the single loop's 39.8589 (so that branch point is covered too).
   So 4 (155.4) is still not found on any branch reachable from the single loop's branch points;
-  a seven-offset-loop state may have to be built directly (not tried).
+  a seven-offset-loop state may have to be built directly (done next).
   The seven-offset-loop state built directly (2026-12-18, rodnet.studies.fifteen.seven_offset_loops; a
   one-off search, scripts not kept as parts; M = 2, 8 steps, DEFAULT_OPTIONS, 300 points a trace): from
   the all-I seven-loop at 180 deg (marked/d_7-loop_end of benchmarks/results/fifteen_cascade.npz)
