@@ -93,11 +93,11 @@ after the build (271 s):
   planar one-O state (z_max 2e-15), at 130 and 178 a planar state read all-I whose 15th cell is the
   nearly straight connector. Both are seven offset loops of two bigons each joined by cell 15, the
   paper's triangle (the loops in a row, the connector spanning it; checked on a drawing):
-  - branch A (built at 160 deg, epsilon 207.668, index 14 by rodnet.stability): up to 180 deg with no
+  - branch A (built at 160 deg, epsilon 207.668, index 14 by rodnet.stability there and at 150): up to 180 deg with no
     special point; down: simple branch points 134.6682, 115.5484, 78.8990, 70.2820, 51.7269, 43.8014, a
     fold at 38.0518 with a branch point at 38.0537 beside it, then back up through the same points
     (134.6501 ... 43.8014, the mirror image: the state is not symmetric about the O cell) to 160;
-  - branch B (from the 178 deg state, epsilon 205.104): down through simple branch points 120.7580,
+  - branch B (from the 178 deg state, epsilon 205.104, index 12): down through simple branch points 120.7580,
     119.1862, a fold at 98.8139, up through 122.4440, 129.1598 to 180 deg (epsilon 209.081 there);
     from the 130 deg state the trace down passes 120.7580, 119.1862 and then 83.19, 74.21, 55.23, 46.20,
     a fold at 38.0256, 42.24, 48.80, 66.43, 73.00, 102.42, 112.25 back to 130 (so near 120 deg two
