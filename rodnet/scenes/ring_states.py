@@ -171,7 +171,8 @@ from rodnet.network import PrescribedFrame, RotationControl
 from rodnet.rotations import rotation_matrix
 from rodnet.scenes.ring import STIFFNESS_PARAM, TWIST_PARAM, cell_pattern, check_cells, ring
 
-__all__ = ["build_state", "RingStateError", "BUILD_TRIES", "STATE_NAMES", "bifurcated_pair", "twisted_two", "twisted_three"]
+__all__ = ["build_state", "RingStateError", "BUILD_TRIES", "STATE_NAMES", "bifurcated_pair", "twisted_two", "twisted_three",
+           "zero_load_states"]
 
 BUILD_TRIES = ((4.0, 60.0), (4.0, 120.0), (6.0, 150.0), (8.0, 120.0), (10.0, 150.0), (2.5, 90.0))
 """``(load L, gamma_b deg)`` tried in turn for an I/O pattern."""
@@ -217,6 +218,19 @@ def _continue(scene, u, params, param, target, what):
     b = C.trace(scene.problem, np.asarray(u), param, params=params, bounds=(min(cur, target), max(cur, target)),
                 direction=1 if target > cur else -1, name=what, detect_bps=False, **_opts())
     return _end(b, param, target, what)
+
+
+def zero_load_states(problem, branch, param: str, values):
+    """``(row, u)`` for every crossing of ``param = 0`` along the loaded ``branch``: ``u`` the
+    free equilibrium Newton finds from the row past the crossing (``problem`` at ``values``,
+    ``None`` where Newton does not converge). Where a loaded branch crosses zero load the
+    free ring is in equilibrium."""
+    lam = branch.params[param]
+    for i in range(1, len(branch)):
+        if lam[i - 1] * lam[i] > 0 or lam[i - 1] == 0.0:
+            continue
+        r = newton(problem, branch.point(i).u, values, tol=1e-12, max_iter=30)
+        yield i, (np.asarray(r.u) if bool(r.converged) else None)
 
 
 def all_inward(scene, gamma: float, rig: dict) -> np.ndarray:
@@ -272,14 +286,9 @@ def one_s_cell(n: int, cells: str, rig: dict, *, segments: int = 2, steps: int =
         b = C.trace(loaded.problem, u_base, "load", params={**params, "load": 0.0},
                     bounds=(-S_LOAD_BOUND, S_LOAD_BOUND), direction=1, detect_bps=False,
                     name=f"S load on cell {o_cell}", **{**_opts(), "max_points": 700})
-        lam = b.params["load"]
-        for i in range(1, len(b)):
-            if lam[i - 1] * lam[i] > 0 or lam[i - 1] == 0.0:
+        for _, u in zero_load_states(scene.problem, b, "load", values):
+            if u is None:
                 continue
-            r = newton(scene.problem, b.point(i).u, values, tol=1e-12, max_iter=30)
-            if not bool(r.converged):
-                continue
-            u = np.asarray(r.u)
             got = cell_pattern(scene, u, as_param_dict(values))
             if got != cells:
                 reached.append(got)
@@ -565,14 +574,10 @@ def twisted(n: int, k: int, rig: dict, *, segments: int = 2, steps: int = 8, hol
     lam = rel.params[STIFFNESS_PARAM]
     say(f"T{k}: release path {rel.status}, {len(rel)} points, stiffness in [{lam.min():.3g}, {lam.max():.3g}]")
     reached = []
-    for i in range(1, len(rel)):
-        if lam[i - 1] * lam[i] > 0 or lam[i - 1] == 0.0:
-            continue
-        res = newton(scene.problem, rel.point(i).u, values, tol=1e-12, max_iter=30)
-        if not bool(res.converged):
+    for i, u in zero_load_states(scene.problem, rel, STIFFNESS_PARAM, values):
+        if u is None:
             reached.append("no convergence")
             continue
-        u = np.asarray(res.u)
         z, d1z = twisted_planarity(scene, u, as_param_dict(values))
         index = stability(scene, (u, params)).index
         say(f"T{k}: release crossing {i} (load {lam[i - 1]:.3g} .. {lam[i]:.3g}): nodes' z_max {z:.4g}, "
@@ -681,14 +686,9 @@ def grown_cell(n: int, cells: str, rig: dict, *, segments: int = 2, steps: int =
             b = C.trace(loaded.problem, u_base, "load", params={**params, "load": 0.0},
                         bounds=(-S_LOAD_BOUND, S_LOAD_BOUND), direction=direction, detect_bps=False,
                         name=f"grow cell {c + 1}", **{**_opts(), "max_points": 500})
-            lam = b.params["load"]
-            for i in range(1, len(b)):
-                if lam[i - 1] * lam[i] > 0 or lam[i - 1] == 0.0:
+            for _, u in zero_load_states(scene.problem, b, "load", values):
+                if u is None:
                     continue
-                r = newton(scene.problem, b.point(i).u, values, tol=1e-12, max_iter=30)
-                if not bool(r.converged):
-                    continue
-                u = np.asarray(r.u)
                 got = cell_pattern(scene, u, as_param_dict(values))
                 index = stability(scene, (u, params)).index if got == cells else None
                 if index == 0:

@@ -887,6 +887,7 @@ def seven_offset_loops(u_seven_loop, gamma_seven_loop: float, *, gamma: float = 
     """
     from continuation.problem import as_param_dict
     from rodnet.scenes.ring import cell_pattern
+    from rodnet.scenes.ring_states import zero_load_states
 
     say = log or (lambda s: None)
     n = 15
@@ -920,14 +921,9 @@ def seven_offset_loops(u_seven_loop, gamma_seven_loop: float, *, gamma: float = 
         br = C.trace(loaded.problem, end.u, "load", params={"w_over_t": w_over_t, "gamma": gamma, "load": load},
                      bounds=(-load_bound, load_bound), direction=direction, name="release",
                      **{**opts, "max_points": load_points})
-        ll = br.params["load"]
-        for i in range(1, len(br)):
-            if ll[i - 1] * ll[i] > 0 or ll[i - 1] == 0.0:
+        for i, v in zero_load_states(P, br, "load", values):
+            if v is None:
                 continue
-            r = newton(P, br.point(i).u, values, tol=1e-12, max_iter=30)
-            if not bool(r.converged):
-                continue
-            v = np.asarray(r.u)
             got = cell_pattern(scene, v, p)
             z = float(P.eval_measures(v, p)["z_max"])
             say(f"release {direction:+d}: load = 0 at row {i}: {got}, z_max {z:.2e}")
