@@ -272,36 +272,22 @@ def state_branch(name: str, *, gamma_start_deg: float, lo_deg: float, hi_deg: fl
 
 def state_interval(result: dict) -> tuple[Bound | None, Bound | None]:
     """The stable interval through the start point of :func:`state_branch`'s ``result``:
-    ``(lower, upper)`` bounds, ``None`` for a side where the start point is unstable."""
-    lower = upper = None
-    for leg in ("down", "up"):
-        br = result[leg]
-        if br is None:
-            continue
-        for iv in stable_intervals(br):
-            if iv.contains_point(0):
-                if leg == "down":
-                    lower = iv.upper  # traced downwards: the run's far end is the lower bound
-                else:
-                    upper = iv.upper
-    for leg in LEGS[2:]:
-        # a state followed through a supercritical pitchfork goes on along the stable branch
-        # leaving it upwards: its run from the start joins the interval
-        nxt = result.get(leg)
-        if nxt is None or upper is None or not upper.what.startswith("bp"):
-            break
-        run = _first_run(nxt)
-        if run is None:
-            break
-        upper = run.upper
+    ``(lower, upper)`` bounds, ``None`` for a side where the start point is unstable.
+
+    The lower bound is the far end of the ``down`` run (traced downwards); the upper bound
+    that of the last upward piece of :func:`interval_pieces` (``up`` or a followed leg)."""
+    pieces = interval_pieces(result)
+    lower = next((iv.upper for leg, iv in pieces if leg == "down"), None)
+    upper = next((iv.upper for leg, iv in reversed(pieces) if leg != "down"), None)
     return lower, upper
 
 
 def interval_pieces(result: dict) -> list[tuple[str, Interval]]:
     """The pieces ``(leg, run)`` of the stable interval through the start of :func:`state_branch`'s
     ``result``, in the order of :data:`LEGS`: the runs of ``down`` and ``up`` through the
-    start, then the first run of each followed leg its interval was joined to
-    (:func:`state_interval`)."""
+    start, then, while the last piece ends at a branch point, the first run of the next
+    followed leg (:func:`_first_run`): a state followed through a supercritical pitchfork
+    goes on along the stable branch leaving it upwards."""
     pieces = []
     for leg in ("down", "up"):
         br = result.get(leg)
@@ -449,20 +435,20 @@ def interval_table(results: dict[str, dict]) -> list[dict]:
     rows = []
     for name, res in results.items():
         runs = []
+        pieces = interval_pieces(res)
         for leg in LEGS:
             br = res.get(leg)
             if br is None:
                 continue
             g = np.degrees(np.asarray(br.params["gamma"]))
             upward = leg != "down"
-            first = _first_run(br) if leg in LEGS[2:] else None
             for iv in stable_intervals(br):
                 seg = g[iv.first : iv.last + 1]
                 runs.append({"leg": leg, "lower": iv.lower if upward else iv.upper,
                              "upper": iv.upper if upward else iv.lower,
                              "min": float(seg.min()), "max": float(seg.max()),
-                             # a followed leg's first run continues the start's run
-                             "contains_start": iv.contains_point(0) if leg in LEGS[:2] else iv == first})
+                             # a piece of the interval through the start (on a followed leg: joined to it)
+                             "contains_start": (leg, iv) in pieces})
         rows.append({"state": name, "runs": runs, "paper": PAPER_STABLE.get(name, [])})
     return rows
 
