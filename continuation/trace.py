@@ -46,6 +46,7 @@ import math
 from collections.abc import Callable
 from typing import Any
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -124,6 +125,7 @@ class _Tracer:
         self.k = kernels_for(problem, param)
         self.pfixed_values = {k: v for k, v in pfixed_values.items() if k != param}
         self.pfixed = problem.inputs(self.pfixed_values, data)
+        self.data = data
         self.n = problem.n_unknowns
         self.p = min(options.n_eigs, self.n + 1)
         self.tol = jnp.asarray(np.float64(options.tol))
@@ -170,9 +172,19 @@ class _Tracer:
     def residual_norm(self, z) -> float:
         return float(np.max(np.abs(np.asarray(self.k.residual(jnp.asarray(z), self.pfixed)))))
 
-    def point_at(self, a: _State, sigma: float, polish: int = 0) -> _State | None:
-        """Correction from ``z_a + sigma t_a`` on the hyperplane through it normal to ``t_a``."""
-        return self.evaluate(a.z + sigma * a.t, a.t, a.t, polish=polish, warm=(a.ritz, a.sing_u), sigma=sigma)
+    def point_at(self, a: _State, sigma: float, polish: int = 0, near: tuple = ()) -> _State | None:
+        """Correction from ``z_a + sigma t_a`` on the hyperplane through it normal to ``t_a``.
+
+        If that fails and points ``near`` of the same family are given, the correction is tried
+        again from the nearest of them, ``z_near + (sigma - sigma_near) t_a``, which lies on the
+        same hyperplane.
+        """
+        out = self.evaluate(a.z + sigma * a.t, a.t, a.t, polish=polish, warm=(a.ritz, a.sing_u), sigma=sigma)
+        if out is not None or not near:
+            return out
+        b = min(near, key=lambda s_: abs(s_.sigma - sigma))
+        return self.evaluate(b.z + (sigma - b.sigma) * a.t, a.t, a.t, polish=polish, warm=(b.ritz, b.sing_u),
+                             sigma=sigma)
 
     def point_at_param(self, a: _State, b: _State, value: float) -> _State | None:
         """The point with ``lam = value`` between ``a`` and ``b`` (natural-parameter correction)."""
@@ -348,25 +360,42 @@ class _Tracer:
     def locate_fold(self, a: _State, b: _State) -> _State:
         return self.illinois(a, a, b, lambda s: float(s.t[-1]))
 
-    def locate_bps(self, a: _State, lo: _State, hi: _State, c: int, depth: int = 0) -> list[tuple[_State, int]]:
-        """Branch points between ``lo`` and ``hi`` holding ``c`` crossings in all."""
+    def locate_bps(self, a: _State, lo: _State, hi: _State, c: int, depth: int = 0,
+                   span: tuple[float, float] | None = None) -> list[tuple[_State, int]]:
+        """Branch points between ``lo`` and ``hi`` holding ``c`` crossings in all (``span``: the
+        step's interval in ``sigma``, which the polish of an even crossing does not leave)."""
         if c == 0:
             return []
+        if span is None:
+            span = (min(lo.sigma, hi.sigma), max(lo.sigma, hi.sigma))
         for _ in range(200):
             odd = lo.det_sign * hi.det_sign < 0
             if abs(hi.sigma - lo.sigma) <= self.tolerance(hi):
-                return [(self._finish_bp(a, lo, hi, odd), c)]
+                located = self._finish_bp(a, lo, hi, odd)
+                if not odd and c >= 2:
+                    located = self.polish_multiple(a, located, c, span)
+                return [(located, c)]
             if odd and c == 1:
                 s = self.illinois(a, lo, hi, lambda s_: self.det_ratio(s_, a))
                 return [(s, 1)]
-            m = self.point_at(a, 0.5 * (lo.sigma + hi.sigma), polish=1)
+            m = None
+            # Next to a multiple point the corrector from z_a (a step away) may fail: B is singular
+            # there and nearly so around. Any interior point splits the bracket, so points off the
+            # middle are tried, each also from the nearer bracket end (an excellent guess). Before,
+            # the first failure ended the search with the bracket's end: IOOIOO's double point on
+            # the 6-bigon ring (w/t = 8) came out at 33.81596 deg from a bracket 4.7e-4 wide,
+            # where the pair's singular values of F_u vanish together at 33.8165.
+            for frac in (0.5, 0.3, 0.7, 0.15, 0.85):
+                m = self.point_at(a, lo.sigma + frac * (hi.sigma - lo.sigma), polish=1, near=(lo, hi))
+                if m is not None:
+                    break
             if m is None:
                 return [(hi, c)]
             if m.det_sign == 0.0:
                 return [(m, c)]  # B exactly singular: the midpoint is the branch point
             cl, cr = self.crossings(lo, m), self.crossings(m, hi)
             if cl > 0 and cr > 0 and depth < 40:
-                return self.locate_bps(a, lo, m, cl, depth + 1) + self.locate_bps(a, m, hi, cr, depth + 1)
+                return self.locate_bps(a, lo, m, cl, depth + 1, span) + self.locate_bps(a, m, hi, cr, depth + 1, span)
             if cl > 0:
                 hi, c = m, cl
             elif cr > 0:
@@ -474,6 +503,73 @@ class _Tracer:
                     out += self.refine_dip(a, pieces[i - 1], pieces[i], depth - 1)
                     out += self.refine_dip(a, pieces[i], pieces[i + 1], depth - 1)
         return out
+
+    def kernel_gap(self, s: _State, m: int) -> float:
+        """The ``m``-th smallest singular value of ``F_u`` at ``s`` (a dense SVD)."""
+        jac = self.problem._kernels.get(("jac_u",))
+        if jac is None:  # compiled once per problem
+            jac = self.problem._kernels[("jac_u",)] = jax.jit(self.problem.jac_u)
+        q = self.problem.inputs({**self.pfixed_values, self.param: s.lam}, self.data)
+        fu = np.asarray(jac(jnp.asarray(s.z[:-1]), q))
+        return float(np.linalg.svd(fu, compute_uv=False)[-m])
+
+    def polish_multiple(self, a: _State, s: _State, m: int, span: tuple[float, float]) -> _State:
+        """The point near ``s`` where ``F_u`` comes closest to a kernel of dimension ``m``.
+
+        Why: an even crossing is located by bisection on eigenvalue counts of ``B``, but the
+        eigenvalues of the non-normal ``B`` that leave together may form a complex pair whose
+        real part changes sign a little away from where ``F_u`` is singular: on the 6-bigon ring
+        IOOIOO (w/t = 8) the double point came out 1e-4..6e-4 deg short, depending on the step.
+        The kernel, not the eigenvalues, defines the point: the ``m`` smallest singular values of
+        ``F_u`` vanish there, each like ``|sigma - sigma*|``. So ``f = s_m(F_u)`` (dense SVD) is
+        minimised along ``z(sigma)``: steps out both ways, doubling from ten location tolerances,
+        until ``f`` rises (inside ``span``), then golden-section search to the location
+        tolerance. Returns ``s`` when no such bracket is found or nothing is smaller.
+        """
+        f_s = self.kernel_gap(s, m)
+        best, f_best = s, f_s
+        tol = self.tolerance(s)
+        ends = []
+        for direction in (-1.0, 1.0):
+            h, run_min, end = 10.0 * tol, f_s, None
+            while span[0] <= s.sigma + direction * h <= span[1] and h < 1e6 * tol:
+                pt = self.point_at(a, s.sigma + direction * h, polish=1, near=(s,))
+                if pt is None:
+                    break
+                fx = self.kernel_gap(pt, m)
+                if fx < f_best:
+                    best, f_best = pt, fx
+                if fx > run_min:  # rising: the minimum is bracketed on this side
+                    end = pt
+                    break
+                run_min = fx
+                h *= 2.0
+            ends.append(end)
+        if None in ends:
+            return best
+        lo_x, hi_x = ends[0].sigma, ends[1].sigma
+        ratio = 0.5 * (math.sqrt(5.0) - 1.0)
+        x1, x2 = hi_x - ratio * (hi_x - lo_x), lo_x + ratio * (hi_x - lo_x)
+        p1, p2 = self.point_at(a, x1, polish=1, near=(best,)), self.point_at(a, x2, polish=1, near=(best,))
+        f1 = None if p1 is None else self.kernel_gap(p1, m)
+        f2 = None if p2 is None else self.kernel_gap(p2, m)
+        for _ in range(200):
+            if p1 is None or p2 is None or hi_x - lo_x <= tol:
+                break
+            for p_, fp in ((p1, f1), (p2, f2)):
+                if fp < f_best:
+                    best, f_best = p_, fp
+            if f1 < f2:  # the minimum lies in [lo, x2]
+                hi_x, x2, p2, f2 = x2, x1, p1, f1
+                x1 = hi_x - ratio * (hi_x - lo_x)
+                p1 = self.point_at(a, x1, polish=1, near=(best,))
+                f1 = None if p1 is None else self.kernel_gap(p1, m)
+            else:  # in [x1, hi]
+                lo_x, x1, p1, f1 = x1, x2, p2, f2
+                x2 = lo_x + ratio * (hi_x - lo_x)
+                p2 = self.point_at(a, x2, polish=1, near=(best,))
+                f2 = None if p2 is None else self.kernel_gap(p2, m)
+        return best
 
     def _finish_bp(self, a: _State, lo: _State, hi: _State, odd: bool) -> _State:
         if odd:

@@ -168,3 +168,31 @@ def test_t3_branches_and_no_fold_near_zero():
     p = as_param_dict(scene.problem.param_values(params))
     assert float(scene.problem.measures["z_max"](u, p)) < 1e-10 and cell_pattern(scene, u, p) == "IIIOOO"
     assert rodnet.stability(scene, (u, params)).index == 0
+
+
+def test_iooioo_double_point_is_located_where_f_u_loses_rank_two():
+    # IOOIOO gains stability at a double branch point 0.0035 deg above a simple one (33.8130).
+    # The two smallest singular values of F_u vanish together, linearly at 4.4e-4 per degree,
+    # between 33.81646 and 33.81656 deg (a fine scan in 1e-4 deg steps: 3.1e-8 and 1.2e-8 there).
+    # Bisection on eigenvalue counts used to stop 5.7e-4 deg short (33.81596, both singular
+    # values 2.5e-7): next to the point the corrector from the step's start failed, and the
+    # search returned its bracket's end; with the corrector retried, the counts of the non-normal
+    # bordered matrix still changed 1e-4..3e-4 deg away, depending on the step. The located point
+    # is now polished to the minimum of the second singular value of F_u (Tracer.polish_multiple).
+    # Below 1e-7 means within ~2e-4 deg of the point.
+    scene, branch = _trace("IOOIOO", 36.0, 33.0, 36.0, -1)
+    doubles = [s for s in branch.specials("bp") if s.multiplicity == 2 and abs(_deg(s) - 33.8165) < 0.01]
+    assert len(doubles) == 1, [(s.label, s.multiplicity, _deg(s)) for s in branch.specials("bp")]
+    (bp,) = doubles
+    pt = branch.point(bp.index)
+    P = scene.problem
+    fu = np.asarray(P.jac_u(pt.u, P.inputs(P.param_values(dict(pt.params)))))
+    sv = np.linalg.svd(fu, compute_uv=False)
+    assert sv[-2] < 1e-7, (_deg(bp), sv[-3:])
+    assert sv[-3] > 1e-6  # the next one (the simple point's) stays apart: a double point, not triple
+    assert abs(_deg(bp) - 33.8165) < 1e-4  # inside the scan's bracket [33.81646, 33.81656], +- its step
+    assert abs(_deg(bp) - 33.8) < 0.05  # the paper's pitchfork 33.8
+
+
+def _deg(s):
+    return math.degrees(s.params["gamma"])
