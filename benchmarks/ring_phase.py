@@ -99,6 +99,26 @@ included): the twisted states, built by branch switching from planar IIIIOO / II
 * No locus of T3's fold 7 (paper 0.0017 deg): there is no such fold (benchmarks/ring.py
   --part F).
 
+IOOIOO's cluster, looked at again (2026-12-18, fourth session; one-off scripts, not kept):
+* The double point is where the two smallest singular values of F_u vanish together,
+  33.8165 deg (fine scan in 1e-4 deg steps: 3.1e-8 and 1.2e-8 at 33.81646 and 33.81656). The
+  engine located it 5.7e-4 deg short before continuation.trace polished even crossings to that
+  minimum; the stored "IOOIOO BP" entry (at_8_deg 33.81596) predates the fix.
+* The cluster is dense: at w/t 20 the smallest singular values of F_u dip at 28.2308, 28.2363
+  (a pair) and beside the simple locus point 28.2388; at w/t 12 at 30.2189, 30.2240 (a pair)
+  and beside the locus point 30.2260. Every member lies within 0.01 deg of the simple locus.
+* Fixed-w/t traces started 0.5 deg below the simple locus locate a branch point 3.9e-4 deg from
+  it at w/t 2.99 (65.99016 against 65.99055) and 2.8e-4 deg from it at w/t 2.48 (80.78619 against
+  80.78647); at w/t 20, 12, 7, 5 and 4 their detection misses members of the cluster (0.002 to
+  0.01 deg away). The low part (w/t 1.5-2.8, |delta| 1e-8..7e-8) is not verified: Newton from
+  the locus state does not converge there even 2 deg away, build_state fails at w/t 2, and a
+  staircase of symmetric continuations from w/t 8 (cells i and i+3 equal to 2e-10) folds in w/t
+  at (53.2 deg, w/t 3.75).
+* A locus per symmetry class was tried and dropped: bordering with the cluster's 2..5 smallest
+  singular pairs and separating the classes by diagonalising the Schur blocks at traced points
+  together. The pair's blocks have complex eigenvalue ratios at every sample, so the cluster
+  does not split into one-dimensional classes that way.
+
 Run:  python benchmarks/ring_phase.py [--only NAME ...] [--plot-only]
       (each locus 2-18 minutes on this shared 2-core machine, compilation included)
 """
