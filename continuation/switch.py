@@ -146,7 +146,14 @@ def branch_directions(problem, param: str, z0, t0, params: dict, multiplicity: i
     bmax = max(np.linalg.norm(coupling(vth(t))) for t in probe)
     if bmax == 0.0:
         raise ProblemError("the parameter does not unfold this branch point (L^T F_zz[t0, v] vanishes)")
-    symmetric = qmax <= 1e-6 * bmax
+    # The quadratic part "vanishes on the kernel" when its projection L^T F_zz[v, v] is tiny
+    # against F_zz[v, v] itself: a symmetry zeroes it exactly, and what is left is the error of
+    # L and v (~1e-7 relative); without a symmetry the two are of one size. Measured against the
+    # unfolding L^T F_zz[t0, v] instead (as before) the test depends on how much of the unit
+    # tangent t0 lies along the parameter: at the 15-ring's 1+ the unfolding is 4e-5, the
+    # projection 1.2e-9 and F_zz[v, v] 1.8e-3, and the point was taken for an asymmetric one.
+    qfull = max(np.linalg.norm(0.5 * D2(vth(t), vth(t))) for t in probe)
+    symmetric = qmax <= 1e-4 * qfull
     if symmetric:
         # w2 = -pinv(F_z) (I - L L^T) (1/2) F_zz[v, v], orthogonal to the kernel
         r = n - m

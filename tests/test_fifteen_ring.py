@@ -140,11 +140,15 @@ def test_switch_uses_the_branch_tangent_at_1plus(single_loop, ring15):
 @pytest.mark.slow
 def test_switching_at_1plus_leaves_the_plane(single_loop, ring15):
     starts = switch_starts(single_loop, single_loop.specials("bp")[0].label, ring15.problem, offset=0.1)
-    # a double point of the dihedral group: cubic reduced equations, two kinds of branch
-    assert len(starts) == 2 and all(s.info["reduced"] == "cubic" for s in starts)
-    b = C.trace(ring15.problem, starts[0], bounds=(math.radians(2.0), math.pi), name="folded",
-                **{**DEFAULT_OPTIONS, "max_points": 6, "detect_bps": False})
-    assert b.measures["z_max"][-1] > 5e-3
+    # a double point of the dihedral group D15: the quadratic part of the reduced equations
+    # vanishes on the kernel, so the switch solves the cubic ones. D15's cubic terms are isotropic
+    # (its 2-dimensional representation is broken only at order 14), so how many directions the
+    # cubic's angular equation returns is left to rounding; each of them leaves the plane.
+    assert len(starts) >= 2 and all(s.info["reduced"] == "cubic" for s in starts)
+    for start in starts[:2]:
+        b = C.trace(ring15.problem, start, bounds=(math.radians(2.0), math.pi), name="folded",
+                    **{**DEFAULT_OPTIONS, "max_points": 6, "detect_bps": False})
+        assert b.measures["z_max"][-1] > 5e-3
 
 
 THREE_MINUS_DEG = 11.7078  # the folded branch returns to the plane: 11.70775 (gravity route), 11.70779 (switch)
