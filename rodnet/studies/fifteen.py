@@ -208,6 +208,27 @@ def switch_starts(branch: C.Branch, label: str, problem, offset: float = 0.0) ->
             for d, info in dirs]
 
 
+def switched_lead(branch: C.Branch, label: str, problem, offset: float, bounds, options: dict, points: int,
+                  name: str) -> C.Branch:
+    """A short trace (``points`` points, no detection) onto the branch born at ``label``.
+
+    The directions of :func:`switch_starts` are tried in turn; the first whose lead takes all
+    ``points`` points without failing is returned (else the longest). Why: at a double point
+    of D15 (the 15-ring's ``m+``) the cubic terms of the reduced equations are isotropic, so the
+    directions solving them are fixed only by rounding, and a start along one that is not a
+    branch's stalls (at 1+: the corrector failed after two points, 0.1 from the point, and the
+    folded trace that followed went back to 1+ instead of down to 3-).
+    """
+    best = None
+    for start in switch_starts(branch, label, problem, offset):
+        lead = C.trace(problem, start, bounds=bounds, name=name, **{**options, "max_points": points, "detect_bps": False})
+        if len(lead) >= points and not lead.status.startswith("failed"):
+            return lead
+        if best is None or len(lead) > len(best):
+            best = lead
+    return best
+
+
 def _away_from(starts: list[C.BranchStart], tangent: np.ndarray) -> C.BranchStart:
     """The start whose direction is farthest from ``tangent`` (the other branch of a crossing)."""
     return min(starts, key=lambda s: abs(float(np.asarray(s.direction) @ tangent)))
@@ -294,9 +315,7 @@ def fold_cascade(scene=None, *, n: int = 15, w_over_t: float = 8.0, max_loops: i
         if leg.plus is None or m >= max_loops:
             leg.seconds = time.perf_counter() - t0
             break
-        start = switch_starts(planar, leg.plus.label, P, offset)[0]
-        lead = C.trace(P, start, bounds=(gamma_lo, gamma_hi), name=f"{m}+ lead",
-                       **{**opts, "max_points": lead_points, "detect_bps": False})
+        lead = switched_lead(planar, leg.plus.label, P, offset, (gamma_lo, gamma_hi), opts, lead_points, f"{m}+ lead")
         last = lead.point(len(lead) - 1)
         values = {"w_over_t": w_over_t, "gamma": float(last.params["gamma"])}
         direction = 1 if last.tangent[-1] >= 0 else -1
@@ -781,9 +800,8 @@ def o_cell_cascade(cells: str, *, n: int = 15, w_over_t: float = 8.0, legs: int 
             leg.seconds = time.perf_counter() - t0
             break
         leg.plus = bps[j]
-        start = switch_starts(planar, leg.plus.label, P, offset)[0]
-        lead = C.trace(P, start, bounds=(gamma_lo, gamma_hi), name=f"{planar.name} lead",
-                       **{**opts, "max_points": lead_points, "detect_bps": False})
+        lead = switched_lead(planar, leg.plus.label, P, offset, (gamma_lo, gamma_hi), opts, lead_points,
+                             f"{planar.name} lead")
         last = lead.point(len(lead) - 1)
         values = {"w_over_t": w_over_t, "gamma": float(last.params["gamma"])}
         direction = 1 if last.tangent[-1] >= 0 else -1
