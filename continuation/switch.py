@@ -142,7 +142,8 @@ def branch_directions(problem, param: str, z0, t0, params: dict, multiplicity: i
     coupling = lambda v: left.T @ D2(t0, v)
     quad = lambda v: 0.5 * (left.T @ D2(v, v))
     probe = np.linspace(0.1, math.pi - 0.1, 7)
-    qmax = max(np.linalg.norm(quad(vth(t))) for t in probe)
+    half_d2 = [0.5 * D2(vth(t), vth(t)) for t in probe]  # (1/2) F_zz[v, v] at the probes
+    qmax = max(np.linalg.norm(left.T @ f2) for f2 in half_d2)
     bmax = max(np.linalg.norm(coupling(vth(t))) for t in probe)
     if bmax == 0.0:
         raise ProblemError("the parameter does not unfold this branch point (L^T F_zz[t0, v] vanishes)")
@@ -152,7 +153,7 @@ def branch_directions(problem, param: str, z0, t0, params: dict, multiplicity: i
     # unfolding L^T F_zz[t0, v] instead (as before) the test depends on how much of the unit
     # tangent t0 lies along the parameter: at the 15-ring's 1+ the unfolding is 4e-5, the
     # projection 1.2e-9 and F_zz[v, v] 1.8e-3, and the point was taken for an asymmetric one.
-    qfull = max(np.linalg.norm(0.5 * D2(vth(t), vth(t))) for t in probe)
+    qfull = max(np.linalg.norm(f2) for f2 in half_d2)
     symmetric = qmax <= 1e-4 * qfull
     if symmetric:
         # w2 = -pinv(F_z) (I - L L^T) (1/2) F_zz[v, v], orthogonal to the kernel

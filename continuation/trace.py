@@ -46,7 +46,6 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -125,7 +124,6 @@ class _Tracer:
         self.k = kernels_for(problem, param)
         self.pfixed_values = {k: v for k, v in pfixed_values.items() if k != param}
         self.pfixed = problem.inputs(self.pfixed_values, data)
-        self.data = data
         self.n = problem.n_unknowns
         self.p = min(options.n_eigs, self.n + 1)
         self.tol = jnp.asarray(np.float64(options.tol))
@@ -506,11 +504,7 @@ class _Tracer:
 
     def kernel_gap(self, s: _State, m: int) -> float:
         """The ``m``-th smallest singular value of ``F_u`` at ``s`` (a dense SVD)."""
-        jac = self.problem._kernels.get(("jac_u",))
-        if jac is None:  # compiled once per problem
-            jac = self.problem._kernels[("jac_u",)] = jax.jit(self.problem.jac_u)
-        q = self.problem.inputs({**self.pfixed_values, self.param: s.lam}, self.data)
-        fu = np.asarray(jac(jnp.asarray(s.z[:-1]), q))
+        fu = np.asarray(self.k.jac_z(jnp.asarray(s.z), self.pfixed))[:, :-1]  # F_z = [F_u | F_lam]
         return float(np.linalg.svd(fu, compute_uv=False)[-m])
 
     def polish_multiple(self, a: _State, s: _State, m: int, span: tuple[float, float]) -> _State:
