@@ -151,7 +151,8 @@ def test_switching_at_1plus_leaves_the_plane(single_loop, ring15):
         assert b.measures["z_max"][-1] > 5e-3
 
 
-THREE_MINUS_DEG = 11.7078  # the folded branch returns to the plane: 11.70775 (gravity route), 11.70779 (switch)
+THREE_MINUS_DEG = 11.7078  # where the phase-fixed folded branch turns near the plane: 11.70774 (gravity), 11.70785 (switch)
+THREE_MINUS_PLANAR_DEG = 11.7077321  # 3- on the planar 3-loop (double; the cascade's trace, M = 2, 8 steps)
 
 
 @pytest.fixture(scope="module")
@@ -173,8 +174,11 @@ def test_gravity_route_breaks_1plus_and_reaches_the_folded_branch(gravity):
     eps = gravity.off.measures["epsilon"]
     assert np.ptp(eps[len(eps) // 2:]) < 1e-8
     assert gravity.minus is not None
-    assert math.degrees(gravity.minus.params["gamma"]) == pytest.approx(THREE_MINUS_DEG, abs=1e-4)
+    assert math.degrees(gravity.minus.params["gamma"]) == pytest.approx(THREE_MINUS_DEG, abs=2e-4)
     assert np.max(np.abs(gravity.down.measures["phase_sigma"])) < 1e-7  # solutions of the plain problem
+    # 3- itself, on the planar 3-loop: a double point of the plain problem
+    assert gravity.junction is not None and gravity.junction.multiplicity == 2
+    assert math.degrees(gravity.junction.params["gamma"]) == pytest.approx(THREE_MINUS_PLANAR_DEG, abs=1e-5)
 
 
 @pytest.mark.slow
@@ -184,8 +188,12 @@ def test_cascade_without_gravity_agrees_with_the_gravity_route(gravity):
     c = fold_cascade(max_loops=3)
     pts = c.points_deg()
     assert pts["1+"] == pytest.approx(ONE_PLUS_DEG, abs=1e-3)
-    # the same 3-, reached from 1+ by the switch and by the paper's gravity route
-    assert pts["3-"] == pytest.approx(math.degrees(gravity.minus.params["gamma"]), abs=1e-4)
+    # the same 3-, reached from 1+ by the switch and by the paper's gravity route, each located on
+    # the planar 3-loop traced from where its folded branch arrived (those arrivals differ by 1.1e-4
+    # deg: each phase-fixed branch turns where its phase hyperplane stops cutting the orbit)
+    assert c.legs[0].junction is not None and c.legs[0].junction.multiplicity == 2
+    assert pts["3-"] == pytest.approx(math.degrees(gravity.junction.params["gamma"]), abs=1e-5)
+    assert math.degrees(c.legs[0].minus.params["gamma"]) == pytest.approx(pts["3-"], abs=2e-4)
     assert pts["3-"] == pytest.approx(12.0, abs=0.35)  # the paper's 12.0 (see the module docstring)
 
 

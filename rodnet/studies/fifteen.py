@@ -26,10 +26,20 @@ paper's route (gravity on, past ``1+``, off) for comparison.
 A leg of the cascade is identified by physics, not by its position in a list:
 
 * ``m+`` is the first branch point of the planar ``m``-loop above its start;
-* ``(m+2)-`` is the first branch point of the out-of-plane branch at which the
-  ring is planar again (``z_max`` below ``planar_tol``, 0.02 against ``z_max ~ 2``
-  on the folded branch: the branch meets the planar one at a fold in ``gamma``,
-  so a point located to ``1e-8`` in ``gamma`` still has ``z_max ~ 1e-2``);
+* the out-of-plane branch arrives at ``(m+2)-`` at its first branch point at which
+  the ring is nearly planar again (``z_max`` below ``planar_tol``, 0.02 against
+  ``z_max ~ 2`` on the folded branch); the point itself, ``(m+2)-``, is then located
+  on the planar ``(m+2)``-loop, where it is a double branch point of the plain
+  problem (:attr:`CascadeLeg.junction`). The phase-fixed branch cannot locate it:
+  near the junction the family of solutions at fixed ``gamma`` is a small closed
+  orbit around the planar state, and the phase hyperplane, fixed far away, stops
+  cutting it before it shrinks to a point. The phase-fixed curve turns there, at a
+  fold ``z_max ~ h`` off the plane (``h`` the hyperplane's offset from the planar
+  state), not at the junction. Measured on the 15-ring at ``3-``: with the phase
+  fixed at the lead from ``1+`` the curve turns at 11.7078503 deg with ``z_max``
+  0.019, 1.2e-4 deg above the planar loop's double point (11.7077321, the
+  two smallest singular values of ``F_u`` vanishing together); with the phase
+  fixed again at ``z_max`` 0.3 it turns at 11.7077321 with ``z_max`` 1.8e-4;
 * the planar ``(m+2)``-loop leaves ``(m+2)-`` along the direction of
   :func:`continuation.switch` farthest from the arriving tangent, oriented to
   increasing ``gamma``.
@@ -67,7 +77,11 @@ class CascadeLeg:
         planar: the planar branch (traced upward in ``gamma``).
         plus: its branch point ``m+`` (``None``: none up to the upper bound).
         folded: the out-of-plane branch from ``m+`` (``None`` if no ``m+``).
-        minus: the branch point ``(m+2)-`` where ``folded`` is planar again (or ``None``).
+        minus: the branch point of ``folded`` where it arrives near the plane again
+            (or ``None``): ``(m+2)-`` as seen from the phase-fixed branch, good to
+            ~1e-4 deg (see the module docstring).
+        junction: ``(m+2)-`` located on the planar ``(m+2)``-loop traced from ``minus``
+            (``None`` if that loop was not traced or has no branch point there).
         seconds: wall time of the leg.
         others: every folded branch traced from ``m+`` (``folded`` among them).
     """
@@ -77,6 +91,7 @@ class CascadeLeg:
     plus: C.SpecialPoint | None = None
     folded: C.Branch | None = None
     minus: C.SpecialPoint | None = None
+    junction: C.SpecialPoint | None = None
     seconds: float = 0.0
     others: list = dataclasses.field(default_factory=list)
 
@@ -87,13 +102,15 @@ class Cascade:
     seconds: float
 
     def points_deg(self) -> dict[str, float]:
-        """``{"1+": deg, "3-": deg, ...}`` of the located points."""
+        """``{"1+": deg, "3-": deg, ...}`` of the located points (``m-`` from the planar loop
+        where it was traced, else from the folded branch)."""
         out = {}
         for leg in self.legs:
             if leg.plus is not None:
                 out[f"{leg.loops}+"] = math.degrees(leg.plus.params["gamma"])
-            if leg.minus is not None:
-                out[f"{leg.loops + 2}-"] = math.degrees(leg.minus.params["gamma"])
+            at = leg.junction or leg.minus
+            if at is not None:
+                out[f"{leg.loops + 2}-"] = math.degrees(at.params["gamma"])
         return out
 
     def branches(self) -> list[C.Branch]:
@@ -248,6 +265,14 @@ def _planar_from_junction(P, folded, minus, w_over_t, delta, gamma_hi, opts, nam
                    bounds=(g1, gamma_hi), name=name, path=path, force=path is not None, **opts)
 
 
+def _junction(planar: C.Branch, minus, delta: float):
+    """The branch point of ``planar`` (traced up from ``delta`` below ``minus``) within ``delta`` of
+    ``minus`` in ``gamma``, nearest to it: the junction located with the plain problem's ``F_u``."""
+    g = float(minus.params["gamma"])
+    near = [s for s in planar.specials("bp") if abs(s.params["gamma"] - g) <= delta]
+    return min(near, key=lambda s: abs(s.params["gamma"] - g)) if near else None
+
+
 class _Stop(Exception):
     pass
 
@@ -331,6 +356,10 @@ def fold_cascade(scene=None, *, n: int = 15, w_over_t: float = 8.0, max_loops: i
             break
         t0 = time.perf_counter()
         planar = _planar_from_junction(P, folded, leg.minus, w_over_t, delta, gamma_hi, opts, f"{m + 2}-loop", path)
+        leg.junction = _junction(planar, leg.minus, delta)
+        say(f"  {m + 2}- on the planar {m + 2}-loop: "
+            + (f"{math.degrees(leg.junction.params['gamma']):.7f} deg (multiplicity {leg.junction.multiplicity})"
+               if leg.junction else "no branch point there"))
         m += 2
     return Cascade(legs=legs, seconds=time.perf_counter() - t_all)
 
@@ -345,7 +374,10 @@ class GravityRoute:
         down: the gravity-free branch traced on from there in ``gamma`` (``None`` if not asked).
         u_off: the gravity-free folded state at ``gamma_off``.
         epsilon_off: its energy.
-        minus: the branch point on ``down`` where the ring is planar again (``None`` if none).
+        minus: the branch point on ``down`` where the ring is nearly planar again (``None`` if
+            none): ``3-`` as seen from the phase-fixed branch, good to ~1e-4 deg.
+        planar: the planar three-loop traced from ``delta`` below ``minus`` to ``delta`` above it.
+        junction: ``3-`` located on ``planar`` (see :class:`CascadeLeg`).
     """
 
     on: C.Branch
@@ -355,6 +387,8 @@ class GravityRoute:
     epsilon_off: float
     minus: C.SpecialPoint | None
     seconds: float
+    planar: C.Branch | None = None
+    junction: C.SpecialPoint | None = None
 
 
 def _newton_at(P, u, values, what):
@@ -366,7 +400,7 @@ def _newton_at(P, u, values, what):
 
 def gravity_route(*, n: int = 15, w_over_t: float = 8.0, g_on: float = 3e-5, gamma_on: float = math.radians(40.0),
                   gamma_off: float = math.radians(30.0), gamma_lo: float = math.radians(2.0), u_on=None,
-                  trace_down: bool = True, planar_tol: float = 0.02, options=None, path=None,
+                  trace_down: bool = True, planar_tol: float = 0.02, delta: float = 1e-3, options=None, path=None,
                   log: Callable[[str], None] | None = None) -> GravityRoute:
     """The paper's route to the out-of-plane branch of the all-``I`` ring.
 
@@ -378,7 +412,8 @@ def gravity_route(*, n: int = 15, w_over_t: float = 8.0, g_on: float = 3e-5, gam
     ``1+`` and descends along the (perturbed) folded branch to ``gamma_off`` (a
     bound), where gravity is switched off (continuation in ``g``). The gravity-free
     state is then on the folded branch; with ``trace_down`` it is continued down in
-    ``gamma`` to its return to the plane (``3-``), located as a branch point.
+    ``gamma`` to its return to the plane, and ``3-`` is located on the planar
+    three-loop traced through it from ``delta`` below (as in :func:`fold_cascade`).
 
     Raises:
         C.ContinuationError: the branch under gravity did not come back to ``gamma_off``
@@ -437,8 +472,15 @@ def gravity_route(*, n: int = 15, w_over_t: float = 8.0, g_on: float = 3e-5, gam
         minus = _first_bp(down, planar_tol=planar_tol)
         say(f"gravity-free folded branch (phase condition): {len(down)} points, {down.status}; planar again at "
             + (f"{math.degrees(minus.params['gamma']):.4f} deg" if minus else "none"))
+    planar, junction = None, None
+    if minus is not None:
+        planar = _planar_from_junction(F, down, minus, w_over_t, delta, float(minus.params["gamma"]) + delta, opts,
+                                       "3-loop at 3-", path)
+        junction = _junction(planar, minus, delta)
+        say("3- on the planar 3-loop: " + (f"{math.degrees(junction.params['gamma']):.7f} deg (multiplicity "
+                                           f"{junction.multiplicity})" if junction else "no branch point there"))
     return GravityRoute(on=on, off=off, down=down, u_off=u_off, epsilon_off=float(ms["epsilon"]), minus=minus,
-                        seconds=time.perf_counter() - t_all)
+                        seconds=time.perf_counter() - t_all, planar=planar, junction=junction)
 
 
 def overcurvature_curve(n: int = 15, w_over_t: float = 8.0, *, segments: int = 4, steps: int = 8):
@@ -699,6 +741,7 @@ class OCellLeg:
         plus: the branch point where ``folded`` leaves it (``None``: not switched there).
         folded: the out-of-plane branch from ``plus``.
         minus: the first branch point of ``folded`` at which the ring is planar again.
+        junction: that point located on the next planar branch (traced from ``minus``), or ``None``.
         phase: whether ``folded`` was traced with :func:`phase_fixed` (its states a
             continuous family, ``F_u`` singular) or with the plain problem.
         smin: ``s_min / s_max`` of ``F_u`` on the folded branch where that was decided.
@@ -709,6 +752,7 @@ class OCellLeg:
     plus: C.SpecialPoint | None = None
     folded: C.Branch | None = None
     minus: C.SpecialPoint | None = None
+    junction: C.SpecialPoint | None = None
     phase: bool = False
     smin: float = float("nan")
     seconds: float = 0.0
@@ -827,6 +871,7 @@ def o_cell_cascade(cells: str, *, n: int = 15, w_over_t: float = 8.0, legs: int 
         t0 = time.perf_counter()
         planar = _planar_from_junction(P, leg.folded, leg.minus, w_over_t, delta, gamma_hi, opts,
                                        f"{cells} planar {k + 2}", None, phase=leg.phase)
+        leg.junction = _junction(planar, leg.minus, delta)
         if k + 1 == legs - 1 and not fold_last:
             out.append(OCellLeg(planar=planar, seconds=time.perf_counter() - t0))
             say(f"{planar.name}: {len(planar)} points, {planar.status}; branch points at "
