@@ -209,10 +209,13 @@ def table_b(path=None, max_loops=7):
     n_points = sum(len(b) for leg in c.legs for b in [leg.planar] + leg.others)
     print(f"  total {c.seconds:.1f} s (compile included), {n_points} points; per leg: "
           + ", ".join(f"{leg.loops}-loop {leg.seconds:.0f} s" for leg in c.legs))
-    print(f"  {'point':>6} {'ours deg':>10} {'paper':>8} {'diff':>7}")
+    print(f"  {'point':>6} {'ours deg':>12} {'paper':>8} {'diff':>7}  (m-: on the planar m-loop; in brackets where the "
+          "phase-fixed folded branch arrived)")
+    arrived = {f"{leg.loops + 2}-": math.degrees(leg.minus.params["gamma"]) for leg in c.legs if leg.minus is not None}
     for k, v in PAPER_ALL_I.items():
         ours = pts.get(k)
-        print(f"  {k:>6} " + (f"{ours:10.4f} {v:8.2f} {ours - v:7.3f}" if ours is not None else f"{'-':>10} {v:8.2f}"))
+        row = f"{ours:12.7f} {v:8.2f} {ours - v:7.3f}" if ours is not None else f"{'-':>12} {v:8.2f}"
+        print(f"  {k:>6} {row}" + (f"  ({arrived[k]:.7f})" if k in arrived else ""))
     last = c.legs[-1].planar
     print(f"  last planar branch ({c.legs[-1].loops} loops): {last.status}, to "
           f"{math.degrees(last.params['gamma'][-1]):.2f} deg, branch points: "
@@ -223,8 +226,9 @@ def table_d(path=None):
     print("Table D: the paper's route -- gravity g = 3e-5 on at 40 deg, gamma up past 1+ and back to 30 deg, g off")
     t0 = time.perf_counter()
     r = gravity_route(path=path, log=lambda s: print(f"  [{time.perf_counter() - t0:7.1f} s] {s}", flush=True))
-    print(f"  total {r.seconds:.1f} s; epsilon at 30 deg without gravity {r.epsilon_off:.8f}; 3- "
-          + (f"{math.degrees(r.minus.params['gamma']):.4f} deg" if r.minus else "not reached"))
+    print(f"  total {r.seconds:.1f} s; epsilon at 30 deg without gravity {r.epsilon_off:.8f}; the folded branch "
+          + (f"arrives near the plane at {math.degrees(r.minus.params['gamma']):.7f} deg" if r.minus else "does not return")
+          + (f"; 3- on the planar 3-loop {math.degrees(r.junction.params['gamma']):.7f} deg" if r.junction else ""))
 
 
 def table_e():
@@ -342,8 +346,8 @@ def table_x(npz="benchmarks/results/fifteen_cascade.npz", max_loops=7, path=None
     fold = r.on.specials("fold")
     if fold:
         pts["fold under g = 3e-5"] = math.degrees(fold[0].params["gamma"])
-    if r.minus is not None:
-        pts["3- (gravity route)"] = math.degrees(r.minus.params["gamma"])
+    if (r.junction or r.minus) is not None:
+        pts["3- (gravity route)"] = math.degrees((r.junction or r.minus).params["gamma"])
     extra["points_name"] = np.array(list(pts))
     extra["points_deg"] = np.array(list(pts.values()), dtype=np.float64)
     marked = {"a_1loop_30": _nearest(c.legs[0].planar, 30.0), "b_folded_30": (r.u_off, {"gamma": math.radians(30.0)})}

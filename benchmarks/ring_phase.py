@@ -119,7 +119,26 @@ IOOIOO's cluster, looked at again (2026-12-18, fourth session; one-off scripts, 
   together. The pair's blocks have complex eigenvalue ratios at every sample, so the cluster
   does not split into one-dimensional classes that way.
 
-Run:  python benchmarks/ring_phase.py [--only NAME ...] [--plot-only]
+IOOIOO's locus checked along its whole length (2026-12-19, `--check "IOOIOO BP (simple)" --rows 250 256
+258 262 264 268 276 287 320 360 440 520`, core 0, 12-27 s a row; ring6_phase.json "checks"):
+* for each stored row the state, built at w/t 8 and 60 deg, is carried to 170 deg (176.2 for
+  row 250), then in w/t (no detection, no fold) to the row's exact w/t, and traced down in
+  gamma with detection (locate_tol 1e-10). Below w/t ~2.7 the fixed-w/t branch folds just
+  below the cluster (79.24 deg at w/t 2.5, 104.14 at 2.0, 131.06 at 1.64, 150.74 at 1.44) and
+  the cluster is met on the way back up, so the window is 40 deg.
+* every row agrees: the nearest located branch point is 1.3e-4 .. 6.2e-4 deg from the locus
+  where |delta| <= 3e-8 (w/t 1.64 .. 5.36), 1.8e-3 and 2.2e-3 at w/t 11.9 and 19.9 (the
+  detection there picks a neighbour in the cluster, as before), and 2.5e-3 .. 4.6e-3 deg
+  where |delta| is 2.2e-7 .. 2.3e-6 (w/t 1.37 .. 1.50, 154 .. 176 deg).
+* the cluster stays within 0.03 deg all the way: e.g. 126.02604 (double) and 126.05063 at
+  w/t 1.73; 154.48485 (double) and 154.49302 at w/t 1.50; 176.18383, 176.18384 at w/t 1.37.
+So the locus is trusted up to the largest checked |delta| (pitchfork_tol: 2.3e-6): w/t 1.34 ..
+20, i.e. the whole curve inside 0 .. 180 deg (it leaves gamma = 180 at w/t 1.35). The former
+"IOOIOO BP" entry (the double-point system, a locus only for w/t 7.9 .. 8.1, its at_8_deg
+33.81596 from before the location fix) is removed: every member of the cluster lies within
+0.03 deg of the simple locus, which the figure cannot tell apart.
+
+Run:  python benchmarks/ring_phase.py [--only NAME ...] [--plot-only] [--check NAME --rows I ...]
       (each locus 2-18 minutes on this shared 2-core machine, compilation included)
 """
 
@@ -154,8 +173,8 @@ POINTS = {
     "IIOIIO fold": ("IIOIIO", 60.0, (5.0, 60.0), "fold", 0, 13.35),
     "IOIOIO fold": ("IOIOIO", 60.0, (5.0, 60.0), "fold", 0, 18.07),
     "IOIOOI BP": ("IOIOOI", 120.0, (90.0, 120.0), "bp", 0, 104.4),
-    "IOOIOO BP": ("IOOIOO", 60.0, (20.0, 60.0), "bp", 0, 33.8),
-    # the simple branch point 0.003 deg below the double one that "IOOIOO BP" follows
+    # IOOIOO's pitchfork 33.8 is a cluster of branch points within 0.03 deg (see the docstring); the
+    # locus of its simple member 0.003 deg below the double point, checked by fixed-w/t traces
     "IOOIOO BP (simple)": ("IOOIOO", 60.0, (20.0, 60.0), "bp", 1, 33.8),
     # T2: its fold 6 on the mirror pair; pitchfork 5 on planar IIIIOO (T2 above it)
     "T2 fold 6": ("T2", 60.0, (5.0, 60.0), "fold", 0, 10.8),
@@ -249,17 +268,34 @@ def run(names):
     return store
 
 
+CHECK_TOL_DEG = 0.01
+"""A checked locus row (:func:`check`) agrees with its fixed-w/t trace when the nearest
+branch point located there is within this many degrees of it."""
+
+
+def pitchfork_tol(d) -> float:
+    """The ``|delta|`` up to which a stored pitchfork locus is trusted.
+
+    :data:`PITCHFORK_TOL`, or, where independent fixed-w/t checks (:func:`check`) were
+    recorded, the largest ``|delta|`` of a checked row that agreed to :data:`CHECK_TOL_DEG`
+    (below ``1e-5``): a row with a larger residual than any checked one is not trusted.
+    """
+    agreed = [abs(c["delta"]) for c in d.get("checks", []) if c.get("diff_deg") is not None
+              and abs(c["diff_deg"]) <= CHECK_TOL_DEG and abs(c["delta"]) < 1e-5]
+    return max([PITCHFORK_TOL] + agreed)
+
+
 def trusted_span(d) -> tuple[int, int]:
     """``(lo, hi)``: the points ``lo..hi-1`` of a stored locus that are still the singular point.
 
     Folds (and loci stored without the measures) are kept whole. For a pitchfork, the run
     of points around the start at w/t = 8 where ``|delta|`` (and ``g_split``) stay below
-    :data:`PITCHFORK_TOL`.
+    :func:`pitchfork_tol`.
     """
     n = len(d["w_over_t"])
     if d["kind"] != "bp" or "delta" not in d:
         return 0, n
-    bad = np.abs(np.asarray(d["delta"])) > PITCHFORK_TOL
+    bad = np.abs(np.asarray(d["delta"])) > pitchfork_tol(d)
     if "g_split" in d:
         bad |= np.asarray(d["g_split"]) > PITCHFORK_TOL
     w = np.asarray(d["w_over_t"])
@@ -284,17 +320,78 @@ def trust_note(d, lo, hi) -> str:
     note = f"max|delta| {dmax:.1e}"
     if "g_split" in d:
         note += f", max g_split {float(np.max(d['g_split'])):.1e}"
+    tol = pitchfork_tol(d)
+    if "checks" in d:
+        ok = [c for c in d["checks"] if c.get("diff_deg") is not None and abs(c["diff_deg"]) <= CHECK_TOL_DEG]
+        note += f", {len(ok)}/{len(d['checks'])} fixed-w/t checks agree to {CHECK_TOL_DEG:g} deg"
     if hi - lo == len(w):
-        return note + f" (a pitchfork throughout, tol {PITCHFORK_TOL:g})"
+        return note + f" (a pitchfork throughout, tol {tol:.2g})"
     if hi <= lo:
         return note + " (not a pitchfork even at the start)"
-    return note + (f"; a pitchfork (|delta|, g_split <= {PITCHFORK_TOL:g}) only for points {lo}..{hi - 1}, "
+    return note + (f"; a pitchfork (|delta|, g_split <= {tol:.2g}) only for points {lo}..{hi - 1}, "
                    f"w/t {w[lo:hi].min():.3g}..{w[lo:hi].max():.3g}")
+
+
+def check(name, rows, *, gamma_hi_deg: float = 170.0, window_deg: float = 40.0):
+    """Independent check of stored locus rows: the branch point of a fixed-w/t trace.
+
+    The state of ``POINTS[name]`` is built at w/t = 8, continued in gamma to
+    ``max(gamma_hi_deg, row + 3)`` (at most 179.9 deg) and in w/t (no detection) down to
+    each row's w/t; there it is traced down in gamma over ``window_deg`` below the row
+    with detection (``locate_tol`` 1e-10). A fixed-w/t trace can fold before the
+    locus and come back up through it, hence the wide window. Records, per row, the
+    branch point nearest to the locus, its distance ``diff_deg`` and every branch point
+    within 0.05 deg (the cluster) in ``store[name]["checks"]``.
+    """
+    from continuation.newton import newton
+
+    from rodnet.studies.fifteen import continue_to
+
+    store = json.load(open(JSON))
+    d = store[name]
+    state, g_build = POINTS[name][0], math.radians(POINTS[name][1])
+    scene = ring(6, 8.0)
+    P = scene.problem
+    u8 = build_state(6, state, g_build, w_over_t=8.0)
+    done = {c["row"]: c for c in d.get("checks", [])}
+    for row in rows:
+        t0 = time.perf_counter()
+        g_row, w_row = float(d["gamma_deg"][row]), float(d["w_over_t"][row])
+        g_hi = math.radians(min(179.9, max(gamma_hi_deg, g_row + 3.0)))
+        u = continue_to(scene, u8, g_build, g_hi)
+        bw = C.trace(P, u, "w_over_t", params={"w_over_t": 8.0, "gamma": g_hi}, bounds=tuple(sorted((w_row, 8.0))),
+                     direction=-1 if w_row < 8.0 else 1, name="w/t",
+                     **{**DEFAULT_OPTIONS, "detect_bps": False, "max_points": 400})
+        end = bw.point(len(bw) - 1)
+        entry = {"row": row, "w_over_t": w_row, "locus_deg": g_row, "delta": float(d["delta"][row]),
+                 "diff_deg": None, "cluster_deg": []}
+        if abs(end.params["w_over_t"] - w_row) > 1e-9:
+            entry["note"] = f"w/t continuation stopped at {end.params['w_over_t']:.4f} ({bw.status})"
+        else:
+            r = newton(P, end.u, P.param_values({"w_over_t": w_row, "gamma": g_hi}), tol=1e-12, max_iter=40)
+            lo = math.radians(max(2.0, g_row - window_deg))
+            b = C.trace(P, np.asarray(r.u), "gamma", params={"w_over_t": w_row, "gamma": g_hi}, bounds=(lo, g_hi),
+                        direction=-1, name=f"{state} w/t {w_row:.4f}",
+                        **{**DEFAULT_OPTIONS, "max_points": 600, "locate_tol": 1e-10})
+            bps = [math.degrees(s.params["gamma"]) for s in b.specials("bp")]
+            if bps:
+                near = min(bps, key=lambda x: abs(x - g_row))
+                entry.update(trace_deg=near, diff_deg=near - g_row,
+                             cluster_deg=sorted(x for x in bps if abs(x - g_row) <= 0.05))
+        entry["seconds"] = time.perf_counter() - t0
+        done[row] = entry
+        d["checks"] = [done[k] for k in sorted(done)]
+        json.dump(store, open(JSON, "w"), indent=1)
+        print(f"{name} row {row}: w/t {w_row:.4f}, locus {g_row:.5f} deg, |delta| {abs(entry['delta']):.1e}; "
+              + (f"fixed-w/t branch point {entry['trace_deg']:.5f} (diff {entry['diff_deg']:+.1e} deg), cluster "
+                 f"{[round(x, 5) for x in entry['cluster_deg']]}" if entry["diff_deg"] is not None
+                 else entry.get("note", "no branch point")) + f", {entry['seconds']:.0f} s", flush=True)
+    return store
 
 
 def table(store):
     print("\ncrossings of the trusted part of each locus (pitchforks: where |delta|, g_split <= "
-          f"{PITCHFORK_TOL:g}, see trusted_span)")
+          f"{PITCHFORK_TOL:g} or the largest checked |delta|, see trusted_span)")
     print(f"{'locus':<20} {'at w/t=8':>9} {'paper':>7} " + " ".join(f"{'w/t=' + format(v, 'g'):>15}" for v in W_ROWS)
           + "  trusted w/t range")
     for name, d in store.items():
@@ -342,12 +439,20 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--only", nargs="*", default=None, help=f"loci to compute, of: {', '.join(POINTS)}")
     ap.add_argument("--plot-only", action="store_true", help="table and plot of the stored loci")
+    ap.add_argument("--check", metavar="NAME", help="check stored rows of the locus NAME by fixed-w/t traces")
+    ap.add_argument("--rows", nargs="*", type=int, default=[], help="the rows to check (with --check)")
     args = ap.parse_args()
-    if args.only:
-        bad = [n for n in args.only if n not in POINTS]
-        if bad:
-            ap.error(f"unknown loci {bad}; known: {', '.join(POINTS)}")
-    store = json.load(open(JSON)) if args.plot_only and os.path.exists(JSON) else run(args.only or list(POINTS))
+    for n in (args.only or []) + ([args.check] if args.check else []):
+        if n not in POINTS:
+            ap.error(f"unknown locus {n!r}; known: {', '.join(POINTS)}")
+    if args.check:
+        if not os.path.exists(JSON) or args.check not in json.load(open(JSON)):
+            ap.error(f"no stored locus {args.check!r} in {JSON}: run --only {args.check!r} first")
+        store = check(args.check, args.rows)
+    elif args.plot_only and os.path.exists(JSON):
+        store = json.load(open(JSON))
+    else:
+        store = run(args.only or list(POINTS))
     table(store)
     plot(store)
 
