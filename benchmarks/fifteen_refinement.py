@@ -28,9 +28,11 @@ about 13 min in all (compilation included; a window at M = 4 is 25-60 s once com
 Every change between resolutions is below 2e-7 deg (M = 2 -> 4: 1e-8 .. 1.8e-7; 8 -> 16 steps at
 M = 4: 1e-12, except 3+ 1.9e-7 and 5- 3e-8, the location's own scatter): the M = 2, 8-step values
 are converged to the digits printed, and the differences to the paper (0.15 deg at 1+, 0.29 at 3-,
-0.55 at 3+) are not a discretisation error of ours. 3- on the planar 3-loop (11.70773) differs
-from its location on the folded branch (11.70779, where the branch meets the plane at a fold in
-gamma) by 6e-5 deg.
+0.55 at 3+) are not a discretisation error of ours. 3- on the planar 3-loop (11.7077321) differs
+from where the phase-fixed folded branch turns near the plane (11.70785 from the switch, 11.70774
+from the gravity route) by ~1e-4 deg: that turn is where the branch's phase hyperplane stops
+cutting the shrinking orbit of folded states, not the junction (rodnet.studies.fifteen's module
+docstring). Since 2026-12-19 fold_cascade and gravity_route take m- from the planar loop too.
 
 Run:  python benchmarks/fifteen_refinement.py [--points 1+ 3- 3+ 5- 5+ 7-] [--fine]
       (--fine adds M = 8, 16 steps)

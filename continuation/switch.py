@@ -20,7 +20,11 @@ Lyapunov-Schmidt reduced equations vanish to leading order:
   ``C = L^T (F_zz[v, w2] + (1/6) F_zzz[v, v, v])`` and ``F_z w2 = -(1/2)(I - L L^T) F_zz[v, v]``,
   ``w2`` orthogonal to ``N``, hold at ``lam - lam0 = O(s^2)``. In both cases the
   direction angles solve ``P(theta) x L^T F_zz[t0, v(theta)] = 0`` (2-D cross
-  product), found by sampling ``theta`` on ``[0, pi)`` and bisection.
+  product), found by sampling ``theta`` on ``[0, pi)`` and bisection. Where that
+  cross product vanishes identically (isotropic reduced equations, e.g. a ring
+  of many cells whose 2-D representation breaks only at high order), every
+  ``theta`` solves them and a fixed fan of :data:`ISOTROPIC_FAN` directions is
+  returned (``info["isotropic"]``).
 
 All derivatives are directional derivatives by nested :func:`jax.jvp`.
 """
@@ -37,6 +41,10 @@ from .branch import Branch
 from .kernels import kernels_for
 from .problem import ProblemError
 from .trace import BranchStart
+
+ISOTROPIC_FAN = 4
+"""Directions returned at a double point whose reduced equations are isotropic (every direction
+of the kernel plane solves them): ``theta = j pi / ISOTROPIC_FAN``, ``j = 0 .. ISOTROPIC_FAN - 1``."""
 
 __all__ = ["switch", "branch_directions", "kernel", "kernel_at"]
 
@@ -188,8 +196,21 @@ def branch_directions(problem, param: str, z0, t0, params: dict, multiplicity: i
     def cross(th):  # 2-D cross product P(theta) x B v(theta)
         a, b = part(th), bmat @ np.array([math.cos(th), math.sin(th)])
         return float(a[0] * b[1] - a[1] * b[0])
+    # Isotropic reduced equations: P(theta) parallel to B v(theta) for every theta, so the cross
+    # product is rounding everywhere (3e-10 of its scale at the 15-ring's 1+ and 3+, where D15's
+    # 2-D representation breaks only at order 14) and every direction of the kernel plane solves
+    # them (a circle of branches: the continuous family the folded states form). Its sign changes
+    # are then noise -- 4 at 1+, none at 3+, where the cascade stopped -- so a fixed fan of
+    # directions is returned instead.
+    grid = np.linspace(0.0, math.pi, 91)[:-1]
+    scale = max(float(np.linalg.norm(part(t)) * np.linalg.norm(bmat @ np.array([math.cos(t), math.sin(t)])))
+                for t in grid)
+    isotropic = scale > 0.0 and max(abs(cross(t)) for t in grid) <= 1e-6 * scale
+    thetas = [j * math.pi / ISOTROPIC_FAN for j in range(ISOTROPIC_FAN)] if isotropic else \
+        _roots_on_half_circle(cross, sign)
+    info_common["isotropic"] = isotropic
     out = []
-    for th in _roots_on_half_circle(cross, sign):
+    for th in thetas:
         bv = bmat @ np.array([math.cos(th), math.sin(th)])
         mu = -float(part(th) @ bv) / float(bv @ bv)
         d = vth(th) + (0.0 if symmetric else mu) * t0

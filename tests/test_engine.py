@@ -9,6 +9,7 @@ import pytest
 import continuation as C
 from continuation.locus import locus_data
 from continuation.problem import ProblemError
+from continuation.switch import ISOTROPIC_FAN
 
 
 def scalar_problem(f, params, measures=None):
@@ -210,6 +211,32 @@ def test_double_branch_point_missed_by_determinant_found_by_eigenvalues():
             np.testing.assert_allclose(3 * x**2, lam, atol=1e-10)
             kinds.add("diagonal+" if np.sign(x[-1]) == np.sign(y[-1]) else "diagonal-")
     assert kinds == {"x-axis", "y-axis", "diagonal+", "diagonal-"}
+    assert not any(start.info["isotropic"] for start in starts)  # D4: four discrete directions
+
+
+def test_isotropic_double_branch_point_gets_the_fixed_fan_of_directions():
+    # O(2)-symmetric: every direction of the (x, y) plane carries a branch x^2 + y^2 = lam, and the
+    # reduced cubic equations' angular part vanishes identically, so its "roots" would be rounding
+    def f(u, p):
+        x, y = u
+        r2 = x**2 + y**2
+        return jnp.array([(p["lam"] - r2) * x, (p["lam"] - r2) * y])
+
+    prob = C.Problem(f, 2, {"lam": -1.0}, measures={"x": lambda u, p: u[0], "y": lambda u, p: u[1]})
+    b = C.trace(prob, np.zeros(2), "lam", bounds=(-1.0, 1.0), locate_tol=1e-12, tol=1e-12)
+    (bp,) = b.specials("bp")
+    assert bp.multiplicity == 2
+    starts = C.switch(b, bp.label)
+    assert len(starts) == ISOTROPIC_FAN
+    assert all(start.info["isotropic"] and start.info["reduced"] == "cubic" for start in starts)
+    d = np.array([np.asarray(start.direction) for start in starts])
+    np.testing.assert_allclose(d[:, 2], 0.0, atol=1e-12)  # in the kernel plane, no parameter drift
+    np.testing.assert_allclose(np.linalg.norm(d[:, :2], axis=1), 1.0, atol=1e-12)
+    angles = np.sort(np.mod(np.arctan2(d[:, 1], d[:, 0]) - math.atan2(d[0, 1], d[0, 0]), math.pi))
+    np.testing.assert_allclose(angles, np.arange(ISOTROPIC_FAN) * math.pi / ISOTROPIC_FAN, atol=1e-10)
+    s = 0.1  # each direction points at a solution: F(s d, lam = s^2) = 0
+    for row in d:
+        assert np.max(np.abs(np.asarray(f(jnp.asarray(s * row[:2]), {"lam": s**2})))) < 1e-14
 
 
 CROSSING = 0.3137  # not on a dyadic grid: no step lands on it exactly

@@ -20,6 +20,7 @@ import pytest
 import continuation as C
 from continuation.newton import newton
 from continuation.problem import as_param_dict
+from continuation.switch import ISOTROPIC_FAN
 from rodnet.material import rigidity_ratios
 from rodnet.network import NetworkError
 from rodnet.scenes.closed_strip import circle_energy, closed_strip
@@ -142,9 +143,10 @@ def test_switching_at_1plus_leaves_the_plane(single_loop, ring15):
     starts = switch_starts(single_loop, single_loop.specials("bp")[0].label, ring15.problem, offset=0.1)
     # a double point of the dihedral group D15: the quadratic part of the reduced equations
     # vanishes on the kernel, so the switch solves the cubic ones. D15's cubic terms are isotropic
-    # (its 2-dimensional representation is broken only at order 14), so how many directions the
-    # cubic's angular equation returns is left to rounding; each of them leaves the plane.
-    assert len(starts) >= 2 and all(s.info["reduced"] == "cubic" for s in starts)
+    # (its 2-dimensional representation is broken only at order 14): every direction of the kernel
+    # plane solves them, the switch says so and returns its fixed fan; each direction leaves the plane.
+    assert len(starts) == ISOTROPIC_FAN
+    assert all(s.info["reduced"] == "cubic" and s.info["isotropic"] for s in starts)
     for start in starts[:2]:
         b = C.trace(ring15.problem, start, bounds=(math.radians(2.0), math.pi), name="folded",
                     **{**DEFAULT_OPTIONS, "max_points": 6, "detect_bps": False})

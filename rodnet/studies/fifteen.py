@@ -230,19 +230,29 @@ def switched_lead(branch: C.Branch, label: str, problem, offset: float, bounds, 
     """A short trace (``points`` points, no detection) onto the branch born at ``label``.
 
     The directions of :func:`switch_starts` are tried in turn; the first whose lead takes all
-    ``points`` points without failing is returned (else the longest). Why: at a double point
+    ``points`` points without failing is returned (else the longest; ``ContinuationError`` if
+    none starts). Why: at a double point
     of D15 (the 15-ring's ``m+``) the cubic terms of the reduced equations are isotropic, so the
     directions solving them are fixed only by rounding, and a start along one that is not a
     branch's stalls (at 1+: the corrector failed after two points, 0.1 from the point, and the
     folded trace that followed went back to 1+ instead of down to 3-).
     """
-    best = None
-    for start in switch_starts(branch, label, problem, offset):
-        lead = C.trace(problem, start, bounds=bounds, name=name, **{**options, "max_points": points, "detect_bps": False})
+    best, why = None, []
+    starts = switch_starts(branch, label, problem, offset)
+    for start in starts:
+        try:
+            lead = C.trace(problem, start, bounds=bounds, name=name,
+                           **{**options, "max_points": points, "detect_bps": False})
+        except C.ContinuationError as error:  # e.g. the start did not converge onto a branch
+            why.append(str(error))
+            continue
         if len(lead) >= points and not lead.status.startswith("failed"):
             return lead
         if best is None or len(lead) > len(best):
             best = lead
+    if best is None:
+        raise C.ContinuationError(f"no branch could be followed from {label} of {branch.name!r} "
+                                  f"({len(starts)} directions: {'; '.join(why) or 'none found'})")
     return best
 
 
@@ -466,9 +476,10 @@ def gravity_route(*, n: int = 15, w_over_t: float = 8.0, g_on: float = 3e-5, gam
         f"{math.degrees(ms['theta_14']):.6f} deg, z_max = {ms['z_max']:.4g}, phase sigma = {sigma:.2e}")
     down, minus = None, None
     if trace_down:
-        down = C.trace(X, np.concatenate([u_off, [0.0]]), "gamma", params=values, data=phase_data(F, u_off, values),
-                       bounds=(gamma_lo, math.pi), direction=-1, name="folded (g = 0)", path=path,
-                       force=path is not None, **opts)
+        # stopped at its first planar branch point: traced on, the phase-fixed curve runs round closed
+        # loops through 1+ and back (1500 points to max_points, 3- passed three times)
+        down = _trace_to_planar(X, np.concatenate([u_off, [0.0]]), values, phase_data(F, u_off, values), -1,
+                                (gamma_lo, math.pi), planar_tol, opts, "folded (g = 0)", path)
         minus = _first_bp(down, planar_tol=planar_tol)
         say(f"gravity-free folded branch (phase condition): {len(down)} points, {down.status}; planar again at "
             + (f"{math.degrees(minus.params['gamma']):.4f} deg" if minus else "none"))
