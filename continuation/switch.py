@@ -23,8 +23,8 @@ Lyapunov-Schmidt reduced equations vanish to leading order:
   product), found by sampling ``theta`` on ``[0, pi)`` and bisection. Where that
   cross product vanishes identically (isotropic reduced equations, e.g. a ring
   of many cells whose 2-D representation breaks only at high order), every
-  ``theta`` solves them and a fixed fan of :data:`ISOTROPIC_FAN` directions is
-  returned (``info["isotropic"]``).
+  ``theta`` solves them: the rounding's roots (at most :data:`ISOTROPIC_FAN`) are
+  followed by a fixed fan of :data:`ISOTROPIC_FAN` directions (``info["isotropic"]``).
 
 All derivatives are directional derivatives by nested :func:`jax.jvp`.
 """
@@ -43,8 +43,9 @@ from .problem import ProblemError
 from .trace import BranchStart
 
 ISOTROPIC_FAN = 4
-"""Directions returned at a double point whose reduced equations are isotropic (every direction
-of the kernel plane solves them): ``theta = j pi / ISOTROPIC_FAN``, ``j = 0 .. ISOTROPIC_FAN - 1``."""
+"""At a double point whose reduced equations are isotropic (every direction of the kernel plane
+solves them), the fixed fan ``theta = j pi / ISOTROPIC_FAN``, ``j = 0 .. ISOTROPIC_FAN - 1``, is
+returned after at most this many of the rounding's roots."""
 
 __all__ = ["switch", "branch_directions", "kernel", "kernel_at"]
 
@@ -200,14 +201,17 @@ def branch_directions(problem, param: str, z0, t0, params: dict, multiplicity: i
     # product is rounding everywhere (3e-10 of its scale at the 15-ring's 1+ and 3+, where D15's
     # 2-D representation breaks only at order 14) and every direction of the kernel plane solves
     # them (a circle of branches: the continuous family the folded states form). Its sign changes
-    # are then noise -- 4 at 1+, none at 3+, where the cascade stopped -- so a fixed fan of
-    # directions is returned instead.
+    # are then noise -- 4 at 1+, none at 3+, where the cascade stopped. Any direction will do, but
+    # not every one is as easy for the plain corrector next to a continuous family (at 1+ the first
+    # two of the fan fail to start, and the third's folded trace was far slower than before), so
+    # the noise's roots, at most ISOTROPIC_FAN of them, are kept first and a fixed fan follows.
     grid = np.linspace(0.0, math.pi, 91)[:-1]
     scale = max(float(np.linalg.norm(part(t)) * np.linalg.norm(bmat @ np.array([math.cos(t), math.sin(t)])))
                 for t in grid)
     isotropic = scale > 0.0 and max(abs(cross(t)) for t in grid) <= 1e-6 * scale
-    thetas = [j * math.pi / ISOTROPIC_FAN for j in range(ISOTROPIC_FAN)] if isotropic else \
-        _roots_on_half_circle(cross, sign)
+    thetas = _roots_on_half_circle(cross, sign)
+    if isotropic:
+        thetas = thetas[:ISOTROPIC_FAN] + [j * math.pi / ISOTROPIC_FAN for j in range(ISOTROPIC_FAN)]
     info_common["isotropic"] = isotropic
     out = []
     for th in thetas:

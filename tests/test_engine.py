@@ -227,12 +227,14 @@ def test_isotropic_double_branch_point_gets_the_fixed_fan_of_directions():
     (bp,) = b.specials("bp")
     assert bp.multiplicity == 2
     starts = C.switch(b, bp.label)
-    assert len(starts) == ISOTROPIC_FAN
+    # the rounding's roots (at most ISOTROPIC_FAN) and then the fixed fan
+    assert ISOTROPIC_FAN <= len(starts) <= 2 * ISOTROPIC_FAN
     assert all(start.info["isotropic"] and start.info["reduced"] == "cubic" for start in starts)
     d = np.array([np.asarray(start.direction) for start in starts])
     np.testing.assert_allclose(d[:, 2], 0.0, atol=1e-12)  # in the kernel plane, no parameter drift
     np.testing.assert_allclose(np.linalg.norm(d[:, :2], axis=1), 1.0, atol=1e-12)
-    angles = np.sort(np.mod(np.arctan2(d[:, 1], d[:, 0]) - math.atan2(d[0, 1], d[0, 0]), math.pi))
+    fan = d[-ISOTROPIC_FAN:]
+    angles = np.sort(np.mod(np.arctan2(fan[:, 1], fan[:, 0]) - math.atan2(fan[0, 1], fan[0, 0]), math.pi))
     np.testing.assert_allclose(angles, np.arange(ISOTROPIC_FAN) * math.pi / ISOTROPIC_FAN, atol=1e-10)
     s = 0.1  # each direction points at a solution: F(s d, lam = s^2) = 0
     for row in d:

@@ -144,8 +144,9 @@ def test_switching_at_1plus_leaves_the_plane(single_loop, ring15):
     # a double point of the dihedral group D15: the quadratic part of the reduced equations
     # vanishes on the kernel, so the switch solves the cubic ones. D15's cubic terms are isotropic
     # (its 2-dimensional representation is broken only at order 14): every direction of the kernel
-    # plane solves them, the switch says so and returns its fixed fan; each direction leaves the plane.
-    assert len(starts) == ISOTROPIC_FAN
+    # plane solves them; the switch says so and returns the rounding's roots, then its fixed fan.
+    # Each direction leaves the plane.
+    assert ISOTROPIC_FAN <= len(starts) <= 2 * ISOTROPIC_FAN
     assert all(s.info["reduced"] == "cubic" and s.info["isotropic"] for s in starts)
     for start in starts[:2]:
         b = C.trace(ring15.problem, start, bounds=(math.radians(2.0), math.pi), name="folded",
