@@ -38,6 +38,14 @@ run leg by leg (the script itself was not run end to end before the deadline):
     (11.70779 by the switch); energy constant to 1e-10 while gravity is removed.
   closed strip: 1+ at 4.8421 (x2), 3-covered circle 0.7134, 6.1144; 5-covered 0.6018,
     2.5408, 7.9563 (all double).
+Measured again 2026-12-19 (`--part X`, end to end, one core pinned, the other running CI; 584 s in
+all, the cascade 365 s): m- is now taken on the planar m-loop (rodnet.studies.fifteen's module
+docstring: the phase-fixed folded branch turns ~1e-4 deg off it, in brackets):
+  1+ 43.5521198, 3- 11.7077321 (11.7079), 3+ 94.8552763, 5- 42.2658709 (42.2658), 5+ 175.8167944,
+  7- 86.5303880 (86.5304), every one double; the same digits as benchmarks/fifteen_refinement.py's
+  converged column. Gravity route: 3- on the planar 3-loop 11.7077321 (its folded branch arrives at
+  11.70774). Before 2026-12-19 the run stopped at 3+: the switch found no direction there (its
+  reduced equations are isotropic; continuation.switch now returns a fixed fan in that case).
   Table C (refinement of 1+) was not run; the refinement of every point is benchmarks/fifteen_refinement.py
     (2026-12-17: each point moves by < 2e-7 deg from M = 2 to M = 4 and 8 to 16 steps, so the 0.15 deg
     against the paper at 1+ is not a discretisation error of ours).

@@ -320,10 +320,13 @@ def fold_cascade(scene=None, *, n: int = 15, w_over_t: float = 8.0, max_loops: i
        (whose ``F_u`` is singular along the folded branch: its solutions form a
        continuous family), then :func:`phase_data` at the last one fixes the phase
        and the branch is traced with :func:`phase_fixed` until its first branch
-       point at which the ring is planar (``z_max < planar_tol``): ``(m+2)-``;
-    3. the planar ``(m+2)``-loop is solved at ``gamma(m+2)- - delta`` from that
+       point at which the ring is nearly planar (``z_max < planar_tol``), its arrival
+       (``CascadeLeg.minus``, ~1e-4 deg off the junction: see the module docstring);
+    3. the planar ``(m+2)``-loop is solved at ``gamma(minus) - delta`` from that
        point (below the junction, where the folded branch does not exist) and
-       traced up; its ``(m+2)+`` is its first branch point above the junction.
+       traced up; its branch point within ``delta`` of the arrival is ``(m+2)-``
+       (``CascadeLeg.junction``, a double point of the plain problem), and its
+       ``(m+2)+`` is its first branch point above the junction.
 
     With ``path`` every branch is streamed into that HDF5 file; ``first``: an
     already traced planar single loop (e.g. read back from a file).
