@@ -245,7 +245,7 @@ def test_one_o_cell_splits_the_double_point_and_folds_to_three_offset_loops():
     assert math.degrees(leg.minus.params["gamma"]) == pytest.approx(PAPER_ONE_O["2"], abs=0.1)
 
 
-TWO_O_POINTS_DEG = {"5": 65.2100, "6": 17.6586, "7": 166.7299, "8": 68.5488}  # M = 2, 8 steps
+TWO_O_POINTS_DEG = {"5": 65.2100, "6": 17.6587, "7": 166.7299, "8": 68.5488}  # M = 2, 8 steps; 6, 8 on the planar branches
 
 
 @pytest.mark.slow
@@ -260,7 +260,12 @@ def test_two_o_cells_fold_through_points_5_to_8():
     c = o_cell_cascade(TWO_O_CELLS, legs=3, fold_last=False,
                        near=(math.radians(PAPER_TWO_O["5"]), math.radians(PAPER_TWO_O["7"])))
     first, second, third = c.legs
-    got = {"5": first.plus, "6": first.minus, "7": second.plus, "8": second.minus}
+    # 6 and 8 located on the planar branches; the folded branches arrive at 17.658637 and 68.5487635,
+    # at a fold in gamma, 5.6e-5 and 7.2e-5 deg from these
+    got = {"5": first.plus, "6": first.junction, "7": second.plus, "8": second.junction}
+    for leg in (first, second):
+        assert math.degrees(leg.minus.params["gamma"]) == pytest.approx(math.degrees(leg.junction.params["gamma"]),
+                                                                        abs=2e-4)
     for k, sp in got.items():
         assert sp is not None and sp.multiplicity == 1, k
         assert math.degrees(sp.params["gamma"]) == pytest.approx(TWO_O_POINTS_DEG[k], abs=1e-3), k

@@ -40,9 +40,8 @@ A leg of the cascade is identified by physics, not by its position in a list:
   0.019, 1.2e-4 deg above the planar loop's double point (11.7077321, the
   two smallest singular values of ``F_u`` vanishing together); with the phase
   fixed again at ``z_max`` 0.3 it turns at 11.7077321 with ``z_max`` 1.8e-4;
-* the planar ``(m+2)``-loop leaves ``(m+2)-`` along the direction of
-  :func:`continuation.switch` farthest from the arriving tangent, oriented to
-  increasing ``gamma``.
+* the planar ``(m+2)``-loop is solved a little below the arrival, where the folded
+  branch does not exist, and traced up through the junction.
 """
 
 from __future__ import annotations
@@ -231,11 +230,11 @@ def switched_lead(branch: C.Branch, label: str, problem, offset: float, bounds, 
 
     The directions of :func:`switch_starts` are tried in turn; the first whose lead takes all
     ``points`` points without failing is returned (else the longest; ``ContinuationError`` if
-    none starts). Why: at a double point
-    of D15 (the 15-ring's ``m+``) the cubic terms of the reduced equations are isotropic, so the
-    directions solving them are fixed only by rounding, and a start along one that is not a
-    branch's stalls (at 1+: the corrector failed after two points, 0.1 from the point, and the
-    folded trace that followed went back to 1+ instead of down to 3-).
+    none starts). Why: at a double point of D15 (the 15-ring's ``m+``) the cubic terms of the
+    reduced equations are isotropic, every kernel direction solves them (the switch returns
+    rounding's roots and a fixed fan, ``info["isotropic"]``), and next to the continuous family
+    of folded states a start may not converge or may stall (at 1+: the first root's corrector
+    failed after two points, 0.1 from the point; the fan's first two do not start).
     """
     best, why = None, []
     starts = switch_starts(branch, label, problem, offset)
