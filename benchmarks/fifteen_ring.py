@@ -121,6 +121,11 @@ after the build (271 s):
     113.74, back to the plane at 129.185 and 122.445, never above 129.2 deg.
   So the seven-offset-loop branches exist and are planar, but neither has a fold or branch point near
   155.4: the nearest, 134.6682 on A, is 20.7 deg below the paper's 4 (not found).
+  A pair of branch points hidden within one step (det and counts unchanged) on the two planar
+  branches was ruled out too (2026-12-19, one_o_cell, dense SVD of F_u at every point above 120
+  deg, 257 s): on the single loop s_min/s_max falls smoothly from 4.1e-6 (142 deg) through 2.4e-6
+  (155.08) to 5.4e-7 (169.93) towards its branch point 174.4557, with no local minimum but the
+  one at 175.415; on the three-offset-loop branch it stays at 4.1e-6..4.3e-6 from 140 to 180 deg.
 `--part O2 --state out/state_O2.npz`, 301 s with the build (123 s):
   planar single loop: simple branch points 65.2100 (paper's 5: 65.2), 120.2797;
   out-of-plane branch from 65.2100 (z_max up to 1.86): branch points 39.9422, 17.8770, folds at
