@@ -273,6 +273,12 @@ CHECK_TOL_DEG = 0.01
 branch point located there is within this many degrees of it."""
 
 
+def agreeing_checks(d) -> list[dict]:
+    """The recorded fixed-w/t checks (:func:`check`) of a stored locus that agree with it to
+    :data:`CHECK_TOL_DEG`."""
+    return [c for c in d.get("checks", []) if c.get("diff_deg") is not None and abs(c["diff_deg"]) <= CHECK_TOL_DEG]
+
+
 def pitchfork_tol(d) -> float:
     """The ``|delta|`` up to which a stored pitchfork locus is trusted.
 
@@ -280,9 +286,7 @@ def pitchfork_tol(d) -> float:
     recorded, the largest ``|delta|`` of a checked row that agreed to :data:`CHECK_TOL_DEG`
     (below ``1e-5``): a row with a larger residual than any checked one is not trusted.
     """
-    agreed = [abs(c["delta"]) for c in d.get("checks", []) if c.get("diff_deg") is not None
-              and abs(c["diff_deg"]) <= CHECK_TOL_DEG and abs(c["delta"]) < 1e-5]
-    return max([PITCHFORK_TOL] + agreed)
+    return max([PITCHFORK_TOL] + [abs(c["delta"]) for c in agreeing_checks(d) if abs(c["delta"]) < 1e-5])
 
 
 def trusted_span(d) -> tuple[int, int]:
@@ -322,8 +326,7 @@ def trust_note(d, lo, hi) -> str:
         note += f", max g_split {float(np.max(d['g_split'])):.1e}"
     tol = pitchfork_tol(d)
     if "checks" in d:
-        ok = [c for c in d["checks"] if c.get("diff_deg") is not None and abs(c["diff_deg"]) <= CHECK_TOL_DEG]
-        note += f", {len(ok)}/{len(d['checks'])} fixed-w/t checks agree to {CHECK_TOL_DEG:g} deg"
+        note += f", {len(agreeing_checks(d))}/{len(d['checks'])} fixed-w/t checks agree to {CHECK_TOL_DEG:g} deg"
     if hi - lo == len(w):
         return note + f" (a pitchfork throughout, tol {tol:.2g})"
     if hi <= lo:
@@ -354,11 +357,14 @@ def check(name, rows, *, gamma_hi_deg: float = 170.0, window_deg: float = 40.0):
     P = scene.problem
     u8 = build_state(6, state, g_build, w_over_t=8.0)
     done = {c["row"]: c for c in d.get("checks", [])}
+    at_w8 = {}  # the state at w/t = 8 continued to each starting gamma, once per gamma
     for row in rows:
         t0 = time.perf_counter()
         g_row, w_row = float(d["gamma_deg"][row]), float(d["w_over_t"][row])
         g_hi = math.radians(min(179.9, max(gamma_hi_deg, g_row + 3.0)))
-        u = continue_to(scene, u8, g_build, g_hi)
+        if g_hi not in at_w8:
+            at_w8[g_hi] = continue_to(scene, u8, g_build, g_hi)
+        u = at_w8[g_hi]
         bw = C.trace(P, u, "w_over_t", params={"w_over_t": 8.0, "gamma": g_hi}, bounds=tuple(sorted((w_row, 8.0))),
                      direction=-1 if w_row < 8.0 else 1, name="w/t",
                      **{**DEFAULT_OPTIONS, "detect_bps": False, "max_points": 400})
