@@ -634,7 +634,13 @@ def trace(
         direction: ``+1`` or ``-1``, sign of the first step in ``lam``
             (ignored for a BranchStart, which carries its direction).
         options: :class:`ContinuationOptions`; keyword arguments override fields.
-        callback: ``callback(branch, index)`` after every accepted point.
+        callback: ``callback(branch, index)`` after every accepted point. A
+            truthy return value ends the branch there (a string is kept as the
+            reason, else ``"callback"``): the points already accepted by then
+            (at most two more: a point is written once its successor is known)
+            are written, the last one becomes an ``end`` point with
+            ``info["reason"]``, and the status is ``"complete"`` -- a stopping
+            rule of the caller's, not a failure.
         writer: an object with ``append(point)``, ``add_special(sp)``,
             ``set_status(s)`` (e.g. :class:`continuation.store.BranchWriter`),
             called as the branch grows so a killed run keeps what it had.
@@ -805,6 +811,7 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
 
     stab_fn, stab_every = stability if stability is not None else (None, 1)
     stab_next = [False]  # the point after a special point is always evaluated
+    stop_reason: list[str | None] = [None]  # set by a truthy callback return
 
     def record(s: _State, step: float, next_ds: float, force_stability: bool = False) -> int:
         u = s.z[:-1]
@@ -819,7 +826,9 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
         if writer is not None:
             writer.append(point)
         if callback is not None:
-            callback(branch, index)
+            verdict = callback(branch, index)
+            if verdict and stop_reason[0] is None:
+                stop_reason[0] = verdict if isinstance(verdict, str) else "callback"
         return index
 
     def special(kind: str, s: _State, step: float, next_ds: float, multiplicity: int = 1, info=None, label=None,
@@ -915,6 +924,12 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
     prev: _State | None = None  # written predecessor of `a` (sigma family from prev reaches a)
     pending = None  # (found, bracket, step, next_ds) of `a` when `a` is not yet written
     while True:
+        if stop_reason[0] is not None:
+            if pending:
+                write_specials(*pending[:2], pending[2])
+                record(a, pending[2], pending[3])
+            special("end", a, 0.0, ds, label="END", info={"reason": stop_reason[0]}, index=len(branch) - 1)
+            return finish("complete")
         if len(branch) + (1 if pending else 0) >= options.max_points:
             if pending:
                 write_specials(*pending[:2], pending[2])

@@ -113,7 +113,7 @@ def trace_tree(
 
         def bar(branch, index):
             display(branch, index)
-            callback(branch, index)
+            return callback(branch, index)  # a truthy value ends the branch (continuation.trace)
 
         bar.done = display.done
     primary = C.trace(problem, np.asarray(u0), param, path=path, name=name, force=force, callback=bar,

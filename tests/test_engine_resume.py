@@ -93,3 +93,30 @@ def test_branch_save_load_round_trip_and_no_silent_overwrite(tmp_path):
     assert [s.label for s in got.special] == [s.label for s in b.special]
     assert got.special[0].params == b.special[0].params
     assert got.description == {"problem": "s_curve"}
+
+
+def test_a_callback_ends_the_branch_and_the_file_reads_complete(tmp_path):
+    """A truthy callback return is a stopping rule: the branch so far is the uninterrupted one's
+    beginning, ends with an ``end`` point carrying the reason, and is stored as complete."""
+    sys.path.insert(0, HERE)
+    from engine_problems import S_CURVE_OPTIONS, s_curve
+
+    prob = s_curve()
+    reference = C.trace(prob, np.array([-1.5]), "lam", **S_CURVE_OPTIONS)
+
+    def past_first_fold(branch, index):
+        return "past the first fold" if branch.specials("fold") else None
+
+    path = str(tmp_path / "stop.h5")
+    b = C.trace(prob, np.array([-1.5]), "lam", path=path, name="s", callback=past_first_fold, **S_CURVE_OPTIONS)
+    assert b.status == "complete"
+    assert [s.kind for s in b.special] == ["fold", "end"]
+    assert b.special[-1].info["reason"] == "past the first fold"
+    assert b.special[-1].index == len(b) - 1
+    # after the fold's point only the points already accepted when the callback answered (the
+    # tracer writes a point once its successor is known: at most two more)
+    assert b.special[0].index + 1 < len(b) <= b.special[0].index + 3 < len(reference)
+    np.testing.assert_allclose(b.params["lam"], reference.params["lam"][: len(b)], rtol=0, atol=1e-12)
+    stored = load(path, "s")
+    assert stored.status == "complete" and len(stored) == len(b)
+    assert stored.special[-1].kind == "end" and stored.special[-1].info["reason"] == "past the first fold"

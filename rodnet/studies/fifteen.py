@@ -282,27 +282,20 @@ def _junction(planar: C.Branch, minus, delta: float):
     return min(near, key=lambda s: abs(s.params["gamma"] - g)) if near else None
 
 
-class _Stop(Exception):
-    pass
+PLANAR_STOP = "planar branch point"
+"""``info["reason"]`` of the ``end`` point of a folded branch that :func:`_trace_to_planar` ended."""
 
 
 def _trace_to_planar(X, w0, values, data, direction, bounds, planar_tol, opts, name, path):
     """Trace the folded branch (phase-fixed ``X`` with ``data``, or the plain problem) until its first
-    branch point where the ring is planar."""
-    holder = {}
+    branch point where the ring is planar; the branch then ends there (status ``complete``, an
+    ``end`` point with reason :data:`PLANAR_STOP`), so it can be stored like any other."""
 
     def stop(branch, index):
-        holder["b"] = branch
-        if _first_bp(branch, planar_tol=planar_tol) is not None:
-            raise _Stop
+        return PLANAR_STOP if _first_bp(branch, planar_tol=planar_tol) is not None else None
 
-    try:
-        b = C.trace(X, w0, "gamma", params=values, data=data, bounds=bounds, direction=direction, name=name,
-                    path=path, force=path is not None, callback=stop, **opts)
-    except _Stop:
-        b = holder["b"]
-        b.status = "stopped at the planar branch point"
-    return b
+    return C.trace(X, w0, "gamma", params=values, data=data, bounds=bounds, direction=direction, name=name,
+                   path=path, force=path is not None, callback=stop, **opts)
 
 
 def fold_cascade(scene=None, *, n: int = 15, w_over_t: float = 8.0, max_loops: int = 7,
