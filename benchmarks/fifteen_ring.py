@@ -126,6 +126,20 @@ after the build (271 s):
   deg, 257 s): on the single loop s_min/s_max falls smoothly from 4.1e-6 (142 deg) through 2.4e-6
   (155.08) to 5.4e-7 (169.93) towards its branch point 174.4557, with no local minimum but the
   one at 175.415; on the three-offset-loop branch it stays at 4.1e-6..4.3e-6 from 140 to 180 deg.
+  The same at ten times the density (2026-12-21, one core; a one-off script, not kept as a part: the
+  cascade of one_o_cell stored with continuation.store.save_branch, then each branch retraced from a
+  stored point with ds 0.005, ds_max 0.02 and DEFAULT_OPTIONS' detection, a dense SVD of F_u at every
+  point):
+  - single loop 140 -> 172 deg: 378 points, steps <= 0.086 deg, no special point; s_min/s_max falls
+    monotonically from 4.3e-6 to 3.0e-7 (2.3e-6 at 155.4);
+  - three-offset-loop branch 140.7 -> 172 deg: 324 points, steps <= 0.10 deg, no special point;
+    s_min/s_max 4.07e-6..4.26e-6, monotone (4.2e-6 at 155.4);
+  - the out-of-plane branch from 3 after its fold (the paper's star), 55.0 -> 119.9 deg: 2000 points,
+    steps <= 0.052 deg, no special point, one shallow minimum of s_min/s_max (3.7e-6 at 91.91 deg, the
+    next singular value 4.6e-6); 120.1 -> 180 deg: 1386 points, steps <= 0.054 deg, no special point,
+    s_min/s_max monotone from 3.1e-6 to 2.2e-6 (2.7e-6 at 155.4; epsilon 117.43, z_max 0.553 there).
+  A pair of branch points would have to lie within one such step with no dip at either neighbour; none
+  of the paper's branches of Figure bigonRingloopingmore (a) carries a special point near 155.4.
 `--part O2 --state out/state_O2.npz`, 301 s with the build (123 s):
   planar single loop: simple branch points 65.2100 (paper's 5: 65.2), 120.2797;
   out-of-plane branch from 65.2100 (z_max up to 1.86): branch points 39.9422, 17.8770, folds at
