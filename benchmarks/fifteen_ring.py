@@ -138,8 +138,25 @@ after the build (271 s):
     steps <= 0.052 deg, no special point, one shallow minimum of s_min/s_max (3.7e-6 at 91.91 deg, the
     next singular value 4.6e-6); 120.1 -> 180 deg: 1386 points, steps <= 0.054 deg, no special point,
     s_min/s_max monotone from 3.1e-6 to 2.2e-6 (2.7e-6 at 155.4; epsilon 117.43, z_max 0.553 there).
+  - the out-of-plane branch from the single loop's 175.4149, 175.4 -> 120 deg (ordinary steps, 200
+    points, 88 s): one branch point, 133.9189; epsilon 242.6 at 155.4 (not a folded state);
+  - the seven-offset-loop state A rebuilt (seven_offset_loops, 287 s; epsilon 207.668 at 160 deg) and
+    retraced 160 -> 140 deg (1155 points, steps <= 0.019 deg) and 160 -> 172 (808 points, <= 0.016):
+    no special point; s_min/s_max 4.9e-7..9.3e-7, its one extremum a maximum at 153.22 deg where the
+    two smallest singular values meet (9.2681e-7, 9.2707e-7: two modes exchange, neither vanishes).
   A pair of branch points would have to lie within one such step with no dip at either neighbour; none
   of the paper's branches of Figure bigonRingloopingmore (a) carries a special point near 155.4.
+  Why A's energy is twice the all-I seven-loop's (204.5 against 105.5 at 155.4): the rotation index of
+  the planar chain (the tangent's total turning / 360 deg, from the centerlines of strips 1, 3, ..., 29)
+  is 1 on the single loop, 3 on the three-offset-loop branch and 7 on A (seven two-bigon loops in a
+  row, the O cell the connector along the row: the paper's description of its triangle state). The
+  I cells turn by about +2 alpha, the O cell by -2 alpha, so the ring's natural index is 13 alpha / 180
+  deg = 6.06 at 155.4 deg (N_b alpha / 180 = 6.988 there, rodnet.overcurvature): A carries ~24 deg of
+  extra turning per cell. An index-6 state would be nearly unstressed, but the frame of a closed ring
+  (node frames and strip frames joined at the fixed crossing angles) is a loop in SO(3) whose class in
+  pi_1(SO(3)) = Z2 no continuous path can change, and on a planar ring with every d1 = +z it is the
+  index mod 2 plus a part that does not depend on the state: every state connected to the single loop
+  that is planar has an odd index (observed: 1, 3, 7 here; 1, 3, 5, 7 for all-I).
 `--part O2 --state out/state_O2.npz`, 301 s with the build (123 s):
   planar single loop: simple branch points 65.2100 (paper's 5: 65.2), 120.2797;
   out-of-plane branch from 65.2100 (z_max up to 1.86): branch points 39.9422, 17.8770, folds at
