@@ -152,11 +152,13 @@ after the build (271 s):
   row, the O cell the connector along the row: the paper's description of its triangle state). The
   I cells turn by about +2 alpha, the O cell by -2 alpha, so the ring's natural index is 13 alpha / 180
   deg = 6.06 at 155.4 deg (N_b alpha / 180 = 6.988 there, rodnet.overcurvature): A carries ~24 deg of
-  extra turning per cell. An index-6 state would be nearly unstressed, but the frame of a closed ring
-  (node frames and strip frames joined at the fixed crossing angles) is a loop in SO(3) whose class in
-  pi_1(SO(3)) = Z2 no continuous path can change, and on a planar ring with every d1 = +z it is the
-  index mod 2 plus a part that does not depend on the state: every state connected to the single loop
-  that is planar has an odd index (observed: 1, 3, 7 here; 1, 3, 5, 7 for all-I).
+  extra turning per cell. An index-6 state would be nearly unstressed, but it cannot be reached: the
+  strips' frames, joined at each node by the rotation through the crossing angle about the shared
+  normal, make a closed loop in SO(3) whose class in pi_1(SO(3)) = Z2 no continuous deformation of the
+  ring changes; on a planar ring (every node's d1 = +z) the strip frame is the band's frame turned
+  about d2 by an angle that returns to 0 over each cell, so the class is the band frame's, the index
+  mod 2. Every planar state connected to the single loop has an odd index (observed: 1, 3, 7 here;
+  1, 3, 5, 7 for all-I).
 `--part O2 --state out/state_O2.npz`, 301 s with the build (123 s):
   planar single loop: simple branch points 65.2100 (paper's 5: 65.2), 120.2797;
   out-of-plane branch from 65.2100 (z_max up to 1.86): branch points 39.9422, 17.8770, folds at
