@@ -147,8 +147,8 @@ after the build (271 s):
   - the out-of-plane branches from A's two branch points above 100 deg (switch_starts at offset 0.1, the
     plain problem, up to 1500 points, stopped at a planar branch point): from 134.6682, folds at 100.084,
     146.491, 141.426, 167.585, 157.089, 169.202 (z_max 0.24..0.42), then planar again at a fold and
-    branch point 168.4984 (epsilon 233.81; 984 points, 210 s); the planar branch there (read all-I, the
-    O cell the connector) has folds at 135.569 and 142.729, a branch point at 137.072 and one at
+    branch point 168.4984 (epsilon 233.81; 984 points, 210 s); the planar branch there (read
+    IIIIIIIIIIIIIIO, 0.1 deg either side) has folds at 135.569 and 142.729, a branch point at 137.072 and one at
     179.336, nothing between 142.8 and 179.3; from 115.5484, folds at 100.536, 157.677, 147.048, then
     out of plane up to 180 deg (z_max 0.25 there; 745 points, 148 s).
   A pair of branch points would have to lie within one such step with no dip at either neighbour; none
