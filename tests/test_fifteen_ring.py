@@ -221,6 +221,7 @@ def test_1plus_is_converged_in_the_shooting_resolution():
 
 ONE_O_BPS_DEG = (39.8589, 54.7512)  # the planar single loop of IIIIIIIIIIIIIIO, M = 2, 8 steps
 ONE_O_POINT_2_DEG = 19.3757  # its out-of-plane branch from 54.7512 meets the planar three-offset-loop branch
+ONE_O_THREE_OFFSET_BP_DEG = 34.9463  # the three-offset-loop branch's next branch point (benchmarks/fifteen_ring.py, O1)
 
 
 @pytest.mark.slow
@@ -228,13 +229,15 @@ def test_one_o_cell_splits_the_double_point_and_folds_to_three_offset_loops():
     """With one O cell the ring keeps a mirror symmetry only: the all-I double point 1+ (43.55 deg)
     is replaced by two simple branch points on the planar single loop, 39.86 and 54.75 deg (the
     paper's point 1 at 54.8); the out-of-plane branch born at 54.75 returns to the plane at 19.38
-    deg (the paper's point 2 at 19.4), at a fold in gamma. About 10 min (the state's build 4-5)."""
+    deg (the paper's point 2 at 19.4), at a fold in gamma, on the planar three-offset-loop branch,
+    where 2 is located again (the junction) with that branch's next branch point 34.95 below 60 deg.
+    About 10 min (the state's build 4-5)."""
     from rodnet.scenes.ring_states import build_state
     from rodnet.studies.fifteen import ONE_O_CELL, PAPER_ONE_O, o_cell_cascade
 
     u = build_state(15, ONE_O_CELL, math.radians(30.0))
-    c = o_cell_cascade(ONE_O_CELL, u0=u, legs=1, skip=(1,), gamma_hi=math.radians(60.0))
-    (leg,) = c.legs
+    c = o_cell_cascade(ONE_O_CELL, u0=u, legs=2, fold_last=False, skip=(1,), gamma_hi=math.radians(60.0))
+    leg, three = c.legs
     bps = leg.planar.specials("bp")
     assert [round(math.degrees(s.params["gamma"]), 4) for s in bps] == pytest.approx(ONE_O_BPS_DEG, abs=1e-3)
     assert all(s.multiplicity == 1 and s.info["det_changes"] for s in bps)
@@ -243,6 +246,13 @@ def test_one_o_cell_splits_the_double_point_and_folds_to_three_offset_loops():
     assert leg.minus is not None and leg.minus.measures["z_max"] < 0.02
     assert math.degrees(leg.minus.params["gamma"]) == pytest.approx(ONE_O_POINT_2_DEG, abs=1e-3)
     assert math.degrees(leg.minus.params["gamma"]) == pytest.approx(PAPER_ONE_O["2"], abs=0.1)
+    # 2 on the planar branch: the folded branch arrives 1.9e-6 deg from it (19.3756877 against 19.3756896)
+    assert leg.junction is not None and leg.junction.multiplicity == 1
+    assert math.degrees(leg.junction.params["gamma"]) == pytest.approx(math.degrees(leg.minus.params["gamma"]),
+                                                                       abs=2e-4)
+    assert np.max(three.planar.measures["z_max"]) < 1e-4
+    assert [round(math.degrees(s.params["gamma"]), 4) for s in three.planar.specials("bp")] == pytest.approx(
+        [ONE_O_POINT_2_DEG, ONE_O_THREE_OFFSET_BP_DEG], abs=1e-3)
 
 
 TWO_O_POINTS_DEG = {"5": 65.2100, "6": 17.6587, "7": 166.7299, "8": 68.5488}  # M = 2, 8 steps; 6, 8 on the planar branches
