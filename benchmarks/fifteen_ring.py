@@ -151,6 +151,9 @@ after the build (271 s):
     IIIIIIIIIIIIIIO, 0.1 deg either side) has folds at 135.569 and 142.729, a branch point at 137.072 and one at
     179.336, nothing between 142.8 and 179.3; from 115.5484, folds at 100.536, 157.677, 147.048, then
     out of plane up to 180 deg (z_max 0.25 there; 745 points, 148 s).
+  - the same moment-pair homotopy (seven_offset_loops) from the all-I five-loop at 180 deg (index 5;
+    marked/d_5-loop_end): the release at 160 deg crosses load = 0 five times, every time on an all-I
+    state, so no index-5 one-O state was reached that way.
   A pair of branch points would have to lie within one such step with no dip at either neighbour; none
   of the paper's branches of Figure bigonRingloopingmore (a) carries a special point near 155.4.
   Why A's energy is twice the all-I seven-loop's (204.5 against 105.5 at 155.4): the rotation index of
