@@ -915,6 +915,18 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
     def has_bp(found):
         return any(k == "bp" for _, k, _, _ in found)
 
+    def write_pending():
+        """Write the accepted point ``a`` not yet written, with the special points before it."""
+        if pending:
+            write_specials(*pending[:2], pending[2])
+            record(a, pending[2], pending[3])
+
+    def end_here(reason: str) -> Branch:
+        """End the branch at its last accepted point: an ``end`` point with ``reason``, complete."""
+        write_pending()
+        special("end", a, 0.0, ds, label="END", info={"reason": reason}, index=len(branch) - 1)
+        return finish("complete")
+
     if append_first:
         if not (lo <= a.lam <= hi):
             return finish(f"failed: the start {param}={a.lam:.6g} lies outside the bounds [{lo:.6g}, {hi:.6g}]")
@@ -925,28 +937,16 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
     pending = None  # (found, bracket, step, next_ds) of `a` when `a` is not yet written
     while True:
         if stop_reason[0] is not None:
-            if pending:
-                write_specials(*pending[:2], pending[2])
-                record(a, pending[2], pending[3])
-            special("end", a, 0.0, ds, label="END", info={"reason": stop_reason[0]}, index=len(branch) - 1)
-            return finish("complete")
+            return end_here(stop_reason[0])
         if len(branch) + (1 if pending else 0) >= options.max_points:
-            if pending:
-                write_specials(*pending[:2], pending[2])
-                record(a, pending[2], pending[3])
-            special("end", a, 0.0, ds, label="END", info={"reason": "max_points"}, index=len(branch) - 1)
-            return finish("complete")
+            return end_here("max_points")
         reached = next((kind for kind, limit in (("fold", options.max_folds), ("bp", options.max_bps))
                         if limit and counters[kind] >= limit
                         and len(branch) - 1 > next(sp.index for sp in reversed(branch.special) if sp.kind == kind)),
                        None)
         if reached is not None:
             # a point past the k-th fold / branch point is written (its stability too): end with the pending one
-            if pending:
-                write_specials(*pending[:2], pending[2])
-                record(a, pending[2], pending[3])
-            special("end", a, 0.0, ds, label="END", info={"reason": f"max_{reached}s"}, index=len(branch) - 1)
-            return finish("complete")
+            return end_here(f"max_{reached}s")
         # next to a branch point the Jacobian is nearly singular: polish the first step off it
         b = tr.point_at(a, ds, polish=1 if skip_first_detection else 0)
         # A step is accepted only if the tangent turned less than max_turn and the test
@@ -955,9 +955,7 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
                    and (skip_first_detection or not tr.with_eigs or tr.singular_match(a, b)[1]))
         if b is None or (not turn_ok and ds > options.ds_min):
             if ds <= options.ds_min * (1 + 1e-12):
-                if pending:
-                    write_specials(*pending[:2], pending[2])
-                    record(a, pending[2], pending[3])
+                write_pending()
                 why = "corrector did not converge" if b is None else "tangent or test functions turned too sharply"
                 return finish(f"failed: {why} at the minimum step ds={options.ds_min:g} from {param}={a.lam:.10g}")
             ds = max(ds * options.shrink, options.ds_min)
@@ -972,9 +970,7 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
             if e is None:
                 ds = max(ds * options.shrink, options.ds_min)
                 if ds <= options.ds_min * (1 + 1e-12):
-                    if pending:
-                        write_specials(*pending[:2], pending[2])
-                        record(a, pending[2], pending[3])
+                    write_pending()
                     return finish(f"failed: could not land on the bound {param}={end_value:g}")
                 continue
             b = e
