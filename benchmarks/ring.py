@@ -53,8 +53,9 @@ warm): build / trace seconds IIIIII 9.0 / 8.4, three-loop 0.2 / 2.0 (bp 48.4704)
 IIIIIO 17.2 / 5.6 (fold 16.0066, bp 16.3908), IIIIIO_1 23.9 / 4.9 (fold 98.2005),
 IOIIIO 52.6 / 5.0 (fold 22.7355), ISIIIO 65.6 / 0.9 (fold 53.0706), IIOIIO 56.1 / 7.8
 (fold 13.3587), IOIOIO 55.9 / 9.0 (fold 18.0738), IOIOOI 68.3 / 2.1 (bp 104.4259),
-IOOIOO 18.7 / 10.3 (bp 33.8160, located
-before continuation.trace polished even crossings to the kernel: 33.8165 since, benchmarks/ring_phase.py). T2 and T3 (2026-12-18, core 0, load ~3): T2 51.3 / 6.8
+IOOIOO 18.7 / 10.3 (bp 33.8160, located before continuation.trace polished even crossings
+to the kernel: 33.8165 since, benchmarks/ring_phase.py). T2 and T3 (2026-12-18, core 0,
+load ~3): T2 51.3 / 6.8
 (60 -> 5 deg: fold 10.8287, then a bp 11.2830 on the way back up), T2 up 11.0 / 3.0 (bp and
 fold 77.8871: the pair turns at its pitchfork), T3 89.6 / 5.9 (30 -> -1 deg: no fold, no bp),
 T3 up 67.0 / 1.6 (bp 46.5826), T3 pair up 49.4 / 3.7 (bp and fold 83.1443).
