@@ -49,6 +49,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .branch import Branch
+from .kernels import kernels_for
 from .problem import Problem, ProblemError
 from .trace import trace
 
@@ -196,6 +197,23 @@ derivative of the Jacobian used to align the kernel bases of a double point (err
 plus rounding ``O(eps / h)``, both far below what a polar factor needs)."""
 
 
+def _compiled_fu(problem: Problem, param: str | None, u, params: dict) -> np.ndarray:
+    """``F_u(u, params)`` (``(n, n)`` NumPy) through the compiled continuation kernel of ``param``.
+
+    The branch being followed has already compiled ``F_z = [F_u | F_lam]`` for its parameter
+    (:func:`continuation.kernels.kernels_for`), so this costs one call. Calling
+    ``problem.jac_u`` outside ``jit`` instead dispatches the integrator's operations one by one
+    (hundreds of small compilations: ~20 s for the bigon, the first time in a process).
+    ``param=None`` uses the problem's first parameter.
+    """
+    param = param if param is not None else next(iter(problem.params))
+    k = kernels_for(problem, param)
+    values = problem.param_values(params)
+    pfixed = problem.inputs({name: v for name, v in values.items() if name != param})
+    z = jnp.asarray(np.concatenate([np.asarray(u, dtype=np.float64), [float(values[param])]]))
+    return np.asarray(k.jac_z(z, pfixed))[:, :-1]
+
+
 def _align_left_kernel(problem: Problem, u_star, params: dict, param: str, direction, b_vec, c_vec):
     """The left kernel basis ``B O`` (``O`` orthogonal ``m x m``) for which ``(B O)^T dF_u C`` is
     symmetric positive definite, ``dF_u`` the derivative of ``F_u`` along ``direction``.
@@ -222,8 +240,7 @@ def _align_left_kernel(problem: Problem, u_star, params: dict, param: str, direc
     lam = float(params[param])
 
     def fu_at(e):
-        q = problem.inputs(problem.param_values({**params, param: lam + e * d[-1]}))
-        return np.asarray(problem.jac_u(jnp.asarray(np.asarray(u_star) + e * d[:n]), q))
+        return _compiled_fu(problem, param, np.asarray(u_star) + e * d[:n], {**params, param: lam + e * d[-1]})
 
     h = ALIGN_STEP
     k = b_vec.T @ ((fu_at(h) - fu_at(-h)) / (2.0 * h)) @ c_vec
@@ -242,7 +259,7 @@ def locus_data(problem: Problem, u_star, params: dict, multiplicity: int = 1, *,
     ``direction``, the branch tangent ``(du, dlam)``, or along ``param`` at fixed ``u``):
     see :func:`_align_left_kernel`; without it the test function ``tr G`` can vanish
     identically."""
-    fu = np.asarray(problem.jac_u(jnp.asarray(u_star), problem.inputs(problem.param_values(params))))
+    fu = _compiled_fu(problem, param, u_star, params)
     c_vec, b_vec, _ = _null_vectors(fu, multiplicity)
     if multiplicity > 1 and param is not None:
         b_vec = _align_left_kernel(problem, u_star, params, param, direction, b_vec, c_vec)

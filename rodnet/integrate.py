@@ -153,6 +153,7 @@ class Integrator:
     def _path_tableau(self, vf, y0, mu, s0, s1, args, keep):
         rows, b = self._tableau()
         h = (s1 - s0) / self.steps
+        vf = jax.jit(vf)  # traced once per body, not once per stage: ~5x less tracing under jvp/vmap
 
         def body(carry, _):
             y, f0 = carry
