@@ -125,11 +125,10 @@ def planar_single_loop(scene, gamma_to: float, *, gamma_from: float = math.radia
     """The all-``I`` planar single loop from the circle guess at ``gamma_from`` (rad) up to ``gamma_to``."""
     P = scene.problem
     values = {**(params or {}), "gamma": gamma_from}
-    r = newton(P, scene.start(gamma_from, "circle"), P.param_values(values), tol=1e-12, max_iter=40)
-    if not bool(r.converged):
-        raise C.ContinuationError(f"Newton did not converge from the circle guess at {math.degrees(gamma_from):.3g} deg")
-    return C.trace(P, np.asarray(r.u), "gamma", params=values, bounds=(gamma_from, gamma_to), name=name,
-                   path=path, force=path is not None, **_opts(options))
+    # The trace's first correction is Newton at fixed gamma with the continuation kernel
+    # itself, so the circle guess needs no separately compiled Newton solve.
+    return C.trace(P, np.asarray(scene.start(gamma_from, "circle")), "gamma", params=values,
+                   bounds=(gamma_from, gamma_to), name=name, path=path, force=path is not None, **_opts(options))
 
 
 def _first_bp(branch: C.Branch, *, after_index: int = 0, planar_tol: float | None = None,
