@@ -169,6 +169,12 @@ after the build (271 s):
   about d2 by an angle that returns to 0 over each cell, so the class is the band frame's, the index
   mod 2. Every planar state connected to the single loop has an odd index (observed: 1, 3, 7 here;
   1, 3, 5, 7 for all-I).
+  A refined (2026-12-21, one core, a one-off script: the stored A at 160 deg resampled with
+  Shooting.resample, Newton, DEFAULT_OPTIONS with locate_tol 1e-10): at (M, steps) = (2, 8), 852
+  unknowns, 160 -> 130 deg gives one special point, the branch point 134.66817 (73 points), and
+  160 -> 172 none (38 points); at (4, 16), 1632 unknowns, the branch point is 134.65975 (99 points,
+  129 s) and 160 -> 172 again has none (47 points). epsilon at 155.4 deg: 204.4012 and 204.4005. So
+  the gap between 134.66 and 172 deg, where the paper puts its 4, holds at both resolutions.
 `--part O2 --state out/state_O2.npz`, 301 s with the build (123 s):
   planar single loop: simple branch points 65.2100 (paper's 5: 65.2), 120.2797;
   out-of-plane branch from 65.2100 (z_max up to 1.86): branch points 39.9422, 17.8770, folds at
