@@ -36,6 +36,10 @@ Layout (``format_version`` 1), for a branch of ``N`` points of a problem with
                           multiplicity int32, one float64 field "param:<p>" per
                           parameter and "measure:<m>" per measure
         stability         (N,)        int8, number of unstable directions, -1 unknown
+        checkpoint/0, /1  two slots, each the loop state written with one point (datasets as
+                          given by the tracer, attr ``values``: JSON with ``n_points`` and
+                          ``n_special``, the rows it covers); branch attr ``checkpoint_slot``
+                          (int64, -1 none) names the slot last committed
 
     /meta/<key>           optional scalar UTF-8 JSON strings written by tools (e.g. the task
                           list of ``rodnet sweep`` under ``sweep``; :func:`write_file_attribute`)
@@ -63,6 +67,13 @@ Durability and consistency:
   is complete. A new file is built under a temporary name and linked into
   place, so it never exists without its root attributes. Names beginning with
   ``"."`` are hidden from :func:`list_branches` and :func:`load`.
+* A point written with a checkpoint (:meth:`BranchWriter.append`) fills the slot
+  not named by ``checkpoint_slot`` in the same session, commits ``n_points`` and only
+  then switches ``checkpoint_slot`` to it: a kill at any moment leaves one complete
+  checkpoint. :func:`open_for_resume` trims the rows and special points written
+  after it (a special point's row whose ``special`` entry was never committed, say)
+  and hands it to :func:`continuation.continue_branch`, which repeats exactly what
+  the killed run would have done next.
 * HDF5 file locks serialise sessions between processes; a session that finds
   the file locked retries for :data:`LOCK_TIMEOUT` seconds.
 
@@ -557,6 +568,37 @@ def _committed_special(g: h5py.Group) -> int:
     return max(n, 0)
 
 
+_CHECKPOINT_GROUP = "checkpoint"
+
+
+def _write_checkpoint_slot(g: h5py.Group, slot: int, checkpoint: dict) -> None:
+    """Fill ``checkpoint/<slot>`` of branch group ``g`` (in place where shapes allow)."""
+    cg = g.require_group(_CHECKPOINT_GROUP).require_group(str(slot))
+    arrays = checkpoint["arrays"]
+    for key in list(cg.keys()):
+        if key not in arrays:
+            del cg[key]
+    for key, value in arrays.items():
+        arr = np.asarray(value)
+        ds = cg.get(key)
+        if ds is not None and ds.shape == arr.shape and ds.dtype == arr.dtype:
+            ds[()] = arr
+        else:
+            if ds is not None:
+                del cg[key]
+            cg.create_dataset(key, data=arr)
+    cg.attrs["values"] = json.dumps(checkpoint["values"], default=_json_default)
+
+
+def _read_checkpoint(g: h5py.Group) -> dict | None:
+    """The committed checkpoint of branch group ``g`` (``None`` if it has none)."""
+    slot = int(g.attrs.get("checkpoint_slot", -1))
+    cg = g.get(f"{_CHECKPOINT_GROUP}/{slot}") if slot >= 0 else None
+    if cg is None:
+        return None
+    return {"arrays": {k: cg[k][()] for k in cg.keys()}, "values": json.loads(_decode(cg.attrs["values"]))}
+
+
 # -- writing ---------------------------------------------------------------------------
 
 
@@ -594,6 +636,9 @@ class BranchWriter:
             does not fit.
     """
 
+    #: :meth:`append` stores the tracer's checkpoints (see :func:`continuation.continue_branch`).
+    takes_checkpoints = True
+
     def __init__(
         self,
         path,
@@ -608,6 +653,9 @@ class BranchWriter:
         self.name = _check_name(name)
         self._meta = _Meta.of(branch_meta, self.name)
         self._closed = False
+        #: the checkpoint a resumed branch continues from (``None``: none stored)
+        self.checkpoint: dict | None = None
+        self._slot = -1
         if resume and force:
             raise StoreError(f"branch {name!r}: resume=True and force=True exclude each other")
         if resume:
@@ -714,13 +762,22 @@ class BranchWriter:
             try:
                 paths = _per_point_paths(g, _Names(stored["param_names"], stored["measure_names"], stored_tests))
                 n = _committed(g, paths)
+                k = _committed_special(g)
+                stored_slot = int(g.attrs.get("checkpoint_slot", -1))
+                checkpoint = _read_checkpoint(g) if stored["status"] == "running" else None
+                if checkpoint is not None:
+                    cn, ck = int(checkpoint["values"]["n_points"]), int(checkpoint["values"]["n_special"])
+                    if cn <= n and ck <= k:
+                        # rows and special points written after the checkpoint are written again
+                        n, k = cn, ck
+                    else:
+                        checkpoint = None
                 for p in paths:  # trim rows left beyond the commit marker by a kill
                     if g[p].shape[0] != n:
                         g[p].resize(n, axis=0)
                 for t in meta.test_names:
                     if f"test/{t}" not in g:
                         _create_point_dataset(g, f"test/{t}", np.full((n,), np.nan))
-                k = _committed_special(g)
                 if g["special"].shape[0] != k:
                     g["special"].resize((k,))
                 labels = {_decode(x) for x in g["special"]["label"][:k]} if k else set()
@@ -735,6 +792,8 @@ class BranchWriter:
         self._n = n
         self._n_special = k
         self._labels = labels
+        self.checkpoint = checkpoint
+        self._slot = stored_slot
 
     # -- public -------------------------------------------------------------------------
     @property
@@ -742,12 +801,16 @@ class BranchWriter:
         """Number of committed points of the branch in the file."""
         return self._n
 
-    def append(self, point: Point) -> int:
+    def append(self, point: Point, checkpoint: dict | None = None) -> int:
         """Append one point to every per-point dataset and commit it; returns its row index.
 
         The first point carrying ``tests`` fixes the branch's test names (as
         :meth:`Branch.append` does); earlier rows of those datasets hold NaN, and
         a later point missing a test stores NaN.
+
+        ``checkpoint`` (``{"arrays": {name: array}, "values": {...}}``, from the
+        tracer) is committed with the point: written to the free slot, then made
+        current after ``n_points`` (see the module docstring).
         """
         meta = self._meta
         new_tests = ()
@@ -771,8 +834,14 @@ class BranchWriter:
                     g.attrs["test_names"] = json.dumps(list(new_tests))
                 for p, data in rows.items():
                     _append_row(g, p, data, n)
+                slot = 1 - self._slot if self._slot in (0, 1) else 0
+                if checkpoint is not None:
+                    _write_checkpoint_slot(g, slot, checkpoint)
                 f.flush()  # all rows reach the file before the commit marker changes
                 g.attrs.modify("n_points", np.int64(n + 1))
+                if checkpoint is not None:
+                    f.flush()
+                    g.attrs["checkpoint_slot"] = np.int64(slot)
             except StoreError:
                 raise
             except Exception as error:
@@ -781,6 +850,8 @@ class BranchWriter:
                 ) from None
         self._meta = meta
         self._n = n + 1
+        if checkpoint is not None:
+            self._slot = slot
         return n
 
     def add_special(self, sp: SpecialPoint) -> None:
@@ -1009,11 +1080,17 @@ def list_branches(path) -> list[str]:
 def open_for_resume(path, name: str) -> tuple[Branch, BranchWriter]:
     """Load branch ``name`` and return it with a writer that appends after its last point.
 
-    Rows a killed writer left beyond the commit marker are trimmed, so the
-    writer's next row index is ``len(branch)``.
+    Rows a killed writer left beyond the commit marker are trimmed, and so are
+    the rows and special points written after the branch's last checkpoint, so
+    the writer's next row index is ``len(branch)``; ``writer.checkpoint`` is that
+    checkpoint (``None`` if the branch has none), for
+    :func:`continuation.continue_branch`.
     """
     branch = load(path, name)
-    return branch, BranchWriter(path, name, branch, resume=True)
+    writer = BranchWriter(path, name, branch, resume=True)
+    if writer.n_points != len(branch) or writer._n_special != len(branch.special):
+        branch = load(path, name)
+    return branch, writer
 
 
 

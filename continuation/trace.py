@@ -115,6 +115,31 @@ class _State:
         return float(self.z[-1])
 
 
+_STATE_ARRAYS = ("z", "t", "eigs", "eigvecs", "eig_resid", "sing", "sing_u", "sing_v", "ritz")
+_STATE_SCALARS = ("det_sign", "log_abs_det", "iterations", "sigma")
+
+
+def state_to_arrays(s: _State, measure_names) -> dict[str, np.ndarray]:
+    """The arrays that rebuild ``s`` exactly (host copies; measures in ``measure_names`` order)."""
+    out = {k: np.asarray(getattr(s, k)) for k in _STATE_ARRAYS}
+    out.update({k: np.asarray(getattr(s, k), dtype=np.float64) for k in _STATE_SCALARS})
+    out["measures"] = np.array([s.measures[m] for m in measure_names], dtype=np.float64).reshape(-1)
+    return out
+
+
+def state_from_arrays(d, measure_names) -> _State:
+    """The inverse of :func:`state_to_arrays` (warm-start blocks back on the device)."""
+    kw = {k: np.asarray(d[k]) for k in _STATE_ARRAYS}
+    kw["ritz"] = jnp.asarray(kw["ritz"])
+    kw["sing_u"] = jnp.asarray(kw["sing_u"])
+    kw["det_sign"] = float(d["det_sign"])
+    kw["log_abs_det"] = float(d["log_abs_det"])
+    kw["iterations"] = int(d["iterations"])
+    kw["sigma"] = float(d["sigma"])
+    kw["measures"] = {m: float(v) for m, v in zip(measure_names, np.asarray(d["measures"]).reshape(-1))}
+    return _State(**kw)
+
+
 class _Tracer:
     def __init__(self, problem: Problem, param: str, pfixed_values: dict, options: ContinuationOptions,
                  data: dict | None = None):
@@ -763,15 +788,27 @@ def _every(stability, every):
 
 
 def continue_branch(problem: Problem, branch: Branch, *, writer=None, callback=None, stability=None,
-                    stability_every: int = 1, **option_changes) -> Branch:
-    """Continue an interrupted ``branch`` (``status == "running"``) from its last point.
+                    stability_every: int = 1, checkpoint: dict | None = None, **option_changes) -> Branch:
+    """Continue an interrupted ``branch`` (``status == "running"``) from its file's checkpoint.
 
-    The last point, its tangent and the step the run would have taken next are
-    read from the branch, so the new points are those an uninterrupted run
-    would have produced. Points are appended to ``branch`` (and ``writer``).
+    A streamed branch carries, with each accepted point it writes, a checkpoint
+    of the loop (see :func:`trace`): the full analysed state of that point
+    (tangent, determinant, the eigen- and singular blocks that warm-start the
+    next point), the step to try next and the test decisions already taken.
+    Continuing from it repeats exactly what the uninterrupted run did next, so
+    the resumed branch has the same points, special points and labels.
+    ``checkpoint`` defaults to ``writer.checkpoint`` (set by
+    :func:`continuation.store.open_for_resume`, which also trims ``branch`` to
+    the rows the checkpoint covers). Without one (a file written before
+    checkpoints existed) the last stored point is corrected and analysed again
+    and the run goes on from there (test decisions at that point may differ).
+
+    Points are appended to ``branch`` (and ``writer``).
     """
     if len(branch) == 0:
         raise ContinuationError(f"branch {branch.name!r} has no points to resume from")
+    if checkpoint is None:
+        checkpoint = getattr(writer, "checkpoint", None)
     opts = dict(branch.options)
     bounds = tuple(opts.pop("bounds", (-math.inf, math.inf)))
     data = opts.pop("data", None)
@@ -781,19 +818,51 @@ def continue_branch(problem: Problem, branch: Branch, *, writer=None, callback=N
         options = options.replace(**option_changes)
     last = branch.point(len(branch) - 1)
     tr = _Tracer(problem, branch.param, dict(last.params), options, data)
+    branch.problem = problem
+    stability = _every(stability, stability_every)
+    if checkpoint is not None:
+        values = checkpoint["values"]
+        if int(values["n_points"]) != len(branch):
+            raise ContinuationError(
+                f"branch {branch.name!r}: its checkpoint covers {values['n_points']} points but {len(branch)} are loaded")
+        state = state_from_arrays(checkpoint["arrays"], problem.measures)
+        if state.z.shape != (problem.n_unknowns + 1,):
+            raise ContinuationError(f"branch {branch.name!r}: its checkpoint does not fit this problem")
+        return _run(tr, branch, state, float(values["ds"]), bounds, callback, writer, stability,
+                    skip_first_detection=bool(values["skip_first_detection"]), append_first=False,
+                    resumed=_Resumed(dip=bool(values["dip"]), checks_done=bool(values["checks_done"]),
+                                     stab_next=bool(values["stab_next"])))
     z = np.concatenate([last.u, [last.params[branch.param]]])
     state = tr.evaluate(z, np.asarray(last.tangent), np.asarray(last.tangent))
     if state is None:
         raise ContinuationError(f"the last stored point of branch {branch.name!r} no longer solves the problem")
     state.t = np.asarray(last.tangent)
     ds = float(last.tests.get("next_ds", options.ds))
-    branch.problem = problem
-    stability = _every(stability, stability_every)
     return _run(tr, branch, state, ds, bounds, callback, writer, stability, skip_first_detection=False, append_first=False)
 
 
+@dataclasses.dataclass(frozen=True)
+class _Resumed:
+    """Loop flags restored from a checkpoint (see :func:`_run`)."""
+
+    dip: bool  # the dip search between the checkpointed point and its successor was run
+    checks_done: bool  # the loop's end checks were already made with this point current
+    stab_next: bool  # the next recorded point gets its stability evaluated
+
+
+@dataclasses.dataclass
+class _Step:
+    """An accepted step from ``a``: the new point, what lies between, and the step sizes."""
+
+    b: _State
+    found: list  # (sigma, kind, state, multiplicity) between a and b, sorted along the step
+    end_value: float | None  # the bound b landed on, if any
+    ds: float  # the step that reached b
+    next_ds: float  # the step to try from b
+
+
 def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, writer, stability,
-         skip_first_detection: bool, append_first: bool = True) -> Branch:
+         skip_first_detection: bool, append_first: bool = True, resumed: _Resumed | None = None) -> Branch:
     """The continuation loop.
 
     A point is written once its successor is known (one point of delay): a
@@ -801,6 +870,12 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
     sides marks a likely pair of nearby branch points whose crossings cancel,
     and both intervals beside it are searched (``scan_bps``) before the point
     and the special points before it are written in order.
+
+    Each regular point is written with a checkpoint (when the writer takes
+    one): the point's full state, the step to try from it and the loop's
+    decisions about it. Restarting the loop from a checkpoint (``resumed``)
+    recomputes the unwritten successor exactly as the first run did, with the
+    dip search it had decided on, and skips the end checks it had passed.
     """
     problem, param, options = tr.problem, tr.param, tr.options
     lo, hi = bounds
@@ -810,10 +885,12 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
     prefix = {"fold": "F", "bp": "B", "event": "E"}
 
     stab_fn, stab_every = stability if stability is not None else (None, 1)
-    stab_next = [False]  # the point after a special point is always evaluated
+    stab_next = [stab_fn is not None and resumed is not None and resumed.stab_next]  # the point after a special point is always evaluated
     stop_reason: list[str | None] = [None]  # set by a truthy callback return
+    checkpoints = writer is not None and getattr(writer, "takes_checkpoints", False)
 
-    def record(s: _State, step: float, next_ds: float, force_stability: bool = False) -> int:
+    def record(s: _State, step: float, next_ds: float, force_stability: bool = False,
+               checkpoint: dict | None = None) -> int:
         u = s.z[:-1]
         pv = _params_of(problem, param, tr.pfixed_values, s.z)
         st = -1
@@ -824,7 +901,12 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
                       tests=_tests_of(tr, s, next_ds), stability=st)
         index = branch.append(point)
         if writer is not None:
-            writer.append(point)
+            if checkpoints and checkpoint is not None:
+                values = {**checkpoint, "ds": float(next_ds), "stab_next": bool(stab_next[0]),
+                          "n_points": len(branch), "n_special": len(branch.special)}
+                writer.append(point, checkpoint={"arrays": state_to_arrays(s, problem.measures), "values": values})
+            else:
+                writer.append(point)
         if callback is not None:
             verdict = callback(branch, index)
             if verdict and stop_reason[0] is None:
@@ -899,6 +981,57 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
                 found.append((s_.sigma, "event", s_, 1))
         return sorted(found, key=lambda x: x[0])
 
+    def dip_extras(left: _State, right: _State) -> list:
+        """Branch points hidden beside a dip of ``log|det B|``, between ``left`` and ``right``."""
+        l0 = dataclasses.replace(left, sigma=0.0)
+        return [(s_.sigma, "bp", s_, m) for s_, m in
+                tr.refine_dip(l0, l0, right, options.det_refine_depth) if tr.genuine(s_, l0, right)]
+
+    def advance(a: _State, ds: float, skip: bool):
+        """The accepted step from ``a`` (a :class:`_Step`), or the reason the branch fails (a str).
+
+        A failed corrector or a tangent that turns more than ``max_turn`` shrinks
+        the step; a step over a bound is landed on it.
+        """
+        while True:
+            # next to a branch point the Jacobian is nearly singular: polish the first step off it
+            b = tr.point_at(a, ds, polish=1 if skip else 0)
+            # A step is accepted only if the tangent turned less than max_turn and the test
+            # functions are resolved: the smallest singular triplets of B can be followed.
+            turn_ok = (b is not None and float(a.t @ b.t) >= cos_max
+                       and (skip or not tr.with_eigs or tr.singular_match(a, b)[1]))
+            if b is None or (not turn_ok and ds > options.ds_min):
+                if ds <= options.ds_min * (1 + 1e-12):
+                    why = "corrector did not converge" if b is None else "tangent or test functions turned too sharply"
+                    return f"failed: {why} at the minimum step ds={options.ds_min:g} from {param}={a.lam:.10g}"
+                ds = max(ds * options.shrink, options.ds_min)
+                continue
+            end_value = None
+            if b.lam > hi and a.lam <= hi:
+                end_value = hi
+            elif b.lam < lo and a.lam >= lo:
+                end_value = lo
+            if end_value is not None:
+                e = tr.point_at_param(a, b, end_value)
+                if e is None:
+                    ds = max(ds * options.shrink, options.ds_min)
+                    if ds <= options.ds_min * (1 + 1e-12):
+                        return f"failed: could not land on the bound {param}={end_value:g}"
+                    continue
+                b = e
+            a0 = dataclasses.replace(a, sigma=0.0)  # location families are parametrised from a
+            found = [] if skip else detect(a0, b)
+            # A fold on a bound (a branch symmetric about the bound, e.g. the bigon at 180 deg)
+            # ends the branch there rather than turning it back inside the bounds.
+            for f in found:
+                if f[1] == "fold" and any(abs(f[2].lam - v) <= 10 * tr.tolerance(f[2]) for v in (lo, hi)):
+                    found = [g for g in found if g[0] < f[0]]
+                    b = f[2]
+                    end_value = min((lo, hi), key=lambda v: abs(v - b.lam))
+                    break
+            next_ds = min(ds * options.growth, options.ds_max) if b.iterations <= options.easy_iterations else ds
+            return _Step(b, found, end_value, ds, next_ds)
+
     def write_specials(found, bracket, ds_used):
         for sigma, kind, s_, mult in found:
             info = {"sigma": sigma, "bracket": bracket}
@@ -927,80 +1060,54 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
         special("end", a, 0.0, ds, label="END", info={"reason": reason}, index=len(branch) - 1)
         return finish("complete")
 
+    first_checkpoint = {"skip_first_detection": bool(skip_first_detection), "dip": False, "checks_done": False}
     if append_first:
         if not (lo <= a.lam <= hi):
             return finish(f"failed: the start {param}={a.lam:.6g} lies outside the bounds [{lo:.6g}, {hi:.6g}]")
-        record(a, 0.0, ds)
+        record(a, 0.0, ds, checkpoint=first_checkpoint)
     cos_max = math.cos(options.max_turn)
     # pending: the accepted point not yet written, with what lies between its predecessor and it
     prev: _State | None = None  # written predecessor of `a` (sigma family from prev reaches a)
     pending = None  # (found, bracket, step, next_ds) of `a` when `a` is not yet written
+    # after a checkpoint: the end checks already passed, and whether the dip search runs on this step
+    checks_done = resumed is not None and resumed.checks_done
+    dip_now = resumed is not None and resumed.dip
     while True:
-        if stop_reason[0] is not None:
-            return end_here(stop_reason[0])
-        if len(branch) + (1 if pending else 0) >= options.max_points:
-            return end_here("max_points")
-        reached = next((kind for kind, limit in (("fold", options.max_folds), ("bp", options.max_bps))
-                        if limit and counters[kind] >= limit
-                        and len(branch) - 1 > next(sp.index for sp in reversed(branch.special) if sp.kind == kind)),
-                       None)
-        if reached is not None:
-            # a point past the k-th fold / branch point is written (its stability too): end with the pending one
-            return end_here(f"max_{reached}s")
-        # next to a branch point the Jacobian is nearly singular: polish the first step off it
-        b = tr.point_at(a, ds, polish=1 if skip_first_detection else 0)
-        # A step is accepted only if the tangent turned less than max_turn and the test
-        # functions are resolved: the smallest singular triplets of B can be followed.
-        turn_ok = (b is not None and float(a.t @ b.t) >= cos_max
-                   and (skip_first_detection or not tr.with_eigs or tr.singular_match(a, b)[1]))
-        if b is None or (not turn_ok and ds > options.ds_min):
-            if ds <= options.ds_min * (1 + 1e-12):
-                write_pending()
-                why = "corrector did not converge" if b is None else "tangent or test functions turned too sharply"
-                return finish(f"failed: {why} at the minimum step ds={options.ds_min:g} from {param}={a.lam:.10g}")
-            ds = max(ds * options.shrink, options.ds_min)
-            continue
-        end_value = None
-        if b.lam > hi and a.lam <= hi:
-            end_value = hi
-        elif b.lam < lo and a.lam >= lo:
-            end_value = lo
-        if end_value is not None:
-            e = tr.point_at_param(a, b, end_value)
-            if e is None:
-                ds = max(ds * options.shrink, options.ds_min)
-                if ds <= options.ds_min * (1 + 1e-12):
-                    write_pending()
-                    return finish(f"failed: could not land on the bound {param}={end_value:g}")
-                continue
-            b = e
-        a0 = dataclasses.replace(a, sigma=0.0)  # location families are parametrised from a
-        found_ab = [] if skip_first_detection else detect(a0, b)
+        if not checks_done:
+            if stop_reason[0] is not None:
+                return end_here(stop_reason[0])
+            if len(branch) + (1 if pending else 0) >= options.max_points:
+                return end_here("max_points")
+            reached = next((kind for kind, limit in (("fold", options.max_folds), ("bp", options.max_bps))
+                            if limit and counters[kind] >= limit
+                            and len(branch) - 1 > next(sp.index for sp in reversed(branch.special) if sp.kind == kind)),
+                           None)
+            if reached is not None:
+                # a point past the k-th fold / branch point is written (its stability too): end with the pending one
+                return end_here(f"max_{reached}s")
+        checks_done = False
+        step = advance(a, ds, skip_first_detection)
         skip_first_detection = False
-        # A fold on a bound (a branch symmetric about the bound, e.g. the bigon at 180 deg)
-        # ends the branch there rather than turning it back inside the bounds.
-        for f in found_ab:
-            if f[1] == "fold" and any(abs(f[2].lam - v) <= 10 * tr.tolerance(f[2]) for v in (lo, hi)):
-                found_ab = [g for g in found_ab if g[0] < f[0]]
-                b = f[2]
-                end_value = min((lo, hi), key=lambda v: abs(v - b.lam))
-                break
-        next_ds = min(ds * options.growth, options.ds_max) if b.iterations <= options.easy_iterations else ds
+        if isinstance(step, str):
+            write_pending()
+            return finish(step)
+        b, found_ab, end_value, ds, next_ds = step.b, step.found, step.end_value, step.ds, step.next_ds
+        if dip_now:
+            # the run that wrote the checkpoint searched this step beside the dip at `a`
+            found_ab = sorted(found_ab + dip_extras(a, b), key=lambda x: x[0])
+            dip_now = False
         if pending is not None:
             found_pa, bracket_pa, step_pa, next_pa = pending
             # a local minimum of log|det B| at `a`: search both sides for a hidden pair
             dip = options.det_dip
-            if (options.detect_bps and prev is not None and not has_bp(found_pa) and not has_bp(found_ab)
-                    and a.log_abs_det < prev.log_abs_det - dip and a.log_abs_det < b.log_abs_det - dip):
-                p0 = dataclasses.replace(prev, sigma=0.0)
-                extra = [(s_.sigma, "bp", s_, m) for s_, m in
-                         tr.refine_dip(p0, p0, a, options.det_refine_depth) if tr.genuine(s_, p0, a)]
-                found_pa = sorted(found_pa + extra, key=lambda x: x[0])
-                extra = [(s_.sigma, "bp", s_, m) for s_, m in
-                         tr.refine_dip(a0, a0, b, options.det_refine_depth) if tr.genuine(s_, a0, b)]
-                found_ab = sorted(found_ab + extra, key=lambda x: x[0])
+            dip_at_a = (options.detect_bps and prev is not None and not has_bp(found_pa) and not has_bp(found_ab)
+                        and a.log_abs_det < prev.log_abs_det - dip and a.log_abs_det < b.log_abs_det - dip)
+            if dip_at_a:
+                found_pa = sorted(found_pa + dip_extras(prev, a), key=lambda x: x[0])
+                found_ab = sorted(found_ab + dip_extras(a, b), key=lambda x: x[0])
             write_specials(found_pa, bracket_pa, step_pa)
-            record(a, step_pa, next_pa)
+            record(a, step_pa, next_pa, checkpoint={"skip_first_detection": False, "dip": bool(dip_at_a),
+                                                    "checks_done": True})
         if end_value is not None:
             write_specials(found_ab, [a.lam, b.lam], ds)
             special("end", b, float(b.sigma), ds, label="END", info={"reason": "bound"})
