@@ -14,7 +14,8 @@ def join_halves(backward: Branch, forward: Branch, name: str | None = None) -> B
     """One branch from two halves that start at the same point.
 
     The points are ``reversed(backward)`` followed by ``forward`` without its
-    first point (the shared start); tangents of the backward half are negated
+    first point (the shared start; a half without points, one that could not
+    start, contributes nothing); tangents of the backward half are negated
     so the whole branch has one orientation. Special points are relabelled in
     the joined order (``F1, F2, ...``, ``B1, ...``, ``E1, ...``; ends ``END1``, ``END2``).
     """
@@ -25,9 +26,11 @@ def join_halves(backward: Branch, forward: Branch, name: str | None = None) -> B
     nb = len(backward)
     for p in reversed(backward.points):
         out.append(dataclasses.replace(p, tangent=-p.tangent))
-    for p in forward.points[1:]:
+    # the halves share their first point; a half that could not start has none
+    shift = nb - 1 if nb and len(forward) else 0
+    for p in forward.points[1 if nb else 0:]:
         out.append(p)
-    specials = [(nb - 1 - s.index, s) for s in backward.special] + [(nb - 1 + s.index, s) for s in forward.special]
+    specials = [(nb - 1 - s.index, s) for s in backward.special] + [(shift + s.index, s) for s in forward.special]
     counters: dict[str, int] = {}
     prefix = {"fold": "F", "bp": "B", "event": "E", "end": "END"}
     for index, s in sorted(specials, key=lambda x: x[0]):

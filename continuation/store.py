@@ -108,6 +108,8 @@ __all__ = [
     "open_for_resume",
     "read_file_attribute",
     "write_file_attribute",
+    "list_file_attributes",
+    "delete_branch",
     "FORMAT",
     "FORMAT_VERSION",
     "LOCK_TIMEOUT",
@@ -1139,3 +1141,32 @@ def write_file_attribute(path, key: str, value: Any) -> None:
             f.flush()
         except Exception as error:
             raise StoreError(f"could not write /meta/{key} of {path} ({_h5_reason(error)})") from None
+
+
+def list_file_attributes(path) -> list[str]:
+    """The keys under ``/meta`` of ``path`` (see :func:`read_file_attribute`)."""
+    path = os.fspath(path)
+    with _open(path, "r") as f:
+        g = f.get(_META_GROUP)
+        if not isinstance(g, h5py.Group):
+            return []
+        return [k for k in g.keys() if not k.startswith(".")]
+
+
+def delete_branch(path, name: str) -> bool:
+    """Remove ``/branches/<name>`` from ``path`` (one session); returns whether it was there.
+
+    The space it took stays in the file (HDF5 does not shrink a file in place).
+    """
+    path = os.fspath(path)
+    name = _check_name(name)
+    with _open(path, "r+") as f:
+        branches = f["branches"]
+        if name not in branches:
+            return False
+        try:
+            del branches[name]
+            f.flush()
+        except Exception as error:
+            raise StoreError(f"could not delete branch {name!r} from {path} ({_h5_reason(error)})") from None
+    return True

@@ -732,6 +732,10 @@ def trace(
         try:
             return _start_and_run(tr, branch, problem, start, values, param, direction, options, (lo, hi),
                                   callback, writer, stability)
+        except ContinuationError as error:
+            # the file says why the branch has no points, and is not left "running"
+            writer.set_status(f"failed: {error}")
+            raise
         finally:
             writer.close()
     return _start_and_run(tr, branch, problem, start, values, param, direction, options, (lo, hi),

@@ -118,15 +118,10 @@ def cmd_trace(args) -> int:
     _check_out(args.out, args.force, args.branch)
     a = _to_internal(problem, args.param, getattr(args, "from"))
     b = _to_internal(problem, args.param, args.to)
-    hook = None
-    if args.stability:
-        from rodnet.stability import stability_index
-
-        n = args.stability_elements
-        hook = stability_index(scene, elements=(max(n // 2, 2), n))
     branches = trace_tree(scene, args.param, a, b, path=args.out, name=args.branch, switch=args.switch,
                           depth=args.depth, force=args.force, log=lambda m: print(m, file=sys.stderr),
-                          stability=hook, stability_every=args.stability_every)
+                          stability_elements=args.stability_elements if args.stability else None,
+                          stability_every=args.stability_every)
     _print_specials(branches)
     if args.stability:
         for br in branches:
@@ -372,23 +367,20 @@ def cmd_locus(args) -> int:
 
 
 def cmd_resume(args) -> int:
-    import continuation as C
-    from continuation.store import open_for_resume
-    from rodnet.registry import scene_from_description
-    from rodnet.study import Progress
+    from rodnet.study import resume_file
 
-    branch, writer = open_for_resume(args.file, args.branch)
-    try:
-        if branch.status == "complete":
-            print(f"branch {args.branch!r} is complete ({len(branch)} points); nothing to resume")
-            return 0
-        scene = scene_from_description(branch.description)
-        C.continue_branch(scene.problem, branch, writer=writer,
-                          callback=Progress(branch.param, branch.units.get(branch.param, "")))
-    finally:
-        writer.close()
-    print(f"{args.branch}: {len(branch)} points, {branch.status}")
-    return 0
+    done = resume_file(args.file, args.branch, log=lambda m: print(m, file=sys.stderr))
+    if not done:
+        print(f"{args.file}: nothing to resume")
+        return 0
+    words = {"resumed": "resumed", "traced": "traced (had not started)", "stored": "already finished"}
+    for br, how in done:
+        print(f"{br.name}: {words[how]}; {len(br)} points, {br.status}")
+    _print_specials([br for br, _ in done])
+    failed = [br.name for br, _ in done if br.status.startswith("failed")]
+    if failed:
+        print(f"failed: {', '.join(failed)}", file=sys.stderr)
+    return 0 if not failed else 1
 
 
 def cmd_demo(args) -> int:
@@ -510,9 +502,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true")
     p.set_defaults(func=cmd_locus)
 
-    p = sub.add_parser("resume", help="continue an interrupted branch from its file")
+    p = sub.add_parser("resume", help="continue what a killed run left in a file (every tree, children included)")
     p.add_argument("file")
-    p.add_argument("--branch", required=True)
+    p.add_argument("--branch", default=None,
+                   help="resume only this branch (a tree's primary or child resumes its whole tree; default: all)")
     p.set_defaults(func=cmd_resume)
 
     from rodnet.cli_sweep import add_sweep_parser

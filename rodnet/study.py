@@ -1,11 +1,12 @@
 """Studies: trace a scene's branch, switch at its branch points, store everything.
 
 :func:`trace_tree` is what ``rodnet trace`` and ``rodnet demo`` run: a primary
-branch streamed to HDF5 as it is traced (a killed run keeps its points and can
-be resumed), then, per ``switch``, the branches born at no, the first or every
+branch, then, per ``switch``, the branches born at no, the first or every
 located branch point, each traced in both directions from the junction and
 stored as a child branch (``parent`` and ``parent_point`` set), recursively to
-``depth`` levels.
+``depth`` levels (:mod:`continuation.tree`). Every branch streams to the HDF5
+file point by point with the tree's plan, and :func:`resume_file` (``rodnet
+resume``) continues a killed run to the end an uninterrupted one reaches.
 """
 
 from __future__ import annotations
@@ -18,8 +19,9 @@ from collections.abc import Callable
 import numpy as np
 
 import continuation as C
+from continuation import tree
 
-__all__ = ["Progress", "trace_tree", "scene_options_for"]
+__all__ = ["Progress", "trace_tree", "resume_file", "stability_hook", "scene_options_for"]
 
 # Continuation settings that work for the strip scenes (steps in the norm of (u, gamma)).
 DEFAULT_OPTIONS = dict(ds=0.05, ds_min=1e-6, ds_max=0.5, tol=1e-12, max_points=1500, locate_tol=1e-8)
@@ -59,6 +61,14 @@ class Progress:
             self.stream.flush()
 
 
+def stability_hook(scene, elements: int):
+    """The stability hook of ``rodnet trace --stability`` at ``elements`` elements per strip
+    (two resolutions, ``elements // 2`` and ``elements``, extrapolated)."""
+    from rodnet.stability import stability_index
+
+    return stability_index(scene, elements=(max(elements // 2, 2), elements))
+
+
 def trace_tree(
     scene,
     param: str,
@@ -75,10 +85,15 @@ def trace_tree(
     progress: bool | None = None,
     log: Callable[[str], None] | None = None,
     stability: Callable | None = None,
+    stability_elements: int | None = None,
     stability_every: int = 1,
     callback: Callable[[C.Branch, int], None] | None = None,
 ) -> list[C.Branch]:
     """Trace ``scene`` in ``param`` from ``start_value`` to ``end_value`` and switch at its branch points.
+
+    The tree (:func:`continuation.tree.trace_tree`) streams every branch to
+    ``path``, children included, and stores its plan there, so
+    :func:`resume_file` continues it after a kill to the same end.
 
     Args:
         scene: a built scene (``scene.problem``, ``scene.start(value)``).
@@ -89,9 +104,11 @@ def trace_tree(
         switch: ``"none"``, ``"first"`` or ``"all"`` branch points.
         depth: levels of switching (1: only the primary branch's points).
         force: replace branches of the same names in an existing file.
-        stability: optional ``stability(u, params) -> int`` hook (e.g.
-            :func:`rodnet.stability.stability_index`), evaluated every
-            ``stability_every`` points and on both sides of each special point.
+        stability_elements: evaluate the number of unstable directions with
+            :func:`stability_hook` at this many elements per strip (resumable).
+        stability: or any ``stability(u, params) -> int`` hook (a resume must be given it again).
+        stability_every: evaluate the hook every this many points (and on both sides
+            of each special point).
         callback: ``callback(branch, index)`` after every accepted point of every
             branch, besides the progress bar (e.g. progress reports of a sweep worker).
 
@@ -100,51 +117,114 @@ def trace_tree(
     """
     if switch not in ("none", "first", "all"):
         raise C.ProblemError(f"--switch must be none, first or all, got {switch!r}")
+    if stability is not None and stability_elements is not None:
+        raise C.ProblemError("give stability or stability_elements, not both")
     problem = scene.problem
     opts = {**scene_options_for(scene), **(options or {})}
     lo, hi = sorted((start_value, end_value))
     direction = 1 if end_value >= start_value else -1
     values = problem.param_values({**(params or {}), param: start_value})
-    u0 = scene.start(start_value) if "start" in dir(scene) else None
-    units = problem.units.get(param, "")
-    bar = Progress(param, units, enabled=progress)
-    if callback is not None:
-        display = bar
+    spec = None
+    if stability_elements is not None:
+        spec = {"elements": int(stability_elements)}
+        stability = stability_hook(scene, int(stability_elements))
+    elif stability is not None:
+        spec = {"custom": getattr(stability, "__name__", "hook")}
+    plan = tree.TreePlan(name=name, param=param, bounds=(float(lo), float(hi)), direction=direction,
+                         params={k: float(v) for k, v in values.items()}, switch=switch, depth=depth,
+                         options=opts, stability_every=stability_every, stability=spec,
+                         description=dict(problem.description))
+    bar, done = _displays(problem, param, progress, callback)
+    return tree.trace_tree(problem, lambda: np.asarray(scene.start(start_value)), plan, path=path, force=force,
+                           stability=stability, callback=bar, on_done=done, log=log)
 
-        def bar(branch, index):
-            display(branch, index)
-            return callback(branch, index)  # a truthy value ends the branch (continuation.trace)
 
-        bar.done = display.done
-    primary = C.trace(problem, np.asarray(u0), param, path=path, name=name, force=force, callback=bar,
-                      params=values, bounds=(lo, hi), direction=direction, stability=stability,
-                      stability_every=stability_every, **opts)
-    bar.done(primary)
-    out = [primary]
-    frontier = [primary]
-    for level in range(depth if switch != "none" else 0):
-        next_frontier = []
-        for parent in frontier:
-            bps = parent.specials("bp")
-            if switch == "first":
-                bps = bps[:1]
-            for sp in bps:
-                child_name = f"{parent.name}-{sp.label}"
-                try:
-                    starts = C.switch(parent, sp.label)
-                except C.ProblemError as error:
-                    if log:
-                        log(f"no switch at {parent.name}:{sp.label}: {error}")
-                    continue
-                for k, st in enumerate(starts):
-                    cname = child_name if len(starts) == 1 else f"{child_name}.{k + 1}"
-                    child = C.trace_both(problem, st, bounds=(lo, hi), name=cname, stability=stability,
-                                         stability_every=stability_every,
-                                         callback=bar, **opts)
-                    bar.done(child)
-                    if path is not None:
-                        child.save(path, cname, force=force)
-                    out.append(child)
-                    next_frontier.append(child)
-        frontier = next_frontier
+def _displays(problem, param, progress, callback):
+    """The per-point callback (progress bar and ``callback``) and the per-branch report."""
+    display = Progress(param, problem.units.get(param, ""), enabled=progress)
+
+    def bar(branch, index):
+        display(branch, index)
+        return callback(branch, index) if callback is not None else None  # truthy: ends the branch
+
+    return bar, lambda branch, how: display.done(branch)
+
+
+def resume_file(path, branch: str | None = None, *, progress: bool | None = None,
+                log: Callable[[str], None] | None = None,
+                stability: Callable | None = None) -> list[tuple[C.Branch, str]]:
+    """Continue what a killed run left in ``path``: every tree and every running branch, or only ``branch``.
+
+    A tree (written by :func:`trace_tree` with a path) is continued whole: its
+    running branches from their checkpoints, its children not yet started
+    traced. A ``branch`` that belongs to a tree (its primary, a child
+    ``main-B2`` or a half ``main-B2~forward``) resumes that tree. Any other
+    running branch is continued alone.
+
+    Returns:
+        ``(branch, how)`` for every branch looked at, ``how`` one of ``"resumed"``,
+        ``"traced"`` (had not started) or ``"stored"`` (was already finished).
+    """
+    from continuation.store import list_branches, load, open_for_resume
+
+    from rodnet.registry import scene_from_description
+
+    plans = tree.tree_plans(path)
+    names = list_branches(path)
+    if branch is not None:
+        owner = next((p for p in plans if branch == p or branch.startswith(p + "-")), None)
+        if owner is None and branch not in names:
+            raise C.ProblemError(
+                f"{path} has no branch {branch!r} and no tree it belongs to; branches: {', '.join(names) or 'none'}")
+        chosen_trees = [owner] if owner is not None else []
+        lone = [] if owner is not None else [branch]
+    else:
+        chosen_trees = list(plans)
+        in_trees = lambda n: any(n == p or n.startswith(p + "-") for p in plans)
+        lone = [n for n in names if not in_trees(n)]
+    out: list[tuple[C.Branch, str]] = []
+    for name in chosen_trees:
+        plan = plans[name]
+        description = plan.description or _tree_description(path, plan, names)
+        scene = scene_from_description(description)
+        hook = stability
+        if plan.stability is not None and hook is None:
+            if "elements" not in plan.stability:
+                raise C.ProblemError(f"tree {name!r} was traced with a stability hook of its own "
+                                     f"({plan.stability}); resume it from Python with stability=...")
+            hook = stability_hook(scene, int(plan.stability["elements"]))
+        start_value = plan.bounds[0] if plan.direction > 0 else plan.bounds[1]
+        bar, _ = _displays(scene.problem, plan.param, progress, None)
+        display_done = Progress(plan.param, scene.problem.units.get(plan.param, ""), enabled=progress).done
+        got = []
+        tree.resume_tree(scene.problem, path, name, start=lambda: np.asarray(scene.start(start_value)),
+                         stability=hook, callback=bar, log=log,
+                         on_done=lambda b, how: (display_done(b), got.append((b, how))))
+        out += got
+    for name in lone:
+        br, writer = open_for_resume(path, name)
+        try:
+            if br.status != "running":
+                out.append((br, "stored"))
+                continue
+            scene = scene_from_description(br.description)
+            bar, _ = _displays(scene.problem, br.param, progress, None)
+            hook = stability
+            if hook is None and np.any(br.stability >= 0):
+                raise C.ProblemError(f"branch {name!r} was traced with a stability hook; resume it from Python "
+                                     "with stability=... (or trace it as a tree, which stores its hook)")
+            C.continue_branch(scene.problem, br, writer=writer, callback=bar, stability=hook)
+        finally:
+            writer.close()
+        out.append((load(path, name), "resumed"))
     return out
+
+
+def _tree_description(path, plan, names):
+    """The scene description of a tree: its primary's, or (primary not begun) the plan's."""
+    from continuation.store import load
+
+    for n in names:
+        if n == plan.name or n.startswith(plan.name + "-"):
+            return load(path, n).description
+    raise C.ProblemError(f"tree {plan.name!r} in {path} has no branch begun; trace it again")
