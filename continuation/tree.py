@@ -185,7 +185,7 @@ def _run_tree(problem, plan: TreePlan, *, path, start, force, resume, stability,
     def stream(name: str, begin, **kw) -> tuple[Branch, str]:
         """One branch streamed to ``path`` as ``name`` (or kept in memory), resumed if it was begun."""
         if path is None:
-            return begin(None, **kw), "traced"
+            return begin(None, name=name, **kw), "traced"
         if name in existing:
             branch, writer = open_for_resume(path, name)
             try:

@@ -370,8 +370,9 @@ def cmd_resume(args) -> int:
     from rodnet.study import resume_file
 
     done = resume_file(args.file, args.branch, log=lambda m: print(m, file=sys.stderr))
-    if not done:
-        print(f"{args.file}: nothing to resume")
+    if all(how == "stored" for _, how in done):
+        print(f"{args.file}: nothing to resume (every branch is finished: "
+              f"{', '.join(f'{br.name} {br.status}' for br, _ in done) or 'none'})")
         return 0
     words = {"resumed": "resumed", "traced": "traced (had not started)", "stored": "already finished"}
     for br, how in done:
@@ -523,11 +524,18 @@ def main(argv=None) -> int:
 
     known = (CliError, ProblemError, StoreError, ContinuationError, ValueError, KeyError, FileNotFoundError)
     try:
-        return args.func(args)
+        code = args.func(args)
+        sys.stdout.flush()  # a closed pipe shows here, not at interpreter exit
+        return code
     except known as error:
         message = error.args[0] if isinstance(error, KeyError) and error.args else str(error)
         print(f"rodnet {args.command}: error: {message}", file=sys.stderr)
         return EXIT_USAGE
+    except BrokenPipeError:
+        # the reader of stdout went away (`rodnet info f.h5 | head -1`): what it wanted it has
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
     except KeyboardInterrupt:
         print(f"rodnet {args.command}: interrupted; stored points are kept (rodnet resume continues a branch)",
               file=sys.stderr)

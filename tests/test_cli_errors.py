@@ -106,3 +106,14 @@ def test_info_text_and_json(good_file):
     folds = [s for s in b["special"] if s["kind"] == "fold"]
     assert len(folds) == 2
     assert folds[0]["params"]["lam"] == pytest.approx(2 / (3 * 3**0.5), abs=1e-7)
+
+
+@pytest.mark.parametrize("extra", [[], ["--json"]])
+def test_info_into_a_closed_pipe_exits_quietly(good_file, extra):
+    """`rodnet info f.h5 | head -1`: the reader goes away before rodnet writes; no traceback, status 0."""
+    proc = subprocess.Popen([sys.executable, "-m", "rodnet.cli", "info", str(good_file), *extra],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc.stdout.close()  # before the interpreter has even imported rodnet
+    err = proc.stderr.read()
+    assert proc.wait(timeout=300) == 0, err
+    assert "Traceback" not in err and "BrokenPipe" not in err, err
