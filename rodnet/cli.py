@@ -123,10 +123,13 @@ def cmd_trace(args) -> int:
                           stability_elements=args.stability_elements if args.stability else None,
                           stability_every=args.stability_every)
     _print_specials(branches)
+    failed = [br for br in branches if br.status.startswith("failed")]
+    for br in failed:
+        print(f"failed: {br.name} ({br.status[len('failed: '):]})", file=sys.stderr)
     if args.stability:
         for br in branches:
             print(f"{br.name}: unstable directions {_runs_text(stability_runs(br))} ({br.param}{_unit_suffix(br)})")
-    return 0 if all(not br.status.startswith("failed") for br in branches) else 1
+    return 0 if not failed else 1
 
 
 def _check_out(path: str, force: bool, branch: str):
@@ -213,6 +216,7 @@ def cmd_info(args) -> int:
                 "kind": sp.kind, "label": sp.label, "index": sp.index, "multiplicity": sp.multiplicity,
                 "params": {k: _to_display(br.units, k, v) for k, v in sp.params.items()},
                 "measures": {k: _to_display(br.units, k, v) for k, v in sp.measures.items()},
+                **({"mode": sp.info["mode"]} if "mode" in sp.info else {}),
             })
         stab = br.stability
         out["branches"].append({
@@ -231,15 +235,31 @@ def cmd_info(args) -> int:
     for b in out["branches"]:
         parent = f"  parent {b['parent']}[{b['parent_point']}]" if b["parent"] else ""
         lo, hi = b["range"]
-        print(f"{b['name']}: {b['points']} points, {b['param']} in [{lo:.6g}, {hi:.6g}], {b['status']}{parent}")
+        unit = _unit_suffix(branches[b["name"]])
+        where = f"{b['points']} points, {b['param']} in [{lo:.6g}, {hi:.6g}]{unit}" if b["points"] else "no points"
+        print(f"{b['name']}: {where}, {b['status']}{parent}")
         if b["stability"]:
-            unit = _unit_suffix(branches[b["name"]])
             print(f"   unstable directions ({b['stability_known']} points known): {_runs_text(b['stability'])}{unit}")
         for sp in b["special"]:
             value = sp["params"][b["param"]]
             extra = f" x{sp['multiplicity']}" if sp["kind"] == "bp" and sp["multiplicity"] > 1 else ""
-            print(f"   {sp['label']:<6} {sp['kind']:<5}{extra:<3} {b['param']} = {value:.8g}")
+            mode = f"  {sp['mode']}" if sp.get("mode") else ""
+            print(f"   {sp['label']:<6} {sp['kind']:<5}{extra:<3} {b['param']} = {value:.8g}{unit}{mode}")
+    unfinished = _unfinished(args.file, out["branches"])
+    if unfinished:
+        print(f"interrupted ({', '.join(unfinished)}): `rodnet resume {args.file}` continues it")
     return 0
+
+
+def _unfinished(path, branches) -> list[str]:
+    """Branches still running and trees whose plan is not carried out to the end (names)."""
+    from continuation.tree import tree_plans
+
+    names = [b["name"] for b in branches if b["status"] == "running"]
+    for plan in tree_plans(path).values():
+        if plan.name not in {b["name"] for b in branches}:
+            names.append(f"tree {plan.name}, not begun")
+    return names
 
 
 def cmd_plot(args) -> int:
