@@ -78,6 +78,9 @@ class Problem:
             called at every located branch point with the kernel directions
             ``(n+1, m)`` (from the SVD of ``F_z``); its JSON-able result is stored
             in the special point's ``info`` (e.g. the symmetry of the mode).
+        domains: ``{name: (lo, hi)}``, the closed interval where a parameter has
+            a meaning (e.g. an intersection angle in ``[0, pi]``); front ends
+            refuse values outside it. Parameters not named are unrestricted.
     """
 
     residual: Callable[[jax.Array, dict], jax.Array]
@@ -92,6 +95,7 @@ class Problem:
     free_params: tuple[str, ...] = ()
     data: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     describe_kernel: Callable[[Any, dict, Any], Mapping[str, Any]] | None = None
+    domains: Mapping[str, tuple[float, float]] = dataclasses.field(default_factory=dict)
     # Compiled kernels, one set per continued parameter (never part of equality).
     _kernels: dict = dataclasses.field(default_factory=dict, repr=False, compare=False)
 
@@ -112,6 +116,9 @@ class Problem:
         for name in self.free_params:
             if name not in self.params:
                 raise ProblemError(f"free parameter {name!r} is not among the parameters {sorted(self.params)}")
+        for name, (lo, hi) in self.domains.items():
+            if name not in self.params or not lo <= hi:
+                raise ProblemError(f"domain of {name!r}: needs a parameter of that name and lo <= hi, got ({lo}, {hi})")
         try:
             json.dumps(dict(self.description))
         except TypeError as error:

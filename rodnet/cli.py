@@ -51,6 +51,49 @@ def _positive_int(text: str) -> int:
     return v
 
 
+class _Formatter(argparse.HelpFormatter):
+    """Shows each option's default (unless it has none or states it)."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if (action.default not in (None, False, argparse.SUPPRESS) and "default" not in text
+                and action.option_strings):
+            text += " (default: %(default)s)"
+        return text
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line: what is wrong and where to read more."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", _Formatter)
+        super().__init__(*args, **kwargs)
+
+    def error(self, message):
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("rodnet")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+def _check_domain(problem, name: str, *values_display: float, what: str = "value"):
+    """Refuse a value of ``name`` outside the problem's domain of it (degrees for angles)."""
+    dom = getattr(problem, "domains", {}).get(name)
+    if dom is None:
+        return
+    lo, hi = (_to_display(problem.units, name, v) for v in dom)
+    for v in values_display:
+        if not lo <= v <= hi:
+            unit = " deg" if problem.units.get(name, "") == "rad" else ""
+            raise CliError(f"{what} {name}={v:g}{unit} is outside the valid range [{lo:g}, {hi:g}]{unit}")
+
+
 def _add_scene_options(p):
     p.add_argument("--w-over-t", type=_positive, default=None, help="aspect ratio w/t of the strips' cross section")
     p.add_argument("--a", type=_positive, default=None, help="rigidity ratio EI1/GJ (with --b, instead of --w-over-t)")
@@ -116,6 +159,10 @@ def cmd_trace(args) -> int:
     if args.param not in problem.params:
         raise CliError(f"--param {args.param!r} is not a parameter of {args.scene}; it has: {', '.join(problem.params)}")
     _check_out(args.out, args.force, args.branch)
+    unit = " deg" if problem.units.get(args.param, "") == "rad" else ""
+    if getattr(args, "from") == args.to:
+        raise CliError(f"--from and --to are both {args.to:g}{unit}; give a range to trace over")
+    _check_domain(problem, args.param, getattr(args, "from"), args.to, what="--from/--to")
     a = _to_internal(problem, args.param, getattr(args, "from"))
     b = _to_internal(problem, args.param, args.to)
     branches = trace_tree(scene, args.param, a, b, path=args.out, name=args.branch, switch=args.switch,
@@ -291,19 +338,48 @@ def cmd_plot(args) -> int:
 
 
 def _point_at(branch, at: str):
-    """Row of ``branch`` for ``--at LABEL`` or ``--at NAME=VALUE`` (nearest point; degrees for angles)."""
+    """Row of ``branch`` for ``--at LABEL`` or ``--at NAME=VALUE[#K]`` (degrees for angles).
+
+    ``NAME=VALUE`` picks the stored point nearest the K-th place (along the branch,
+    default the first) where ``NAME`` passes ``VALUE``; a value the branch never
+    reaches is refused with its range, and a value passed several times is named.
+    """
     import numpy as np
 
     if "=" not in at:
         return branch.find(at).index, None
     name, _, value = at.partition("=")
+    value, _, which = value.partition("#")
     try:
         v = float(value)
     except ValueError:
         raise CliError(f"--at {at!r}: {value!r} is not a number") from None
+    try:
+        k = int(which) if which else 1
+    except ValueError:
+        raise CliError(f"--at {at!r}: after '#' comes the number of the crossing (1, 2, ...)") from None
     vals = branch.values(name)
-    v_int = math.radians(v) if branch.units.get(name, "") == "rad" else v
-    i = int(np.argmin(np.abs(vals - v_int)))
+    unit = " deg" if branch.units.get(name, "") == "rad" else ""
+    v_int = math.radians(v) if unit else v
+    lo, hi = float(np.min(vals)), float(np.max(vals))
+    tol = 1e-9 * max(1.0, abs(v_int))
+    if not (lo - tol <= v_int <= hi + tol):
+        raise CliError(f"--at {at!r}: branch {branch.name!r} has {name} only in "
+                       f"[{_to_display(branch.units, name, lo):.6g}, {_to_display(branch.units, name, hi):.6g}]{unit}")
+    d = vals - v_int
+    # the places where the branch passes v: the intervals [i, i+1] whose ends straddle it
+    places = [i for i in range(len(d) - 1) if d[i] == 0.0 or d[i] * d[i + 1] < 0] or [int(np.argmin(np.abs(d)))]
+    if len(d) and d[-1] == 0.0 and (len(d) - 1) not in places:
+        places.append(len(d) - 1)
+    if not 1 <= k <= len(places):
+        raise CliError(f"--at {at!r}: branch {branch.name!r} passes {name}={v:g}{unit} {len(places)} time(s)")
+    i = places[k - 1]
+    if i + 1 < len(d) and abs(d[i + 1]) < abs(d[i]):
+        i += 1
+    if len(places) > 1:
+        rows = ", ".join(f"#{j + 1} near row {p}" for j, p in enumerate(places))
+        print(f"branch {branch.name!r} passes {name}={v:g}{unit} {len(places)} times ({rows}); "
+              f"using #{k} (choose with --at {name}={value}#K)", file=sys.stderr)
     return i, (name, v_int)
 
 
@@ -425,7 +501,7 @@ def cmd_demo(args) -> int:
         os.remove(h5)
     t0 = time.perf_counter()
     scene = build_scene("bigon", w_over_t=2.0)
-    branches = trace_tree(scene, "gamma", math.radians(1.0), math.radians(180.0), path=h5, name="planar",
+    branches = trace_tree(scene, "gamma", math.radians(1.0), math.radians(180.0), path=h5, name="main",
                           switch="all", depth=1, log=lambda m: print(m, file=sys.stderr))
     elapsed = time.perf_counter() - t0
     fig = plt.figure(figsize=(11, 7.5))
@@ -457,7 +533,8 @@ def cmd_demo(args) -> int:
 
 # -- parser -----------------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="rodnet", description="Continuation of equilibria of elastic strip networks.")
+    ap = _Parser(prog="rodnet", description="Continuation of equilibria of elastic strip networks.")
+    ap.add_argument("--version", action="version", version=f"rodnet {_version()}")
     sub = ap.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("demo", help="the w/t = 2 bigon diagram -> bigon.h5, bigon.png")
@@ -471,13 +548,14 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scene_options(p)
     p.add_argument("--ends", choices=["clamped-free", "clamped-sliding"], default=None,
                    help="column scene: the supports (default clamped-free)")
-    p.add_argument("--param", default="gamma", help="continued parameter (default gamma)")
+    p.add_argument("--param", default="gamma", help="continued parameter")
     p.add_argument("--from", type=_finite, required=True, help="start value (degrees for angles)")
     p.add_argument("--to", type=_finite, required=True, help="end value (degrees for angles)")
-    p.add_argument("--switch", choices=["none", "first", "all"], default="none")
+    p.add_argument("--switch", choices=["none", "first", "all"], default="none",
+                   help="trace the branches crossing at no, the first or every located branch point")
     p.add_argument("--depth", type=_positive_int, default=1, help="levels of branch switching")
     p.add_argument("--out", required=True, help="HDF5 file (created or extended)")
-    p.add_argument("--branch", default="main", help="name of the primary branch")
+    p.add_argument("--branch", default="main", help="name of the primary branch (children: <name>-B1, ...)")
     p.add_argument("--force", action="store_true", help="replace branches of the same name")
     p.add_argument("--stability", action="store_true",
                    help="store the number of unstable directions (rodnet.stability) along every branch")
@@ -489,26 +567,26 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("info", help="branches, status and special points of a file")
     p.add_argument("file")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="print one JSON object (angles in degrees) instead of text")
     p.set_defaults(func=cmd_info)
 
     p = sub.add_parser("plot", help="bifurcation diagram of stored branches")
     p.add_argument("file")
-    p.add_argument("--x", default="gamma")
-    p.add_argument("--y", default="alpha")
+    p.add_argument("--x", default="gamma", help="parameter or measure on the horizontal axis")
+    p.add_argument("--y", default="alpha", help="parameter or measure on the vertical axis")
     p.add_argument("--branch", action="append", help="branch to draw (repeatable; default all)")
     p.add_argument("--out", required=True)
-    p.add_argument("--force", action="store_true")
+    p.add_argument("--force", action="store_true", help="replace an existing output file or branch")
     p.set_defaults(func=cmd_plot)
 
     p = sub.add_parser("render", help="3-D rendering of a stored equilibrium")
     p.add_argument("file")
     p.add_argument("--branch", required=True)
-    p.add_argument("--at", required=True, help="a special point label (B1) or NAME=VALUE (gamma=90, degrees)")
+    p.add_argument("--at", required=True, help="a special point label (B1) or NAME=VALUE[#K] (gamma=90, degrees; #K: the K-th crossing)")
     p.add_argument("--mode", type=_positive_int, default=None,
                    help="draw the K-th lowest mode of the second variation (rodnet.stability) instead")
     p.add_argument("--out", required=True)
-    p.add_argument("--force", action="store_true")
+    p.add_argument("--force", action="store_true", help="replace an existing output file or branch")
     p.set_defaults(func=cmd_render)
 
     p = sub.add_parser("locus", help="two-parameter continuation of a fold or pitchfork")
@@ -520,7 +598,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--to", type=_finite, required=True)
     p.add_argument("--out", default=None, help="file for the locus (default: the input file)")
     p.add_argument("--name", default=None, help="locus branch name (default <branch>-<point>-locus)")
-    p.add_argument("--force", action="store_true")
+    p.add_argument("--force", action="store_true", help="replace an existing output file or branch")
     p.set_defaults(func=cmd_locus)
 
     p = sub.add_parser("resume", help="continue what a killed run left in a file (every tree, children included)")

@@ -34,7 +34,7 @@ def test_demo_writes_file_and_figure(demo):
 
 
 def test_planar_branch_points_match_paper(branches):
-    planar = branches["planar"]
+    planar = branches["main"]
     assert planar.status == "complete"
     gam = np.degrees(planar.params["gamma"])
     assert gam[0] == pytest.approx(1.0, abs=1e-12) and gam[-1] == pytest.approx(180.0, abs=1e-12)
@@ -53,9 +53,9 @@ def test_planar_branch_points_match_paper(branches):
 
 
 def test_buckled_branch_halves_are_mirror_images(branches):
-    planar = branches["planar"]
-    child = branches["planar-B1"]
-    assert child.parent == "planar"
+    planar = branches["main"]
+    child = branches["main-B1"]
+    assert child.parent == "main"
     assert child.parent_point == planar.find("B1").index
     g, alpha, eps = child.params["gamma"], child.measures["alpha"], child.measures["epsilon"]
     plus, minus = alpha > 1e-6, alpha < -1e-6
@@ -87,7 +87,7 @@ def test_info_json(demo, capsys):
     assert main(["info", str(demo / "bigon.h5"), "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     names = [b["name"] for b in data["branches"]]
-    assert names[0] == "planar" and "planar-B1" in names
+    assert names[0] == "main" and "main-B1" in names
     planar = data["branches"][0]
     assert set(planar) >= {"name", "param", "points", "status", "parent", "special"}
     b1 = [s for s in planar["special"] if s["label"] == "B1"][0]
@@ -97,7 +97,7 @@ def test_info_json(demo, capsys):
 
 
 def test_branch_points_classified_by_kernel_symmetry(branches):
-    planar = branches["planar"]
+    planar = branches["main"]
     bps = planar.specials("bp")
     for sp in bps:
         assert sp.info["plane"] == "out-of-plane"

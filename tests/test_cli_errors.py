@@ -117,3 +117,51 @@ def test_info_into_a_closed_pipe_exits_quietly(good_file, extra):
     err = proc.stderr.read()
     assert proc.wait(timeout=300) == 0, err
     assert "Traceback" not in err and "BrokenPipe" not in err, err
+
+
+def test_out_of_range_angle_is_refused_with_the_range(tmp_path):
+    code, _, err = run("trace", "bigon", "--from", "1", "--to", "400", "--out", str(tmp_path / "x.h5"))
+    assert_one_line_error(code, err, "gamma=400 deg", "[0, 180] deg")
+    assert not (tmp_path / "x.h5").exists()
+
+
+def test_equal_ends_are_refused_in_degrees(tmp_path):
+    code, _, err = run("trace", "bigon", "--from", "10", "--to", "10", "--out", str(tmp_path / "x.h5"))
+    assert_one_line_error(code, err, "both 10 deg")
+    assert "0.1745" not in err
+
+
+def test_argparse_errors_are_one_line():
+    code, _, err = run("trace", "bigon", "--from", "1")
+    assert_one_line_error(code, err, "--to", "rodnet trace --help")
+    code, _, err = run("trace", "bigon", "--from", "1", "--to", "2", "--out", "x.h5", "--switch", "some")
+    assert_one_line_error(code, err, "--switch", "invalid choice")
+
+
+def test_version_and_help_with_defaults():
+    code, out, _ = run("--version")
+    assert code == 0 and out.startswith("rodnet ") and out.split()[1][0].isdigit()
+    code, out, _ = run("trace", "--help")
+    assert code == 0
+    flat = " ".join(out.split())
+    assert "located branch point (default: none)" in flat  # --switch: help text and default
+    assert "--depth DEPTH levels of branch switching (default: 1)" in flat
+    code, out, _ = run("info", "--help")
+    assert "one JSON object" in out
+    code, out, _ = run("plot", "--help")
+    flat = " ".join(out.split())
+    assert "horizontal axis (default: gamma)" in flat and "vertical axis (default: alpha)" in flat
+
+
+def test_render_at_a_value_outside_the_branch_is_refused(tmp_path, good_file):
+    code, _, err = run("render", str(good_file), "--branch", "s", "--at", "lam=5", "--out", str(tmp_path / "r.png"))
+    assert_one_line_error(code, err, "lam only in [-2, 2]")
+    assert not (tmp_path / "r.png").exists()
+
+
+def test_render_at_a_value_passed_several_times_says_which(tmp_path, good_file):
+    # the S-curve passes lam = 0 three times (x = -1, 0, 1)
+    code, _, err = run("render", str(good_file), "--branch", "s", "--at", "lam=0#2", "--out", str(tmp_path / "r.png"))
+    assert "passes lam=0 3 times" in err and "using #2" in err, err
+    code, _, err = run("render", str(good_file), "--branch", "s", "--at", "lam=0#4", "--out", str(tmp_path / "r.png"))
+    assert_one_line_error(code, err, "passes lam=0 3 time(s)")

@@ -216,6 +216,7 @@ def bigon(
         jacobian=shooting.jacobian,
         description=description,
         describe_kernel=describe_kernel,
+        domains={"gamma": (0.0, math.pi)},  # the angle between the strips at their crossing
     )
 
     def extras(u, p):
