@@ -26,7 +26,7 @@ import numpy as np
 
 __all__ = ["Point", "SpecialPoint", "Branch", "SPECIAL_KINDS"]
 
-SPECIAL_KINDS = ("fold", "bp", "event", "end")
+SPECIAL_KINDS = ("fold", "bp", "event", "end", "user")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -47,7 +47,8 @@ class SpecialPoint:
     """A located special point, stored as row ``index`` of its branch.
 
     Attributes:
-        kind: ``"fold"``, ``"bp"`` (branch point), ``"event"`` (zero of a
+        kind: ``"fold"``, ``"bp"`` (branch point), ``"user"`` (a requested
+            value of the continued parameter), ``"event"`` (zero of a
             measure) or ``"end"`` (branch end: a bound, the point limit or a failure).
         label: a short name unique on the branch, e.g. ``"F1"``, ``"B2"``.
         index: the row of the branch that holds the located point.

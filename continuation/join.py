@@ -32,7 +32,7 @@ def join_halves(backward: Branch, forward: Branch, name: str | None = None) -> B
         out.append(p)
     specials = [(nb - 1 - s.index, s) for s in backward.special] + [(shift + s.index, s) for s in forward.special]
     counters: dict[str, int] = {}
-    prefix = {"fold": "F", "bp": "B", "event": "E", "end": "END"}
+    prefix = {"fold": "F", "bp": "B", "event": "E", "end": "END", "user": "U"}
     for index, s in sorted(specials, key=lambda x: x[0]):
         counters[s.kind] = counters.get(s.kind, 0) + 1
         out.add_special(dataclasses.replace(s, index=index, label=f"{prefix[s.kind]}{counters[s.kind]}"))

@@ -42,6 +42,9 @@ class ContinuationOptions:
         locate_tol: special points are located to
             ``locate_tol * max(1, |lam|)`` in the parameter.
         events: measure names whose zeros are located as ``event`` points.
+        user_values: values of the continued parameter where a point is located
+            exactly (``user`` points ``U1, U2, ...``, AUTO's UZR), each time the
+            branch passes one.
         det_dip: a step across which ``log|det B|`` changes by more than this
             is searched inside for pairs of branch points (see ``scan_bps``).
         det_refine_points, det_refine_depth: interior samples per refinement
@@ -67,6 +70,7 @@ class ContinuationOptions:
     eig_iters: int = 8
     locate_tol: float = 1e-8
     events: tuple[str, ...] = ()
+    user_values: tuple[float, ...] = ()
     det_dip: float = 1.0
     det_refine_points: int = 4
     det_refine_depth: int = 3
@@ -92,6 +96,13 @@ class ContinuationOptions:
             if not isinstance(v, int) or v < 0:
                 raise ProblemError(f"option {name} must be a non-negative integer (0: no limit), got {v!r}")
         object.__setattr__(self, "events", tuple(self.events))
+        try:
+            values = tuple(float(v) for v in self.user_values)
+        except (TypeError, ValueError):
+            raise ProblemError(f"option user_values must be a sequence of numbers, got {self.user_values!r}") from None
+        if not all(math.isfinite(v) for v in values):
+            raise ProblemError(f"option user_values must be finite, got {self.user_values!r}")
+        object.__setattr__(self, "user_values", values)
 
     def replace(self, **changes) -> "ContinuationOptions":
         unknown = set(changes) - {f.name for f in dataclasses.fields(self)}
@@ -103,4 +114,5 @@ class ContinuationOptions:
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
         d["events"] = list(self.events)
+        d["user_values"] = list(self.user_values)
         return d

@@ -31,7 +31,7 @@ Layout (``format_version`` 1), for a branch of ``N`` points of a problem with
         tangent           (N, n + 1)  float64
         step              (N,)        float64
         test/<t>          (N,)        float64, one per test name
-        special           (K,) compound: index int64, kind S5 ("fold"|"bp"|"event"|"end"),
+        special           (K,) compound: index int64, kind S5 ("fold"|"bp"|"event"|"end"|"user"),
                           label and info (JSON) variable-length UTF-8 bytes,
                           multiplicity int32, one float64 field "param:<p>" per
                           parameter and "measure:<m>" per measure

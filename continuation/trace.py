@@ -25,7 +25,9 @@ Test functions between consecutive points ``a, b``:
   accepted only if these triplets can be followed across it;
 * a local minimum of ``log|det B|`` deeper than ``det_dip`` on both sides is
   searched inside (``refine_dip``);
-* events: a chosen measure changes sign.
+* events: a chosen measure changes sign;
+* user values: the continued parameter passes a value of ``user_values``
+  (the point there is located exactly, by a correction at that value).
 
 A located branch point is kept only if ``B`` is nearly singular there (its
 smallest singular value below a tenth of those at the step's ends).
@@ -885,8 +887,9 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
     lo, hi = bounds
     counters = {"fold": sum(1 for s in branch.special if s.kind == "fold"),
                 "bp": sum(1 for s in branch.special if s.kind == "bp"),
-                "event": sum(1 for s in branch.special if s.kind == "event")}
-    prefix = {"fold": "F", "bp": "B", "event": "E"}
+                "event": sum(1 for s in branch.special if s.kind == "event"),
+                "user": sum(1 for s in branch.special if s.kind == "user")}
+    prefix = {"fold": "F", "bp": "B", "event": "E", "user": "U"}
 
     stab_fn, stab_every = stability if stability is not None else (None, 1)
     stab_next = [stab_fn is not None and resumed is not None and resumed.stab_next]  # the point after a special point is always evaluated
@@ -983,6 +986,11 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
             if a0.measures[ev] * b.measures[ev] < 0:
                 s_ = tr.locate_event(a0, b, ev)
                 found.append((s_.sigma, "event", s_, 1))
+        for v in options.user_values:
+            if (a0.lam - v) * (b.lam - v) < 0:
+                s_ = tr.point_at_param(a0, b, v)  # lam = v exactly, by a natural-parameter correction
+                if s_ is not None:
+                    found.append((s_.sigma, "user", s_, 1))
         return sorted(found, key=lambda x: x[0])
 
     def dip_extras(left: _State, right: _State) -> list:

@@ -41,6 +41,13 @@ def _positive(text: str) -> float:
     return v
 
 
+def _value_list(text: str) -> list[float]:
+    values = [_finite(t) for t in text.split(",") if t.strip()]
+    if not values:
+        raise argparse.ArgumentTypeError(f"{text!r} holds no values (give e.g. 60,90,120)")
+    return values
+
+
 def _positive_int(text: str) -> int:
     try:
         v = int(text)
@@ -165,7 +172,12 @@ def cmd_trace(args) -> int:
     _check_domain(problem, args.param, getattr(args, "from"), args.to, what="--from/--to")
     a = _to_internal(problem, args.param, getattr(args, "from"))
     b = _to_internal(problem, args.param, args.to)
+    options = {}
+    if args.at is not None:
+        _check_domain(problem, args.param, *args.at, what="--at")
+        options["user_values"] = [_to_internal(problem, args.param, v) for v in args.at]
     branches = trace_tree(scene, args.param, a, b, path=args.out, name=args.branch, switch=args.switch,
+                          options=options,
                           depth=args.depth, force=args.force, log=lambda m: print(m, file=sys.stderr),
                           stability_elements=args.stability_elements if args.stability else None,
                           stability_every=args.stability_every)
@@ -366,6 +378,8 @@ def _point_at(branch, at: str):
     if not (lo - tol <= v_int <= hi + tol):
         raise CliError(f"--at {at!r}: branch {branch.name!r} has {name} only in "
                        f"[{_to_display(branch.units, name, lo):.6g}, {_to_display(branch.units, name, hi):.6g}]{unit}")
+    located = [sp.index for sp in branch.special
+               if sp.kind == "user" and name in sp.params and abs(sp.params[name] - v_int) <= tol]
     d = vals - v_int
     # the places where the branch passes v: the intervals [i, i+1] whose ends straddle it
     places = [i for i in range(len(d) - 1) if d[i] == 0.0 or d[i] * d[i + 1] < 0] or [int(np.argmin(np.abs(d)))]
@@ -376,6 +390,8 @@ def _point_at(branch, at: str):
     i = places[k - 1]
     if i + 1 < len(d) and abs(d[i + 1]) < abs(d[i]):
         i += 1
+    if len(located) == len(places):  # the trace located the point there (--at): use it
+        i = sorted(located)[k - 1]
     if len(places) > 1:
         rows = ", ".join(f"#{j + 1} near row {p}" for j, p in enumerate(places))
         print(f"branch {branch.name!r} passes {name}={v:g}{unit} {len(places)} times ({rows}); "
@@ -554,6 +570,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--switch", choices=["none", "first", "all"], default="none",
                    help="trace the branches crossing at no, the first or every located branch point")
     p.add_argument("--depth", type=_positive_int, default=1, help="levels of branch switching")
+    p.add_argument("--at", type=_value_list, default=None, metavar="V1,V2,...",
+                   help="locate a point exactly at each of these values of --param on every branch that passes "
+                        "it (user points U1, U2, ...; degrees for angles)")
     p.add_argument("--out", required=True, help="HDF5 file (created or extended)")
     p.add_argument("--branch", default="main", help="name of the primary branch (children: <name>-B1, ...)")
     p.add_argument("--force", action="store_true", help="replace branches of the same name")
