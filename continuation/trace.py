@@ -59,6 +59,12 @@ from .problem import Problem, ProblemError
 __all__ = ["BranchStart", "trace", "continue_branch", "ContinuationError"]
 
 
+#: largest and smallest offsets in the continued parameter at which the stability index is
+#: evaluated on either side of a special point (``info["stability_sides"]``)
+SIDE_MAX = 1e-3
+SIDE_MIN = 2e-6
+
+
 class ContinuationError(RuntimeError):
     """A continuation that cannot start (e.g. the start point does not converge)."""
 
@@ -921,7 +927,11 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
         return index
 
     def special(kind: str, s: _State, step: float, next_ds: float, multiplicity: int = 1, info=None, label=None,
-                index=None):
+                index=None, sides=None):
+        if sides is not None:
+            # the stability index just before and just after the point along the branch: at the
+            # point itself an eigenvalue of the second variation is zero and its sign is noise
+            info = {**(info or {}), **side_stability(*sides)}
         if label is None:
             counters[kind] += 1
             label = f"{prefix[kind]}{counters[kind]}"
@@ -1044,7 +1054,31 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
             next_ds = min(ds * options.growth, options.ds_max) if b.iterations <= options.easy_iterations else ds
             return _Step(b, found, end_value, ds, next_ds)
 
-    def write_specials(found, bracket, ds_used):
+    def side_stability(base: _State, s_: _State, sigmas: list) -> dict:
+        """``stability_sides``: the index at ``sigma -+ d`` on the location family from ``base``.
+
+        ``d`` is a tenth of the distance to the nearest other located point or end of the
+        step, and at most ``SIDE_MAX`` in the parameter; a branch point whose offset in the
+        parameter would be below ``SIDE_MIN`` (the stability model's own resolution) gets
+        ``-1`` (unknown) on both sides.
+        """
+        sigma = s_.sigma
+        gaps = [abs(x - sigma) for x in sigmas if abs(x - sigma) > 0.0]
+        d = 0.1 * min(gaps) if gaps else 0.1 * abs(sigma)
+        slope = abs(float(s_.t[-1]))
+        if slope * d > SIDE_MAX:
+            d = SIDE_MAX / slope
+        out = []
+        for offset in (-d, d):
+            pt = tr.point_at(base, sigma + offset, polish=1, near=(s_,)) if d > 0 else None
+            if pt is None or (slope * d < SIDE_MIN and slope > 1e-3):
+                out.append(-1)
+                continue
+            out.append(int(stab_fn(pt.z[:-1], _params_of(problem, param, tr.pfixed_values, pt.z))))
+        return {"stability_sides": out, "side_offset": float(d * slope)}
+
+    def write_specials(found, bracket, ds_used, base: _State, end_sigma: float):
+        sigmas = [0.0, end_sigma] + [f[0] for f in found]
         for sigma, kind, s_, mult in found:
             info = {"sigma": sigma, "bracket": bracket}
             if kind == "bp":
@@ -1055,7 +1089,8 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
                     # (a pair crossing together, one of them unresolved) are overruled
                     info["counted_multiplicity"] = mult
                     mult = m_sv
-            special(kind, s_, sigma, ds_used, multiplicity=mult, info=info)
+            sides = (base, s_, sigmas) if stab_fn is not None and kind in ("bp", "fold") else None
+            special(kind, s_, sigma, ds_used, multiplicity=mult, info=info, sides=sides)
 
     def has_bp(found):
         return any(k == "bp" for _, k, _, _ in found)
@@ -1063,8 +1098,9 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
     def write_pending():
         """Write the accepted point ``a`` not yet written, with the special points before it."""
         if pending:
-            write_specials(*pending[:2], pending[2])
-            record(a, pending[2], pending[3])
+            found, bracket, step_, next_, base, end_sigma = pending
+            write_specials(found, bracket, step_, base, end_sigma)
+            record(a, step_, next_)
 
     def end_here(reason: str) -> Branch:
         """End the branch at its last accepted point: an ``end`` point with ``reason``, complete."""
@@ -1080,7 +1116,7 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
     cos_max = math.cos(options.max_turn)
     # pending: the accepted point not yet written, with what lies between its predecessor and it
     prev: _State | None = None  # written predecessor of `a` (sigma family from prev reaches a)
-    pending = None  # (found, bracket, step, next_ds) of `a` when `a` is not yet written
+    pending = None  # (found, bracket, step, next_ds, base, end sigma) of `a` when `a` is not yet written
     # after a checkpoint: the end checks already passed, and whether the dip search runs on this step
     checks_done = resumed is not None and resumed.checks_done
     dip_now = resumed is not None and resumed.dip
@@ -1109,7 +1145,7 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
             found_ab = sorted(found_ab + dip_extras(a, b), key=lambda x: x[0])
             dip_now = False
         if pending is not None:
-            found_pa, bracket_pa, step_pa, next_pa = pending
+            found_pa, bracket_pa, step_pa, next_pa, base_pa, end_pa = pending
             # a local minimum of log|det B| at `a`: search both sides for a hidden pair
             dip = options.det_dip
             dip_at_a = (options.detect_bps and prev is not None and not has_bp(found_pa) and not has_bp(found_ab)
@@ -1117,14 +1153,14 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
             if dip_at_a:
                 found_pa = sorted(found_pa + dip_extras(prev, a), key=lambda x: x[0])
                 found_ab = sorted(found_ab + dip_extras(a, b), key=lambda x: x[0])
-            write_specials(found_pa, bracket_pa, step_pa)
+            write_specials(found_pa, bracket_pa, step_pa, base_pa, end_pa)
             record(a, step_pa, next_pa, checkpoint={"skip_first_detection": False, "dip": bool(dip_at_a),
                                                     "checks_done": True})
         if end_value is not None:
-            write_specials(found_ab, [a.lam, b.lam], ds)
+            write_specials(found_ab, [a.lam, b.lam], ds, a, b.sigma)
             special("end", b, float(b.sigma), ds, label="END", info={"reason": "bound"})
             return finish("complete")
         prev = a
-        pending = (found_ab, [a.lam, b.lam], ds, next_ds)
+        pending = (found_ab, [a.lam, b.lam], ds, next_ds, a, b.sigma)
         a = b
         ds = next_ds

@@ -241,23 +241,50 @@ def _unit_suffix(br) -> str:
 
 
 def stability_runs(br) -> list[dict]:
-    """Runs of equal index over the points where it is known, in branch order:
-    ``[{"index", "from", "to", "min", "max", "points"}]`` -- the parameter at the run's
-    first and last evaluated point and its range over the run (display units; a
-    branch that turns back, e.g. one born at a branch point and traced both ways,
-    has runs whose ``from``/``to`` do not bound it)."""
+    """Runs of equal index along the branch, bounded by its located points:
+    ``[{"index", "from", "to", "min", "max", "points"}]`` in branch order (display units).
+
+    The index is known at the points where it was evaluated and, at a special point
+    traced with stability, just before and just after it (``info["stability_sides"]``;
+    at the point itself an eigenvalue is zero). A run extends to the special point
+    where the index changes, so consecutive runs share that point's parameter value;
+    where the index changes between two evaluated points without a located point
+    between them, each run ends at its last evaluated point. ``points`` counts the
+    evaluations in the run. (A branch that turns back has runs whose ``from``/``to``
+    do not bound it.)
+    """
     stab = br.stability
-    known = [i for i in range(len(br)) if stab[i] >= 0]
     x = br.params[br.param] if len(br) else []
+    sides = {sp.index: sp.info["stability_sides"] for sp in br.special
+             if sp.kind in ("bp", "fold") and len(sp.info.get("stability_sides", ())) == 2}
     runs: list[dict] = []
-    for i in known:
-        v = _to_display(br.units, br.param, float(x[i]))
-        if runs and runs[-1]["index"] == int(stab[i]):
+
+    def extend(k: int, v: float, counted: bool, bounded: bool = False):
+        if runs and runs[-1]["index"] == k and not runs[-1].get("_closed"):
             r = runs[-1]
             r["to"], r["min"], r["max"] = v, min(r["min"], v), max(r["max"], v)
-            r["points"] += 1
         else:
-            runs.append({"index": int(stab[i]), "from": v, "to": v, "min": v, "max": v, "points": 1})
+            if runs and not bounded:
+                runs[-1]["_closed"] = True
+            runs.append({"index": k, "from": v, "to": v, "min": v, "max": v, "points": 0})
+        runs[-1]["points"] += int(counted)
+
+    for i in range(len(br)):
+        v = _to_display(br.units, br.param, float(x[i]))
+        if i in sides:
+            before, after = (int(k) for k in sides[i])
+            if before >= 0:
+                extend(before, v, True)
+            if after >= 0:
+                # the next run starts at the located point
+                if runs and runs[-1]["index"] != after:
+                    runs[-1]["_closed"] = True
+                extend(after, v, True, bounded=True)
+            continue
+        if stab[i] >= 0:
+            extend(int(stab[i]), v, True)
+    for r in runs:
+        r.pop("_closed", None)
     return runs
 
 

@@ -241,3 +241,31 @@ def test_bigon_b1_branch_stable_and_s_branch_unstable(bigon):
             assert np.all(st[known] == 0), st
         else:
             assert np.all(st[known] >= 1), st
+
+
+def test_index_between_close_branch_points_is_read_off_each_side(tmp_path, capsys):
+    """w/t = 3, 1 -> 60 deg: B2 (43.137) and B3 (44.075) have no traced point between them. The index is
+    evaluated just off each side of every special point, and the runs are bounded by the located points;
+    the index between B2 and B3 is checked by a separate stability computation at their midpoint."""
+    out = tmp_path / "s3.h5"
+    assert main(["trace", "bigon", "--w-over-t", "3", "--from", "1", "--to", "60", "--stability",
+                 "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["info", str(out), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)["branches"][0]
+    bps = [s["params"]["gamma"] for s in info["special"] if s["kind"] == "bp"]
+    assert len(bps) == 3 and bps[1] - bps[0] > 20 and bps[2] - bps[1] == pytest.approx(0.938, abs=0.01)
+    runs = [(r["index"], r["min"], r["max"]) for r in info["stability"]]
+    assert [r[0] for r in runs] == [0, 1, 2, 3]
+    np.testing.assert_allclose([r[1] for r in runs], [1.0] + bps, rtol=0, atol=1e-9)
+    np.testing.assert_allclose([r[2] for r in runs], bps + [60.0], rtol=0, atol=1e-9)
+    br = C.load(out, "main")
+    for sp in br.specials("bp"):
+        before, after = sp.info["stability_sides"]
+        assert after == before + 1 and 0 < sp.info["side_offset"] <= 1e-3
+    scene = build_scene("bigon", w_over_t=3.0)
+    g = 0.5 * (bps[1] + bps[2]) * DEG
+    i = int(np.argmin(np.abs(br.params["gamma"] - g)))
+    res = C.newton(scene.problem, br.point(i).u, {**br.point(i).params, "gamma": g})
+    assert bool(res.converged)
+    assert stability(scene, np.asarray(res.u), {"gamma": g}).index == 2
