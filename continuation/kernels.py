@@ -53,6 +53,7 @@ class Analysis(NamedTuple):
     left_singular: jax.Array  # (n+1, p)
     right_singular: jax.Array  # (n+1, p)
     measures: dict
+    jacobian_z: jax.Array  # (n, n+1) F_z at the iterate of the last bordered matrix
 
 
 class ContinuationKernels:
@@ -113,7 +114,9 @@ class ContinuationKernels:
           for unit kernel vectors ``t``, and ``t_row . B^{-1} e_{n+1} = 1``) and ``log|det B|``;
         * the eigenvalues of ``B`` nearest zero by shift-invert on the same LU;
         * its smallest singular triplets (followed from point to point, their
-          sign flips mark crossings that eigenvalue pairs hide).
+          sign flips mark crossings that eigenvalue pairs hide);
+        * ``F_z`` itself (the first ``n`` rows of that matrix), so that a located
+          point's kernel needs no separately compiled Jacobian.
 
         Returns ``(Correction, Analysis)``.
         """
@@ -161,7 +164,7 @@ class ContinuationKernels:
         else:
             sv, su, svv = jnp.full((eig_start.shape[1],), jnp.nan), sing_start, sing_start
         measures = self.problem.eval_measures(z[:-1], self.params_at(z, pfixed))
-        return correction, Analysis(t, s * sign, logabs, lam, q, y, res, sv, su, svv, measures)
+        return correction, Analysis(t, s * sign, logabs, lam, q, y, res, sv, su, svv, measures, b[:-1])
 
 
 def kernels_for(problem: Problem, param: str) -> ContinuationKernels:

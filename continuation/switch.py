@@ -285,10 +285,14 @@ def branch_tangent(branch: Branch, index: int, agree: float = 0.99) -> np.ndarra
     return t
 
 
-def kernel_at(problem, param: str, z0, t0, pfixed: dict, multiplicity: int) -> np.ndarray:
-    """Kernel directions of ``F_z(z0)`` orthogonal to the branch tangent ``t0``: ``(n+1, m)``."""
-    k = kernels_for(problem, param)
-    fz = np.asarray(k.jac_z(jnp.asarray(z0), pfixed))
+def kernel_at(problem, param: str, z0, t0, pfixed: dict, multiplicity: int, fz=None) -> np.ndarray:
+    """Kernel directions of ``F_z(z0)`` orthogonal to the branch tangent ``t0``: ``(n+1, m)``.
+
+    ``fz``: ``F_z`` at ``z0`` if the caller has it (e.g. from the corrector), else it is computed.
+    """
+    if fz is None:
+        fz = kernels_for(problem, param).jac_z(jnp.asarray(z0), pfixed)
+    fz = np.asarray(fz)
     n = problem.n_unknowns
     m = max(1, int(multiplicity))
     _, _, vt = np.linalg.svd(fz, full_matrices=True)

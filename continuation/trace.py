@@ -117,6 +117,7 @@ class _State:
     measures: dict
     iterations: int
     sigma: float = 0.0  # position along the location family
+    fz: Any = None  # device (n, n+1): F_z from the corrector's last bordered matrix (None: not kept)
 
     @property
     def lam(self) -> float:
@@ -198,6 +199,7 @@ class _Tracer:
             measures={k: float(v) for k, v in a.measures.items()},
             iterations=int(c.iterations),
             sigma=sigma,
+            fz=a.jacobian_z,
         )
 
     def residual_norm(self, z) -> float:
@@ -537,7 +539,8 @@ class _Tracer:
 
     def kernel_gap(self, s: _State, m: int) -> float:
         """The ``m``-th smallest singular value of ``F_u`` at ``s`` (a dense SVD)."""
-        fu = np.asarray(self.k.jac_z(jnp.asarray(s.z), self.pfixed))[:, :-1]  # F_z = [F_u | F_lam]
+        fz = s.fz if s.fz is not None else self.k.jac_z(jnp.asarray(s.z), self.pfixed)
+        fu = np.asarray(fz)[:, :-1]  # F_z = [F_u | F_lam]
         return float(np.linalg.svd(fu, compute_uv=False)[-m])
 
     def polish_multiple(self, a: _State, s: _State, m: int, span: tuple[float, float]) -> _State:
@@ -957,7 +960,7 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
             from .switch import kernel_at
 
             try:
-                vecs = kernel_at(problem, param, s.z, s.t, tr.pfixed, multiplicity)
+                vecs = kernel_at(problem, param, s.z, s.t, tr.pfixed, multiplicity, fz=s.fz)
                 info = {**(info or {}), **dict(problem.describe_kernel(s.z[:-1], branch.point(index).params, vecs))}
             except Exception as error:  # a description is optional: never lose the point for it
                 info = {**(info or {}), "mode": f"undescribed ({type(error).__name__}: {error})"}

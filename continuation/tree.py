@@ -32,7 +32,6 @@ A child half whose start does not converge is stored as a failed branch
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Callable
 from typing import Any
 

@@ -51,14 +51,13 @@ from __future__ import annotations
 
 import math
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 
-from continuation.problem import Problem, as_param_dict
+from continuation.problem import Problem
 from rodnet.integrate import Integrator
 from rodnet.material import scene_material
-from rodnet.modes import mode_displacements, planar_mode_class
+from rodnet.modes import planar_mode_class
 from rodnet.network import Attach, Clamped, FreeRigid, Network, Node, Strip
 from rodnet.params import Expr
 from rodnet.rotations import about_d2
@@ -197,15 +196,13 @@ def bigon(
     }
     # Mode classification at branch points: the planar bigon lies in the x-z plane
     # (normal y); the mirror z -> -z exchanges strips 1 and 2.
-    s_mode = jnp.linspace(0.0, 1.0, 33)
-    positions = lambda v, p_, s_: shooting.sample(v, p_, s_)[..., 10:13]
-    displacements = jax.jit(lambda v, p_, dv: mode_displacements(positions, v, p_, dv, s_mode))
     mirror = np.diag([1.0, 1.0, -1.0])
 
     def describe_kernel(u, p_values, kernel):
-        p_ = as_param_dict(p_values)
-        dX = np.asarray(displacements(jnp.asarray(u), p_, jnp.asarray(kernel[:-1, 0])))
-        return planar_mode_class(dX, (0.0, 1.0, 0.0), mirror, [(0, 1)])
+        # the mode's centreline displacements at every segment start of both strips (the
+        # position entries of the shooting unknowns: no integration, nothing to compile)
+        dY = shooting.unpack(np.asarray(kernel[:-1, 0]))[0]  # (K, M, 13)
+        return planar_mode_class(dY[..., 10:13], (0.0, 1.0, 0.0), mirror, [(0, 1)])
 
     problem = Problem(
         residual=shooting.residual,
