@@ -27,6 +27,7 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from .linalg import det_sign_logabs, eigs_nearest_zero, lu_factor, lu_solve, smallest_singular_triplets
 from .problem import Problem
@@ -67,6 +68,28 @@ class ContinuationKernels:
         self.step = jax.jit(self._step, static_argnames=("with_eigs",))
         self.residual = jax.jit(self._residual)
         self.jac_z = jax.jit(self._jac_z)
+        # (p, with_eigs) of the step kernel a tracer compiled; jacobian() calls that variant
+        self.step_shape: tuple[int, bool] | None = None
+
+    def jacobian(self, z, pfixed) -> jax.Array:
+        """``F_z(z)``, ``(n, n+1)``, from the step kernel, so that it compiles nothing new.
+
+        One iteration of the corrector builds the bordered matrix at ``z`` itself and
+        returns its first ``n`` rows (``F_z``); the analysis it also does is discarded.
+        The variant called is the one a tracer of this kernel used (its eigen-block
+        width and whether it ran the eigenvalue test), else the default tracer's
+        (block width ``min(8, n + 1)``, eigenvalue test on), so that every process
+        computes ``F_z`` with the same compiled program.
+        """
+        p, with_eigs = self.step_shape if self.step_shape is not None else (min(8, self.n + 1), True)
+        e = np.zeros(self.n + 1)
+        e[-1] = 1.0
+        e = jnp.asarray(e)
+        block = jnp.asarray(np.zeros((self.n + 1, p)))
+        one = jnp.asarray(np.int32(1))
+        _, analysis = self.step(jnp.asarray(z, dtype=jnp.float64), e, e, pfixed, jnp.asarray(np.float64(1.0)), one,
+                                jnp.asarray(np.int32(0)), block, block, one, with_eigs=with_eigs)
+        return analysis.jacobian_z
 
     # -- pieces -----------------------------------------------------------------------
     def params_at(self, z, pfixed):

@@ -26,7 +26,10 @@ Lyapunov-Schmidt reduced equations vanish to leading order:
   ``theta`` solves them: the rounding's roots (at most :data:`ISOTROPIC_FAN`) are
   followed by a fixed fan of :data:`ISOTROPIC_FAN` directions (``info["isotropic"]``).
 
-All derivatives are directional derivatives by nested :func:`jax.jvp`.
+At a simple point ``F_zz`` comes from central differences of ``F_z`` (computed by the
+compiled continuation kernel, so switching compiles nothing); at a double point, where
+the reduced equations are delicate (a symmetry makes their quadratic part vanish),
+from nested :func:`jax.jvp`.
 """
 
 from __future__ import annotations
@@ -46,6 +49,9 @@ ISOTROPIC_FAN = 4
 """At a double point whose reduced equations are isotropic (every direction of the kernel plane
 solves them), the fixed fan ``theta = j pi / ISOTROPIC_FAN``, ``j = 0 .. ISOTROPIC_FAN - 1``, is
 returned after at most this many of the rounding's roots."""
+
+#: relative step of the central differences that give F_zz at a simple branch point
+SECOND_DERIVATIVE_STEP = 1e-5
 
 __all__ = ["switch", "branch_directions", "kernel", "kernel_at"]
 
@@ -103,7 +109,9 @@ def branch_directions(problem, param: str, z0, t0, params: dict, multiplicity: i
     k = kernels_for(problem, param)
     pfixed = problem.inputs({kk: v for kk, v in params.items() if kk != param})
     zj = jnp.asarray(z0)
-    fz = np.asarray(k.jac_z(zj, pfixed))
+    # a simple point: F_z from the compiled step kernel; a double point keeps its own kernel
+    # (its isotropic reduced equations are read from rounding, see below, which must not move)
+    fz = np.asarray(k.jacobian(zj, pfixed) if int(multiplicity) == 1 else k.jac_z(zj, pfixed))
     n = problem.n_unknowns
     uu, s, vt = np.linalg.svd(fz, full_matrices=True)
     m = int(multiplicity)
@@ -123,9 +131,18 @@ def branch_directions(problem, param: str, z0, t0, params: dict, multiplicity: i
 
     if m == 1:
         v = basis[:, 0]
-        c11 = float(left[:, 0] @ D2(t0, t0))
-        c12 = float(left[:, 0] @ D2(t0, v))
-        c22 = float(left[:, 0] @ D2(v, v))
+        # F_zz[., w] by central differences of F_z along w (the step kernel's F_z: nothing to
+        # compile; error ~ eps^2 |F_zzzz| + 1e-16 |F_z| / eps ~ 1e-11 of the form's scale)
+        z0f = np.asarray(z0, dtype=np.float64)
+        eps = SECOND_DERIVATIVE_STEP * max(1.0, float(np.max(np.abs(z0f))))
+
+        def along(w):
+            return (np.asarray(k.jacobian(z0f + eps * w, pfixed)) - np.asarray(k.jacobian(z0f - eps * w, pfixed))) / (2 * eps)
+
+        d_t0, d_v = along(t0), along(v)
+        c11 = float(left[:, 0] @ (d_t0 @ t0))
+        c12 = float(left[:, 0] @ (0.5 * (d_t0 @ v + d_v @ t0)))
+        c22 = float(left[:, 0] @ (d_v @ v))
         qf = np.array([[c11, c12], [c12, c22]])
         scale = max(abs(c11), abs(c12), abs(c22))
         if scale == 0.0:
@@ -142,7 +159,9 @@ def branch_directions(problem, param: str, z0, t0, params: dict, multiplicity: i
         # the new branch is the root farthest from the old tangent (alpha, beta) = (1, 0)
         best = max(cands, key=lambda ab: abs(ab[1]) / np.linalg.norm(ab))
         d = best[0] * t0 + best[1] * v
-        d /= np.linalg.norm(d)
+        # d and -d leave along the same branch; which half is traced first is fixed by the
+        # kernel vector, not by rounding in the form (at a pitchfork c11 = c22 = 0 up to it)
+        d = d / np.linalg.norm(d) * (1.0 if best[1] >= 0 else -1.0)
         return [(d, {**info_common, "abe": [c11, c12, c22]})]
 
     # m == 2: directions in the plane of v1, v2 (plus a parameter drift along t0)
@@ -291,7 +310,7 @@ def kernel_at(problem, param: str, z0, t0, pfixed: dict, multiplicity: int, fz=N
     ``fz``: ``F_z`` at ``z0`` if the caller has it (e.g. from the corrector), else it is computed.
     """
     if fz is None:
-        fz = kernels_for(problem, param).jac_z(jnp.asarray(z0), pfixed)
+        fz = kernels_for(problem, param).jacobian(z0, pfixed)
     fz = np.asarray(fz)
     n = problem.n_unknowns
     m = max(1, int(multiplicity))

@@ -166,6 +166,7 @@ class _Tracer:
         self.eig_start = jnp.asarray(rng.standard_normal((self.n + 1, self.p)))
         self.eig_iters = jnp.asarray(np.int32(options.eig_iters))
         self.with_eigs = bool(options.detect_bps and options.eigen_test)
+        self.k.step_shape = (self.p, self.with_eigs)
 
     # -- evaluations ------------------------------------------------------------------
     def evaluate(self, z_pred, t_row, t_orient, *, max_iter=None, polish=0, warm=None, sigma=0.0) -> _State | None:
@@ -478,6 +479,20 @@ class _Tracer:
         k = int(np.argmax(ratios))
         return k + 1 if ratios[k] >= 1e3 else None
 
+    def dipping(self, s: _State, a: _State, b: _State) -> int:
+        """How many singular values of ``B`` at ``s`` lie below a tenth of the smallest at ``a`` and ``b``.
+
+        The singular values that vanish at a branch point dip there from their size at
+        the ends of the step; one as small at both ends belongs to a nearly singular
+        direction along the whole step, not to this point.
+        """
+        if not self.with_eigs or s.sing.size == 0:
+            return 0
+        ends = [float(x.sing[0]) for x in (a, b) if x.sing.size and np.isfinite(x.sing[0])]
+        if not ends or not np.all(np.isfinite(s.sing)):
+            return 0
+        return int(np.sum(np.asarray(s.sing) < 0.1 * min(ends)))
+
     def same_bp(self, s1: _State, s2: _State) -> bool:
         """Whether two located branch points are one.
 
@@ -539,7 +554,7 @@ class _Tracer:
 
     def kernel_gap(self, s: _State, m: int) -> float:
         """The ``m``-th smallest singular value of ``F_u`` at ``s`` (a dense SVD)."""
-        fz = s.fz if s.fz is not None else self.k.jac_z(jnp.asarray(s.z), self.pfixed)
+        fz = s.fz if s.fz is not None else self.k.jacobian(s.z, self.pfixed)
         fu = np.asarray(fz)[:, :-1]  # F_z = [F_u | F_lam]
         return float(np.linalg.svd(fu, compute_uv=False)[-m])
 
@@ -1080,18 +1095,24 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
             out.append(int(stab_fn(pt.z[:-1], _params_of(problem, param, tr.pfixed_values, pt.z))))
         return {"stability_sides": out, "side_offset": float(d * slope)}
 
-    def write_specials(found, bracket, ds_used, base: _State, end_sigma: float):
-        sigmas = [0.0, end_sigma] + [f[0] for f in found]
+    def write_specials(found, bracket, ds_used, base: _State, end: _State):
+        sigmas = [0.0, end.sigma] + [f[0] for f in found]
         for sigma, kind, s_, mult in found:
             info = {"sigma": sigma, "bracket": bracket}
             if kind == "bp":
                 info["det_changes"] = bool(mult % 2 == 1)
                 m_sv = tr.sv_multiplicity(s_)
                 if m_sv is not None and m_sv != mult:
-                    # the kernel of B is what a multiplicity means; counts that disagree
-                    # (a pair crossing together, one of them unresolved) are overruled
-                    info["counted_multiplicity"] = mult
-                    mult = m_sv
+                    if m_sv > mult and tr.dipping(s_, base, end) < m_sv:
+                        # a small singular value that is as small at the ends of the step does
+                        # not cross here (a flat strip's nearly singular second mode: w/t = 8's
+                        # B1 read as double): the counts stand
+                        info["sv_multiplicity"] = m_sv
+                    else:
+                        # the kernel of B is what a multiplicity means; counts that disagree
+                        # (a pair crossing together, one of them unresolved) are overruled
+                        info["counted_multiplicity"] = mult
+                        mult = m_sv
             sides = (base, s_, sigmas) if stab_fn is not None and kind in ("bp", "fold") else None
             special(kind, s_, sigma, ds_used, multiplicity=mult, info=info, sides=sides)
 
@@ -1101,8 +1122,8 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
     def write_pending():
         """Write the accepted point ``a`` not yet written, with the special points before it."""
         if pending:
-            found, bracket, step_, next_, base, end_sigma = pending
-            write_specials(found, bracket, step_, base, end_sigma)
+            found, bracket, step_, next_, base, end = pending
+            write_specials(found, bracket, step_, base, end)
             record(a, step_, next_)
 
     def end_here(reason: str) -> Branch:
@@ -1119,7 +1140,7 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
     cos_max = math.cos(options.max_turn)
     # pending: the accepted point not yet written, with what lies between its predecessor and it
     prev: _State | None = None  # written predecessor of `a` (sigma family from prev reaches a)
-    pending = None  # (found, bracket, step, next_ds, base, end sigma) of `a` when `a` is not yet written
+    pending = None  # (found, bracket, step, next_ds, base, end) of `a` when `a` is not yet written
     # after a checkpoint: the end checks already passed, and whether the dip search runs on this step
     checks_done = resumed is not None and resumed.checks_done
     dip_now = resumed is not None and resumed.dip
@@ -1160,10 +1181,10 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
             record(a, step_pa, next_pa, checkpoint={"skip_first_detection": False, "dip": bool(dip_at_a),
                                                     "checks_done": True})
         if end_value is not None:
-            write_specials(found_ab, [a.lam, b.lam], ds, a, b.sigma)
+            write_specials(found_ab, [a.lam, b.lam], ds, a, b)
             special("end", b, float(b.sigma), ds, label="END", info={"reason": "bound"})
             return finish("complete")
         prev = a
-        pending = (found_ab, [a.lam, b.lam], ds, next_ds, a, b.sigma)
+        pending = (found_ab, [a.lam, b.lam], ds, next_ds, a, b)
         a = b
         ds = next_ds

@@ -49,7 +49,8 @@ def _enable_compilation_cache() -> None:
     try:
         os.makedirs(path, exist_ok=True)
         jax.config.update("jax_compilation_cache_dir", path)
-        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+        # every kernel, the small eager ones too: reading one back is cheaper than compiling it
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     except (OSError, AttributeError):  # a read-only home or an older JAX: run without the cache
         pass
 
