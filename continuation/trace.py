@@ -30,7 +30,9 @@ Test functions between consecutive points ``a, b``:
   (the point there is located exactly, by a correction at that value).
 
 A located branch point is kept only if ``B`` is nearly singular there (its
-smallest singular value below a tenth of those at the step's ends).
+smallest singular value below a tenth of those at the step's ends, or, beside a
+direction nearly singular along the whole step, one small singular value more
+than the ends have).
 
 Location works on the family ``z(sigma)`` of corrections from ``z_a + sigma t_a``,
 ``sigma in [0, sigma_b]``: Illinois (regula falsi) on ``t_lam`` for folds, on
@@ -63,6 +65,8 @@ __all__ = ["BranchStart", "trace", "continue_branch", "ContinuationError"]
 #: evaluated on either side of a special point (``info["stability_sides"]``)
 SIDE_MAX = 1e-3
 SIDE_MIN = 2e-6
+#: below this ratio of the two smallest singular values of F_u a simple point's mode is marked uncertain
+UNCERTAIN_KERNEL_RATIO = 10.0
 
 
 class ContinuationError(RuntimeError):
@@ -522,7 +526,34 @@ class _Tracer:
         if not self.with_eigs or s.sing.size == 0 or not np.isfinite(s.sing[0]):
             return True
         ends = max(float(a.sing[0]), float(b.sing[0]))
-        return s.det_sign == 0.0 or float(s.sing[0]) <= 0.1 * ends
+        return s.det_sign == 0.0 or float(s.sing[0]) <= 0.1 * ends or self.extra_small(s, a, b) >= 1
+
+    def extra_small(self, s: _State, a: _State, b: _State) -> int:
+        """How many more singular values of ``B`` are small at ``s`` than at the step's ends.
+
+        "Small" is below the widest gap (in ratio) among the smaller half of the singular
+        values at the ends. A flat strip keeps a nearly singular direction along the whole
+        step (w/t = 20: a singular value ~1e-8 at every point below 3 deg), so the smallest
+        singular value at a branch point located to the tolerance (~1e-9) is not a tenth of
+        the ends'; the point shows instead as one small singular value more than the ends have.
+        """
+        taus = []
+        for x in (a, b):
+            sv = np.sort(np.asarray(x.sing, dtype=np.float64))
+            if sv.size < 2 or not np.all(np.isfinite(sv)):
+                return 0
+            half = max(1, sv.size // 2)
+            ratios = sv[1 : half + 1] / np.maximum(sv[:half], 1e-300)
+            g = int(np.argmax(ratios))
+            if ratios[g] < 1e2:
+                return 0  # no clear gap: nothing persistently small
+            taus.append(math.sqrt(sv[g] * sv[g + 1]))
+        tau = min(taus)
+        sv_s = np.asarray(s.sing, dtype=np.float64)
+        if not np.all(np.isfinite(sv_s)):
+            return 0
+        n_ends = max(int(np.sum(np.asarray(x.sing) < tau)) for x in (a, b))
+        return int(np.sum(sv_s < tau)) - n_ends
 
     def refine_dip(self, a: _State, lo: _State, hi: _State, depth: int) -> list[tuple[_State, int]]:
         """Branch points hidden in an interval beside a ``log|det B|`` dip.
@@ -551,6 +582,12 @@ class _Tracer:
                     out += self.refine_dip(a, pieces[i - 1], pieces[i], depth - 1)
                     out += self.refine_dip(a, pieces[i], pieces[i + 1], depth - 1)
         return out
+
+    def kernel_ratio(self, s: _State) -> float:
+        """``s_2(F_u) / s_1(F_u)`` at ``s``: how clearly the kernel of a simple point stands apart."""
+        fz = s.fz if s.fz is not None else self.k.jacobian(s.z, self.pfixed)
+        sv = np.linalg.svd(np.asarray(fz)[:, :-1], compute_uv=False)
+        return float(sv[-2] / max(sv[-1], 1e-300))
 
     def kernel_gap(self, s: _State, m: int) -> float:
         """The ``m``-th smallest singular value of ``F_u`` at ``s`` (a dense SVD)."""
@@ -979,6 +1016,9 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
                 info = {**(info or {}), **dict(problem.describe_kernel(s.z[:-1], branch.point(index).params, vecs))}
             except Exception as error:  # a description is optional: never lose the point for it
                 info = {**(info or {}), "mode": f"undescribed ({type(error).__name__}: {error})"}
+            ratio = info.get("kernel_ratio")
+            if ratio is not None and ratio < UNCERTAIN_KERNEL_RATIO and "mode" in info:
+                info["mode"] = f"{info['mode']} (uncertain: s2/s1 of F_u = {ratio:.2g})"
         sp = SpecialPoint(kind=kind, label=label, index=index, params=branch.point(index).params,
                           measures=dict(s.measures), multiplicity=multiplicity, info=dict(info or {}))
         branch.add_special(sp)
@@ -1113,6 +1153,11 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
                         # (a pair crossing together, one of them unresolved) are overruled
                         info["counted_multiplicity"] = mult
                         mult = m_sv
+            if kind == "bp" and mult == 1 and problem.describe_kernel is not None:
+                # s_2 / s_1 of F_u: below ~1e2 the kernel vector (and the mode read from it) mixes
+                # with the next singular direction (a close partner point, a flat strip's nearly
+                # singular direction), and the mode is uncertain
+                info["kernel_ratio"] = tr.kernel_ratio(s_)
             sides = (base, s_, sigmas) if stab_fn is not None and kind in ("bp", "fold") else None
             special(kind, s_, sigma, ds_used, multiplicity=mult, info=info, sides=sides)
 

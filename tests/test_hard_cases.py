@@ -15,6 +15,7 @@ import numpy as np
 import continuation as C
 from rodnet.cli import main
 from rodnet.registry import build_scene
+from rodnet.study import trace_tree
 
 DEG = math.pi / 180
 
@@ -47,3 +48,34 @@ def test_flat_bigon_small_angles_simple_points_and_the_switch_succeeds(tmp_path)
     child = branches["main-B1"]
     assert child.status == "complete" and len(child) > 10
     assert np.max(np.abs(child.measures["alpha"])) > 1e-3  # it leaves the plane
+
+
+def test_very_flat_bigon_below_3_deg_finds_all_nine_points_whatever_the_step():
+    """w/t = 20 from 0.1 to 3 deg: nine simple branch points (the count of an independent
+    symmetry-split determinant computation), among them a pair 0.0012 deg apart and one at
+    2.714 deg. A singular value ~1e-8 stays small along the whole range, and the test that a
+    located point makes B singular rejected three to four of them, different ones for
+    different steps; each is checked here by the sign change of det F_u across it."""
+    scene = build_scene("bigon", w_over_t=20.0)
+    found = []
+    for opts in ({}, {"ds": 0.01, "ds_max": 0.01}):
+        br = trace_tree(scene, "gamma", 0.1 * DEG, 3.0 * DEG, progress=False, options=opts)[0]
+        found.append((br, [s.params["gamma"] for s in br.specials("bp")]))
+    (main_b, g0), (_, g1) = found
+    assert len(g0) == len(g1) == 9
+    np.testing.assert_allclose(g0, g1, rtol=0, atol=1e-8)  # both located to locate_tol = 1e-8 rad
+    pair = np.diff(np.degrees(g0)).min()
+    assert 0.001 < pair < 0.0015
+    bps = main_b.specials("bp")
+    for k, sp in enumerate(bps):
+        assert sp.multiplicity == 1, (sp.label, sp.info)
+        # the mode is read from the kernel vector; where the kernel is not clearly apart from the
+        # next singular direction (the close pair beside the flat strip's nearly singular one) the
+        # point says so by its kernel_ratio
+        if sp.info["kernel_ratio"] > 10:
+            assert sp.info["plane"] == "out-of-plane", (sp.label, sp.info)
+        else:
+            assert "uncertain" in sp.info["mode"]
+        g = sp.params["gamma"]
+        gap = min(abs(g - o) for j, o in enumerate(g0) if j != k)
+        assert _det_sign(scene, main_b, g - 0.25 * gap) * _det_sign(scene, main_b, g + 0.25 * gap) < 0, sp.label
