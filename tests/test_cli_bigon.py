@@ -63,3 +63,16 @@ def test_render_plot_resume(study, tmp_path, capsys):
     assert main(["info", str(study), "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert [b["name"] for b in data["branches"]] == ["main", "main-B1", "main-B1-locus"]
+
+
+def test_info_shows_units_and_the_mode_of_each_branch_point(study, capsys):
+    capsys.readouterr()
+    assert main(["info", str(study)]) == 0
+    out = capsys.readouterr().out
+    assert "gamma in [40, 50] deg" in out
+    b1 = next(line for line in out.splitlines() if line.strip().startswith("B1"))
+    assert "deg" in b1 and "out-of-plane, symmetric under the mirror between the strips" in b1
+    assert main(["info", str(study), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    sp = next(s for s in data["branches"][0]["special"] if s["label"] == "B1")
+    assert sp["mode"].startswith("out-of-plane")

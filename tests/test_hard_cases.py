@@ -79,3 +79,18 @@ def test_very_flat_bigon_below_3_deg_finds_all_nine_points_whatever_the_step():
         g = sp.params["gamma"]
         gap = min(abs(g - o) for j, o in enumerate(g0) if j != k)
         assert _det_sign(scene, main_b, g - 0.25 * gap) * _det_sign(scene, main_b, g + 0.25 * gap) < 0, sp.label
+
+
+def test_flat_bigon_w_over_t_12_points_are_simple_and_out_of_plane():
+    """w/t = 12 from 0.5 to 8 deg: nine simple out-of-plane points; at three of them the gap in the
+    singular values alone reads a double point (``sv_multiplicity`` 2) that det F_u refutes."""
+    scene = build_scene("bigon", w_over_t=12.0)
+    br = trace_tree(scene, "gamma", 0.5 * DEG, 8.0 * DEG, progress=False)[0]
+    bps = br.specials("bp")
+    g = [s.params["gamma"] for s in bps]
+    assert len(bps) == 9
+    assert sum(1 for s in bps if s.info.get("sv_multiplicity") == 2) >= 1
+    for k, sp in enumerate(bps):
+        assert sp.multiplicity == 1 and sp.info["plane"] == "out-of-plane", (sp.label, sp.info)
+        gap = min(abs(g[k] - o) for j, o in enumerate(g) if j != k)
+        assert _det_sign(scene, br, g[k] - 0.25 * gap) * _det_sign(scene, br, g[k] + 0.25 * gap) < 0, sp.label
