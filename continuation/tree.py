@@ -78,6 +78,7 @@ class TreePlan:
             rebuild it on resume (``None``: no hook).
         description: the problem's description (:attr:`Problem.description`), for
             the caller to rebuild the problem on resume.
+        finished: set (in the file) once every branch of the tree is done.
     """
 
     name: str
@@ -91,6 +92,7 @@ class TreePlan:
     stability_every: int = 1
     stability: Any = None
     description: dict = dataclasses.field(default_factory=dict)
+    finished: bool = False
 
     def __post_init__(self):
         if self.switch not in _SWITCH:
@@ -170,6 +172,17 @@ def resume_tree(problem: Problem, path, name: str, *, start: Callable[[], np.nda
     if plan is None:
         raise StoreError(f"{path} holds no tree named {name!r}; trees: {', '.join(tree_plans(path)) or 'none'}")
     plan = TreePlan.from_json(plan)
+    if plan.finished:
+        # nothing left to do: the branches as stored, without rebuilding anything
+        out = []
+        for name_ in list_branches(path):
+            if name_ == plan.name or name_.startswith(plan.name + "-"):
+                branch = load(path, name_)
+                branch.problem = problem
+                if on_done:
+                    on_done(branch, "stored")
+                out.append(branch)
+        return out
     if plan.stability is not None and stability is None:
         raise ProblemError(f"tree {name!r} was traced with a stability hook ({plan.stability}); pass it to resume")
     return _run_tree(problem, plan, path=path, start=start, force=False, resume=True, stability=stability,
@@ -236,6 +249,8 @@ def _run_tree(problem, plan: TreePlan, *, path, start, force, resume, stability,
                     out.append(child)
                     next_frontier.append(child)
         frontier = next_frontier
+    if path is not None:
+        write_file_attribute(path, PLAN_PREFIX + plan.name, dataclasses.replace(plan, finished=True).to_json())
     return out
 
 

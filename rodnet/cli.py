@@ -345,6 +345,8 @@ def _unfinished(path, branches) -> list[str]:
     for plan in tree_plans(path).values():
         if plan.name not in {b["name"] for b in branches}:
             names.append(f"tree {plan.name}, not begun")
+        elif not plan.finished and plan.name not in names:
+            names.append(f"tree {plan.name}, not finished")
     return names
 
 

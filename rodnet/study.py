@@ -185,6 +185,9 @@ def resume_file(path, branch: str | None = None, *, progress: bool | None = None
     out: list[tuple[C.Branch, str]] = []
     for name in chosen_trees:
         plan = plans[name]
+        if plan.finished:
+            out += [(load(path, n), "stored") for n in names if n == name or n.startswith(name + "-")]
+            continue
         description = plan.description or _tree_description(path, plan, names)
         scene = scene_from_description(description)
         hook = stability

@@ -85,12 +85,15 @@ def test_killed_in_the_primary_in_a_child_and_between_children_then_resumed(refe
     r = _child(path, "resume", branches=2)
     assert r.returncode == -signal.SIGKILL, r.stderr
     assert list_branches(path) == ["main", "main-B1"]
+    info = _cli("info", path)
+    assert "interrupted (tree main, not finished)" in info.stdout, info.stdout
     # 4. resumed to the end: main-B2 and main-B3 had not started
     r = _child(path, "resume")
     assert r.returncode == 0, r.stderr
     assert r.stdout.split("\n")[:4] == ["main stored 23 complete", "main-B1 stored 43 complete",
                                          "main-B2 traced 29 complete", "main-B3 traced 27 complete"]
     _assert_same(load(path), reference)
+    assert "interrupted" not in _cli("info", path).stdout
 
 
 def test_killed_from_outside_during_a_backward_half_then_resumed(reference, tmp_path):
