@@ -73,21 +73,16 @@ def job():
     br = trace_tree(scene, "gamma", math.radians(1), math.radians(180), progress=False)
     return {{"points": sum(len(b) for b in br), "bps": bps_deg(br)}}
 """,
-    "ring_IIIIII": """
-scene = build_scene("ring", n=6, w_over_t=8.0, cells="IIIIII")
-counted(scene.problem, "gamma")
-def job():
-    br = trace_tree(scene, "gamma", math.radians(1), math.radians(180), progress=False)
-    return {"points": sum(len(b) for b in br), "bps": bps_deg(br)}
-""",
-    "ring_three_loop": """
-scene = build_scene("ring", n=6, w_over_t=8.0, cells="three-loop")
-counted(scene.problem, "gamma")
-def job():
-    br = trace_tree(scene, "gamma", math.radians(30), math.radians(70), progress=False)
-    return {"points": sum(len(b) for b in br), "bps": bps_deg(br)}
-""",
 }
+_RING = """
+scene = build_scene("ring", n=6, w_over_t=8.0, cells={cells!r})
+counted(scene.problem, "gamma")
+def job():
+    br = trace_tree(scene, "gamma", math.radians({lo}), math.radians({hi}), progress=False)
+    return {{"points": sum(len(b) for b in br), "bps": bps_deg(br)}}
+"""
+_JOBS["ring_IIIIII"] = _RING.format(cells="IIIIII", lo=1, hi=180)
+_JOBS["ring_three_loop"] = _RING.format(cells="three-loop", lo=30, hi=70)
 
 _TIMER = """
 t0 = time.perf_counter(); first = job(); cold = time.perf_counter() - t0
@@ -113,7 +108,7 @@ def _env(cache: str) -> dict:
 
 
 def _python_row(name: str, repeat: int, cache: str, **fmt) -> dict:
-    code = _PRELUDE + _JOBS[name].format(**fmt) + _TIMER.format(repeat=repeat)
+    code = _PRELUDE + (_JOBS[name].format(**fmt) if fmt else _JOBS[name]) + _TIMER.format(repeat=repeat)
     t0 = time.perf_counter()
     proc = subprocess.run([sys.executable, "-c", code], env=_env(cache), capture_output=True, text=True)
     wall = time.perf_counter() - t0
