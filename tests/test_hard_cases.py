@@ -11,6 +11,7 @@ change is an odd number of crossing eigenvalues.
 import math
 
 import numpy as np
+import pytest
 
 import continuation as C
 from rodnet.cli import main
@@ -94,3 +95,24 @@ def test_flat_bigon_w_over_t_12_points_are_simple_and_out_of_plane():
         assert sp.multiplicity == 1 and sp.info["plane"] == "out-of-plane", (sp.label, sp.info)
         gap = min(abs(g[k] - o) for j, o in enumerate(g) if j != k)
         assert _det_sign(scene, br, g[k] - 0.25 * gap) * _det_sign(scene, br, g[k] + 0.25 * gap) < 0, sp.label
+
+
+@pytest.mark.parametrize("w_over_t, b1_deg", [(1.01, 176.4213), (1.05, 162.6625)])
+def test_nearly_square_section_bigon_one_late_pitchfork_and_its_branch(tmp_path, w_over_t, b1_deg):
+    """w/t = 1.01 and 1.05 from 1 deg with switching: the one branch point sits close to 180 deg
+    (paper: 176.4 for 1.01); simple (det F_u changes sign), symmetric out-of-plane, and its branch
+    is traced on both sides to the bound."""
+    out = tmp_path / "b.h5"
+    assert main(["trace", "bigon", "--w-over-t", str(w_over_t), "--from", "1", "--to", "180", "--switch", "all",
+                 "--out", str(out)]) == 0
+    branches = C.load(out)
+    assert list(branches) == ["main", "main-B1"]
+    (b1,) = branches["main"].specials("bp")
+    assert math.degrees(b1.params["gamma"]) == pytest.approx(b1_deg, abs=1e-4)
+    assert b1.multiplicity == 1 and b1.info["mode"].startswith("out-of-plane, symmetric")
+    scene = build_scene("bigon", w_over_t=w_over_t)
+    g, d = b1.params["gamma"], 0.05 * DEG
+    assert _det_sign(scene, branches["main"], g - d) * _det_sign(scene, branches["main"], g + d) < 0
+    child = branches["main-B1"]
+    assert child.status == "complete" and [s.kind for s in child.special] == ["end", "end"]
+    assert np.max(np.abs(child.measures["alpha"])) > 1e-3
