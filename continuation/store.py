@@ -110,6 +110,7 @@ __all__ = [
     "write_file_attribute",
     "list_file_attributes",
     "delete_branch",
+    "delete_file_attribute",
     "FORMAT",
     "FORMAT_VERSION",
     "LOCK_TIMEOUT",
@@ -1169,4 +1170,19 @@ def delete_branch(path, name: str) -> bool:
             f.flush()
         except Exception as error:
             raise StoreError(f"could not delete branch {name!r} from {path} ({_h5_reason(error)})") from None
+    return True
+
+
+def delete_file_attribute(path, key: str) -> bool:
+    """Remove ``/meta/<key>`` from ``path``; returns whether it was there."""
+    path = os.fspath(path)
+    with _open(path, "r+") as f:
+        g = f.get(_META_GROUP)
+        if not isinstance(g, h5py.Group) or key not in g:
+            return False
+        try:
+            del g[key]
+            f.flush()
+        except Exception as error:
+            raise StoreError(f"could not delete /meta/{key} of {path} ({_h5_reason(error)})") from None
     return True

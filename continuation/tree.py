@@ -32,6 +32,7 @@ A child half whose start does not converge is stored as a failed branch
 from __future__ import annotations
 
 import dataclasses
+import os
 from collections.abc import Callable
 from typing import Any
 
@@ -43,6 +44,7 @@ from .problem import Problem, ProblemError
 from .store import (
     StoreError,
     delete_branch,
+    delete_file_attribute,
     list_branches,
     list_file_attributes,
     load,
@@ -150,10 +152,26 @@ def trace_tree(problem: Problem, start, plan: TreePlan, *, path=None, force: boo
     Returns:
         All branches of the tree, the primary first, in the order they were traced.
     """
-    if path is not None:
-        write_file_attribute(path, PLAN_PREFIX + plan.name, plan.to_json())
-    return _run_tree(problem, plan, path=path, start=start, force=force, resume=False, stability=stability,
-                     callback=callback, on_done=on_done, log=log)
+    if path is None:
+        return _run_tree(problem, plan, path=None, start=start, force=force, resume=False, stability=stability,
+                         callback=callback, on_done=on_done, log=log)
+    created = not os.path.exists(path)
+    write_file_attribute(path, PLAN_PREFIX + plan.name, plan.to_json())
+    try:
+        return _run_tree(problem, plan, path=path, start=start, force=force, resume=False, stability=stability,
+                         callback=callback, on_done=on_done, log=log)
+    except Exception:
+        # the primary could not begin (e.g. its start did not converge): leave no plan of a tree
+        # that has nothing to resume, and no file that holds nothing else
+        if plan.name not in list_branches(path):
+            if created and not list_branches(path):
+                os.remove(path)
+            else:
+                delete_file_attribute(path, PLAN_PREFIX + plan.name)
+        elif load(path, plan.name).status.startswith("failed"):
+            # stored as failed with its reason: nothing is left to resume
+            write_file_attribute(path, PLAN_PREFIX + plan.name, dataclasses.replace(plan, finished=True).to_json())
+        raise
 
 
 def resume_tree(problem: Problem, path, name: str, *, start: Callable[[], np.ndarray] | None = None,

@@ -116,3 +116,17 @@ def test_nearly_square_section_bigon_one_late_pitchfork_and_its_branch(tmp_path,
     child = branches["main-B1"]
     assert child.status == "complete" and [s.kind for s in child.special] == ["end", "end"]
     assert np.max(np.abs(child.measures["alpha"])) > 1e-3
+
+
+def test_flat_six_ring_all_inward_state_is_built_and_traced():
+    """w/t = 20: Newton from the circle guess does not converge; the all-I state is built at
+    w/t = 8 and continued in w/t, then traced a little in gamma."""
+    from rodnet.scenes.ring_states import build_state
+
+    scene = build_scene("ring", n=6, w_over_t=20.0, cells="IIIIII")
+    u = build_state(6, "IIIIII", 10 * DEG, w_over_t=20.0)
+    p = scene.problem.param_values({"gamma": 10 * DEG, "w_over_t": 20.0})
+    assert np.max(np.abs(np.asarray(scene.problem.residual(u, p)))) < 1e-9
+    br = C.trace(scene.problem, u, "gamma", params={"gamma": 10 * DEG, "w_over_t": 20.0},
+                 bounds=(10 * DEG, 12 * DEG), ds=0.05, ds_max=0.5, ds_min=1e-6, tol=1e-12)
+    assert br.status == "complete" and br.special[-1].kind == "end"

@@ -233,14 +233,28 @@ def zero_load_states(problem, branch, param: str, values):
         yield i, (np.asarray(r.u) if bool(r.converged) else None)
 
 
+#: the w/t at which the all-I state of a flatter ring is built before it is continued in w/t
+EASY_W_OVER_T = 8.0
+
+
 def all_inward(scene, gamma: float, rig: dict) -> np.ndarray:
     """The all-``I`` state at ``gamma`` (rad), from the circle guess at 2 deg."""
     g_a = min(float(gamma), GAMMA_A)
     r = newton(scene.problem, scene.start(g_a, "circle"), scene.problem.param_values({**rig, "gamma": g_a}),
                tol=1e-12, max_iter=40)
-    if not bool(r.converged):
-        raise RingStateError(f"Newton did not converge from the circle guess at gamma = {math.degrees(g_a):.3g} deg")
-    return _continue(scene, r.u, {**rig, "gamma": g_a}, "gamma", float(gamma), "all-I state")
+    if bool(r.converged):
+        return _continue(scene, r.u, {**rig, "gamma": g_a}, "gamma", float(gamma), "all-I state")
+    w = rig.get("w_over_t")
+    if w is not None and w > EASY_W_OVER_T:
+        # a very flat strip (w/t = 20): Newton from the circle fails; solve at a moderate w/t
+        # and continue in w/t at this gamma
+        easy = {**rig, "w_over_t": EASY_W_OVER_T}
+        r = newton(scene.problem, scene.start(g_a, "circle"), scene.problem.param_values({**easy, "gamma": g_a}),
+                   tol=1e-12, max_iter=40)
+        if bool(r.converged):
+            u = _continue(scene, r.u, {**easy, "gamma": g_a}, "w_over_t", float(w), "all-I state in w/t")
+            return _continue(scene, u, {**rig, "gamma": g_a}, "gamma", float(gamma), "all-I state")
+    raise RingStateError(f"Newton did not converge from the circle guess at gamma = {math.degrees(g_a):.3g} deg")
 
 
 def s_cell_loads(cells: str, s_cell: int, o_cell: int) -> tuple:
