@@ -47,9 +47,21 @@ def _place_labels(ax, marks, fontsize=8, min_px=12.0):
     """Annotate ``marks`` ``[(x, y, text)]`` so that no two labels overlap: a label that would
     sit within ``min_px`` pixels of one already placed is moved up in steps of ``min_px``."""
     ax.autoscale_view()
+    # marks that fall on one spot (branches meeting at a point) share one label "B1/B4"
+    groups: list[list] = []
+    for x, y, text in marks:
+        px, py = ax.transData.transform((x, y))
+        for g in groups:
+            if abs(g[2] - px) < 3.0 and abs(g[3] - py) < 3.0:
+                if text not in g[4]:
+                    g[4].append(text)
+                break
+        else:
+            groups.append([x, y, px, py, [text]])
     placed = []
     out = []
-    for x, y, text in marks:
+    for x, y, _, _, texts in groups:
+        text = "/".join(texts)
         px, py = ax.transData.transform((x, y))
         dy = 4.0
         while any(abs(px - qx) < 3.2 * min_px and abs(py + dy - qy) < min_px for qx, qy in placed):

@@ -29,9 +29,10 @@ def test_labels_of_close_points_do_not_overlap():
     ax = diagram([b], "gamma", "alpha")
     ax.figure.canvas.draw()
     boxes = [matplotlib.text.Text.get_window_extent(t) for t in ax.texts]  # the text, not its leader line
-    assert len(boxes) == 4
-    for i in range(4):
-        for j in range(i + 1, 4):
+    # every label is shown (points on one spot share one, "B1/B2"), and no two overlap
+    assert sorted(x for t in ax.texts for x in t.get_text().split("/")) == ["B1", "B2", "B3", "B4"]
+    for i in range(len(boxes)):
+        for j in range(i + 1, len(boxes)):
             assert not boxes[i].overlaps(boxes[j]), (ax.texts[i].get_text(), ax.texts[j].get_text())
 
 
