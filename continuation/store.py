@@ -804,6 +804,11 @@ class BranchWriter:
         """Number of committed points of the branch in the file."""
         return self._n
 
+    @property
+    def n_special(self) -> int:
+        """Number of committed special points of the branch in the file."""
+        return self._n_special
+
     def append(self, point: Point, checkpoint: dict | None = None) -> int:
         """Append one point to every per-point dataset and commit it; returns its row index.
 
@@ -1091,7 +1096,7 @@ def open_for_resume(path, name: str) -> tuple[Branch, BranchWriter]:
     """
     branch = load(path, name)
     writer = BranchWriter(path, name, branch, resume=True)
-    if writer.n_points != len(branch) or writer._n_special != len(branch.special):
+    if writer.n_points != len(branch) or writer.n_special != len(branch.special):
         branch = load(path, name)
     return branch, writer
 
@@ -1159,30 +1164,24 @@ def delete_branch(path, name: str) -> bool:
 
     The space it took stays in the file (HDF5 does not shrink a file in place).
     """
-    path = os.fspath(path)
-    name = _check_name(name)
-    with _open(path, "r+") as f:
-        branches = f["branches"]
-        if name not in branches:
-            return False
-        try:
-            del branches[name]
-            f.flush()
-        except Exception as error:
-            raise StoreError(f"could not delete branch {name!r} from {path} ({_h5_reason(error)})") from None
-    return True
+    return _delete(path, "branches", _check_name(name), f"branch {name!r}")
 
 
 def delete_file_attribute(path, key: str) -> bool:
     """Remove ``/meta/<key>`` from ``path``; returns whether it was there."""
+    return _delete(path, _META_GROUP, key, f"/meta/{key}")
+
+
+def _delete(path, group: str, key: str, what: str) -> bool:
+    """Remove ``/<group>/<key>`` from ``path`` in one session; whether it was there."""
     path = os.fspath(path)
     with _open(path, "r+") as f:
-        g = f.get(_META_GROUP)
+        g = f.get(group)
         if not isinstance(g, h5py.Group) or key not in g:
             return False
         try:
             del g[key]
             f.flush()
         except Exception as error:
-            raise StoreError(f"could not delete /meta/{key} of {path} ({_h5_reason(error)})") from None
+            raise StoreError(f"could not delete {what} from {path} ({_h5_reason(error)})") from None
     return True

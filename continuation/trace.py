@@ -153,6 +153,22 @@ def state_from_arrays(d, measure_names) -> _State:
     return _State(**kw)
 
 
+def _widest_gap(sing) -> tuple[int, float, float] | None:
+    """The widest gap (in ratio) between consecutive sorted singular values in their smaller half.
+
+    Returns ``(k, ratio, tau)``: the gap lies after the ``k+1`` smallest, ``ratio`` is
+    ``s_{k+1} / s_k`` and ``tau`` their geometric mean; ``None`` for fewer than two values
+    or a non-finite one.
+    """
+    sv = np.sort(np.asarray(sing, dtype=np.float64))
+    if sv.size < 2 or not np.all(np.isfinite(sv)):
+        return None
+    half = max(1, sv.size // 2)
+    ratios = sv[1 : half + 1] / np.maximum(sv[:half], 1e-300)
+    k = int(np.argmax(ratios))
+    return k, float(ratios[k]), math.sqrt(sv[k] * sv[k + 1])
+
+
 class _Tracer:
     def __init__(self, problem: Problem, param: str, pfixed_values: dict, options: ContinuationOptions,
                  data: dict | None = None):
@@ -473,15 +489,13 @@ class _Tracer:
         ``m``-dimensional kernel; the eigenvalue counts can miss one of two
         eigenvalues that cross together (a double point held by a symmetry).
         """
-        if not self.with_eigs or s.sing.size < 2:
+        if not self.with_eigs:
             return None
-        sv = np.sort(np.asarray(s.sing, dtype=np.float64))
-        if not np.all(np.isfinite(sv)):
+        gap = _widest_gap(s.sing)
+        if gap is None:
             return None
-        k_max = max(1, sv.size // 2)
-        ratios = sv[1 : k_max + 1] / np.maximum(sv[:k_max], 1e-300)
-        k = int(np.argmax(ratios))
-        return k + 1 if ratios[k] >= 1e3 else None
+        k, ratio, _ = gap
+        return k + 1 if ratio >= 1e3 else None
 
     def dipping(self, s: _State, a: _State, b: _State) -> int:
         """How many singular values of ``B`` at ``s`` lie below a tenth of the smallest at ``a`` and ``b``.
@@ -539,15 +553,10 @@ class _Tracer:
         """
         taus = []
         for x in (a, b):
-            sv = np.sort(np.asarray(x.sing, dtype=np.float64))
-            if sv.size < 2 or not np.all(np.isfinite(sv)):
-                return 0
-            half = max(1, sv.size // 2)
-            ratios = sv[1 : half + 1] / np.maximum(sv[:half], 1e-300)
-            g = int(np.argmax(ratios))
-            if ratios[g] < 1e2:
+            gap = _widest_gap(x.sing)
+            if gap is None or gap[1] < 1e2:
                 return 0  # no clear gap: nothing persistently small
-            taus.append(math.sqrt(sv[g] * sv[g + 1]))
+            taus.append(gap[2])
         tau = min(taus)
         sv_s = np.asarray(s.sing, dtype=np.float64)
         if not np.all(np.isfinite(sv_s)):
@@ -946,11 +955,8 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
     """
     problem, param, options = tr.problem, tr.param, tr.options
     lo, hi = bounds
-    counters = {"fold": sum(1 for s in branch.special if s.kind == "fold"),
-                "bp": sum(1 for s in branch.special if s.kind == "bp"),
-                "event": sum(1 for s in branch.special if s.kind == "event"),
-                "user": sum(1 for s in branch.special if s.kind == "user")}
     prefix = {"fold": "F", "bp": "B", "event": "E", "user": "U"}
+    counters = {kind: sum(1 for s in branch.special if s.kind == kind) for kind in prefix}
 
     stab_fn, stab_every = stability if stability is not None else (None, 1)
     stab_next = [stab_fn is not None and resumed is not None and resumed.stab_next]  # the point after a special point is always evaluated
@@ -1136,6 +1142,7 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
         return {"stability_sides": out, "side_offset": float(d * slope)}
 
     def write_specials(found, bracket, ds_used, base: _State, end: _State):
+        """Write the special points ``found`` on the step from ``base`` to ``end``."""
         sigmas = [0.0, end.sigma] + [f[0] for f in found]
         for sigma, kind, s_, mult in found:
             info = {"sigma": sigma, "bracket": bracket}
@@ -1154,9 +1161,9 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
                         info["counted_multiplicity"] = mult
                         mult = m_sv
             if kind == "bp" and mult == 1 and problem.describe_kernel is not None:
-                # s_2 / s_1 of F_u: below ~1e2 the kernel vector (and the mode read from it) mixes
+                # s_2 / s_1 of F_u: when small the kernel vector (and the mode read from it) mixes
                 # with the next singular direction (a close partner point, a flat strip's nearly
-                # singular direction), and the mode is uncertain
+                # singular direction); below UNCERTAIN_KERNEL_RATIO the mode is marked uncertain
                 info["kernel_ratio"] = tr.kernel_ratio(s_)
             sides = (base, s_, sigmas) if stab_fn is not None and kind in ("bp", "fold") else None
             special(kind, s_, sigma, ds_used, multiplicity=mult, info=info, sides=sides)
@@ -1167,9 +1174,8 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
     def write_pending():
         """Write the accepted point ``a`` not yet written, with the special points before it."""
         if pending:
-            found, bracket, step_, next_, base, end = pending
-            write_specials(found, bracket, step_, base, end)
-            record(a, step_, next_)
+            write_specials(*pending[:3], prev, a)
+            record(a, pending[2], pending[3])
 
     def end_here(reason: str) -> Branch:
         """End the branch at its last accepted point: an ``end`` point with ``reason``, complete."""
@@ -1185,7 +1191,7 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
     cos_max = math.cos(options.max_turn)
     # pending: the accepted point not yet written, with what lies between its predecessor and it
     prev: _State | None = None  # written predecessor of `a` (sigma family from prev reaches a)
-    pending = None  # (found, bracket, step, next_ds, base, end) of `a` when `a` is not yet written
+    pending = None  # (found, bracket, step, next_ds) of `a` when `a` is not yet written
     # after a checkpoint: the end checks already passed, and whether the dip search runs on this step
     checks_done = resumed is not None and resumed.checks_done
     dip_now = resumed is not None and resumed.dip
@@ -1214,7 +1220,7 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
             found_ab = sorted(found_ab + dip_extras(a, b), key=lambda x: x[0])
             dip_now = False
         if pending is not None:
-            found_pa, bracket_pa, step_pa, next_pa, base_pa, end_pa = pending
+            found_pa, bracket_pa, step_pa, next_pa = pending
             # a local minimum of log|det B| at `a`: search both sides for a hidden pair
             dip = options.det_dip
             dip_at_a = (options.detect_bps and prev is not None and not has_bp(found_pa) and not has_bp(found_ab)
@@ -1222,7 +1228,7 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
             if dip_at_a:
                 found_pa = sorted(found_pa + dip_extras(prev, a), key=lambda x: x[0])
                 found_ab = sorted(found_ab + dip_extras(a, b), key=lambda x: x[0])
-            write_specials(found_pa, bracket_pa, step_pa, base_pa, end_pa)
+            write_specials(found_pa, bracket_pa, step_pa, prev, a)
             record(a, step_pa, next_pa, checkpoint={"skip_first_detection": False, "dip": bool(dip_at_a),
                                                     "checks_done": True})
         if end_value is not None:
@@ -1230,6 +1236,6 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
             special("end", b, float(b.sigma), ds, label="END", info={"reason": "bound"})
             return finish("complete")
         prev = a
-        pending = (found_ab, [a.lam, b.lam], ds, next_ds, a, b)
+        pending = (found_ab, [a.lam, b.lam], ds, next_ds)
         a = b
         ds = next_ds

@@ -55,7 +55,7 @@ from .store import (
 from .switch import switch as switch_at
 from .trace import BranchStart, ContinuationError, continue_branch, trace
 
-__all__ = ["TreePlan", "trace_tree", "resume_tree", "tree_plans", "half_names", "PLAN_PREFIX"]
+__all__ = ["TreePlan", "trace_tree", "resume_tree", "tree_plans", "belongs", "half_names", "PLAN_PREFIX"]
 
 #: file attribute key of a tree's plan: ``PLAN_PREFIX + <primary name>``
 PLAN_PREFIX = "tree-"
@@ -114,6 +114,11 @@ class TreePlan:
         d = dict(d)
         d["bounds"] = tuple(d["bounds"])
         return cls(**d)
+
+
+def belongs(branch: str, tree: str) -> bool:
+    """Whether a branch name belongs to the tree whose primary is ``tree`` (itself, a child, a half)."""
+    return branch == tree or branch.startswith(tree + "-")
 
 
 def half_names(child: str) -> tuple[str, str]:
@@ -194,7 +199,7 @@ def resume_tree(problem: Problem, path, name: str, *, start: Callable[[], np.nda
         # nothing left to do: the branches as stored, without rebuilding anything
         out = []
         for name_ in list_branches(path):
-            if name_ == plan.name or name_.startswith(plan.name + "-"):
+            if belongs(name_, plan.name):
                 branch = load(path, name_)
                 branch.problem = problem
                 if on_done:

@@ -97,7 +97,7 @@ def _check_domain(problem, name: str, *values_display: float, what: str = "value
     lo, hi = (_to_display(problem.units, name, v) for v in dom)
     for v in values_display:
         if not lo <= v <= hi:
-            unit = " deg" if problem.units.get(name, "") == "rad" else ""
+            unit = _display_unit(problem.units, name)
             raise CliError(f"{what} {name}={v:g}{unit} is outside the valid range [{lo:g}, {hi:g}]{unit}")
 
 
@@ -166,7 +166,7 @@ def cmd_trace(args) -> int:
     if args.param not in problem.params:
         raise CliError(f"--param {args.param!r} is not a parameter of {args.scene}; it has: {', '.join(problem.params)}")
     _check_out(args.out, args.force, args.branch)
-    unit = " deg" if problem.units.get(args.param, "") == "rad" else ""
+    unit = _display_unit(problem.units, args.param)
     if getattr(args, "from") == args.to:
         raise CliError(f"--from and --to are both {args.to:g}{unit}; give a range to trace over")
     _check_domain(problem, args.param, getattr(args, "from"), args.to, what="--from/--to")
@@ -237,7 +237,12 @@ def _load_one(path, name):
 
 
 def _unit_suffix(br) -> str:
-    return " deg" if br.units.get(br.param, "") == "rad" else ""
+    return _display_unit(br.units, br.param)
+
+
+def _display_unit(units: dict, name: str) -> str:
+    """`` deg`` for an angle (shown in degrees), else nothing."""
+    return " deg" if units.get(name, "") == "rad" else ""
 
 
 def stability_runs(br) -> list[dict]:
@@ -400,7 +405,7 @@ def _point_at(branch, at: str):
     except ValueError:
         raise CliError(f"--at {at!r}: after '#' comes the number of the crossing (1, 2, ...)") from None
     vals = branch.values(name)
-    unit = " deg" if branch.units.get(name, "") == "rad" else ""
+    unit = _display_unit(branch.units, name)
     v_int = math.radians(v) if unit else v
     lo, hi = float(np.min(vals)), float(np.max(vals))
     tol = 1e-9 * max(1.0, abs(v_int))

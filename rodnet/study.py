@@ -172,7 +172,7 @@ def resume_file(path, branch: str | None = None, *, progress: bool | None = None
     plans = tree.tree_plans(path)
     names = list_branches(path)
     if branch is not None:
-        owner = next((p for p in plans if branch == p or branch.startswith(p + "-")), None)
+        owner = next((p for p in plans if tree.belongs(branch, p)), None)
         if owner is None and branch not in names:
             raise C.ProblemError(
                 f"{path} has no branch {branch!r} and no tree it belongs to; branches: {', '.join(names) or 'none'}")
@@ -180,13 +180,12 @@ def resume_file(path, branch: str | None = None, *, progress: bool | None = None
         lone = [] if owner is not None else [branch]
     else:
         chosen_trees = list(plans)
-        in_trees = lambda n: any(n == p or n.startswith(p + "-") for p in plans)
-        lone = [n for n in names if not in_trees(n)]
+        lone = [n for n in names if not any(tree.belongs(n, p) for p in plans)]
     out: list[tuple[C.Branch, str]] = []
     for name in chosen_trees:
         plan = plans[name]
-        if plan.finished:
-            out += [(load(path, n), "stored") for n in names if n == name or n.startswith(name + "-")]
+        if plan.finished:  # nothing to rebuild: the stored branches
+            tree.resume_tree(None, path, name, on_done=lambda b, how: out.append((b, how)))
             continue
         description = plan.description or _tree_description(path, plan, names)
         scene = scene_from_description(description)
@@ -197,13 +196,10 @@ def resume_file(path, branch: str | None = None, *, progress: bool | None = None
                                      f"({plan.stability}); resume it from Python with stability=...")
             hook = stability_hook(scene, int(plan.stability["elements"]))
         start_value = plan.bounds[0] if plan.direction > 0 else plan.bounds[1]
-        bar, _ = _displays(scene.problem, plan.param, progress, None)
-        display_done = Progress(plan.param, scene.problem.units.get(plan.param, ""), enabled=progress).done
-        got = []
+        bar, done = _displays(scene.problem, plan.param, progress, None)
         tree.resume_tree(scene.problem, path, name, start=lambda: np.asarray(scene.start(start_value)),
                          stability=hook, callback=bar, log=log,
-                         on_done=lambda b, how: (display_done(b), got.append((b, how))))
-        out += got
+                         on_done=lambda b, how: (done(b, how), out.append((b, how))))
     for name in lone:
         br, writer = open_for_resume(path, name)
         try:
@@ -228,6 +224,6 @@ def _tree_description(path, plan, names):
     from continuation.store import load
 
     for n in names:
-        if n == plan.name or n.startswith(plan.name + "-"):
+        if tree.belongs(n, plan.name):
             return load(path, n).description
     raise C.ProblemError(f"tree {plan.name!r} in {path} has no branch begun; trace it again")
