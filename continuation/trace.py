@@ -122,6 +122,8 @@ class _State:
     iterations: int
     sigma: float = 0.0  # position along the location family
     fz: Any = None  # device (n, n+1): F_z from the corrector's last bordered matrix (None: not kept)
+    located_within: float | None = None  # a located point: width in lam of the bracket it was found in
+    note: str | None = None  # a located point: how it was located, when not by its own test function
 
     @property
     def lam(self) -> float:
@@ -377,12 +379,15 @@ class _Tracer:
         Regula falsi whose retained end has its value halved when it is kept
         twice (superlinear, never leaves the bracket). Stops when the bracket
         or the last move of the estimate is below the location tolerance;
-        returns the evaluated point with the smallest ``|f|``.
+        returns the evaluated point with the smallest ``|f|``, its
+        ``located_within`` the final bracket's width in ``lam`` (or the last
+        move's, when that stopped it).
         """
         f_lo, f_hi = f(lo), f(hi)
         best, f_best = (lo, f_lo) if abs(f_lo) < abs(f_hi) else (hi, f_hi)
         side = 0
-        s_prev = None
+        s_prev = prev_lam = None
+        last_move = None
         for _ in range(80):
             tol = self.tolerance(best)
             if abs(hi.sigma - lo.sigma) <= tol:
@@ -390,15 +395,19 @@ class _Tracer:
             s = hi.sigma - f_hi * (hi.sigma - lo.sigma) / (f_hi - f_lo) if f_hi != f_lo else 0.5 * (lo.sigma + hi.sigma)
             if not (min(lo.sigma, hi.sigma) < s < max(lo.sigma, hi.sigma)):
                 s = 0.5 * (lo.sigma + hi.sigma)
-            m = self.point_at(a, s, polish=1)
+            m = self.interior_point(a, s, lo, hi)
             if m is None:
                 break
             f_m = f(m)
             if abs(f_m) <= abs(f_best):
                 best, f_best = m, f_m
-            if f_m == 0.0 or (s_prev is not None and abs(s - s_prev) <= 0.5 * tol):
+            if f_m == 0.0:
+                last_move = 0.0
                 break
-            s_prev = s
+            if s_prev is not None and abs(s - s_prev) <= 0.5 * tol:
+                last_move = abs(best.lam - prev_lam)
+                break
+            s_prev, prev_lam = m.sigma, m.lam
             if (f_m > 0) == (f_hi > 0):
                 hi, f_hi = m, f_m
                 if side == 1:
@@ -409,10 +418,47 @@ class _Tracer:
                 if side == -1:
                     f_hi *= 0.5
                 side = -1
-        return best
+        width = abs(hi.lam - lo.lam) if last_move is None else last_move
+        return dataclasses.replace(best, located_within=float(width))
+
+    def interior_point(self, a: _State, sigma: float, lo: _State, hi: _State) -> _State | None:
+        """A point of the family strictly inside ``(lo, hi)``: at ``sigma`` if its correction converges.
+
+        Beside a branch point the correction from ``z_a + sigma t_a`` (a step away) can fail:
+        the bordered matrix is singular at the point. It is retried from the nearer bracket end
+        (a guess as close as the bracket is narrow), then at other points of the bracket, any of
+        which shrinks it. Before, the first failure ended the location with the best point so
+        far: the IIIIIO branch point of the 6-bigon ring (w/t = 8) came out 6e-6 or 1.4e-5 deg
+        low depending on the path, where ``locate_tol`` asks for 1e-8 rad in arclength.
+        """
+        m = self.point_at(a, sigma, polish=1, near=(lo, hi))
+        for frac in (0.5, 0.3, 0.7):
+            if m is not None:
+                break
+            m = self.point_at(a, lo.sigma + frac * (hi.sigma - lo.sigma), polish=1, near=(lo, hi))
+        return m
 
     def locate_fold(self, a: _State, b: _State) -> _State:
         return self.illinois(a, a, b, lambda s: float(s.t[-1]))
+
+    def onto_fold(self, bp: _State, fold: _State, a: _State, b: _State) -> _State:
+        """A branch point located beside a fold at which ``B`` is singular: the two are one point.
+
+        On the branch born at a pitchfork, ``lam`` turns where the branch meets the one it
+        bifurcates from (``lam - lam* ~ amplitude^2``), so the pitchfork is a fold of the
+        branch at which ``F_z`` has a two-dimensional kernel and ``B`` is singular, while at a
+        plain fold ``B`` is regular. The fold is a regular zero of ``t_lam`` and is located to
+        the tolerance; the branch point's own location cannot be: beside it the corrections
+        from the step's start land on either branch (T2's pair on the 6-bigon ring, w/t = 8,
+        gave a branch point 6e-5 deg above its fold, within a bracket 5e-3 deg wide). A branch
+        point whose final bracket holds the fold, when ``B`` is singular at the fold (the test
+        of :meth:`genuine`), is replaced by the fold's point.
+        """
+        width = max(bp.located_within or 0.0, 2.0 * self.tolerance(fold))
+        if abs(bp.lam - fold.lam) > width or not self.genuine(fold, a, b):
+            return bp
+        return dataclasses.replace(fold, note="at a fold where B is singular (a pitchfork crossed on its "
+                                              "bifurcating branch): located as the fold")
 
     def locate_bps(self, a: _State, lo: _State, hi: _State, c: int, depth: int = 0,
                    span: tuple[float, float] | None = None) -> list[tuple[_State, int]]:
@@ -428,7 +474,7 @@ class _Tracer:
                 located = self._finish_bp(a, lo, hi, odd)
                 if not odd and c >= 2:
                     located = self.polish_multiple(a, located, c, span)
-                return [(located, c)]
+                return [(dataclasses.replace(located, located_within=abs(hi.lam - lo.lam)), c)]
             if odd and c == 1:
                 s = self.illinois(a, lo, hi, lambda s_: self.det_ratio(s_, a))
                 return [(s, 1)]
@@ -444,9 +490,9 @@ class _Tracer:
                 if m is not None:
                     break
             if m is None:
-                return [(hi, c)]
+                return [(dataclasses.replace(hi, located_within=abs(hi.lam - lo.lam)), c)]
             if m.det_sign == 0.0:
-                return [(m, c)]  # B exactly singular: the midpoint is the branch point
+                return [(dataclasses.replace(m, located_within=0.0), c)]  # B exactly singular: the branch point
             cl, cr = self.crossings(lo, m), self.crossings(m, hi)
             if cl > 0 and cr > 0 and depth < 40:
                 return self.locate_bps(a, lo, m, cl, depth + 1, span) + self.locate_bps(a, m, hi, cr, depth + 1, span)
@@ -460,7 +506,7 @@ class _Tracer:
                     hi = m
                 else:
                     lo = m
-        return [(hi, c)]
+        return [(dataclasses.replace(hi, located_within=abs(hi.lam - lo.lam)), c)]
 
     def scan_bps(self, a: _State, lo: _State, hi: _State, depth: int) -> list[tuple[_State, int]]:
         """Branch points between ``lo`` and ``hi``.
@@ -1041,9 +1087,10 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
     def detect(a0: _State, b: _State) -> list:
         """Special points strictly between ``a0`` (sigma = 0) and ``b``, sorted along the step."""
         found = []
+        fold = None
         if options.detect_folds and a0.t[-1] * b.t[-1] < 0:
-            s_ = tr.locate_fold(a0, b)
-            found.append((s_.sigma, "fold", s_, 1))
+            fold = tr.locate_fold(a0, b)
+            found.append((fold.sigma, "fold", fold, 1))
         if options.detect_bps:
             bps = []
             for s_, m in sorted(tr.scan_bps(a0, a0, b, options.det_refine_depth), key=lambda x: x[0].sigma):
@@ -1055,6 +1102,8 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
                     bps[-1] = (bps[-1][0], max(bps[-1][1], m))
                     continue
                 bps.append((s_, m))
+            if fold is not None and tr.with_eigs:
+                bps = [(tr.onto_fold(s_, fold, a0, b), m) for s_, m in bps]
             found.extend((s_.sigma, "bp", s_, m) for s_, m in bps)
         for ev in options.events:
             if a0.measures[ev] * b.measures[ev] < 0:
@@ -1146,6 +1195,12 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
         sigmas = [0.0, end.sigma] + [f[0] for f in found]
         for sigma, kind, s_, mult in found:
             info = {"sigma": sigma, "bracket": bracket}
+            if s_.located_within is not None:
+                # the width in the parameter of the bracket the location ended with: the point's
+                # own error bound, to be compared with locate_tol * max(1, |lam|)
+                info["located_within"] = s_.located_within
+            if s_.note is not None:
+                info["located"] = s_.note
             if kind == "bp":
                 info["det_changes"] = bool(mult % 2 == 1)
                 m_sv = tr.sv_multiplicity(s_)

@@ -3,9 +3,11 @@
 The planar bigon at w/t = 8 keeps two small singular values of F_u along the whole
 branch below 10 deg (about 3e-4 and 1e-7): a branch point's kernel read from the gap
 in the singular values alone looked double at B1 (3.3001 deg) and its switch failed.
-The multiplicity is checked here against an independent computation: the sign of
-det F_u (numpy, from separate Newton solves) on both sides of each point -- an odd
-change is an odd number of crossing eigenvalues.
+The multiplicity and the mode are checked here against an independent computation
+(``tests/symmetry_blocks.py``): F_u from separate Newton solves, split by the plane's
+mirror into its in-plane and out-of-plane blocks (found from the Jacobian's nonzero
+pattern alone); per block, the sign of its determinant on both sides of each point and
+the singular values that dip there.
 """
 
 import math
@@ -18,7 +20,19 @@ from rodnet.cli import main
 from rodnet.registry import build_scene
 from rodnet.study import trace_tree
 
+from symmetry_blocks import block_evidence, shooting_position_cols
+
 DEG = math.pi / 180
+
+
+def _check_against_blocks(scene, branch, sp, offset, *, mode=True):
+    """The located point ``sp`` has the multiplicity and plane that the mirror-split F_u gives."""
+    ev = block_evidence(scene, branch, sp.params["gamma"], offset, shooting_position_cols(scene, 1))
+    assert ev.consistent(), (sp.label, ev)
+    assert ev.multiplicity == sp.multiplicity, (sp.label, sp.multiplicity, ev)
+    if mode:
+        assert sp.info["plane"] == ev.plane, (sp.label, sp.info["plane"], ev)
+    return ev
 
 
 def _det_sign(scene, branch, gamma):
@@ -45,6 +59,8 @@ def test_flat_bigon_small_angles_simple_points_and_the_switch_succeeds(tmp_path)
         gap = min([abs(g - o.params["gamma"]) for o in bps if o is not sp] + [0.02 * DEG])
         # independent: det F_u changes sign across each simple point
         assert _det_sign(scene, main_b, g - 0.25 * gap) * _det_sign(scene, main_b, g + 0.25 * gap) < 0, sp.label
+        ev = _check_against_blocks(scene, main_b, sp, 0.25 * gap)
+        assert not ev.sign_change["in-plane"]  # the in-plane block never becomes singular here
     assert "sv_multiplicity" in bps[0].info  # the gap reading (2) was seen and overruled by the dip test
     child = branches["main-B1"]
     assert child.status == "complete" and len(child) > 10
@@ -80,6 +96,7 @@ def test_very_flat_bigon_below_3_deg_finds_all_nine_points_whatever_the_step():
         g = sp.params["gamma"]
         gap = min(abs(g - o) for j, o in enumerate(g0) if j != k)
         assert _det_sign(scene, main_b, g - 0.25 * gap) * _det_sign(scene, main_b, g + 0.25 * gap) < 0, sp.label
+        _check_against_blocks(scene, main_b, sp, 0.25 * gap, mode=sp.info["kernel_ratio"] > 10)
 
 
 def test_flat_bigon_w_over_t_12_points_are_simple_and_out_of_plane():
@@ -95,6 +112,7 @@ def test_flat_bigon_w_over_t_12_points_are_simple_and_out_of_plane():
         assert sp.multiplicity == 1 and sp.info["plane"] == "out-of-plane", (sp.label, sp.info)
         gap = min(abs(g[k] - o) for j, o in enumerate(g) if j != k)
         assert _det_sign(scene, br, g[k] - 0.25 * gap) * _det_sign(scene, br, g[k] + 0.25 * gap) < 0, sp.label
+        _check_against_blocks(scene, br, sp, 0.25 * gap)
 
 
 @pytest.mark.parametrize("w_over_t, b1_deg", [(1.01, 176.4213), (1.05, 162.6625)])
@@ -113,6 +131,7 @@ def test_nearly_square_section_bigon_one_late_pitchfork_and_its_branch(tmp_path,
     scene = build_scene("bigon", w_over_t=w_over_t)
     g, d = b1.params["gamma"], 0.05 * DEG
     assert _det_sign(scene, branches["main"], g - d) * _det_sign(scene, branches["main"], g + d) < 0
+    _check_against_blocks(scene, branches["main"], b1, d)
     child = branches["main-B1"]
     assert child.status == "complete" and [s.kind for s in child.special] == ["end", "end"]
     assert np.max(np.abs(child.measures["alpha"])) > 1e-3
