@@ -19,6 +19,17 @@ from .switch import switch  # noqa: E402
 from .join import trace_both  # noqa: E402
 from .locus import locus, locus_values  # noqa: E402
 from .batch import BatchResult, batch_newton  # noqa: E402
+from .deflation import (  # noqa: E402
+    DeflatedContinuation,
+    DeflatedSolve,
+    DeflationOptions,
+    SearchResult,
+    SymmetricProblem,
+    deflated_continuation,
+    deflated_newton,
+    deflated_search,
+    trace_found,
+)
 
 __all__ = [
     "BatchResult",
@@ -40,6 +51,15 @@ __all__ = [
     "locus_values",
     "load",
     "batch_newton",
+    "DeflatedContinuation",
+    "DeflatedSolve",
+    "DeflationOptions",
+    "SearchResult",
+    "SymmetricProblem",
+    "deflated_continuation",
+    "deflated_newton",
+    "deflated_search",
+    "trace_found",
 ]
 
 
