@@ -1,0 +1,261 @@
+"""Deflation on problems with known solution counts (continuation.deflation)."""
+
+import dataclasses
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+import continuation as C
+from continuation.deflation import orbit
+
+
+# -- problems and references -------------------------------------------------------------------
+def quintic():
+    """``p(x) = (x + 2.3)(x + 1)(x - 0.4)(x - 1.7)(x - 3)`` expanded: five distinct real roots."""
+    coefficients = np.poly([-2.3, -1.0, 0.4, 1.7, 3.0])
+    c = jnp.asarray(coefficients)
+    return C.Problem(lambda u, p: jnp.array([jnp.polyval(c, u[0])]), 1, {"a": 0.0}), coefficients
+
+
+def circle_hyperbola(problem_type=C.Problem, **kw):
+    """``x^2 + y^2 = 5, x y = 2``: the four real roots ``+-(1, 2)``, ``+-(2, 1)``.
+
+    Symmetric under the swap ``(x, y) -> (y, x)`` and the negation ``u -> -u``.
+    """
+    return problem_type(lambda u, p: jnp.array([u[0] ** 2 + u[1] ** 2 - 5.0, u[0] * u[1] - 2.0]), 2, {"a": 0.0},
+                        **kw)
+
+
+CIRCLE_HYPERBOLA_ROOTS = np.array([[1.0, 2.0], [2.0, 1.0], [-1.0, -2.0], [-2.0, -1.0]])
+
+
+def swap(u):
+    return u[::-1]
+
+
+def negate(u):
+    return -u
+
+
+def bratu_fd(n):
+    """Bratu ``u'' + lam e^u = 0`` on (0, 1), ``u(0) = u(1) = 0``, second-order central
+    differences at the ``n`` interior points ``x_i = i h``, ``h = 1/(n + 1)``."""
+    h = 1.0 / (n + 1)
+
+    def residual(u, p):
+        padded = jnp.concatenate([jnp.zeros(1), u, jnp.zeros(1)])
+        return (padded[:-2] - 2.0 * padded[1:-1] + padded[2:]) / h**2 + p["lam"] * jnp.exp(u)
+
+    return C.Problem(residual, n, {"lam": 1.0}, measures={"u_max": lambda u, p: jnp.max(u)},
+                     description={"problem": "bratu_fd", "n": n})
+
+
+def bratu_theta_fold():
+    # sqrt(2 lam) = theta / cosh(theta / 4) is largest where 1 = (theta / 4) tanh(theta / 4)
+    return brentq(lambda th: 1.0 - th / 4.0 * math.tanh(th / 4.0), 1.0, 10.0, xtol=1e-15)
+
+
+def bratu_lambda_fold():
+    th = bratu_theta_fold()
+    return th**2 / (2.0 * math.cosh(th / 4.0) ** 2)
+
+
+def bratu_exact(lam, x):
+    """The two solutions ``u = -2 ln(cosh((x - 1/2) theta / 2) / cosh(theta / 4))`` (lower, upper),
+    ``theta = sqrt(2 lam) cosh(theta / 4)``, below and above the fold's theta."""
+    th_fold = bratu_theta_fold()
+    out = []
+    for lo, hi in ((1e-12, th_fold), (th_fold, 80.0)):
+        th = brentq(lambda t: t - math.sqrt(2.0 * lam) * math.cosh(t / 4.0), lo, hi, xtol=1e-15)
+        out.append(-2.0 * np.log(np.cosh((x - 0.5) * th / 2.0) / math.cosh(th / 4.0)))
+    return out
+
+
+# -- the deflated step ---------------------------------------------------------------------------
+def test_deflated_step_is_the_newton_step_of_the_deflated_residual():
+    # one iteration of the Sherman-Morrison update against Newton on G = M F with G_u by autodiff
+    prob = circle_hyperbola()
+    known = [np.array([2.0, 1.0]), np.array([-1.0, -2.0])]
+    u0 = np.array([0.7, 0.3])
+    power, shift = 2.0, 1.0
+    weights = np.array([0.3, 0.7])
+
+    def g(u):
+        f = prob.residual(u, {"a": 0.0})
+        m = 1.0
+        for k in known:
+            m = m * (jnp.sqrt(jnp.sum(weights * (u - k) ** 2)) ** -power + shift)
+        return m * f
+
+    step = -np.linalg.solve(np.asarray(jax.jacfwd(g)(jnp.asarray(u0))), np.asarray(g(jnp.asarray(u0))))
+    one = C.deflated_newton(prob, u0, known=known, max_iterations=1, weights=weights, power=power, shift=shift)
+    assert one.iterations == 1 and not one.converged
+    np.testing.assert_allclose(one.u - u0, step, rtol=1e-12, atol=1e-14)
+    # the undeflated Newton step differs: deflation acted
+    plain = -np.linalg.solve(np.asarray(jax.jacfwd(lambda u: prob.residual(u, {}))(jnp.asarray(u0))),
+                             np.asarray(prob.residual(jnp.asarray(u0), {})))
+    assert np.linalg.norm(plain - step) > 1e-3 * np.linalg.norm(step)
+
+
+def test_converging_to_a_known_solution_is_reported_as_not_new():
+    prob = circle_hyperbola()
+    # with no deflation at all (power tiny, shift 1 leaves M ~ 1), Newton from near (2, 1) returns it
+    s = C.deflated_newton(prob, np.array([2.1, 0.9]), known=[np.array([2.0, 1.0])], power=1e-9)
+    assert s.converged and not s.new and s.reason == "known solution" and s.nearest == 0
+    assert s.distance < 1e-6
+    # deflated properly, the same guess reaches another root
+    s = C.deflated_newton(prob, np.array([2.1, 0.9]), known=[np.array([2.0, 1.0])])
+    assert s.converged and s.new and s.residual_norm <= 1e-10
+    assert np.min(np.linalg.norm(CIRCLE_HYPERBOLA_ROOTS - s.u, axis=1)) < 1e-10
+    assert np.linalg.norm(s.u - [2.0, 1.0]) > 0.5
+
+
+# -- (a) polynomial systems: all real roots from one guess -----------------------------------------
+@pytest.mark.parametrize("line_search", ["none", "backtracking"])
+def test_quintic_all_five_real_roots_from_one_guess(line_search):
+    prob, coefficients = quintic()
+    result = C.deflated_search(prob, None, [np.array([0.0])], line_search=line_search)
+    found = np.sort([float(u[0]) for u in result.solutions])
+    reference = np.sort(np.roots(coefficients).real)
+    assert np.all(np.abs(np.roots(coefficients).imag) < 1e-12)
+    assert len(found) == 5
+    np.testing.assert_allclose(found, reference, rtol=0, atol=1e-10)
+    # the search ends with one failed solve from the guess, and counts every solve
+    assert result.n_solves == 6 and not result.solves[-1].new
+    assert all(s.residual_norm <= 1e-10 for s in result.solves if s.new)
+
+
+def test_circle_hyperbola_all_four_roots_from_one_guess():
+    prob = circle_hyperbola()
+    result = C.deflated_search(prob, None, [np.array([0.3, -0.2])])
+    assert len(result.solutions) == 4
+    found = np.array(sorted(map(tuple, np.round(np.array(result.solutions), 12))))
+    np.testing.assert_allclose(found, np.array(sorted(map(tuple, CIRCLE_HYPERBOLA_ROOTS))), atol=1e-10)
+
+
+# -- (b) a discretised PDE with two solutions ------------------------------------------------------
+def test_bratu_both_solutions_from_zero_guess_converge_with_the_mesh():
+    # central differences are second order: max|u_h - u| <= C h^2. Measured C (lam = 2):
+    # 0.09 (lower), 1.74 (upper) at h = 1/32; bound 2.5 h^2 and the error ratio
+    # between h and h/2 must lie within 4 +- 0.5.
+    lam = 2.0
+    errors = []
+    for n in (31, 63):
+        prob = bratu_fd(n)
+        h = 1.0 / (n + 1)
+        x = np.arange(1, n + 1) * h
+        result = C.deflated_search(prob, {"lam": lam}, [np.zeros(n)])
+        assert len(result.solutions) == 2
+        lower, upper = sorted(result.solutions, key=lambda u: u.max())
+        exact_lower, exact_upper = bratu_exact(lam, x)
+        e = (np.max(np.abs(lower - exact_lower)), np.max(np.abs(upper - exact_upper)))
+        assert max(e) < 2.5 * h**2
+        # the two are far apart: the upper solution is not a perturbed lower one
+        assert upper.max() - lower.max() > 2.0
+        errors.append(e)
+    ratios = np.array(errors[0]) / np.array(errors[1])
+    assert np.all(np.abs(ratios - 4.0) < 0.5), ratios
+
+
+# -- (c) symmetry: images deflated, not found twice --------------------------------------------------
+def test_symmetry_images_are_deflated_and_not_found_again():
+    plain = C.deflated_search(circle_hyperbola(), None, [np.array([0.3, -0.2])])
+    by_swap = C.deflated_search(circle_hyperbola(), None, [np.array([0.3, -0.2])], symmetries=(swap,))
+    sym_problem = circle_hyperbola(C.SymmetricProblem, symmetries=(swap, negate))
+    by_group = C.deflated_search(sym_problem, None, [np.array([0.3, -0.2])])
+    assert [len(r.solutions) for r in (plain, by_swap, by_group)] == [4, 2, 1]
+    # no two solutions of the swap search are mirror images; together their orbits are all roots
+    a, b = by_swap.solutions
+    assert np.linalg.norm(swap(a) - b) > 0.5 and np.linalg.norm(a - b) > 0.5
+    for result, gens in ((by_swap, (swap,)), (by_group, (swap, negate))):
+        images = np.array([v for u in result.solutions for v in orbit(u, gens)])
+        assert len(images) == 4
+        assert all(np.min(np.linalg.norm(images - r, axis=1)) < 1e-10 for r in CIRCLE_HYPERBOLA_ROOTS)
+    # fewer Newton solves where the group is known
+    assert plain.n_solves > by_swap.n_solves > by_group.n_solves
+
+
+def test_orbit_closes_under_the_generators():
+    u = np.array([1.0, 2.0])
+    assert len(orbit(u, (swap, negate))) == 4
+    assert len(orbit(np.array([1.0, 1.0]), (swap, negate))) == 2  # a fixed point of the swap
+    with pytest.raises(C.ProblemError):
+        orbit(u, (lambda v: v + 1.0,), max_size=16)  # translation: no finite group
+
+
+# -- (d) deflated continuation of Bratu and the fold -------------------------------------------------
+def test_deflated_continuation_bratu_finds_both_branches_and_the_fold():
+    n = 31
+    prob = bratu_fd(n)
+    h = 1.0 / (n + 1)
+    x = np.arange(1, n + 1) * h
+    grid = np.round(np.arange(0.5, 3.4 + 1e-9, 0.1), 12)
+    result = C.deflated_continuation(prob, "lam", grid, [np.zeros(n)])
+    counts = result.counts()
+    assert len(result.branches) == 2
+    assert counts[-1] == 2 and max(counts) == 2 and counts[0] >= 1
+    # each solution is a Bratu solution to the discretisation error C h^2 (both solutions, one
+    # per branch); measured C at h = 1/32: at lam = 2.0 0.09 and 1.74, at lam = 3.4 (near the
+    # fold, where F_u is nearly singular and the error constant grows) 1.71 and 3.15
+    for k, bound in ((15, 2.5), (len(grid) - 1, 4.0)):
+        assert grid[k] in (2.0, 3.4)
+        solutions = result.solutions_at(k)
+        assert len(solutions) == 2
+        lower, upper = sorted(solutions, key=lambda u: u.max())
+        exact_lower, exact_upper = bratu_exact(grid[k], x)
+        assert np.max(np.abs(lower - exact_lower)) < bound * h**2
+        assert np.max(np.abs(upper - exact_upper)) < bound * h**2
+    # tracing the found branches: one curve through both, with the fold
+    traced = C.trace_found(result, bounds=(0.4, 3.6), ds=0.05, ds_max=0.2, tol=1e-10)
+    assert len(traced) == 1
+    branch, through = traced[0]
+    assert through == [0, 1]
+    (fold,) = branch.specials("fold")
+    lam_h = fold.params["lam"]
+    lam_star = bratu_lambda_fold()
+    assert abs(lam_star - 3.513830719125161) < 1e-12
+    assert abs(lam_h - lam_star) / lam_star < 1e-3
+    # the remaining gap is the O(h^2) discretisation error: a refined run (h/2, traced from
+    # u = 0) is four times closer and Richardson extrapolation nearly removes it
+    n2 = 2 * n + 1
+    fine = C.trace(bratu_fd(n2), np.zeros(n2), "lam", params={"lam": 0.5}, bounds=(0.4, 3.6), ds=0.05, ds_max=0.2,
+                   tol=1e-10)
+    (fold2,) = fine.specials("fold")
+    lam_h2 = fold2.params["lam"]
+    assert abs((lam_star - lam_h) / (lam_star - lam_h2) - 4.0) < 0.3
+    assert abs((4.0 * lam_h2 - lam_h) / 3.0 - lam_star) / lam_star < 2e-5
+
+
+# -- compile once ------------------------------------------------------------------------------
+def test_deflated_newton_compiles_once_per_problem():
+    traces = []
+
+    def residual(u, p):
+        traces.append(1)  # runs at trace time only
+        return jnp.array([u[0] ** 3 - p["a"] * u[0]])
+
+    prob = C.Problem(residual, 1, {"a": 1.0})
+    first = C.deflated_search(prob, {"a": 1.0}, [np.array([0.3])])
+    n_after_first = len(traces)
+    second = C.deflated_search(prob, {"a": 4.0}, [np.array([0.5]), np.array([-3.0])], known=[np.array([0.0])],
+                               power=3.0, shift=0.5, tol=1e-11)
+    assert len(traces) == n_after_first
+    for result, a in ((first, 1.0), (second, 4.0)):
+        roots = {round(float(u[0]), 8) for u in result.solutions} | {round(float(k[0]), 8) for k in result.known}
+        assert roots == {0.0, math.sqrt(a), -math.sqrt(a)}
+
+
+def test_options_are_validated():
+    with pytest.raises(C.ProblemError):
+        C.DeflationOptions(power=0.0)
+    with pytest.raises(C.ProblemError):
+        C.DeflationOptions(line_search="wolfe")
+    with pytest.raises(C.ProblemError):
+        C.DeflationOptions().replace(powr=2.0)
+    with pytest.raises(C.ProblemError):
+        C.deflated_newton(circle_hyperbola(), np.zeros(2), weights=np.ones(3))
+    assert dataclasses.replace(C.DeflationOptions(), shift=0.0).shift == 0.0
