@@ -179,6 +179,19 @@ def test_symmetry_images_are_deflated_and_not_found_again():
     assert plain.n_solves > by_swap.n_solves > by_group.n_solves
 
 
+def test_a_guess_beside_a_mirror_image_is_repelled_from_it():
+    # known (2, 1); the guess lies beside its mirror image (1, 2). Without the symmetry Newton
+    # converges to (1, 2), a new solution; with it the image is deflated too and the solve
+    # reaches a root of the other orbit (a check of distinctness alone would end at (1, 2))
+    known = [np.array([2.0, 1.0])]
+    guess = np.array([1.1, 2.0])
+    plain = C.deflated_newton(circle_hyperbola(), guess, known=known)
+    assert plain.new and np.linalg.norm(plain.u - [1.0, 2.0]) < 1e-10
+    deflated = C.deflated_newton(circle_hyperbola(), guess, known=known, symmetries=(swap,))
+    assert deflated.new and deflated.residual_norm <= 1e-10
+    assert min(np.linalg.norm(deflated.u - r) for r in ([-1.0, -2.0], [-2.0, -1.0])) < 1e-10
+
+
 def test_orbit_closes_under_the_generators():
     u = np.array([1.0, 2.0])
     assert len(orbit(u, (swap, negate))) == 4
