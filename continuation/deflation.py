@@ -354,13 +354,19 @@ def _symmetries(problem: Problem, symmetries) -> tuple:
     return gens
 
 
+_NORMS: dict = {}
+
+
 class _Distance:
-    """Host evaluation of the deflation norm of a difference."""
+    """Host evaluation of the deflation norm of a difference (a user norm jitted once per function)."""
 
     def __init__(self, options: DeflationOptions, n: int):
         self.weights = options.weight_array(n)
-        self.user = options.norm
-        self._jit = jax.jit(options.norm) if options.norm is not None else None
+        self._jit = None
+        if options.norm is not None:
+            self._jit = _NORMS.get(options.norm)
+            if self._jit is None:
+                self._jit = _NORMS[options.norm] = jax.jit(options.norm)
 
     def __call__(self, a: np.ndarray, b: np.ndarray) -> float:
         v = np.asarray(a, dtype=np.float64) - np.asarray(b, dtype=np.float64)

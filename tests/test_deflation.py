@@ -137,6 +137,29 @@ def test_circle_hyperbola_all_four_roots_from_one_guess():
     np.testing.assert_allclose(found, np.array(sorted(map(tuple, CIRCLE_HYPERBOLA_ROOTS))), atol=1e-10)
 
 
+@pytest.mark.parametrize("predictor", ["tangent", "previous"])
+def test_deflated_continuation_follows_each_root_of_a_shifted_quintic(predictor):
+    # p(x) - a on a in [0, 0.6]: five real roots all along (checked), each a branch
+    prob0, coefficients = quintic()
+    c = jnp.asarray(coefficients)
+    prob = C.Problem(lambda u, p: jnp.array([jnp.polyval(c, u[0]) - p["a"]]), 1, {"a": 0.0})
+    grid = np.linspace(0.0, 0.6, 7)
+    result = C.deflated_continuation(prob, "a", grid, [np.array([0.0])], predictor=predictor, n_singular=1)
+    assert len(result.branches) == 5 and result.counts() == [5] * 7
+    for k, a in enumerate(grid):
+        shifted = coefficients.copy()
+        shifted[-1] -= a
+        reference = np.roots(shifted)
+        assert np.all(np.abs(reference.imag) < 1e-12)
+        found = np.sort([float(u[0]) for u in result.solutions_at(k)])
+        np.testing.assert_allclose(found, np.sort(reference.real), rtol=0, atol=1e-10)
+    # a branch keeps its root: consecutive values of one branch are the nearest roots
+    for b in result.branches:
+        x = np.array([float(u[0]) for u in b.u])
+        assert b.first == 0 and len(x) == 7 and np.all(np.abs(np.diff(x)) < 0.2)
+    assert sum(s.new for s in result.solves) == 5 + 5 * 6  # 5 found at a = 0, then 5 continued per step
+
+
 # -- (b) a discretised PDE with two solutions ------------------------------------------------------
 def test_bratu_both_solutions_from_zero_guess_converge_with_the_mesh():
     # central differences are second order: max|u_h - u| <= C h^2. Measured C (lam = 2):
@@ -159,6 +182,30 @@ def test_bratu_both_solutions_from_zero_guess_converge_with_the_mesh():
         errors.append(e)
     ratios = np.array(errors[0]) / np.array(errors[1])
     assert np.all(np.abs(ratios - 4.0) < 0.5), ratios
+
+
+@pytest.mark.parametrize("line_search,shift", [("none", 0.1), ("backtracking", 1.0)])
+def test_bratu_with_a_user_norm(line_search, shift):
+    # a discrete H^1 seminorm sqrt(h sum ((u_{i+1} - u_i) / h)^2) instead of the weighted 2-norm.
+    # Its values are larger (|u_lower|_H1 = 0.75 against an RMS of 0.24 at lam = 2), and with shift 1 and no line search the
+    # second solve diverges (measured; docs/findings/2026-12-22-deflation.md): a smaller shift, or the
+    # backtracking line search with shift 1, reaches the upper solution
+    n = 31
+    h = 1.0 / (n + 1)
+
+    def h1(v):
+        padded = jnp.concatenate([jnp.zeros(1), v, jnp.zeros(1)])
+        return jnp.sqrt(h * jnp.sum(jnp.diff(padded) ** 2) / h**2)
+
+    x = np.arange(1, n + 1) * h
+    result = C.deflated_search(bratu_fd(n), {"lam": 2.0}, [np.zeros(n)], norm=h1, line_search=line_search,
+                               shift=shift)
+    assert len(result.solutions) == 2
+    for u, e in zip(sorted(result.solutions, key=lambda u: u.max()), bratu_exact(2.0, x)):
+        assert np.max(np.abs(u - e)) < 2.5 * h**2
+    # distances are measured in that norm
+    assert result.solves[1].distance == pytest.approx(float(h1(jnp.asarray(result.solutions[1] - result.solutions[0]))),
+                                                      rel=1e-12)
 
 
 # -- (c) symmetry: images deflated, not found twice --------------------------------------------------
