@@ -181,7 +181,8 @@ class DeflationOptions:
             if not isinstance(v, int) or v < 0:
                 raise ProblemError(f"deflation option {name} must be a non-negative integer, got {v!r}")
         if self.line_search not in _LINE_SEARCHES:
-            raise ProblemError(f"deflation option line_search must be one of {_LINE_SEARCHES}, got {self.line_search!r}")
+            raise ProblemError(
+                f"deflation option line_search must be one of {_LINE_SEARCHES}, got {self.line_search!r}")
         if self.predictor not in _PREDICTORS:
             raise ProblemError(f"deflation option predictor must be one of {_PREDICTORS}, got {self.predictor!r}")
         if self.norm is not None and not callable(self.norm):

@@ -187,9 +187,10 @@ def test_bratu_both_solutions_from_zero_guess_converge_with_the_mesh():
 @pytest.mark.parametrize("line_search,shift", [("none", 0.1), ("backtracking", 1.0)])
 def test_bratu_with_a_user_norm(line_search, shift):
     # a discrete H^1 seminorm sqrt(h sum ((u_{i+1} - u_i) / h)^2) instead of the weighted 2-norm.
-    # Its values are larger (|u_lower|_H1 = 0.75 against an RMS of 0.24 at lam = 2), and with shift 1 and no line search the
-    # second solve diverges (measured; docs/findings/2026-12-22-deflation.md): a smaller shift, or the
-    # backtracking line search with shift 1, reaches the upper solution
+    # Its values are larger (|u_lower|_H1 = 0.75 against an RMS of 0.24 at lam = 2), and with
+    # shift 1 and no line search the second solve diverges (measured; see
+    # docs/findings/2026-12-22-deflation.md): a smaller shift, or the backtracking line search
+    # with shift 1, reaches the upper solution
     n = 31
     h = 1.0 / (n + 1)
 
