@@ -258,7 +258,8 @@ def _deflated_loop(problem: Problem, norm, line_search: bool, u0, p, known, mask
 
     def log_m(u):
         # log M = sum_i log(r_i^-p + s) = sum_i [-p log r_i + log1p(s r_i^p)], masked
-        r = jax.vmap(lambda k: norm(u - k, weights))(known)
+        # padded rows get a constant difference: no dependence on u, so no 0 * nan in the gradient
+        r = jax.vmap(lambda k, on: norm(jnp.where(on, u - k, 1.0), weights))(known, mask)
         r = jnp.maximum(r, 1e-300)
         terms = -power * jnp.log(r) + jnp.log1p(shift * r**power)
         return jnp.sum(jnp.where(mask, terms, 0.0))
@@ -444,8 +445,6 @@ class _Known:
         known = np.zeros((cap, self.n))
         if m:
             known[:m] = np.stack(self.images)
-        # padded rows sit far away (and are masked out of log M)
-        known[m:] = 1.0
         mask = np.zeros(cap, dtype=bool)
         mask[:m] = True
         return jnp.asarray(known), jnp.asarray(mask)
@@ -468,6 +467,9 @@ class DeflatedSolve:
         wall_time: seconds, compilation included on a first call.
         guess: index of the guess it started from (``-1`` when not from a search).
         reason: ``"new solution"``, ``"known solution"``, ``"max iterations"`` or ``"non-finite iterate"``.
+        stage: ``"search"`` or ``"continue"`` (a branch continued to the next grid value;
+            deflated continuation only), ``""`` for a single solve.
+        grid_index: the grid value it solved at (deflated continuation only, else ``-1``).
     """
 
     u: np.ndarray
@@ -481,6 +483,8 @@ class DeflatedSolve:
     wall_time: float
     guess: int = -1
     reason: str = ""
+    stage: str = ""
+    grid_index: int = -1
 
 
 class _Solver:
@@ -586,14 +590,15 @@ class SearchResult:
                 "newton_iterations": self.iterations, "wall_time_s": self.wall_time, "outcomes": reasons}
 
 
-def _search(solver: _Solver, guesses, max_solutions: int) -> tuple[list[np.ndarray], list[DeflatedSolve]]:
+def _search(solver: _Solver, guesses, max_solutions: int, grid_index: int = -1
+            ) -> tuple[list[np.ndarray], list[DeflatedSolve]]:
     found: list[np.ndarray] = []
     solves: list[DeflatedSolve] = []
     for gi, g in enumerate(guesses):
         while True:
             if max_solutions and len(found) >= max_solutions:
                 return found, solves
-            s = solver.solve(g, guess=gi)
+            s = dataclasses.replace(solver.solve(g, guess=gi), stage="search", grid_index=grid_index)
             solves.append(s)
             if not s.new:
                 break
@@ -679,8 +684,12 @@ class DeflatedContinuation:
         return [len(self.solutions_at(k)) for k in range(len(self.values))]
 
     def summary(self) -> dict:
+        """Counts and costs as a JSON-able dict (solves split into continuation and search)."""
+        by_stage = {stage: [s for s in self.solves if s.stage == stage] for stage in ("continue", "search")}
         return {"branches": len(self.branches), "counts": self.counts(), "newton_solves": len(self.solves),
-                "newton_iterations": sum(s.iterations for s in self.solves), "wall_time_s": self.wall_time}
+                "newton_iterations": sum(s.iterations for s in self.solves), "wall_time_s": self.wall_time,
+                **{f"{stage}_solves": len(v) for stage, v in by_stage.items()},
+                **{f"{stage}_new": sum(s.new for s in v) for stage, v in by_stage.items()}}
 
     def tangent(self, u, lam) -> np.ndarray:
         """Unit tangent ``(du/dlam, 1) / |.|`` at ``(u, lam)`` (``+lam`` orientation), ``(n+1,)``."""
@@ -730,7 +739,7 @@ def deflated_continuation(problem: Problem, param: str, values: Sequence[float],
 
     solves: list[DeflatedSolve] = []
     s0 = solver_at(0)
-    found, sv = _search(s0, guesses, options.max_solutions)
+    found, sv = _search(s0, guesses, options.max_solutions, 0)
     solves += sv
     branches = [FoundBranch(0, [u], "guess") for u in found]
     analysis = _analysis_kernel(problem, param)
@@ -754,7 +763,7 @@ def deflated_continuation(problem: Problem, param: str, values: Sequence[float],
                 except np.linalg.LinAlgError:
                     pass
             for x in starts:
-                s = solver.solve(x, guess=-1)
+                s = dataclasses.replace(solver.solve(x), stage="continue", grid_index=k + 1)
                 solves.append(s)
                 if s.new:
                     b.u.append(s.u)
@@ -770,7 +779,7 @@ def deflated_continuation(problem: Problem, param: str, values: Sequence[float],
         more = options.max_solutions - len(solver.known.solutions) if options.max_solutions else 0
         if options.max_solutions and more <= 0:
             continue
-        new, sv = _search(solver, guesses_next, more)
+        new, sv = _search(solver, guesses_next, more, k + 1)
         solves += sv
         branches += [FoundBranch(k + 1, [u], "search") for u in new]
     return DeflatedContinuation(problem, param, grid, {k: v for k, v in base.items() if k != param}, branches,

@@ -157,7 +157,10 @@ def test_deflated_continuation_follows_each_root_of_a_shifted_quintic(predictor)
     for b in result.branches:
         x = np.array([float(u[0]) for u in b.u])
         assert b.first == 0 and len(x) == 7 and np.all(np.abs(np.diff(x)) < 0.2)
-    assert sum(s.new for s in result.solves) == 5 + 5 * 6  # 5 found at a = 0, then 5 continued per step
+    # 5 found at a = 0, then 5 continued per step and none new in the searches after it
+    summary = result.summary()
+    assert summary["search_new"] == 5 and summary["continue_new"] == 5 * 6
+    assert all(s.grid_index == 0 for s in result.solves if s.new and s.stage == "search")
 
 
 # -- (b) a discretised PDE with two solutions ------------------------------------------------------
@@ -249,7 +252,7 @@ def test_orbit_closes_under_the_generators():
 
 
 # -- (d) deflated continuation of Bratu and the fold -------------------------------------------------
-def test_deflated_continuation_bratu_finds_both_branches_and_the_fold():
+def test_deflated_continuation_bratu_finds_both_branches_and_the_fold(tmp_path):
     n = 31
     prob = bratu_fd(n)
     h = 1.0 / (n + 1)
@@ -277,6 +280,10 @@ def test_deflated_continuation_bratu_finds_both_branches_and_the_fold():
     assert through == [0, 1]
     (fold,) = branch.specials("fold")
     lam_h = fold.params["lam"]
+    # a traced branch is a branch like any other: it goes to HDF5 and back
+    branch.save(tmp_path / "bratu.h5")
+    again = C.load(tmp_path / "bratu.h5", branch.name)
+    assert len(again) == len(branch) and again.find(fold.label).params["lam"] == lam_h
     lam_star = bratu_lambda_fold()
     assert abs(lam_star - 3.513830719125161) < 1e-12
     assert abs(lam_h - lam_star) / lam_star < 1e-3
