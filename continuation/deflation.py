@@ -692,13 +692,18 @@ class DeflatedContinuation:
                 **{f"{stage}_new": sum(s.new for s in v) for stage, v in by_stage.items()}}
 
     def tangent(self, u, lam) -> np.ndarray:
-        """Unit tangent ``(du/dlam, 1) / |.|`` at ``(u, lam)`` (``+lam`` orientation), ``(n+1,)``."""
+        """Unit tangent at ``(u, lam)``, ``(n+1,)``: the kernel of ``F_z = [F_u, F_lam]``.
+
+        The right singular vector of the smallest singular value of ``F_z``
+        (``(n, n+1)``, so one exists even at a fold), oriented to increasing ``lam``
+        (where its ``lam`` component is not zero).
+        """
         values = dict(self.params)
         values[self.param] = float(lam)
         fu, flam = _analysis_kernel(self.problem, self.param)(jnp.asarray(u), self.problem.inputs(values))
-        du = np.linalg.solve(np.asarray(fu), -np.asarray(flam))
-        t = np.concatenate([du, [1.0]])
-        return t / np.linalg.norm(t)
+        fz = np.concatenate([np.asarray(fu), np.asarray(flam)[:, None]], axis=1)
+        t = np.linalg.svd(fz)[2][-1]
+        return -t if t[-1] < 0 else t
 
     def starts(self):
         """One :class:`continuation.BranchStart` per branch, at its first point, pointing to increasing ``param``."""

@@ -294,8 +294,8 @@ def test_deflated_continuation_bratu_finds_both_branches_and_the_fold(tmp_path):
                    tol=1e-10)
     (fold2,) = fine.specials("fold")
     lam_h2 = fold2.params["lam"]
-    assert abs((lam_star - lam_h) / (lam_star - lam_h2) - 4.0) < 0.3
-    assert abs((4.0 * lam_h2 - lam_h) / 3.0 - lam_star) / lam_star < 2e-5
+    assert abs((lam_star - lam_h) / (lam_star - lam_h2) - 4.0) < 0.05  # measured 4.0009
+    assert abs((4.0 * lam_h2 - lam_h) / 3.0 - lam_star) / lam_star < 1e-6  # measured 3.8e-8
 
 
 # -- compile once ------------------------------------------------------------------------------
