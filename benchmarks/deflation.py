@@ -11,7 +11,8 @@ Parts (the problems of ``tests/test_deflation.py``):
    exact solutions; and the H^1 seminorm with three (shift, line search) settings.
 4. ``bratu_dc``: deflated continuation over ``lam = 0.5, 0.6, ..., 3.4`` at ``n = 31``,
    the found branches traced with :func:`continuation.trace_found` to the fold, the
-   fold of a plain trace at ``n = 63``, and the Richardson extrapolation of the two.
+   fold of a plain trace at ``n = 63``, and the Richardson extrapolation of the two; and the
+   same deflated continuation with ``search_max_iterations=20``.
 
 Every wall time is given twice: the first call (compilation included) and a
 second identical call (compiled kernels reused).
@@ -124,7 +125,19 @@ def part_bratu_dc():
     lam_h2 = fine.specials("fold")[0].params["lam"]
     lam_star = bratu_lambda_fold()
     lam_h = folds[0]
+    # the same with the search solves limited to 20 iterations (continuation solves keep 100)
+    cheap, cheap_first, cheap_warm = timed(lambda: C.deflated_continuation(prob, "lam", grid, [np.zeros(n)],
+                                                                          search_max_iterations=20))
+    cs = cheap.summary()
+    same = cs["counts"] == s["counts"] and all(
+        np.max(np.abs(np.array(a.u) - np.array(b.u))) < 1e-8 for a, b in zip(result.branches, cheap.branches))
+    search_iterations_new = [s_.iterations for s_ in result.solves if s_.stage == "search" and s_.new]
     return {
+        "search_iterations_of_new": search_iterations_new,
+        "search_max_iterations_20": {"same_branches": bool(same), "counts": cs["counts"],
+                                     "newton_solves": cs["newton_solves"],
+                                     "newton_iterations": cs["newton_iterations"],
+                                     "wall_first_s": cheap_first, "wall_warm_s": cheap_warm},
         "n": n, "grid": [float(grid[0]), float(grid[-1]), len(grid)],
         "branches": s["branches"], "counts": s["counts"],
         "first_value_with_two": float(grid[s["counts"].index(2)]),

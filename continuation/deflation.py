@@ -130,6 +130,10 @@ class DeflationOptions:
     Newton:
         tol: a solution has ``max|F| <= tol`` (the undeflated residual).
         max_iterations: iterations per solve.
+        search_max_iterations: iterations per solve of a search (from a guess) if
+            positive, else ``max_iterations``. Most search solves end without a new
+            solution, so this limit sets most of a search's cost; continuation
+            solves (from a nearby solution) keep ``max_iterations``.
         damping: constant factor ``0 < damping <= 1`` of every step.
         line_search: ``"none"`` or ``"backtracking"`` (halve the step, at most
             ``max_halvings`` times, until ``||G||_2 <= (1 - 1e-4 a) ||G||_2``
@@ -153,6 +157,7 @@ class DeflationOptions:
     weights: Any = None
     tol: float = 1e-10
     max_iterations: int = 100
+    search_max_iterations: int = 0
     damping: float = 1.0
     line_search: str = "none"
     max_halvings: int = 10
@@ -176,7 +181,7 @@ class DeflationOptions:
             v = getattr(self, name)
             if not isinstance(v, int) or v < 1:
                 raise ProblemError(f"deflation option {name} must be a positive integer, got {v!r}")
-        for name in ("max_solutions", "n_singular"):
+        for name in ("max_solutions", "n_singular", "search_max_iterations"):
             v = getattr(self, name)
             if not isinstance(v, int) or v < 0:
                 raise ProblemError(f"deflation option {name} must be a non-negative integer, got {v!r}")
@@ -505,15 +510,17 @@ class _Solver:
         self.weights = jnp.asarray(o.weight_array(self.n))
         self.scalars = tuple(jnp.asarray(np.float64(x)) for x in (o.power, o.shift, o.tol))
         self.max_iter = jnp.asarray(np.int32(o.max_iterations))
+        self.search_max_iter = jnp.asarray(np.int32(o.search_max_iterations or o.max_iterations))
         self.damping = jnp.asarray(np.float64(o.damping))
         self.max_halvings = jnp.asarray(np.int32(o.max_halvings))
 
-    def solve(self, u0, guess: int = -1, add: bool = True) -> DeflatedSolve:
+    def solve(self, u0, guess: int = -1, add: bool = True, search: bool = False) -> DeflatedSolve:
         t0 = time.perf_counter()
         known, mask = self.known.arrays()
         power, shift, tol = self.scalars
+        max_iter = self.search_max_iter if search else self.max_iter
         out = self.kernel(jnp.asarray(_vector(u0, self.n, "a guess")), self.p, known, mask, self.weights, power,
-                          shift, tol, self.max_iter, self.damping, self.max_halvings)
+                          shift, tol, max_iter, self.damping, self.max_halvings)
         u = np.asarray(out.u)
         converged = bool(out.converged)
         wall = time.perf_counter() - t0
@@ -598,7 +605,7 @@ def _search(solver: _Solver, guesses, max_solutions: int, grid_index: int = -1
         while True:
             if max_solutions and len(found) >= max_solutions:
                 return found, solves
-            s = dataclasses.replace(solver.solve(g, guess=gi), stage="search", grid_index=grid_index)
+            s = dataclasses.replace(solver.solve(g, guess=gi, search=True), stage="search", grid_index=grid_index)
             solves.append(s)
             if not s.new:
                 break

@@ -161,6 +161,15 @@ def test_deflated_continuation_follows_each_root_of_a_shifted_quintic(predictor)
     summary = result.summary()
     assert summary["search_new"] == 5 and summary["continue_new"] == 5 * 6
     assert all(s.grid_index == 0 for s in result.solves if s.new and s.stage == "search")
+    # a lower iteration limit for the search solves only: the same branches, fewer iterations
+    cheaper = C.deflated_continuation(prob, "a", grid, [np.array([0.0])], predictor=predictor, n_singular=1,
+                                      search_max_iterations=25)
+    assert cheaper.counts() == result.counts()
+    for b, c in zip(result.branches, cheaper.branches):
+        np.testing.assert_allclose(np.array(c.u), np.array(b.u), rtol=0, atol=1e-10)
+    search_iterations = [max(s.iterations for s in r.solves if s.stage == "search") for r in (result, cheaper)]
+    assert search_iterations == [100, 25]
+    assert cheaper.summary()["newton_iterations"] < summary["newton_iterations"]
 
 
 # -- (b) a discretised PDE with two solutions ------------------------------------------------------
