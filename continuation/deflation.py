@@ -31,12 +31,12 @@ Near a known solution ``u_i`` at distance ``r`` (``F ~ F_u (u - u_i)``),
 ``d ~ -(u - u_i)`` and ``w . d ~ p``, so ``delta ~ -d / (p - 1)``: the iterate
 is pushed away from ``u_i``.
 
-The norm is ``||v|| = sqrt(sum_j w_j v_j^2)`` with weights ``w_j = 1/n`` by
+The norm is ``||v|| = sqrt(sum_j omega_j v_j^2)`` with weights ``omega_j = 1/n`` by
 default (a root mean square, so that a discretised function has a norm that
 does not grow with the mesh), or given weights, or any JAX function
 ``norm(v) -> scalar`` (e.g. an ``H^1`` norm). ``log M`` is evaluated as
 ``sum_i [-p log r_i + log1p(s r_i^p)]`` (no overflow near a known solution) and
-``w`` by autodiff of it.
+``w = grad log M`` by autodiff of it.
 
 Convergence is judged on the *undeflated* residual: an iterate is a solution
 when ``max|F| <= tol``. It is *new* when its distance to every known solution
@@ -56,8 +56,8 @@ Deflated search and deflated continuation
 same guess after every new solution (as defcon does), until a solve from that
 guess fails or returns a known solution.
 
-:func:`deflated_continuation` (Farrell, Beentjes and Birkisson, arXiv:1603.00809,
-2016) walks a grid ``lam_0, lam_1, ...`` of one parameter. At ``lam_0`` it
+:func:`deflated_continuation` (Farrell, Beentjes and Birkisson, "The computation
+of disconnected bifurcation diagrams", arXiv:1603.00809, 2016) walks a grid ``lam_0, lam_1, ...`` of one parameter. At ``lam_0`` it
 searches from the given guesses. From ``lam_k`` to ``lam_{k+1}`` it continues every
 branch alive at ``lam_k`` by deflated Newton at ``lam_{k+1}`` (from the tangent
 predictor ``u + (lam_{k+1} - lam_k) du/dlam``, ``F_u du/dlam = -F_lam``, else from
@@ -135,9 +135,10 @@ class DeflationOptions:
             solution, so this limit sets most of a search's cost; continuation
             solves (from a nearby solution) keep ``max_iterations``.
         damping: constant factor ``0 < damping <= 1`` of every step.
-        line_search: ``"none"`` or ``"backtracking"`` (halve the step, at most
-            ``max_halvings`` times, until ``||G||_2 <= (1 - 1e-4 a) ||G||_2``
-            at step fraction ``a``; the last halving is taken if none passes).
+        line_search: ``"none"`` or ``"backtracking"`` (halve the step fraction
+            ``a``, at most ``max_halvings`` times, until
+            ``||G(u + a delta)||_2 <= (1 - 1e-4 a) ||G(u)||_2``; the last halving
+            is taken if none passes).
         max_halvings: see ``line_search``.
         distinct_tol: a converged solution is new when its distance (in the
             deflation norm) to every known solution and image exceeds this.
