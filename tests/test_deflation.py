@@ -326,6 +326,16 @@ def test_deflated_newton_compiles_once_per_problem():
         assert roots == {0.0, math.sqrt(a), -math.sqrt(a)}
 
 
+def test_search_past_the_first_buffer_of_known_solutions_and_max_solutions():
+    # sin(pi x) has a root at every integer; the known buffer starts with 8 rows and must grow
+    prob = C.Problem(lambda u, p: jnp.sin(jnp.pi * u), 1, {"a": 0.0})
+    result = C.deflated_search(prob, None, [np.array([0.3])], max_solutions=12)
+    roots = np.array([float(u[0]) for u in result.solutions])
+    assert len(roots) == 12 and result.n_solves == 12  # stops at the limit, every solve a new root
+    np.testing.assert_allclose(roots, np.round(roots), rtol=0, atol=1e-10)
+    assert len(set(np.round(roots).astype(int))) == 12
+
+
 def test_options_are_validated():
     with pytest.raises(C.ProblemError):
         C.DeflationOptions(power=0.0)
