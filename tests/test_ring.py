@@ -116,3 +116,41 @@ def test_three_loop_gains_stability_at_its_double_branch_point(ring6):
         g = math.radians(g_deg)
         r = rodnet.stability(ring6, (ring6.start(g, "three-loop"), {"gamma": g, "w_over_t": 8.0}))
         assert r.index == index, (g_deg, r.index, r.eigenvalues[:4])
+
+
+def test_iiiiio_branch_point_is_located_to_its_tolerance(ring6):
+    """IIIIIO's branch point near 98.787 deg (w/t = 8) met its location tolerance only on some paths:
+    tracing 97 -> 100 deg it came out 1.35e-5 deg low (60 -> 130: 6e-6), where ``locate_tol`` asks
+    for 1e-8 rad (5.7e-7 deg). The reference is independent of the tracer: Newton solves at fixed
+    gamma and bisection on the sign of numpy's det F_u, to 1e-9 deg."""
+    from rodnet.scenes.ring_states import build_state
+
+    P = ring6.problem
+    g0 = math.radians(97.0)
+    u0 = build_state(6, "IIIIIO", g0, w_over_t=8.0)
+    branch = C.trace(P, u0, "gamma", params={"gamma": g0, "w_over_t": 8.0}, bounds=(g0, math.radians(100.0)),
+                     direction=1, **{**DEFAULT_OPTIONS, "max_bps": 1})
+    (bp,) = branch.specials("bp")
+    g_bp = bp.params["gamma"]
+    tol = DEFAULT_OPTIONS["locate_tol"] * max(1.0, g_bp)
+    assert bp.multiplicity == 1 and bp.info["located_within"] <= tol, bp.info
+
+    def det_sign(u, g_deg):
+        g = math.radians(g_deg)
+        p = P.inputs(P.param_values({"gamma": g, "w_over_t": 8.0}))
+        res = newton(P, u, {"gamma": g, "w_over_t": 8.0}, tol=1e-12)
+        assert bool(res.converged)
+        return np.asarray(res.u), np.linalg.slogdet(np.asarray(P.jac_u(np.asarray(res.u), p)))[0]
+
+    lo, hi = math.degrees(g_bp) - 1e-4, math.degrees(g_bp) + 1e-4
+    u_lo, s_lo = det_sign(branch.point(bp.index).u, lo)
+    _, s_hi = det_sign(u_lo, hi)
+    assert s_lo * s_hi < 0  # the bracket holds the sign change
+    while hi - lo > 1e-9:
+        mid = 0.5 * (lo + hi)
+        u_mid, s_mid = det_sign(u_lo, mid)
+        if s_mid == s_lo:
+            lo, u_lo = mid, u_mid
+        else:
+            hi = mid
+    assert abs(math.degrees(g_bp) - 0.5 * (lo + hi)) < math.degrees(tol), (math.degrees(g_bp), lo, hi)
