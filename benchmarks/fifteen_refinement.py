@@ -14,28 +14,10 @@ the states stored in benchmarks/results/fifteen_cascade.npz (``marked/d_3loop_60
 ``python benchmarks/fifteen_ring.py --part X``), continued at M = 2 to the window without
 branch-point detection.
 
-Measured 2026-12-17 on this 2-core machine (shared, load ~3), `python benchmarks/fifteen_refinement.py`,
-about 13 min in all (compilation included; a window at M = 4 is 25-60 s once compiled, the first 141 s):
-
-    point  branch        M=2/S8        M=4/S8       M=4/S16  mult  paper
-       1+  1-loop    43.5521198    43.5521199    43.5521199     2  43.40
-       3-  3-loop    11.7077320    11.7077321    11.7077321     2  12.00
-       3+  3-loop    94.8552766    94.8552764    94.8552766     2  95.40
-       5-  5-loop    42.2658708    42.2658709    42.2658708     2  42.30
-       5+  5-loop   175.8167942   175.8167944   175.8167944     2 175.80
-       7-  7-loop    86.5303880    86.5303881    86.5303881     2  86.52
-
-Every change between resolutions is below 2e-7 deg (M = 2 -> 4: 1e-8 .. 1.8e-7; 8 -> 16 steps at
-M = 4: 1e-12, except 3+ 1.9e-7 and 5- 3e-8, the location's own scatter): the M = 2, 8-step values
-are converged to the digits printed, and the differences to the paper (0.15 deg at 1+, 0.29 at 3-,
-0.55 at 3+) are not a discretisation error of ours. 3- on the planar 3-loop (11.7077321) differs
-from where the phase-fixed folded branch turns near the plane (11.70785 from the switch, 11.70774
-from the gravity route) by ~1e-4 deg: that turn is where the branch's phase hyperplane stops
-cutting the shrinking orbit of folded states, not the junction (rodnet.studies.fifteen's module
-docstring). Since 2026-12-19 fold_cascade and gravity_route take m- from the planar loop too.
-
 Run:  python benchmarks/fifteen_refinement.py [--points 1+ 3- 3+ 5- 5+ 7-] [--fine]
       (--fine adds M = 8, 16 steps)
+
+Measured values, with the date and the command: docs/findings/fifteen-refinement.md.
 """
 
 from __future__ import annotations

@@ -35,11 +35,8 @@ A leg of the cascade is identified by physics, not by its position in a list:
   orbit around the planar state, and the phase hyperplane, fixed far away, stops
   cutting it before it shrinks to a point. The phase-fixed curve turns there, at a
   fold ``z_max ~ h`` off the plane (``h`` the hyperplane's offset from the planar
-  state), not at the junction. Measured on the 15-ring at ``3-``: with the phase
-  fixed at the lead from ``1+`` the curve turns at 11.7078503 deg with ``z_max``
-  0.019, 1.2e-4 deg above the planar loop's double point (11.7077321, the
-  two smallest singular values of ``F_u`` vanishing together); with the phase
-  fixed again at ``z_max`` 0.3 it turns at 11.7077321 with ``z_max`` 1.8e-4;
+  state), not at the junction (measured on the 15-ring at ``3-``:
+  docs/findings/fifteen-refinement.md);
 * the planar ``(m+2)``-loop is solved a little below the arrival, where the folded
   branch does not exist, and traced up through the junction.
 """
