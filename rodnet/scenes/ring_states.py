@@ -54,106 +54,10 @@ r"""Named states of a bigon ring, built automatically (paper section 7).
   symmetric and stable (built by :func:`grown_cell`: an ``O`` cell grown onto ``IIIIOO`` at
   120 deg). Below it T3 is one of the pair born there, stable down to pitchfork 6
   (46.5821 deg, paper 46.6), where the pair merges into the ``C_2``-symmetric branch; below
-  that, T3 is that branch, stable down to ``gamma = 0``. The paper's fold 7 at 0.0017 deg,
-  where it says T3 gains stability, is not there: traced at (M, steps) = (2, 8) and (4, 16)
-  the branch crosses ``gamma = 0`` with ``d gamma / ds`` of one sign and index 0, to
-  ``gamma = -1 deg`` (``benchmarks/ring.py --part F``). At ``gamma = 0`` it is the paper's
-  "doubly covered twisted ring" (nodes out of plane, ``z_max`` 1.22), neutrally stable: the
-  lowest eigenvalue of the second variation falls like ``gamma^2`` to 0 there (0.0025 at
-  0.98 deg, 3e-6 at 0 with 128 elements and still falling under refinement).
+  that, T3 is that branch, stable down to ``gamma = 0``.
 
-The record of what was tried for T2 and T3 before the reading above follows.
-:func:`twisted` is the last homotopy tried, kept because its parts are general
-(the node kinds :class:`rodnet.network.RotationControl`, ``PrescribedFrame`` and
-``FrameSpring``): at 60 deg the frames of nodes ``1..k-1`` are prescribed and turned
-about their chain directions ``d3`` by half a turn (node ``k`` held or not), then
-released through rotational springs whose stiffness is continued to 0. At
-w/t = 8 (M = 2, 8 steps) no variant reaches the free ring. At 60 deg the twist
-reaches half a turn for T2 (node 2 held or not) and T3 (node 3 not held), but
-the release folds back before the springs vanish: T2 at stiffness 8.7 (held) and
-5.9 (not held), T3 at 3.0; with node 3 held T3's twist folds at 141 deg; a full
-turn of node 1 folds at 288 deg; at 110 deg (where T2 has two mirror symmetries)
-the twist of node 1 folds at 102 deg.
-Tried before that: dead twisting moments about a chord (fold before a cell turns
-over); one rotation constraint per node (``RotationControl``): the twist about the
-fixed chain direction folds at 70 deg of twist at 60 deg (72 deg with node 2
-free), at 117 deg at 20 deg, and at 5 deg reaches half a turn only by turning node 1
-*in the plane* (a half turn about ``z`` is also a twist of ``pi`` about an in-plane
-axis in the swing--twist split, where that measure is singular); the free ring
-then falls onto a planar state. The roll about ``d3`` relative to ``z`` instead:
-at 5 deg node 1's ``d3`` rises to vertical (the roll's singular set) at 124 deg.
-
-Second attempt, the paper's order (twist at small ``gamma``, open with the frames
-held, release), w/t = 8, M = 2, 8 steps; frames prescribed (``PrescribedFrame``)
-from the all-``I`` state at 2 deg, every stage a continuation:
-
-* T2, node 1 turned by half a turn about ``d3``, node 2 held: the twist reaches
-  180 deg at 2 deg and the held ring opens to 60 deg (holding moments fall from
-  ~10 to ~2 on node 1, rise to ~8 on node 2); Newton on the free ring from it
-  does not converge; the spring release folds at stiffness 11.6.
-* the same with node 2 free: twist and opening reach 60 deg (holding moment
-  ~2); the spring release folds at stiffness 4.09, the dead-moment release
-  (``node_loads`` = the holding moment times ``load``, ``load`` 1 -> 0) at load
-  0.816. Past each fold the path runs back up to the bound. Opened to 110 deg
-  instead (holding moment ~4), the spring release folds at stiffness 6.05.
-* a full turn over two cells (node 1 by ``pi``, node 2 by ``2 pi``: both cells
-  twisted the same way): reaches, opens to 60 deg (holding moments ~7); the
-  spring release folds at stiffness 8.49.
-* T3 as a full turn over three cells (nodes 1, 2, 3 by ``2 pi / 3``, ``4 pi / 3``,
-  ``2 pi``): reaches, opens to 60 deg (holding moments ~15); folds at stiffness 64.6.
-* a quarter turn (T2: node 1, node 2 free; T3: nodes 1 and 2, node 3 held):
-  the twist and the opening to 60 deg reach (holding moments 8 (T2) and 15 (T3));
-  the spring release cannot start (``trace``: the residual is NaN at the initial
-  guess). The converted free node sits at ``theta = 90 deg``, the lock of its 3-1-2
-  Euler angles (a turn about ``d3`` is a turn in ``theta``), so this release needs
-  charted angles: since done (``FreeRigid(chart=...)``, ring option ``charts``;
-  spring nodes are charted at their targets), see the third attempt below. T3 with nodes 1, 2 turned
-  by 80 deg (node 3 held, holding moments ~15 at 60 deg) gives the same NaN at the
-  spring start, cause not found. With node 1 turned by 80 deg instead (T2, node 2
-  free; holding moment ~8 at 60 deg) the spring release does cross stiffness 0,
-  three times, each onto a planar state (nodes' ``z_max`` < 1e-14, every
-  ``d1 . z = 1``): ``IIIIII`` (index 0), a pattern read ``IIIIII`` of higher
-  energy (index 1) and ``OIIIII`` (index 0): the free ring untwists.
-
-Third attempt (w/t = 8, M = 2, 8 steps; scripts not kept, results here):
-
-* quarter turns with charted nodes at 60 deg (nodes ``1..k-1`` turned by 90 deg about
-  ``d3``, node ``k`` held, then the spring release with the nodes charted at their
-  targets): T3 (``k = 3``, holding moments ~11) folds at stiffness 8.43; T2 (``k = 2``,
-  holding moments ~10) crosses stiffness 0 eight times: once onto ``IIIIII`` (index 0,
-  epsilon 32.55) and otherwise onto two out-of-plane states with a node turned over
-  (``d1 . z = -0.97``), epsilon 47.780 (index 1) and 47.910 (index 2), each met in its
-  mirror images. Traced in ``gamma``, the index-1 state runs down into the bifurcated
-  branches of the three-loop pitchfork (folds 47.948 and 48.470 deg, epsilon 42.72 there)
-  and up to 180 deg with index 1, then 2 past a branch point at 85.18 deg: not T2.
-* the "doubly covered twisted ring" of the paper (T3 at ``gamma = 0``) read as a closed
-  band with twist: the exact isotropic twisted circles at ``w/t = 1``, ``gamma = 2 deg``,
-  corrected by Levenberg--Marquardt (the isotropic ring is a near-family, smallest
-  singular value ~1e-5, so plain Newton diverges), then continued in ``w/t``. With two
-  full turns of twist (the same quaternion class as the planar ring; one full turn is
-  not representable: the clamp compares quaternions, and the frame's turn round the
-  ring must stay an odd multiple of ``2 pi``) the circle is stable at ``w/t = 1``
-  (epsilon 36.7) and folds at ``w/t = 1.437``. The circle covered twice with one full
-  turn of twist is unstable (index 3 at ``w/t = 1``); at ``w/t = 8`` it and the branches
-  from its five branch points in ``w/t`` (1.0002 .. 2.246) have index 3, epsilon 39-42,
-  and traced in ``gamma`` index 3-4 up to 180 deg. Neither is T3.
-
-**The lead that built T2** (the reading above; what it found before it was built in):
-turning a cell over by half a turn about its chain direction makes an ``I`` cell an
-``O`` cell, so "twisting two consecutive cells" may end on the planar pattern
-``IIIIOO`` -- and the paper's T2 above its pitchfork 5 (77.9 deg) has two mirror
-symmetries, as planar ``IIIIOO`` has. Built by :func:`build_state` at 60 deg and traced
-up with the index every 10 points, ``IIIIOO`` has index 1 below and index 0 above a
-branch point at **77.8871 deg**, stable up to 180 deg (w/t = 8, M = 2, 8 steps); below
-60 deg its index is 1-3 (branch points 59.56, 37.70, 34.82 deg, whose branches have no
-stable point in 30-82 deg). The branch switched at 77.8871 deg (``continuation.switch``)
-runs *down* in ``gamma`` out of plane (nodes' ``z_max`` 0.14 at 77.35, 0.76 at 63.65 deg)
-with index 0 at every evaluated point checked (77.89 .. 63.65 deg; it reached 40.82 deg
-in 120 points): a supercritical pitchfork whose stable mirror pair merges into the
-planar state above it -- the paper's T2 (pitchfork 5 at 77.9 deg). ``IIIOOO`` (the
-same reading of T3) is not reached by the load homotopy from the circle (its tries end
-on ``IIIIII`` and ``IIIOIO``: the moment pairs of three consecutive ``O`` cells cancel at
-their shared nodes, so the middle cell is not pushed).
+What was tried for T2 and T3 before this reading, and why the paper's fold 7 of T3 (0.0017 deg)
+is not found: docs/findings/ring-states.md.
 """
 
 from __future__ import annotations
@@ -167,9 +71,8 @@ import continuation as C
 from continuation.newton import newton
 from continuation.problem import as_param_dict
 from rodnet.material import scene_material
-from rodnet.network import PrescribedFrame, RotationControl
-from rodnet.rotations import rotation_matrix
-from rodnet.scenes.ring import STIFFNESS_PARAM, TWIST_PARAM, cell_pattern, check_cells, ring
+from rodnet.network import PrescribedFrame
+from rodnet.scenes.ring import cell_pattern, check_cells, ring
 
 __all__ = ["build_state", "RingStateError", "BUILD_TRIES", "STATE_NAMES", "bifurcated_pair", "twisted_two", "twisted_three",
            "zero_load_states"]
@@ -456,17 +359,6 @@ def twisted_three(scene, gamma: float, rig: dict, *, half: int = 1, segments: in
     return np.asarray(end.u)
 
 
-TWIST_GAMMA = math.radians(60.0)
-"""``gamma`` at which a twisted state is made (T2 and T3 are stable there at w/t = 8)."""
-
-RELEASE_STIFFNESS = 100.0
-"""Stiffness of the rotational springs that replace the prescribed frames at the start of the
-release (the holding moments are ~10, so the frames give by ~0.1 rad)."""
-
-TWIST_TARGET = math.pi
-"""How far the twisted nodes are turned about their chain directions before the release (half a turn)."""
-
-
 def _node_frame(kind, own, p) -> jnp.ndarray:
     """The frame quaternion of a free node from its own unknowns and the parameters ``p``."""
     if isinstance(kind, PrescribedFrame):
@@ -498,108 +390,6 @@ def convert_nodes(src, dst, u, params) -> np.ndarray:
         q = _node_frame(snet.nodes[i].kind, node_u[off:off + len(snet.nodes[i].kind.unknown_names)], p)
         out.append(_own_for_frame(node.kind, q))
     return np.asarray(dst.shooting.pack(Y, mu, jnp.asarray(np.concatenate(out))))
-
-
-def holding_moments(scene, u) -> dict[int, tuple]:
-    """The holding moments ``(Mx, My, Mz)`` of the frame-prescribed nodes of ``scene`` at ``u``."""
-    net = scene.shooting.network
-    node_u = np.asarray(scene.shooting.unpack(jnp.asarray(u))[2])
-    return {int(node.name): tuple(float(v) for v in node_u[net.node_unknown_offset[i]:net.node_unknown_offset[i] + 3])
-            for i, node in enumerate(net.nodes) if isinstance(node.kind, PrescribedFrame)}
-
-
-def frame_spec(scene, u, k: int, hold: bool = True) -> tuple:
-    """``frame_nodes`` (:func:`rodnet.scenes.ring.ring`) that twist cells ``1..k`` of the ring state ``u``.
-
-    Nodes ``1..k-1`` turn by ``twist`` about their chain directions ``d3`` (axis and
-    reference frame from ``u``); node ``k`` keeps its frame (coefficient 0), so the twist
-    stays in the ``k`` cells between node ``0`` (the clamp) and node ``k``.
-    """
-    net = scene.shooting.network
-    node_u = np.asarray(scene.shooting.unpack(jnp.asarray(u))[2])
-    spec = []
-    for j in range(1, k + 1 if hold else k):
-        i = net.node_index(str(j))
-        off = net.node_unknown_offset[i]
-        q = np.asarray(net.nodes[i].kind.frame(jnp.asarray(node_u[off:off + 3])))
-        axis = tuple(float(v) for v in np.asarray(rotation_matrix(jnp.asarray(q)))[:, 0])
-        spec.append((j, axis, tuple(float(v) for v in q), 1.0 if j < k else 0.0))
-    return tuple(spec)
-
-
-def twisted_planarity(scene, u, p) -> tuple[float, float]:
-    """``(z_max, d1z_min)``: the nodes' largest ``|z|`` and the smallest ``d1 . z`` of the free
-    nodes' frames. A planar untwisted state has ``(0, 1)``; a node turned over has ``d1 . z < 0``."""
-    z = float(scene.problem.measures["z_max"](jnp.asarray(u), p))
-    net = scene.shooting.network
-    node_u = scene.shooting.unpack(jnp.asarray(u))[2]
-    d1z = min(float(np.asarray(rotation_matrix(_node_frame(node.kind, node_u[net.node_unknown_offset[i]:
-                                                                              net.node_unknown_offset[i] + 3], p)))[2, 2])
-              for i, node in enumerate(net.nodes) if node.kind.unknown_names)
-    return z, d1z
-
-
-def twisted(n: int, k: int, rig: dict, *, segments: int = 2, steps: int = 8, hold: bool = True,
-            target: float | None = None, gamma: float | None = None, log=None) -> np.ndarray:
-    """The homotopy tried for ``T<k>`` at :data:`TWIST_GAMMA`: the state if it is out of plane
-    and stable, else :class:`RingStateError` (at w/t = 8 it is the error; see the module docstring).
-
-    The frames of nodes ``1..k-1`` of the all-``I`` state are prescribed
-    (:class:`rodnet.network.PrescribedFrame`) and turned about their chain directions by
-    ``twist`` from 0 to ``target`` (default :data:`TWIST_TARGET`), node ``k``'s frame held
-    when ``hold`` (:func:`frame_spec`). The prescribed frames are then replaced by
-    rotational springs (:class:`rodnet.network.FrameSpring`) to the same frames, whose
-    stiffness is continued from :data:`RELEASE_STIFFNESS` towards 0; wherever it crosses
-    0 the free ring is Newton-corrected and accepted if it is out of plane (nodes off
-    the plane, or a node turned over: ``d1 . z < 0``) and its index is 0. ``log``:
-    a callable taking one line per stage; ``gamma`` (rad) replaces :data:`TWIST_GAMMA`.
-    """
-    from rodnet.stability import stability
-
-    say = log or (lambda *_: None)
-    turned_to = TWIST_TARGET if target is None else float(target)
-    g = TWIST_GAMMA if gamma is None else float(gamma)
-    params = {**rig, "gamma": g}
-    scene = ring(n, segments=segments, steps=steps, **rig)
-    values = scene.problem.param_values(params)
-    u0 = all_inward(scene, g, rig)
-    turn = ring(n, segments=segments, steps=steps, frame_nodes=frame_spec(scene, u0, k, hold), **rig)
-    tparams = {**params, TWIST_PARAM: 0.0}
-    b = C.trace(turn.problem, convert_nodes(scene, turn, u0, params), TWIST_PARAM, params=tparams,
-                bounds=(-turned_to, turned_to), direction=1, detect_bps=False, name=f"T{k} twist",
-                **{**_opts(), "max_points": 600})
-    tw = b.params[TWIST_PARAM]
-    say(f"T{k}: twist path {b.status}, {len(b)} points, twist max {math.degrees(tw.max()):.2f} deg")
-    u_turned = _end(b, TWIST_PARAM, turned_to, f"twisting T{k}")
-    moments = holding_moments(turn, u_turned)
-    say(f"T{k}: holding moments at {math.degrees(turned_to):g} deg: {moments}")
-    tp = as_param_dict(turn.problem.param_values({**params, TWIST_PARAM: turned_to}))
-    targets = {int(node.name): tuple(float(v) for v in node.kind.frame(tp)) for node in turn.shooting.network.nodes
-               if isinstance(node.kind, PrescribedFrame)}
-    tied = ring(n, segments=segments, steps=steps, spring_nodes=tuple(targets.items()), **rig)
-    u_tied = convert_nodes(turn, tied, u_turned, {**params, TWIST_PARAM: turned_to})
-    k0 = RELEASE_STIFFNESS
-    r0 = newton(tied.problem, u_tied, tied.problem.param_values({**params, STIFFNESS_PARAM: k0}), tol=1e-12, max_iter=30)
-    if not bool(r0.converged):
-        raise RingStateError(f"T{k}: Newton did not converge with the springs of stiffness {k0:g} at the twisted frames")
-    rel = C.trace(tied.problem, np.asarray(r0.u), STIFFNESS_PARAM, params={**params, STIFFNESS_PARAM: k0},
-                  bounds=(-0.5 * k0, 2.0 * k0), direction=-1, detect_bps=False, name=f"T{k} release",
-                  **{**_opts(), "max_points": 600, "ds": 1.0, "ds_max": 20.0})
-    lam = rel.params[STIFFNESS_PARAM]
-    say(f"T{k}: release path {rel.status}, {len(rel)} points, stiffness in [{lam.min():.3g}, {lam.max():.3g}]")
-    reached = []
-    for i, u in zero_load_states(scene.problem, rel, STIFFNESS_PARAM, values):
-        if u is None:
-            reached.append("no convergence")
-            continue
-        z, d1z = twisted_planarity(scene, u, as_param_dict(values))
-        index = stability(scene, (u, params)).index
-        say(f"T{k}: release crossing {i} (load {lam[i - 1]:.3g} .. {lam[i]:.3g}): nodes' z_max {z:.4g}, "
-            f"min d1.z {d1z:.3g}, index {index}")
-        if (z > 1e-4 or d1z < 0.0) and index == 0:
-            return u
-        reached.append(f"z_max {z:.3g}, min d1.z {d1z:.3g}, index {index}")
-    raise RingStateError(f"could not build T{k}: releasing the twisted nodes reached {', '.join(reached) or 'nothing'}")
 
 
 def build_state(n: int, cells: str, gamma: float, *, w_over_t: float | None = 8.0, a=None, b=None,
