@@ -26,13 +26,8 @@ steps to rounding (:meth:`Integrator.flow_diffeqsolve`, the reference):
   in an inner ``while_loop``; ``scan_kind="lax"`` so that forward mode works).
   Fastest to compile.
 
-Measured (2 shared CPU cores under a load average of ~4, min over 30 batches;
-13 states, one segment of length 1/4, Dopri8, 8 steps): flow ``tableau`` ~0.11 ms,
-``rolled`` ~0.18, ``step`` ~0.17, ``diffeqsolve`` ~0.26 ms; flow + Jacobian
-``tableau`` ~0.30 ms, ``rolled`` ~0.33, ``step`` ~0.40, ``diffeqsolve`` + ``jacfwd``
-~0.99 ms. Calling ``solver.step`` in a scan is *not* the 3.5-7x win over
-``diffeqsolve`` here (diffrax's inner stage loop dominates); unrolling the
-tableau is. :func:`benchmark_segment` repeats the comparison.
+Their cost per segment (flow, and flow with Jacobian) is compared in
+docs/findings/integrate.md.
 
 A vector field here has the signature ``vf(y, mu, args) -> dy/ds``
 (autonomous; ``y`` any PyTree of arrays, ``args`` any PyTree, e.g.
@@ -42,7 +37,6 @@ A vector field here has the signature ``vf(y, mu, args) -> dy/ds``
 from __future__ import annotations
 
 import dataclasses
-import time
 
 import diffrax
 import jax
@@ -50,7 +44,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
-__all__ = ["SOLVERS", "METHODS", "make_solver", "variational", "Integrator", "benchmark_segment"]
+__all__ = ["SOLVERS", "METHODS", "make_solver", "variational", "Integrator"]
 
 SOLVERS = {"dopri8": diffrax.Dopri8, "tsit5": diffrax.Tsit5, "dopri5": diffrax.Dopri5}
 METHODS = ("tableau", "rolled", "step")
@@ -263,46 +257,3 @@ class Integrator:
         return jax.vmap(lambda y, m, a, b, r: self.flow_and_jacobian(vf, y, m, a, b, r))(
             Y0, mu, s0, s1, args
         )
-
-
-def _time(fn, *args, repeats):
-    jax.block_until_ready(fn(*args))
-    t = time.perf_counter()
-    for _ in range(repeats):
-        r = fn(*args)
-    jax.block_until_ready(r)
-    return (time.perf_counter() - t) / repeats
-
-
-def benchmark_segment(vf, y0, mu, args, *, solver="dopri8", steps=8, length=0.25, repeats=200):
-    """Time one segment ``[0, length]`` after compilation with each driver (``tableau``,
-    ``step``) and ``diffeqsolve``, for the flow and for flow + ``jacfwd``.
-
-    Returns a dict ``{"<driver>_flow_s", "<driver>_jac_s", "<driver>_max_abs_diff",
-    "<driver>_max_abs_diff_jac"}`` (seconds per call; differences from the first
-    driver, ``tableau``).
-    """
-    s0, s1 = jnp.float64(0.0), jnp.float64(length)
-    n = y0.shape[0]
-    drivers = {
-        "tableau": Integrator(solver, steps, "tableau").flow,
-        "rolled": Integrator(solver, steps, "rolled").flow,
-        "step": Integrator(solver, steps, "step").flow,
-        "diffeqsolve": Integrator(solver, steps).flow_diffeqsolve,
-    }
-    out = {}
-    ref = None
-    for name, flow in drivers.items():
-        f = jax.jit(lambda y, m, flow=flow: flow(vf, y, m, s0, s1, args))
-        j = jax.jit(
-            lambda y, m, flow=flow: jax.jacfwd(lambda z: flow(vf, z[:n], z[n], s0, s1, args))(
-                jnp.concatenate([y, m[None]])
-            )
-        )
-        out[f"{name}_flow_s"] = _time(f, y0, mu, repeats=repeats)
-        out[f"{name}_jac_s"] = _time(j, y0, mu, repeats=repeats)
-        if ref is None:
-            ref = (f(y0, mu), j(y0, mu))
-        out[f"{name}_max_abs_diff"] = float(jnp.max(jnp.abs(f(y0, mu) - ref[0])))
-        out[f"{name}_max_abs_diff_jac"] = float(jnp.max(jnp.abs(j(y0, mu) - ref[1])))
-    return out

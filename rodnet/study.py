@@ -21,14 +21,10 @@ import numpy as np
 import continuation as C
 from continuation import tree
 
-__all__ = ["Progress", "trace_tree", "resume_file", "stability_hook", "scene_options_for"]
+__all__ = ["Progress", "trace_tree", "resume_file", "stability_hook"]
 
 # Continuation settings that work for the strip scenes (steps in the norm of (u, gamma)).
 DEFAULT_OPTIONS = dict(ds=0.05, ds_min=1e-6, ds_max=0.5, tol=1e-12, max_points=1500, locate_tol=1e-8)
-
-
-def scene_options_for(scene) -> dict:
-    return dict(DEFAULT_OPTIONS)
 
 
 class Progress:
@@ -120,7 +116,7 @@ def trace_tree(
     if stability is not None and stability_elements is not None:
         raise C.ProblemError("give stability or stability_elements, not both")
     problem = scene.problem
-    opts = {**scene_options_for(scene), **(options or {})}
+    opts = {**DEFAULT_OPTIONS, **(options or {})}
     lo, hi = sorted((start_value, end_value))
     direction = 1 if end_value >= start_value else -1
     values = problem.param_values({**(params or {}), param: start_value})

@@ -58,7 +58,7 @@ import socket
 import sys
 import time
 import uuid
-from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any
 
 __all__ = [
@@ -71,7 +71,6 @@ __all__ = [
     "rerun_failed",
     "run_task",
     "scene_for",
-    "tasks_over",
     "stored_tasks",
 ]
 
@@ -166,19 +165,6 @@ class Task:
         if self.locus is not None:
             names.append(f"{self.name}-{self.locus['point']}-locus")
         return tuple(names)
-
-
-def tasks_over(scene: Mapping[str, Any], over: str, values: Iterable[float], param: str, start: float, end: float,
-               *, name: str | None = None, **task_fields) -> list[Task]:
-    """One :class:`Task` per value of ``over`` (a scene option or parameter), the rest shared.
-
-    The task names are ``"<name or over>=<value>"`` (e.g. ``"w_over_t=1.5"``).
-    """
-    out = []
-    for v in values:
-        desc = {**dict(scene), over: float(v) if isinstance(v, (int, float)) else v}
-        out.append(Task(name=f"{name or over}={v:g}", scene=desc, param=param, start=start, end=end, **task_fields))
-    return out
 
 
 def validate(task: Task):

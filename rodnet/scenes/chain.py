@@ -22,7 +22,7 @@ Three ways to hold the chain (``ends``):
   point ``(end_x, end_y, 0)`` with its frame turned about ``z`` by ``end_angle``
   (parameters): an arch between two supports, whose cells interact through the
   support forces. Started exactly where the free chain's last node is, then moved to
-  the supports wanted (:func:`move_supports`).
+  the supports wanted (a continuation in ``end_x``, ``end_y`` or ``end_angle``).
 * ``"ring"``: the closed ring of :mod:`rodnet.scenes.ring` (nodes ``1 .. n``, node
   ``n`` clamped, the same strip and unknown layout) with per-cell angles; every
   start of :func:`rodnet.scenes.ring.ring` (doubly covered circle, three-loop
@@ -62,7 +62,7 @@ from rodnet.scenes.scene import Scene
 from rodnet.shooting import Shooting
 
 __all__ = ["chain", "chain_network", "ClampedPose", "gamma_names", "node_positions", "compose_cells",
-           "move_supports", "CHAIN_ENDS"]
+           "CHAIN_ENDS"]
 
 CHAIN_ENDS = ("free", "arch", "ring")
 
@@ -205,30 +205,6 @@ def compose_cells(shooting: Shooting, cells: Sequence, gammas: Sequence[float], 
     Y = np.concatenate(Ys, axis=0)  # (2n, M, 13), strips 1..2n in order
     u = shooting.pack(jnp.asarray(Y), jnp.zeros(K), jnp.asarray(np.concatenate(node_u) if node_u else np.zeros(0)))
     return u, poses
-
-
-def move_supports(scene: Scene, u, params: dict, target: dict, *, steps: int = 20, tol: float = 1e-11):
-    """Move an arch's support (``end_x``, ``end_y``, ``end_angle``) from ``params`` to
-    ``target`` in ``steps`` equal steps, Newton at each (a natural-parameter homotopy).
-
-    Returns ``(u, params)`` at the target; raises ``RuntimeError`` naming the step where
-    Newton failed (take more steps, or a target nearer the free chain's tip).
-    """
-    from continuation.newton import newton
-
-    names = [k for k in ("end_x", "end_y", "end_angle") if k in target]
-    start = {k: float(params[k]) for k in names}
-    cur = dict(params)
-    for k in range(1, int(steps) + 1):
-        t = k / int(steps)
-        for name in names:
-            cur[name] = (1 - t) * start[name] + t * float(target[name])
-        r = newton(scene.problem, u, cur, tol=tol, max_iter=40)
-        if not bool(r.converged):
-            raise RuntimeError(f"moving the supports: Newton failed at step {k}/{steps} "
-                               f"({', '.join(f'{n} = {cur[n]:.6g}' for n in names)}), |F| = {float(r.residual_norm):.3g}")
-        u = np.asarray(r.u)
-    return u, cur
 
 
 def chain(

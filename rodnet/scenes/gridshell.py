@@ -37,12 +37,11 @@ strips to share a normal, so this is a guess that Newton corrects.
 
 from __future__ import annotations
 
-import json
 import math
 
 import numpy as np
 
-__all__ = ["gridshell_description", "write_gridshell"]
+__all__ = ["gridshell_description"]
 
 Q_X = (math.sqrt(0.5), -math.sqrt(0.5), 0.0, 0.0)
 """Frame of a flat ``x`` strip: ``d1 = y``, ``d2 = z``, ``d3 = x``."""
@@ -146,12 +145,3 @@ def gridshell_description(*, spacing: float = 1.0, end_length: float = 1.0, w_ov
         out["params"]["g"] = 0.0
         out["name"] = "gridshell-2x2-weight"
     return out
-
-
-def write_gridshell(path: str, **options) -> dict:
-    """Write :func:`gridshell_description` to ``path`` (JSON); returns the description."""
-    desc = gridshell_description(**options)
-    with open(path, "w") as f:
-        json.dump(desc, f, indent=1)
-        f.write("\n")
-    return desc

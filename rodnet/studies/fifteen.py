@@ -58,7 +58,7 @@ from rodnet.study import DEFAULT_OPTIONS
 __all__ = ["CascadeLeg", "Cascade", "GravityRoute", "planar_single_loop", "fold_cascade", "gravity_route", "switch_starts",
            "RefinedPoint", "REFINEMENT_RESOLUTIONS", "continue_to", "refine_point", "OCellLeg", "OCellCascade",
            "o_cell_cascade", "one_o_cell", "two_o_cells", "ONE_O_CELL", "TWO_O_CELLS", "PAPER_ONE_O", "PAPER_TWO_O",
-           "PAPER_ALL_I", "SEVEN_OFFSET_GAMMA", "seven_loop_state", "seven_offset_loops"]
+           "PAPER_ALL_I", "SEVEN_OFFSET_GAMMA", "seven_offset_loops"]
 
 PAPER_ALL_I = {"1+": 43.4, "3-": 12.0, "3+": 95.4, "5-": 42.3, "5+": 175.8, "7-": 86.52}
 """The all-``I`` 15-ring's folding sequence as printed in the paper (deg, w/t = 8)."""
@@ -249,11 +249,6 @@ def switched_lead(branch: C.Branch, label: str, problem, offset: float, bounds, 
         raise C.ContinuationError(f"no branch could be followed from {label} of {branch.name!r} "
                                   f"({len(starts)} directions: {'; '.join(why) or 'none found'})")
     return best
-
-
-def _away_from(starts: list[C.BranchStart], tangent: np.ndarray) -> C.BranchStart:
-    """The start whose direction is farthest from ``tangent`` (the other branch of a crossing)."""
-    return min(starts, key=lambda s: abs(float(np.asarray(s.direction) @ tangent)))
 
 
 def _planar_from_junction(P, folded, minus, w_over_t, delta, gamma_hi, opts, name, path, phase=True):
@@ -910,21 +905,6 @@ SEVEN_OFFSET_GAMMA = math.radians(160.0)
 """``gamma`` at which :func:`seven_offset_loops` returns its state (rad)."""
 
 
-def seven_loop_state(*, w_over_t: float = 8.0, options=None,
-                     log: Callable[[str], None] | None = None) -> tuple[np.ndarray, float]:
-    """``(u, gamma)``: the all-``I`` planar seven-loop at 180 deg, the last leg of :func:`fold_cascade`.
-
-    About 35 min on one core; ``benchmarks/results/fifteen_cascade.npz`` (``marked/d_7-loop_end``,
-    written by ``benchmarks/fifteen_ring.py --part X``) stores the same state.
-    """
-    c = fold_cascade(w_over_t=w_over_t, max_loops=7, options=options, log=log)
-    last = c.legs[-1]
-    if last.loops != 7:
-        raise C.ContinuationError(f"the cascade stopped at the {last.loops}-loop, not the seven-loop")
-    pt = last.planar.point(len(last.planar) - 1)
-    return np.asarray(pt.u), float(pt.params["gamma"])
-
-
 def seven_offset_loops(u_seven_loop, gamma_seven_loop: float, *, gamma: float = SEVEN_OFFSET_GAMMA,
                        gamma_load: float = math.radians(170.0), cell: int = 14, load_bound: float = 40.0,
                        load_points: int = 700, w_over_t: float = 8.0, options=None,
@@ -933,7 +913,8 @@ def seven_offset_loops(u_seven_loop, gamma_seven_loop: float, *, gamma: float = 
 
     The paper's triangle of Figure bigonRingloopingmore (a): fourteen ``I`` cells in seven
     loops joined by the ``O`` cell. Built from the all-``I`` seven-loop ``u_seven_loop``
-    (at ``gamma_seven_loop``, e.g. :func:`seven_loop_state`) by a moment homotopy:
+    (at ``gamma_seven_loop``, e.g. ``marked/d_7-loop_end`` of benchmarks/results/fifteen_cascade.npz,
+    the end of :func:`fold_cascade`'s last leg) by a moment homotopy:
 
     1. the seven-loop is continued in ``gamma`` to ``gamma_load`` (170 deg);
     2. the moment pair of cell ``cell`` alone (``load_cells`` with one ``O``; ``+-load e_z``
