@@ -30,22 +30,9 @@ Everything goes to ``--out`` (default ``out/``): ``batch.json`` with every
 number and ``alpha_map.png``.
 
 Run:  python benchmarks/batch.py [--quick] [--part grid|sweep|all] [--out DIR]
-      (--quick: a 16 x 16 grid and 3 seeds; the full run takes ~10 minutes)
+      (--quick: a 16 x 16 grid and 3 seeds)
 
-Measured on this kind of machine (2 cores shared with other jobs, load average
-4-9 during the runs; ``benchmarks/results/``):
-
-* grid, n = 109, 256 points, tol 1e-10: the loop of ``continuation.newton``
-  88-132 points/s (3.3 Jacobians per point); ``batch_newton`` with Newton's
-  iterates 0.9-1.2x of that (``vmap`` does not make a shooting Jacobian cheaper:
-  one solve already integrates 8 segments x 14 tangents at once, and more
-  lanes fall out of cache); ``refresh="lazy"`` 0.8-1.3x; ``refresh="broyden"``
-  1.5-2.1x (1.5 Jacobians per point). The 64 x 64 grid: 4096/4096 converged
-  in 19-22 s (190-215 points/s), compile 5-25 s apart.
-* sweep of the five w/t (10 branches, 958 points): 98 s in-process, 85 and
-  68 s with 1 worker, 60 and 79 s with 2 workers -- the w/t = 8 task (every
-  branch point to 180 deg, ~50 of them) alone takes 45-75 s, so 2 workers
-  can gain at most ~1.5x here; every run identical to the serial one (max|du| = 0).
+Measured values: docs/findings/batch.md.
 """
 
 from __future__ import annotations

@@ -22,24 +22,7 @@ equilibrium, its derivative kernels compiled on a cold cache) and the iterations
 
 Run:  python benchmarks/design.py [--part A|B|C|D ...] | --summary
 
-Measured on this 2-core machine, shared (load average 10-18 during the runs, so every time
-is several times what an idle machine gives; cold compilation cache):
-
-    part study          answer                                         check / error          iter  first eval s  iterations s
-    A    b1_at          w/t = 3.6407529186, B1 at 30.0000000001 deg    trace: 30.0000000001   7     1547.1        52.1
-    B    three_loop_at  w/t = 6.6260092570, BP at 49.9999999413 deg    trace: 49.9999998931   6     1537.4         8.7
-    C    arch_inverse   angles recovered, max error 1.2e-10 deg        node distance 1.5e-13  31     546.5       153.2
-    D    arch_shape     half-ellipse, span 3.040173, rise 1.368078      node gap 2.1e-11        142   42.0          111.6
-
-The first evaluation compiles the derivative kernels of the implicit solve (for A and B those
-of the minimally augmented system, whose residual holds the structured Jacobian); the
-iterations after it are the optimisation proper. B stopped at loss 3.5e-15 deg^2 (no decrease
-on halving: the floor of the double branch point's test function at Newton tol 1e-11),
-C at 4.4e-26 (machine precision). D (rerun 2026-12-17, load about 3 on the 2 cores) stops at
-loss 6.1e-22 (node gap 2.1e-11, the floor of the Newton tolerance); its cells keep a clearance of
-0.936 (start 0.946), and it needs 142 L-BFGS iterations for 5 angles: the four radial gaps are a
-least-squares problem that a Gauss-Newton step would take in a few. notebooks/04_design.ipynb ran
-top to bottom in 1431 s on the same loaded machine (A 401 s, B 558 s, C 177 s, D 129 s).
+Measured answers and times: docs/findings/design.md.
 """
 
 from __future__ import annotations
@@ -50,7 +33,6 @@ import math
 import os
 import time
 
-import numpy as np
 
 RESULTS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results")
 

@@ -31,38 +31,15 @@ the paper's values. States that cannot be built yet are listed as such.
 Table E -- refinement of the ISIIIO fold (paper 53.11 deg) and the IIIIIO_1,2
 fold (paper 98.21 deg): the fold located for (segments, steps) = (2, 8), (4, 16),
 the state carried to the finer setting by Shooting.resample and traced again.
-Measured (2-core machine shared with ~10 other processes, so slow): ISIIIO
-53.0705976 (2, 8; trace 48 s) and 53.0705977 deg (4, 16; trace 249 s): converged
-to 1e-7 deg, 0.039 deg below the printed 53.11; IIIIIO_1 98.2004746 (2, 8; 21 s)
-and 98.2004746 deg (4, 16; 161 s), 0.0095 deg below the printed 98.21 (like the
-other w/t = 8 offsets, about 0.01 deg).
-Table F -- T3's C2-symmetric branch traced from 0.5 to -0.5 deg at (M, steps) = (2, 8) and
-(4, 16) (the paper: T3 "gains stability through a fold 7 at 0.0017 deg"). Measured 2026-12-18
-(core 0, load ~3): no fold at either resolution, d gamma / ds of one sign (|.| >= 1.9e-3 and
-1.4e-3), epsilon at gamma ~ 0 16.8303934 / 16.8303954, index 0, trace 0.4 / 6.7 s. The lowest
-eigenvalue of the second variation (Richardson-extrapolated) falls like gamma^2 towards 0:
-0.1541 (10 deg), 0.0456 (4.96), 0.0096 (2.02), 0.0025 (0.98), 2.7e-4 (0.32 deg) at (64, 128)
-elements, and at gamma = 0 2.2e-3, 8.4e-5, 3.0e-6 at (16, 32), (32, 64), (64, 128): zero in
-the limit. So T3 is stable for every gamma > 0 and neutrally stable at gamma = 0 (the doubly
-covered twisted ring has a zero mode); its stable interval is (0, 180] with no fold at its
-end -- the printed fold at 0.0017 deg is not a point of this branch (one-off script for the
-eigenvalues, 10 min on one core; the table itself is `--part F`).
 
-Measured Table D (2026-12-17, this 2-core machine at load ~3, persistent JAX cache
-warm): build / trace seconds IIIIII 9.0 / 8.4, three-loop 0.2 / 2.0 (bp 48.4704),
-IIIIIO 17.2 / 5.6 (fold 16.0066, bp 16.3908), IIIIIO_1 23.9 / 4.9 (fold 98.2005),
-IOIIIO 52.6 / 5.0 (fold 22.7355), ISIIIO 65.6 / 0.9 (fold 53.0706), IIOIIO 56.1 / 7.8
-(fold 13.3587), IOIOIO 55.9 / 9.0 (fold 18.0738), IOIOOI 68.3 / 2.1 (bp 104.4259),
-IOOIOO 18.7 / 10.3 (bp 33.8160, located before continuation.trace polished even crossings
-to the kernel: 33.8165 since, benchmarks/ring_phase.py). T2 and T3 (2026-12-18, core 0,
-load ~3): T2 51.3 / 6.8
-(60 -> 5 deg: fold 10.8287, then a bp 11.2830 on the way back up), T2 up 11.0 / 3.0 (bp and
-fold 77.8871: the pair turns at its pitchfork), T3 89.6 / 5.9 (30 -> -1 deg: no fold, no bp),
-T3 up 67.0 / 1.6 (bp 46.5826), T3 pair up 49.4 / 3.7 (bp and fold 83.1443).
+Table F -- T3's C2-symmetric branch traced from 0.5 to -0.5 deg at (M, steps) = (2, 8) and
+(4, 16) (the paper: T3 "gains stability through a fold 7 at 0.0017 deg"): whether it folds, the
+sign of d gamma / ds, epsilon and the index near gamma = 0.
 
 Run:  python benchmarks/ring.py [--quick]
-      (about 10-15 minutes on 2 cores for A-C, D about 30 minutes; --quick: two
-       settings and three rows; --part A|B|C|D|E: one table)
+      (--quick: two settings and three rows; --part A|B|C|D|E|F: one table)
+
+Measured values and run times, with dates and commands: docs/findings/ring.md.
 """
 
 from __future__ import annotations

@@ -20,19 +20,11 @@ Table D -- cost: compile time of the stability kernels (first call minus a warm
 call) and the warm time of one evaluation at the default resolution (32, 64)
 (median of 7), for the column (one strip), the bigon (two strips) and the 6-bigon
 ring (twelve strips, five free rigid nodes; its exact three-loop state at 60 deg,
-w/t = 8), with the size of the admissible space. Measured 2026-12-17 on this 2-core
-machine while three other jobs ran (load 5), `--tables D`:
+w/t = 8), with the size of the admissible space.
 
-    scene                    admissible dim  compile s   warm ms
-    column clamped-free                 192      38.73     375.9
-    bigon w/t=2                         378      46.41     404.0
-    6-ring three-loop w/t=8            2262      47.63   27689.5
+Run:  python benchmarks/stability.py [--quick] [--tables DABC]
 
-The 6-ring's evaluation is dominated by the dense symmetric eigenproblems of the
-reduced Hessians (1131 and 2262 at 32 and 64 elements per strip); unloaded it takes
-8-18 s (benchmarks/ring_stability.py's runs).
-
-Run:  python benchmarks/stability.py [--quick] [--tables DABC]   (about 2-3 minutes on 2 shared cores)
+Measured costs: docs/findings/stability-cost.md.
 """
 
 from __future__ import annotations

@@ -13,10 +13,8 @@
 
 Default suite: the textbook problems (analytic derivatives, forward and reverse, and a
 fold's location) and the design history file. Slow (``-m slow``), because compiling the
-strip networks' derivative kernels takes minutes on a loaded 2-core machine (measured
-cold-cache at load 12-18: bigon 406 s + 233 s setup, ring 526 s, B1 slope 1072 s, free
-chain 57 s; with the persistent cache warm, load 10-13: bigon 85 s + 88 s setup, ring 43 s,
-free chain 16 s): the scene gradients, the locus slope, the composed chain, and the
+strip networks' derivative kernels takes minutes (run times: docs/findings/test-run-times.md):
+the scene gradients, the locus slope, the composed chain, and the
 optimisation studies of ``rodnet.studies.design``.
 """
 

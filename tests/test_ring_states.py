@@ -7,8 +7,7 @@ other w/t match ours to every printed digit; ours are converged to 1e-5 deg unde
 to 0.015 deg and with our converged values to 1e-3 deg. The IIIIIO_1,2 fold is 98.2004746 deg
 (paper 98.21) and the ISIIIO fold 53.0705976 deg (paper 53.11), both unchanged to 1e-7 deg from
 (segments, steps) = (2, 8) to (4, 16) (benchmarks/ring.py, Table E); the ISIIIO test allows the
-paper 0.05 deg. Run time on the shared 2-core machine (load ~15): the two tests of ISIIIO and
-IIIIIO_1,2 together 18 min wall, 3 min CPU.
+paper 0.05 deg. Run times: docs/findings/test-run-times.md.
 """
 
 import math

@@ -1,9 +1,9 @@
 """The rotation-control node (rodnet.network.RotationControl) on a single strip.
 
 The default run has the pure twist (the multiplier against the exact torsional moment;
-one compiled problem, 12-30 s on the shared machine) and the JSON/error checks; the
-work-conjugacy check (three compiled problems, ~1 min) and the PrescribedFrame and
-FrameSpring checks (one problem each) are slow.
+one compiled problem) and the JSON/error checks; the work-conjugacy check (three compiled
+problems) and the PrescribedFrame and FrameSpring checks (one problem each) are slow
+(run times: docs/findings/test-run-times.md).
 """
 
 import math
