@@ -32,8 +32,7 @@ By default the persistent compilation cache is switched off in this process
 compile; ``--cache`` keeps the user's cache (the column then shows cache loads).
 
 Run:  python benchmarks/bigon.py [--quick] [--cache]
-      (about 6-7 minutes on 2 shared cores, ~20 s of it per setting compiling;
-       --quick: 4 settings, about 3 minutes)
+      (--quick: 4 settings; run times: docs/findings/run-times.md)
 """
 
 from __future__ import annotations

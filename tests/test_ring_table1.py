@@ -1,4 +1,4 @@
-"""Table 1 of the paper: the 6-bigon ring's three-loop branch point against w/t (slow: ~5-10 min)."""
+"""Table 1 of the paper: the 6-bigon ring's three-loop branch point against w/t (slow; run time: docs/findings/run-times.md)."""
 
 import pytest
 

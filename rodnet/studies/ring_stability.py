@@ -24,9 +24,8 @@ pitchforks (the paper's naming): their upward leg stops at the pitchfork and is
 followed onto the stable branch leaving it (:func:`stable_successor`, legs
 ``up2``, ``up3``), whose stable run continues the interval.
 
-Measured (w/t = 8, (32, 64) elements, this 2-core machine): T2 [10.8287 (fold),
-180] against the paper's [10.8, 180], through pitchfork 5 at 77.8871 (paper 77.9);
-its three legs 123 + 55 + 80 points, 175 + 102 + 129 s.
+The computed intervals are printed by ``benchmarks/ring_stability.py``; T2's is in
+docs/findings/ring-stability.md.
 """
 
 from __future__ import annotations
