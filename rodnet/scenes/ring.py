@@ -52,7 +52,7 @@ Measures: ``epsilon`` (total normalised elastic energy
 (largest ``|z|`` of any node: 0 for a planar ring) and ``mu_max``.
 The overcurvature ``n alpha / 180 deg`` needs the tangent angle ``alpha`` of the
 *isolated* bigon at the same ``gamma`` and ``w/t``; it is not a function of the
-ring's state and is computed by :func:`rodnet.scenes.overcurvature.overcurvature`.
+ring's state and is computed by :func:`rodnet.overcurvature.overcurvature`.
 """
 
 from __future__ import annotations
