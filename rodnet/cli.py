@@ -15,47 +15,12 @@ import os
 import sys
 import time
 
+from rodnet.cli_options import CliError, add_scene_options, finite, positive_int, scene_kwargs, value_list
+from rodnet.cli_sweep import add_sweep_parser
+
 __all__ = ["main"]
 
 EXIT_USAGE = 2
-
-
-class CliError(Exception):
-    """An error to report in one line."""
-
-
-def _finite(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
-    return v
-
-
-def _positive(text: str) -> float:
-    v = _finite(text)
-    if v <= 0:
-        raise argparse.ArgumentTypeError(f"must be positive, got {text}")
-    return v
-
-
-def _value_list(text: str) -> list[float]:
-    values = [_finite(t) for t in text.split(",") if t.strip()]
-    if not values:
-        raise argparse.ArgumentTypeError(f"{text!r} holds no values (give e.g. 60,90,120)")
-    return values
-
-
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text}")
-    return v
 
 
 class _Formatter(argparse.HelpFormatter):
@@ -101,47 +66,6 @@ def _check_domain(problem, name: str, *values_display: float, what: str = "value
             raise CliError(f"{what} {name}={v:g}{unit} is outside the valid range [{lo:g}, {hi:g}]{unit}")
 
 
-def _add_scene_options(p):
-    p.add_argument("--w-over-t", type=_positive, default=None, help="aspect ratio w/t of the strips' cross section")
-    p.add_argument("--a", type=_positive, default=None, help="rigidity ratio EI1/GJ (with --b, instead of --w-over-t)")
-    p.add_argument("--b", type=_positive, default=None, help="rigidity ratio EI2/GJ")
-    p.add_argument("--segments", type=_positive_int, default=None, help="shooting segments per strip")
-    p.add_argument("--steps", type=_positive_int, default=None, help="Runge-Kutta steps per segment")
-    p.add_argument("--n", type=_positive_int, default=None, help="ring: number of bigon cells (default 6); hinged-arm: number of cells N_b (default 3)")
-    p.add_argument("--cells", default=None,
-                   help="ring: the state, a pattern of I, O, S (e.g. IIIIIO), three-loop or IIIIIO_1, IIIIIO_2 (default all I)")
-
-
-def _scene_kwargs(args) -> dict:
-    kw = {"w_over_t": args.w_over_t, "a": args.a, "b": args.b, "segments": args.segments, "steps": args.steps}
-    if getattr(args, "ends", None) is not None:
-        if args.scene != "column":
-            raise CliError("--ends is an option of the column scene")
-        kw["ends"] = args.ends
-    if getattr(args, "file", None) is not None and getattr(args, "scene", None) != "network":
-        raise CliError("--file is an option of the network scene")
-    if getattr(args, "scene", None) == "ring":
-        kw["n"] = args.n if args.n is not None else 6
-        kw["cells"] = args.cells if args.cells is not None else "I" * kw["n"]
-    elif getattr(args, "scene", None) == "hinged-arm" and args.cells is None:
-        kw["n"] = args.n if args.n is not None else 3
-    elif getattr(args, "n", None) is not None or getattr(args, "cells", None) is not None:
-        raise CliError(f"--n and --cells are options of the ring scene (and --n of hinged-arm), not of {args.scene}")
-    if getattr(args, "scene", None) == "network":
-        if args.file is None:
-            raise CliError("the network scene needs --file NET.json (or .toml): nodes, strips, ends, materials")
-        if args.w_over_t is not None or args.a is not None:
-            raise CliError("the network scene takes its materials from --file, not --w-over-t/--a/--b")
-        from rodnet.scenes.from_file import read_network_file
-
-        kw = {"description": read_network_file(args.file), "segments": args.segments, "steps": args.steps}
-    if (args.a is None) != (args.b is None):
-        raise CliError("give both --a and --b, or neither")
-    if args.a is not None and args.w_over_t is not None:
-        raise CliError("give either --w-over-t or --a/--b, not both")
-    return kw
-
-
 def _to_internal(problem, name: str, value: float) -> float:
     return math.radians(value) if problem.units.get(name, "") == "rad" else value
 
@@ -160,7 +84,7 @@ def cmd_trace(args) -> int:
     from rodnet.registry import build_scene
     from rodnet.study import trace_tree
 
-    kw = _scene_kwargs(args)
+    kw = scene_kwargs(args)
     scene = build_scene(args.scene, **kw)
     problem = scene.problem
     if args.param not in problem.params:
@@ -477,7 +401,6 @@ def cmd_render(args) -> int:
 
 def cmd_locus(args) -> int:
     import continuation as C
-    from continuation.store import BranchWriter
     from rodnet.registry import scene_from_description
     from rodnet.study import DEFAULT_OPTIONS, Progress
 
@@ -595,16 +518,16 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("trace", help="trace a branch of a scene, optionally switching at branch points")
     p.add_argument("scene", choices=["bigon", "column", "ring", "hinged-arm", "network"], help="scene to build")
     p.add_argument("--file", default=None, help="network scene: the network description (JSON or TOML)")
-    _add_scene_options(p)
+    add_scene_options(p)
     p.add_argument("--ends", choices=["clamped-free", "clamped-sliding"], default=None,
                    help="column scene: the supports (default clamped-free)")
     p.add_argument("--param", default="gamma", help="continued parameter")
-    p.add_argument("--from", type=_finite, required=True, help="start value (degrees for angles)")
-    p.add_argument("--to", type=_finite, required=True, help="end value (degrees for angles)")
+    p.add_argument("--from", type=finite, required=True, help="start value (degrees for angles)")
+    p.add_argument("--to", type=finite, required=True, help="end value (degrees for angles)")
     p.add_argument("--switch", choices=["none", "first", "all"], default="none",
                    help="trace the branches crossing at no, the first or every located branch point")
-    p.add_argument("--depth", type=_positive_int, default=1, help="levels of branch switching")
-    p.add_argument("--at", type=_value_list, default=None, metavar="V1,V2,...",
+    p.add_argument("--depth", type=positive_int, default=1, help="levels of branch switching")
+    p.add_argument("--at", type=value_list, default=None, metavar="V1,V2,...",
                    help="locate a point exactly at each of these values of --param on every branch that passes "
                         "it (user points U1, U2, ...; degrees for angles)")
     p.add_argument("--out", required=True, help="HDF5 file (created or extended)")
@@ -612,9 +535,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="replace branches of the same name")
     p.add_argument("--stability", action="store_true",
                    help="store the number of unstable directions (rodnet.stability) along every branch")
-    p.add_argument("--stability-every", type=_positive_int, default=1,
+    p.add_argument("--stability-every", type=positive_int, default=1,
                    help="evaluate stability every K points (and always beside special points)")
-    p.add_argument("--stability-elements", type=_positive_int, default=64,
+    p.add_argument("--stability-elements", type=positive_int, default=64,
                    help="elements per strip of the stability test (with half of them for extrapolation)")
     p.set_defaults(func=cmd_trace)
 
@@ -636,7 +559,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("file")
     p.add_argument("--branch", required=True)
     p.add_argument("--at", required=True, help="a special point label (B1) or NAME=VALUE[#K] (gamma=90, degrees; #K: the K-th crossing)")
-    p.add_argument("--mode", type=_positive_int, default=None,
+    p.add_argument("--mode", type=positive_int, default=None,
                    help="draw the K-th lowest mode of the second variation (rodnet.stability) instead")
     p.add_argument("--out", required=True)
     p.add_argument("--force", action="store_true", help="replace an existing output file or branch")
@@ -647,8 +570,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--branch", required=True)
     p.add_argument("--point", required=True, help="label of the special point, e.g. B1")
     p.add_argument("--param2", required=True, help="second parameter, e.g. w_over_t")
-    p.add_argument("--from", type=_finite, required=True)
-    p.add_argument("--to", type=_finite, required=True)
+    p.add_argument("--from", type=finite, required=True)
+    p.add_argument("--to", type=finite, required=True)
     p.add_argument("--out", default=None, help="file for the locus (default: the input file)")
     p.add_argument("--name", default=None, help="locus branch name (default <branch>-<point>-locus)")
     p.add_argument("--force", action="store_true", help="replace an existing output file or branch")
@@ -659,8 +582,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--branch", default=None,
                    help="resume only this branch (a tree's primary or child resumes its whole tree; default: all)")
     p.set_defaults(func=cmd_resume)
-
-    from rodnet.cli_sweep import add_sweep_parser
 
     add_sweep_parser(sub)
     return ap

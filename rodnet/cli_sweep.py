@@ -14,45 +14,48 @@ its complete tasks and reruns the failed ones.
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import sys
+
+from rodnet.cli_options import add_scene_options, finite, scene_kwargs
+from rodnet.registry import SCENES, build_scene
+from rodnet.sweeps import SweepError, Task, stored_tasks, sweep, validate
 
 __all__ = ["add_sweep_parser", "cmd_sweep", "tasks_from_cli_json"]
 
 
 def _split_over(text: str):
-    from rodnet.sweeps import SweepError as CliError
 
     name, eq, values = text.partition("=")
     name = name.strip().replace("-", "_")
     if not eq or not name or not values.strip():
-        raise CliError(f"--over {text!r}: expected NAME=V1,V2,... (e.g. w_over_t=1.2,1.5,2)")
+        raise SweepError(f"--over {text!r}: expected NAME=V1,V2,... (e.g. w_over_t=1.2,1.5,2)")
     out = []
     for v in values.split(","):
         try:
             x = float(v)
         except ValueError:
-            raise CliError(f"--over {text!r}: {v.strip()!r} is not a number") from None
+            raise SweepError(f"--over {text!r}: {v.strip()!r} is not a number") from None
         if not math.isfinite(x):
-            raise CliError(f"--over {text!r}: {v.strip()!r} is not a finite number")
+            raise SweepError(f"--over {text!r}: {v.strip()!r} is not a finite number")
         out.append(int(x) if name in ("segments", "steps") and x == int(x) else x)
     return name, out
 
 
 def _parse_locus(text: str):
     """``LABEL:PARAM2=A,B`` -> (label, param2, a, b)."""
-    from rodnet.sweeps import SweepError as CliError
 
     label, colon, rest = text.partition(":")
     param2, eq, rng = rest.partition("=")
     parts = rng.split(",")
     if not (colon and eq and label and param2 and len(parts) == 2):
-        raise CliError(f"--locus {text!r}: expected LABEL:PARAM2=FROM,TO (e.g. B1:w_over_t=1,10)")
+        raise SweepError(f"--locus {text!r}: expected LABEL:PARAM2=FROM,TO (e.g. B1:w_over_t=1,10)")
     try:
         a, b = (float(x) for x in parts)
     except ValueError:
-        raise CliError(f"--locus {text!r}: FROM and TO must be numbers") from None
+        raise SweepError(f"--locus {text!r}: FROM and TO must be numbers") from None
     return label, param2.replace("-", "_"), a, b
 
 
@@ -62,7 +65,6 @@ def _internal(problem, name: str, value: float) -> float:
 
 def tasks_from_cli_json(items) -> list:
     """:class:`rodnet.sweeps.Task` s from a tasks file's JSON (angles in degrees)."""
-    from rodnet.sweeps import SweepError, Task, validate
 
     if not isinstance(items, list) or not items:
         raise SweepError("a tasks file must hold a non-empty JSON list of task objects")
@@ -99,37 +101,33 @@ def tasks_from_cli_json(items) -> list:
 
 
 def _tasks_from_args(args) -> list:
-    from rodnet.cli import _scene_kwargs
-    from rodnet.sweeps import SweepError as CliError
-    from rodnet.registry import build_scene
-    from rodnet.sweeps import Task
 
     if args.scene is None:
-        raise CliError("give a SCENE with --over, or --tasks FILE, or --rerun-failed")
+        raise SweepError("give a SCENE with --over, or --tasks FILE, or --rerun-failed")
     if args.over is None:
-        raise CliError(f"sweep {args.scene}: say what varies with --over NAME=V1,V2,... (or use --tasks FILE)")
+        raise SweepError(f"sweep {args.scene}: say what varies with --over NAME=V1,V2,... (or use --tasks FILE)")
     if getattr(args, "from") is None or args.to is None:
-        raise CliError("--from and --to are required with --over")
+        raise SweepError("--from and --to are required with --over")
     name, values = _split_over(args.over)
     try:
-        base = {k: v for k, v in _scene_kwargs(args).items() if v is not None}
-    except Exception as error:  # rodnet.cli.CliError, which `python -m rodnet.cli` imports twice
-        raise CliError(str(error)) from None
+        base = {k: v for k, v in scene_kwargs(args).items() if v is not None}
+    except Exception as error:  # rodnet.cli_options.CliError, reported as a sweep error
+        raise SweepError(str(error)) from None
     tasks = []
     locus = _parse_locus(args.locus) if args.locus else None
     for v in values:
         try:
             scene = build_scene(args.scene, **{**base, name: v})
         except (ValueError, TypeError) as error:
-            raise CliError(f"--over {name}={v:g}: {error}") from None
+            raise SweepError(f"--over {name}={v:g}: {error}") from None
         problem = scene.problem
         if args.param not in problem.params:
-            raise CliError(f"--param {args.param!r} is not a parameter of {args.scene}; it has: {', '.join(problem.params)}")
+            raise SweepError(f"--param {args.param!r} is not a parameter of {args.scene}; it has: {', '.join(problem.params)}")
         loc = None
         if locus is not None:
             label, param2, a, b = locus
             if param2 not in problem.params:
-                raise CliError(f"--locus: {param2!r} is not a parameter of {args.scene}; it has: {', '.join(problem.params)}")
+                raise SweepError(f"--locus: {param2!r} is not a parameter of {args.scene}; it has: {', '.join(problem.params)}")
             loc = {"point": label, "param2": param2, "start": _internal(problem, param2, a),
                    "end": _internal(problem, param2, b)}
         tasks.append(Task(
@@ -144,7 +142,6 @@ def _tasks_from_args(args) -> list:
 def _summary(report, tasks, stream=None, measures=()) -> dict:
     stream = stream or sys.stdout
     from continuation.store import load
-    from rodnet.sweeps import SweepError as CliError
 
     rows = []
     on_file = load(report.path)
@@ -160,7 +157,7 @@ def _summary(report, tasks, stream=None, measures=()) -> dict:
                 first = {"label": bps[0].label, br.param: math.degrees(v) if br.units.get(br.param) == "rad" else v}
                 for m in measures:
                     if m not in bps[0].measures:
-                        raise CliError(f"--report {m!r} is not a measure of branch {br.name!r}; it has: "
+                        raise SweepError(f"--report {m!r} is not a measure of branch {br.name!r}; it has: "
                                        f"{', '.join(bps[0].measures)}")
                     x = bps[0].measures[m]
                     first[m] = math.degrees(x) if br.units.get(m) == "rad" else x
@@ -180,36 +177,32 @@ def _summary(report, tasks, stream=None, measures=()) -> dict:
 
 
 def cmd_sweep(args) -> int:
-    from rodnet.sweeps import SweepError as CliError
-    from rodnet.sweeps import stored_tasks, sweep
 
     if args.rerun_failed:
         if args.tasks or args.over or args.scene:
-            raise CliError("--rerun-failed takes its tasks from --out; give no SCENE, --over or --tasks")
+            raise SweepError("--rerun-failed takes its tasks from --out; give no SCENE, --over or --tasks")
         tasks, _ = stored_tasks(args.out)
     elif args.tasks:
         if args.scene or args.over:
-            raise CliError("give either --tasks FILE or SCENE --over ..., not both")
+            raise SweepError("give either --tasks FILE or SCENE --over ..., not both")
         try:
             with open(args.tasks) as fh:
                 items = json.load(fh)
         except FileNotFoundError:
-            raise CliError(f"tasks file {args.tasks} does not exist") from None
+            raise SweepError(f"tasks file {args.tasks} does not exist") from None
         except json.JSONDecodeError as error:
-            raise CliError(f"tasks file {args.tasks} is not valid JSON ({error})") from None
+            raise SweepError(f"tasks file {args.tasks} is not valid JSON ({error})") from None
         tasks = tasks_from_cli_json(items)
     else:
         tasks = _tasks_from_args(args)
     for m in args.report or ():
-        from rodnet.sweeps import validate
 
         for t in tasks:
             measures = validate(t).problem.measures
             if m not in measures:
-                raise CliError(f"--report {m!r} is not a measure of task {t.name!r}; it has: {', '.join(measures)}")
+                raise SweepError(f"--report {m!r} is not a measure of task {t.name!r}; it has: {', '.join(measures)}")
     report = sweep(tasks, args.out, workers=args.workers, scheduler=args.scheduler, force=args.force)
     if args.json:
-        import io
 
         out = _summary(report, tasks, stream=io.StringIO(), measures=args.report or ())
         json.dump(out, sys.stdout, indent=1)
@@ -225,20 +218,17 @@ def cmd_sweep(args) -> int:
 
 def add_sweep_parser(sub) -> None:
     """Add ``rodnet sweep`` to the command line's subparsers."""
-    from rodnet.cli import _add_scene_options, _finite
-
     p = sub.add_parser("sweep", help="many independent traces in parallel (--workers N | --scheduler ADDRESS)")
-    from rodnet.registry import SCENES
 
     p.add_argument("scene", nargs="?", choices=sorted(SCENES), help="scene of every task (with --over)")
     p.add_argument("--over", metavar="NAME=V1,V2,...", help="one task per value of a scene option or parameter")
     p.add_argument("--tasks", metavar="FILE.json", help="a JSON list of tasks (angles in degrees)")
     p.add_argument("--rerun-failed", action="store_true",
                    help="rerun the tasks recorded in --out that are not complete")
-    _add_scene_options(p)
+    add_scene_options(p)
     p.add_argument("--param", default="gamma", help="continued parameter (default gamma)")
-    p.add_argument("--from", type=_finite, default=None, help="start value (degrees for angles)")
-    p.add_argument("--to", type=_finite, default=None, help="end value (degrees for angles)")
+    p.add_argument("--from", type=finite, default=None, help="start value (degrees for angles)")
+    p.add_argument("--to", type=finite, default=None, help="end value (degrees for angles)")
     p.add_argument("--switch", choices=["none", "first", "all"], default="none")
     p.add_argument("--depth", type=int, default=1)
     p.add_argument("--locus", metavar="LABEL:PARAM2=FROM,TO", default=None,

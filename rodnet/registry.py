@@ -25,10 +25,15 @@ def _bigon(**options):
     return bigon(**options)
 
 
-def _ring(**options):
-    from rodnet.scenes.ring import ring
+def _ring(cells=None, **options):
+    """The ring; with ``cells``, the ring whose start is that named state."""
+    if cells is None:
+        from rodnet.scenes.ring import ring
 
-    return ring(**options)
+        return ring(**options)
+    from rodnet.scenes.ring_states import ring_state
+
+    return ring_state(cells=cells, **options)
 
 
 def _column(**options):

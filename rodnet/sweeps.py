@@ -341,9 +341,12 @@ def _serial(tasks: Sequence[Task]) -> Iterator[tuple[str, Any]]:
 
 
 def _worker_main(conn) -> None:
-    """Entry point of a local worker process: run the tasks sent through ``conn`` until ``None``."""
-    import rodnet  # noqa: F401  (JAX configured in this process: float64, compilation cache, one BLAS thread)
+    """Entry point of a local worker process: run the tasks sent through ``conn`` until ``None``.
 
+    JAX is configured in the worker (float64, compilation cache, one BLAS thread): the
+    worker imports this module to find this function, and importing ``rodnet.sweeps`` runs
+    ``rodnet/__init__`` first.
+    """
     while True:
         try:
             msg = conn.recv()
@@ -433,9 +436,12 @@ class _LocalPool:
 
 
 def _dask_run(task_json: dict, topic: str) -> TaskResult:
-    """Run a task on a Dask worker, forwarding progress as events of ``topic``."""
-    import rodnet  # noqa: F401
-    from distributed import get_worker
+    """Run a task on a Dask worker, forwarding progress as events of ``topic``.
+
+    The worker imports ``rodnet.sweeps`` to find this function, which runs ``rodnet/__init__``
+    (JAX configuration) first.
+    """
+    from distributed import get_worker  # Dask is optional: imported only on a Dask worker
 
     worker = get_worker()
     send = lambda m: worker.log_event(topic, m)  # noqa: E731

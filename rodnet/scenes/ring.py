@@ -80,10 +80,6 @@ CELL_KINDS = {"I": 0, "O": 1, "S": 2}
 """Cell letters of a ring pattern: inward, outward, S (bigon second mode)."""
 
 
-NAMED_STATES = ("three-loop", "T2", "T3", "IIIIIO_1", "IIIIIO_2")
-"""Ring states named otherwise than by a cell pattern (:mod:`rodnet.scenes.ring_states`)."""
-
-
 def cell_signs(cells: str) -> tuple[int, ...]:
     """Load signs per cell for building a pattern: ``I -> 0`` (no load), ``O -> +1``, ``S -> 0``.
 
@@ -408,7 +404,6 @@ def ring(
     gamma: float = math.radians(2.0),
     load_cells: str | None = None,
     gravity: bool = False,
-    cells: str | None = None,
     node_loads: tuple | None = None,
     twist_nodes: tuple | None = None,
     frame_nodes: tuple | None = None,
@@ -444,41 +439,24 @@ def ring(
             frame ``chart`` (see :func:`ring_network`), so a node turned near the angles'
             lock can be followed.
         gravity: compile the gravity load ``-g z`` per unit length (parameter ``g``).
-        cells: what ``start(gamma)`` builds. ``None``: ``start(gamma, state)`` with
-            ``state`` ``"circle"`` (a guess near the doubly covered circle) or
-            ``"three-loop"`` (exact); a name (``"IIIIIO"``, ``"three-loop"``, ...):
-            ``start(gamma)`` returns that state at ``gamma``, built by
-            :func:`rodnet.scenes.ring_states.build_state`.
 
     Returns:
         A :class:`Scene` with parameters ``gamma`` (rad), ``w_over_t`` (or ``a``, ``b``)
-        and, when compiled, ``load`` and ``g``. Scenes of the same structure (all
-        arguments but ``cells``) share one :class:`Problem` and so its compiled kernels.
+        and, when compiled, ``load`` and ``g``; ``start(gamma, state)`` with ``state``
+        ``"circle"`` (a guess near the doubly covered circle) or ``"three-loop"`` (exact).
+        Scenes of the same structure share one :class:`Problem` and so its compiled
+        kernels. A scene whose ``start(gamma)`` builds a named state (``"IIIIIO"``,
+        ``"T2"``, ...) is :func:`rodnet.scenes.ring_states.ring_state`.
     """
     # normalised cache key: w/t is unused when a, b are given
-    core = _ring_core(int(n) if isinstance(n, (int, np.integer)) and not isinstance(n, bool) else n,
-                      None if w_over_t is None or a is not None else float(w_over_t), a, b, segments, steps,
-                      solver, method, float(gamma), load_cells, bool(gravity),
-                      check_node_loads(node_loads, int(n)) if isinstance(n, (int, np.integer)) else node_loads,
-                      check_twist_nodes(twist_nodes, int(n)) if isinstance(n, (int, np.integer)) else twist_nodes,
-                      check_frame_nodes(frame_nodes, int(n)) if isinstance(n, (int, np.integer)) else frame_nodes,
-                      check_spring_nodes(spring_nodes, int(n)) if isinstance(n, (int, np.integer)) else spring_nodes,
-                      check_charts(charts, int(n)) if isinstance(n, (int, np.integer)) else charts)
-    if cells is None:
-        return core
-    if cells not in NAMED_STATES:
-        cells = check_cells(cells, core.shooting.K // 2)
-
-    def start(gamma_value, state: str | None = None):
-        """``cells`` at ``gamma_value`` (rad), or ``state`` as for the core scene."""
-        if state is not None:
-            return core.start(gamma_value, state)
-        from rodnet.scenes.ring_states import build_state
-
-        return jnp.asarray(build_state(core.shooting.K // 2, cells, float(gamma_value), w_over_t=w_over_t, a=a,
-                                       b=b, segments=segments, steps=steps))
-
-    return Scene("ring", core.problem, core.shooting, start)
+    return _ring_core(int(n) if isinstance(n, (int, np.integer)) and not isinstance(n, bool) else n,
+                        None if w_over_t is None or a is not None else float(w_over_t), a, b, segments, steps,
+                        solver, method, float(gamma), load_cells, bool(gravity),
+                        check_node_loads(node_loads, int(n)) if isinstance(n, (int, np.integer)) else node_loads,
+                        check_twist_nodes(twist_nodes, int(n)) if isinstance(n, (int, np.integer)) else twist_nodes,
+                        check_frame_nodes(frame_nodes, int(n)) if isinstance(n, (int, np.integer)) else frame_nodes,
+                        check_spring_nodes(spring_nodes, int(n)) if isinstance(n, (int, np.integer)) else spring_nodes,
+                        check_charts(charts, int(n)) if isinstance(n, (int, np.integer)) else charts)
 
 
 @functools.lru_cache(maxsize=64)

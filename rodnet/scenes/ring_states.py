@@ -73,9 +73,13 @@ from continuation.problem import as_param_dict
 from rodnet.material import scene_material
 from rodnet.network import PrescribedFrame
 from rodnet.scenes.ring import cell_pattern, check_cells, ring
+from rodnet.scenes.scene import Scene
 
-__all__ = ["build_state", "RingStateError", "BUILD_TRIES", "STATE_NAMES", "bifurcated_pair", "twisted_two", "twisted_three",
-           "zero_load_states"]
+__all__ = ["build_state", "ring_state", "NAMED_STATES", "RingStateError", "BUILD_TRIES", "STATE_NAMES",
+           "bifurcated_pair", "twisted_two", "twisted_three", "zero_load_states"]
+
+NAMED_STATES = ("three-loop", "T2", "T3", "IIIIIO_1", "IIIIIO_2")
+"""Ring states named otherwise than by a cell pattern."""
 
 BUILD_TRIES = ((4.0, 60.0), (4.0, 120.0), (6.0, 150.0), (8.0, 120.0), (10.0, 150.0), (2.5, 90.0))
 """``(load L, gamma_b deg)`` tried in turn for an I/O pattern."""
@@ -451,6 +455,33 @@ def build_state(n: int, cells: str, gamma: float, *, w_over_t: float | None = 8.
     except RingStateError as error:
         raise RingStateError(f"could not build the ring state {cells}: " + "; ".join(reached) + f"; {error}") from None
     return _continue(scene, u, {**rig, "gamma": GROW_GAMMA}, "gamma", float(gamma), f"state {cells}")
+
+
+def ring_state(n: int = 6, w_over_t: float | None = 8.0, *, cells: str, a=None, b=None, segments: int = 2,
+               steps: int = 8, **options) -> Scene:
+    """The ring scene of :func:`rodnet.scenes.ring.ring` whose ``start(gamma)`` is the state ``cells``.
+
+    Args:
+        n, w_over_t, a, b, segments, steps, options: as for :func:`rodnet.scenes.ring.ring`.
+        cells: a cell pattern (``"IIIIIO"``, ...) or a name of :data:`NAMED_STATES`.
+
+    Returns:
+        A :class:`Scene` on the same :class:`Problem` as ``ring(n, w_over_t, ...)`` (so it
+        shares its compiled kernels): ``start(gamma)`` returns ``cells`` at ``gamma`` (rad),
+        built by :func:`build_state`; ``start(gamma, state)`` is the plain ring's start.
+    """
+    core = ring(n, w_over_t, a=a, b=b, segments=segments, steps=steps, **options)
+    if cells not in NAMED_STATES:
+        cells = check_cells(cells, core.shooting.K // 2)
+
+    def start(gamma_value, state: str | None = None):
+        """``cells`` at ``gamma_value`` (rad), or ``state`` as for the plain ring."""
+        if state is not None:
+            return core.start(gamma_value, state)
+        return jnp.asarray(build_state(core.shooting.K // 2, cells, float(gamma_value), w_over_t=w_over_t, a=a,
+                                       b=b, segments=segments, steps=steps))
+
+    return Scene("ring", core.problem, core.shooting, start)
 
 
 GROW_GAMMA = math.radians(120.0)
