@@ -69,7 +69,7 @@ POINTS = {
     "IIOIIO fold": ("IIOIIO", 60.0, (5.0, 60.0), "fold", 0, 13.35),
     "IOIOIO fold": ("IOIOIO", 60.0, (5.0, 60.0), "fold", 0, 18.07),
     "IOIOOI BP": ("IOIOOI", 120.0, (90.0, 120.0), "bp", 0, 104.4),
-    # IOOIOO's pitchfork 33.8 is a cluster of branch points within 0.03 deg (see the docstring); the
+    # IOOIOO's pitchfork 33.8 is a cluster of branch points within 0.03 deg (docs/findings/ring-phase.md); the
     # locus of its simple member 0.003 deg below the double point, checked by fixed-w/t traces
     "IOOIOO BP (simple)": ("IOOIOO", 60.0, (20.0, 60.0), "bp", 1, 33.8),
     # T2: its fold 6 on the mirror pair; pitchfork 5 on planar IIIIOO (T2 above it)
