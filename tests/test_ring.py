@@ -116,3 +116,22 @@ def test_three_loop_gains_stability_at_its_double_branch_point(ring6):
         g = math.radians(g_deg)
         r = rodnet.stability(ring6, (ring6.start(g, "three-loop"), {"gamma": g, "w_over_t": 8.0}))
         assert r.index == index, (g_deg, r.index, r.eigenvalues[:4])
+
+
+def test_named_state_scene_shares_the_ring_problem_and_starts_on_the_state(ring6):
+    """``--cells`` builds :func:`rodnet.scenes.ring_states.ring_state`: the plain ring's problem
+    (so its compiled kernels), whose ``start(gamma)`` is the named state -- here the exact
+    three-loop state, so the reference is ``ring6.start(gamma, "three-loop")`` -- and whose
+    ``start(gamma, state)`` is the plain ring's."""
+    from rodnet.registry import build_scene
+    from rodnet.scenes.ring_states import ring_state
+
+    gamma = math.radians(40.0)
+    named = build_scene("ring", n=6, w_over_t=8.0, cells="three-loop")
+    assert named.problem is ring6.problem
+    exact = np.asarray(ring6.start(gamma, "three-loop"))
+    np.testing.assert_allclose(np.asarray(named.start(gamma)), exact, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(np.asarray(named.start(gamma, "circle")), np.asarray(ring6.start(gamma, "circle")),
+                               rtol=0, atol=1e-15)
+    with pytest.raises(ValueError, match="3 cells but the ring has n = 6"):
+        ring_state(6, cells="IIO")
