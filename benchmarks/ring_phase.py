@@ -32,114 +32,10 @@ point, and the table, the crossings and the plot use only the run of points
 around w/t = 8 where both stay below PITCHFORK_TOL = 1e-8; the rest is drawn
 thin and dotted and kept in the JSON.
 
-Measured, first run (this shared 2-core machine, load ~15, so slow): three-loop
-BP 0 locus 30 points, 344 s; IIIIIO fold 1, 376 points, 1590 s: down to w/t = 1.46 near
-113 deg, then near (149 deg, w/t 1.56) the continuation steps back and forth and
-finally retraces the same curve up to w/t = 20 (the duplicated crossings, e.g.
-11.41/11.42 at w/t = 16, are that retrace, not a second locus); IOIIIO fold 2,
-207 points, 382 s, w/t 1.06..20; IIOIIO fold, 60 points, 196 s, w/t 1..20;
-IOIOIO fold, 156 points, 270 s, w/t 1.06..20.
-
-Measured, second run (one locus per process, `--only NAME`, core 1 shared with a
-notebook, load 2-3; times include the JAX compilation, cold for the first two):
-* three-loop BP 0 rerun (double, kernel bases aligned): the same 30 points,
-  77 s, |delta| <= 1.8e-16 and g_split <= 5.3e-15 -- the 3-fold rotation holds
-  this double point double all the way from w/t 1 to 20.
-* IOIOOI BP, simple, 104.4259 deg at w/t 8: 47 points, 5.4 min cold (1.9 min
-  warm), |delta| <= 1.4e-16; w/t 6.40..20. Down from w/t 8 the locus turns at
-  w/t 6.40 (103.1 deg) and goes back up through the branch's other pitchfork B2
-  (100.8261 deg at w/t 8, past IOIOOI's fold at 99.8432 deg) to 98.63 deg at
-  w/t 20: below w/t ~ 6.4 the two pitchforks have annihilated.
-* IIIIIO BP (sub) 98.7872 deg and IIIIIO BP (super) 124.1339 deg, simple:
-  81 / 80 points, 4.6 / 3.2 min, |delta| <= 3e-16 throughout. One closed curve:
-  from either pitchfork down to a turn at w/t 2.69 (117.0 deg) and up through the
-  other one (the crossings of the two runs agree to 0.03 deg).
-* IIIIIO_1 fold 98.2005 deg: 142 points, 3.0 min. Down to w/t 2.85 at 114.25 deg,
-  a point of the IIIIIO pitchfork locus (114.28 deg at w/t 2.84), then back up
-  along the same (gamma, w/t) curve to w/t 20 (the doubled crossings; the mirror
-  state IIIIIO_2 has the same fold curve).
-* ISIIIO fold 3 53.0706 deg: 166 points, 9.5 min. Down to w/t 1.30 at 201.8 deg,
-  past gamma = 180, and back up at gamma > 180 deg (314 deg at w/t 20): inside
-  0..180 deg its lowest w/t is ~1.45.
-* IOOIOO BP 33.8160 deg (the branch point where IOOIOO gains stability; found
-  double, two singular values of F_u below 4e-12 at w/t 8): 482 points, 17.6 min
-  cold (6.5 min warm). Not a locus: off w/t 8, g_split and |delta| grow (g_split
-  1e-7 at w/t 7.6 and 4e-7 at 9.1; |delta| 3e-6, g_split 2e-5 at w/t 6.0; ~1
-  below w/t 4) and the two small singular values of F_u grow with them (1e-5 at
-  w/t 5.8), so the double point splits and the curve solved is no longer singular; below w/t ~ 4 it runs out to gamma ~ 300 deg and wanders
-  between w/t 2.2 and 4 until max_points. Trusted part: w/t 7.9..8.1 only.
-* IOOIOO BP (simple), the simple branch point at 33.8130 deg (0.003 deg below):
-  523 points, 4.2 min; |delta| <= 3e-11 for w/t >= 7, <= 1e-8 down to w/t 2.81
-  (about 72 deg), then it grows to 0.2 and the curve is not a locus. Trusted
-  w/t 2.81..20: 28.24 deg at w/t 20, 50.69 at w/t 4. On a symmetric branch with
-  antisymmetric borders |delta| would stay at rounding (it does, ~1e-16, for
-  IIIIIO and IOIOOI); 1e-11..1e-8 here says the borders are not exactly the
-  pitchfork's -- F_u has three singular values below 1.4e-6 at 33.816 deg (the
-  next is 2.5e-4), and the SVD's vectors mix them. Renewing the borders at each
-  w/t (continuation.locus_values legs 8 -> 7 -> 6 ...) is worse: |delta| 1.5e-6 at
-  w/t 6 and 1.3e-4 at w/t 4 (52.21 deg there), so those values are not used.
-The former run that "ended without a message" during the IOOIOO locus: that
-locus alone finishes (peak resident memory 3.75 GB, no step that fails to
-converge; its lower half is the 400-point wander above, which on the loaded
-machine took most of the time). Why the all-loci process was killed was not
-reproduced; an outside time limit or memory (every state's loaded build
-problem compiled in one process) are the candidates.
-
-Measured, third run (2026-12-18, one locus per process on core 0, load ~3, compile
-included): the twisted states, built by branch switching from planar IIIIOO / IIIOOO
-(rodnet.scenes.ring_states.twisted_two, twisted_three):
-* T2 BP 5 (on planar IIIIOO) 77.8871 deg: 121 points, 162 s, |delta| <= 9.4e-16,
-  w/t 1.24..20; 76.43 (and 76.92, the locus bends back) at w/t 20, 80.48 at w/t 4.
-* T2 fold 6 (on the mirror pair) 10.8287 deg: 300 points (max_points), 204 s,
-  w/t 1.65..20; 9.06 at w/t 20, 18.51 at w/t 4, 67.31 at w/t 2.
-* T3 BP 6 (on the C2-symmetric branch) 46.5826 deg: 160 points, 190 s, |delta| <=
-  8.3e-12, w/t 1..20; 42.16 at w/t 20, 59.57 at w/t 4, 99.88 at w/t 2.
-* T3 BP 7 (on planar IIIOOO) 83.1443 deg: 78 points, 157 s, |delta| <= 1.5e-15,
-  w/t 1.85..20; 80.70 at w/t 20, 85.73 at w/t 4.
-* No locus of T3's fold 7 (paper 0.0017 deg): there is no such fold (benchmarks/ring.py
-  --part F).
-
-IOOIOO's cluster, looked at again (2026-12-18, fourth session; one-off scripts, not kept):
-* The double point is where the two smallest singular values of F_u vanish together,
-  33.8165 deg (fine scan in 1e-4 deg steps: 3.1e-8 and 1.2e-8 at 33.81646 and 33.81656). The
-  engine located it 5.7e-4 deg short before continuation.trace polished even crossings to that
-  minimum; the stored "IOOIOO BP" entry (at_8_deg 33.81596) predates the fix.
-* The cluster is dense: at w/t 20 the smallest singular values of F_u dip at 28.2308, 28.2363
-  (a pair) and beside the simple locus point 28.2388; at w/t 12 at 30.2189, 30.2240 (a pair)
-  and beside the locus point 30.2260. Every member lies within 0.01 deg of the simple locus.
-* Fixed-w/t traces started 0.5 deg below the simple locus locate a branch point 3.9e-4 deg from
-  it at w/t 2.99 (65.99016 against 65.99055) and 2.8e-4 deg from it at w/t 2.48 (80.78619 against
-  80.78647); at w/t 20, 12, 7, 5 and 4 their detection misses members of the cluster (0.002 to
-  0.01 deg away). The low part (w/t 1.5-2.8, |delta| 1e-8..7e-8) is not verified: Newton from
-  the locus state does not converge there even 2 deg away, build_state fails at w/t 2, and a
-  staircase of symmetric continuations from w/t 8 (cells i and i+3 equal to 2e-10) folds in w/t
-  at (53.2 deg, w/t 3.75).
-* A locus per symmetry class was tried and dropped: bordering with the cluster's 2..5 smallest
-  singular pairs and separating the classes by diagonalising the Schur blocks at traced points
-  together. The pair's blocks have complex eigenvalue ratios at every sample, so the cluster
-  does not split into one-dimensional classes that way.
-
-IOOIOO's locus checked along its whole length (2026-12-19, `--check "IOOIOO BP (simple)" --rows 250 256
-258 262 264 268 276 287 320 360 440 520`, core 0, 12-27 s a row; ring6_phase.json "checks"):
-* for each stored row the state, built at w/t 8 and 60 deg, is carried to 170 deg (176.2 for
-  row 250), then in w/t (no detection, no fold) to the row's exact w/t, and traced down in
-  gamma with detection (locate_tol 1e-10). Below w/t ~2.7 the fixed-w/t branch folds just
-  below the cluster (79.24 deg at w/t 2.5, 104.14 at 2.0, 131.06 at 1.64, 150.74 at 1.44) and
-  the cluster is met on the way back up, so the window is 40 deg.
-* every row agrees: the nearest located branch point is 1.3e-4 .. 6.2e-4 deg from the locus
-  where |delta| <= 3e-8 (w/t 1.64 .. 5.36), 1.8e-3 and 2.2e-3 at w/t 11.9 and 19.9 (the
-  detection there picks a neighbour in the cluster, as before), and 2.5e-3 .. 4.6e-3 deg
-  where |delta| is 2.2e-7 .. 2.3e-6 (w/t 1.37 .. 1.50, 154 .. 176 deg).
-* the cluster stays within 0.03 deg all the way: e.g. 126.02604 (double) and 126.05063 at
-  w/t 1.73; 154.48485 (double) and 154.49302 at w/t 1.50; 176.18383, 176.18384 at w/t 1.37.
-So the locus is trusted up to the largest checked |delta| (pitchfork_tol: 2.3e-6): w/t 1.34 ..
-20, i.e. the whole curve inside 0 .. 180 deg (it leaves gamma = 180 at w/t 1.35). The former
-"IOOIOO BP" entry (the double-point system, a locus only for w/t 7.9 .. 8.1, its at_8_deg
-33.81596 from before the location fix) is removed: every member of the cluster lies within
-0.03 deg of the simple locus, which the figure cannot tell apart.
-
 Run:  python benchmarks/ring_phase.py [--only NAME ...] [--plot-only] [--check NAME --rows I ...]
-      (each locus 2-18 minutes on this shared 2-core machine, compilation included)
+      (each locus takes minutes, compilation included)
+
+Measured loci, run by run, with the dates and commands: docs/findings/ring-phase.md.
 """
 
 from __future__ import annotations
@@ -173,7 +69,7 @@ POINTS = {
     "IIOIIO fold": ("IIOIIO", 60.0, (5.0, 60.0), "fold", 0, 13.35),
     "IOIOIO fold": ("IOIOIO", 60.0, (5.0, 60.0), "fold", 0, 18.07),
     "IOIOOI BP": ("IOIOOI", 120.0, (90.0, 120.0), "bp", 0, 104.4),
-    # IOOIOO's pitchfork 33.8 is a cluster of branch points within 0.03 deg (see the docstring); the
+    # IOOIOO's pitchfork 33.8 is a cluster of branch points within 0.03 deg (docs/findings/ring-phase.md); the
     # locus of its simple member 0.003 deg below the double point, checked by fixed-w/t traces
     "IOOIOO BP (simple)": ("IOOIOO", 60.0, (20.0, 60.0), "bp", 1, 33.8),
     # T2: its fold 6 on the mirror pair; pitchfork 5 on planar IIIIOO (T2 above it)
