@@ -35,8 +35,8 @@ def planar_mode_class(dX: np.ndarray, normal, mirror: np.ndarray, pairs) -> dict
     Args:
         dX: ``(K, n_s, 3)`` displacement of every strip's centerline.
         normal: unit normal of the network's plane.
-        mirror: ``(3, 3)`` mirror of the planar state, or ``None`` (the plane alone classifies).
-        pairs: strip index pairs ``(i, j)`` that the mirror exchanges (empty: no mirror).
+        mirror: ``(3, 3)`` mirror of the planar state.
+        pairs: strip index pairs ``(i, j)`` that the mirror exchanges.
     """
     dX = np.asarray(dX)
     normal = np.asarray(normal, dtype=np.float64)
@@ -46,10 +46,6 @@ def planar_mode_class(dX: np.ndarray, normal, mirror: np.ndarray, pairs) -> dict
     oop = float(np.linalg.norm(out)) / scale
     inp = float(np.linalg.norm(inplane)) / scale
     plane = "out-of-plane" if oop > 0.99 else ("in-plane" if inp > 0.99 else "mixed")
-    if mirror is None or not pairs:
-        # no mirror between strips is declared (the ring: its cells' relabelling is not a map
-        # of the shooting unknowns): the plane alone classifies the mode
-        return {"mode": plane, "plane": plane}
     sym = sum(np.linalg.norm(dX[j] - dX[i] @ mirror.T) for i, j in pairs) / scale
     anti = sum(np.linalg.norm(dX[j] + dX[i] @ mirror.T) for i, j in pairs) / scale
     parity = "symmetric" if sym < 1e-3 else ("antisymmetric" if anti < 1e-3 else "none")

@@ -117,3 +117,4 @@ def shooting_position_cols(scene, axis: int) -> list[int]:
     labels = scene.shooting.unknown_labels()
     name = " " + "xyz"[axis]
     return [j for j, s in enumerate(labels) if s.startswith("strip ") and s.endswith(name)]
+

@@ -18,9 +18,9 @@ import pytest
 import continuation as C
 from rodnet.cli import main
 from rodnet.registry import build_scene
-from rodnet.study import trace_tree
+from rodnet.study import DEFAULT_OPTIONS, trace_tree
 
-from symmetry_blocks import block_evidence, shooting_position_cols
+from symmetry_blocks import block_evidence, jacobian_at, shooting_position_cols
 
 DEG = math.pi / 180
 
@@ -149,3 +149,69 @@ def test_flat_six_ring_all_inward_state_is_built_and_traced():
     br = C.trace(scene.problem, u, "gamma", params={"gamma": 10 * DEG, "w_over_t": 20.0},
                  bounds=(10 * DEG, 12 * DEG), ds=0.05, ds_max=0.5, ds_min=1e-6, tol=1e-12)
     assert br.status == "complete" and br.special[-1].kind == "end"
+
+
+def _det_signs_and_smallest(scene, branch):
+    """Per stored point: the sign of numpy's det F_u and its smallest singular value."""
+    jac_of = scene.jitted("jacobian")
+    signs, smallest = [], []
+    for i in range(len(branch)):
+        pt = branch.point(i)
+        jac = np.asarray(jac_of(np.asarray(pt.u), scene.params(**pt.params)))
+        signs.append(np.linalg.slogdet(jac)[0])
+        smallest.append(np.linalg.svd(jac, compute_uv=False)[-2:])
+    return np.array(signs), np.array(smallest)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("w_over_t, g_build, ranges", [(20.0, 10.0, [(10.0, 0.5), (10.0, 180.0)]),
+                                                        (1.5, 1.0, [(1.0, 180.0)])])
+def test_flat_and_nearly_square_six_ring_all_inward_has_no_branch_point(w_over_t, g_build, ranges):
+    """The all-I 6-ring at w/t = 20 (very flat; built through w/t) and 1.5: no branch point is
+    reported from 0.5 (or 1) to 180 deg. Independent of the tracer: numpy's det F_u keeps its
+    sign at every stored point, and no pair of singular values comes near zero between them
+    (an even crossing would make the two smallest small together). The ring's cells are not
+    planar curves (each cell's strips leave the plane, mirror images of each other), so F_u
+    does not split by its pattern as the bigon's does (tests/symmetry_blocks.py)."""
+    from rodnet.scenes.ring_states import build_state
+
+    scene = build_scene("ring", n=6, w_over_t=w_over_t, cells="IIIIII")
+    u = build_state(6, "IIIIII", g_build * DEG, w_over_t=w_over_t)
+    for g0, g1 in ranges:
+        br = C.trace(scene.problem, u, "gamma", params={"gamma": g0 * DEG, "w_over_t": w_over_t},
+                     bounds=(min(g0, g1) * DEG, max(g0, g1) * DEG), direction=1 if g1 > g0 else -1,
+                     **{**DEFAULT_OPTIONS, "max_points": 600})
+        assert br.status == "complete" and abs(math.degrees(br.params["gamma"][-1]) - g1) < 1e-9
+        assert br.specials("bp") == [] and br.specials("fold") == []
+        signs, smallest = _det_signs_and_smallest(scene, br)
+        assert np.all(signs == signs[0]), np.flatnonzero(signs != signs[0])
+        second = smallest[:, 0]  # the second smallest singular value at each point
+        assert np.min(second) > 1e-3 * np.median(second), np.min(second)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("w_over_t, window, printed", [(20.0, (38.0, 50.0), 43.96), (1.5, (70.0, 80.0), 75.32)])
+def test_six_ring_three_loop_double_point_when_flat_and_nearly_square(w_over_t, window, printed):
+    """The three-loop's pitchfork (Table 1) traced directly at w/t = 20 and 1.5, not by the locus
+    from w/t = 8: one double point at the printed angle (to half its last digit). Independent:
+    from separate solves, two singular values of F_u vanish there (below 1e-3 of their size
+    0.01 deg away) and det F_u keeps its sign across it (an even crossing)."""
+    from rodnet.scenes.ring import ring
+
+    scene = ring(6, w_over_t)
+    g0 = window[0] * DEG
+    br = C.trace(scene.problem, np.asarray(scene.start(g0, "three-loop")), "gamma",
+                 params={"gamma": g0, "w_over_t": w_over_t}, bounds=(g0, window[1] * DEG), direction=1,
+                 **{**DEFAULT_OPTIONS, "max_points": 400})
+    (bp,) = br.specials("bp")
+    g = bp.params["gamma"]
+    assert bp.multiplicity == 2 and abs(math.degrees(g) - printed) <= 0.005, (bp.multiplicity, math.degrees(g))
+    d = 0.01 * DEG
+    svs, signs = [], []
+    for x in (g - d, g, g + d):
+        jac = jacobian_at(scene, br, x)[1]
+        svs.append(np.linalg.svd(jac, compute_uv=False))
+        signs.append(np.linalg.slogdet(jac)[0])
+    side = min(svs[0][-2], svs[2][-2])
+    assert svs[1][-2] < 1e-3 * side and svs[1][-3] > 0.1 * min(svs[0][-3], svs[2][-3]), [s[-3:] for s in svs]
+    assert signs[0] == signs[2]

@@ -67,7 +67,6 @@ import numpy as np
 from continuation.problem import Problem
 from rodnet.integrate import Integrator
 from rodnet.material import scene_material
-from rodnet.modes import planar_mode_class
 from rodnet.network import Attach, Clamped, FrameSpring, FreeRigid, Network, NetworkError, Node, PrescribedFrame, \
     RotationControl, Strip
 from rodnet.params import Expr
@@ -597,12 +596,6 @@ def _ring_core(n, w_over_t, a, b, segments, steps, solver, method, gamma, load_c
         description["twist_nodes"] = [[j, list(ax), list(ref), c, t] for j, ax, ref, c, t in twist_nodes]
     if gravity:
         description["gravity"] = True
-    def describe_kernel(u, p_values, kernel):
-        # the mode's centreline displacements at every segment start (the position entries of
-        # the shooting unknowns); the planar ring lies in the x-y plane (normal z)
-        dY = shooting.unpack(np.asarray(kernel[:-1, 0]))[0]  # (K, M, 13)
-        return planar_mode_class(dY[..., 10:13], (0.0, 0.0, 1.0), None, [])
-
     problem = Problem(
         residual=shooting.residual,
         n_unknowns=shooting.n_unknowns,
@@ -611,7 +604,6 @@ def _ring_core(n, w_over_t, a, b, segments, steps, solver, method, gamma, load_c
         units=units,
         jacobian=shooting.jacobian,
         description=description,
-        describe_kernel=describe_kernel,
     )
     return Scene("ring", problem, shooting, start)
 
