@@ -4,7 +4,7 @@ For a state (``IIIIIO``, ``T2`` or ``T3`` at w/t = 8) the branch is traced over 
 windows (``--paths``); each located special point is printed with its ``located_within`` (the
 final bracket's width in gamma) and the smallest singular values of ``F_u`` there. The reference
 is independent of the tracer: Newton solves at fixed gamma from the located point and bisection
-on the sign of numpy's ``det F_u`` to 1e-10 deg (a simple branch point; skipped with
+on the sign of numpy's ``det F_u`` to 1e-9 deg (a simple branch point; skipped with
 ``--no-reference``). Findings: ``docs/findings/2026-12-22-location-accuracy.md``.
 
     python benchmarks/location_accuracy.py IIIIIO --paths 60:130 97:100
@@ -27,13 +27,15 @@ from rodnet.scenes.ring_states import build_state
 from rodnet.study import DEFAULT_OPTIONS
 
 
-def det_sign_change(problem, u, lo_deg: float, hi_deg: float, w_over_t: float, tol_deg: float = 1e-10):
-    """Where the sign of det F_u changes between ``lo_deg`` and ``hi_deg`` (bisection on separate solves)."""
+def det_sign_change(problem, u, lo_deg: float, hi_deg: float, w_over_t: float, tol_deg: float = 1e-9):
+    """Where the sign of det F_u changes between ``lo_deg`` and ``hi_deg`` (bisection on separate solves,
+    to ``tol_deg`` or until Newton at fixed gamma no longer converges beside the singular point)."""
 
     def solve(u_, g_deg):
         g = math.radians(g_deg)
         res = newton(problem, u_, {"gamma": g, "w_over_t": w_over_t}, tol=1e-12)
-        assert bool(res.converged), g_deg
+        if not bool(res.converged):
+            return u_, None
         u_ = np.asarray(res.u)
         jac = np.asarray(problem.jac_u(u_, problem.inputs(problem.param_values({"gamma": g, "w_over_t": w_over_t}))))
         return u_, np.linalg.slogdet(jac)[0]
@@ -45,6 +47,8 @@ def det_sign_change(problem, u, lo_deg: float, hi_deg: float, w_over_t: float, t
     while hi_deg - lo_deg > tol_deg:
         mid = 0.5 * (lo_deg + hi_deg)
         u_mid, s_mid = solve(u_lo, mid)
+        if s_mid is None:
+            break
         if s_mid == s_lo:
             lo_deg, u_lo = mid, u_mid
         else:

@@ -377,22 +377,26 @@ class _Tracer:
         """Zero of ``f`` along ``z(sigma)`` between ``lo`` and ``hi`` (bracketing, Illinois).
 
         Regula falsi whose retained end has its value halved when it is kept
-        twice (superlinear, never leaves the bracket). Stops when the bracket
-        or the last move of the estimate is below the location tolerance;
-        returns the evaluated point with the smallest ``|f|``, its
-        ``located_within`` the final bracket's width in ``lam`` (or the last
-        move's, when that stopped it).
+        twice (superlinear, never leaves the bracket), until the bracket is below
+        the location tolerance. When the estimates converge from one side (the
+        last move below half the tolerance) the next evaluation is placed just
+        past the estimate, towards the other end, so that the bracket closes.
+        Returns the evaluated point with the smallest ``|f|``; its
+        ``located_within`` is the final bracket's width in ``lam``, a bound on
+        its error.
         """
         f_lo, f_hi = f(lo), f(hi)
         best, f_best = (lo, f_lo) if abs(f_lo) < abs(f_hi) else (hi, f_hi)
         side = 0
-        s_prev = prev_lam = None
-        last_move = None
+        s_prev = probe = None
         for _ in range(80):
             tol = self.tolerance(best)
             if abs(hi.sigma - lo.sigma) <= tol:
                 break
-            s = hi.sigma - f_hi * (hi.sigma - lo.sigma) / (f_hi - f_lo) if f_hi != f_lo else 0.5 * (lo.sigma + hi.sigma)
+            if probe is not None:
+                s, probe = probe, None
+            else:
+                s = hi.sigma - f_hi * (hi.sigma - lo.sigma) / (f_hi - f_lo) if f_hi != f_lo else 0.5 * (lo.sigma + hi.sigma)
             if not (min(lo.sigma, hi.sigma) < s < max(lo.sigma, hi.sigma)):
                 s = 0.5 * (lo.sigma + hi.sigma)
             m = self.interior_point(a, s, lo, hi)
@@ -402,12 +406,12 @@ class _Tracer:
             if abs(f_m) <= abs(f_best):
                 best, f_best = m, f_m
             if f_m == 0.0:
-                last_move = 0.0
+                lo = hi = m
                 break
-            if s_prev is not None and abs(s - s_prev) <= 0.5 * tol:
-                last_move = abs(best.lam - prev_lam)
-                break
-            s_prev, prev_lam = m.sigma, m.lam
+            if s_prev is not None and abs(m.sigma - s_prev) <= 0.5 * tol:
+                other = lo if (f_m > 0) == (f_hi > 0) else hi  # the end where f has the other sign
+                probe = m.sigma + math.copysign(0.9 * tol, other.sigma - m.sigma)
+            s_prev = m.sigma
             if (f_m > 0) == (f_hi > 0):
                 hi, f_hi = m, f_m
                 if side == 1:
@@ -418,8 +422,7 @@ class _Tracer:
                 if side == -1:
                     f_hi *= 0.5
                 side = -1
-        width = abs(hi.lam - lo.lam) if last_move is None else last_move
-        return dataclasses.replace(best, located_within=float(width))
+        return dataclasses.replace(best, located_within=float(abs(hi.lam - lo.lam)))
 
     def interior_point(self, a: _State, sigma: float, lo: _State, hi: _State) -> _State | None:
         """A point of the family strictly inside ``(lo, hi)``: at ``sigma`` if its correction converges.

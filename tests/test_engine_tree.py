@@ -56,3 +56,30 @@ def test_a_primary_whose_start_does_not_converge_is_stored_failed_and_the_tree_f
         tree.trace_tree(prob, np.array([0.0]), _plan(), path=path)
     assert load(path, "s").status.startswith("failed: Newton did not converge at the start")
     assert tree.tree_plans(path)["s"].finished
+
+
+def test_a_child_that_cannot_start_is_stored_failed_and_the_others_are_traced(tmp_path):
+    """Two pitchforks of a decoupled pair, x (lam - x^2) = 0 at lam = 0 and y (lam - 1 - y^2) = 0 at
+    lam = 1; the residual is undefined (NaN) off y = 0, so the second child cannot leave its branch
+    point: every correction a switching step away from y = 0 fails. It is stored as a failed branch
+    with its reason (and only the branch point), the first child and the primary are complete, and
+    the tree is finished."""
+    def residual(u, p):
+        x, y = u[0], u[1]
+        off_domain = jnp.where(y != 0.0, jnp.nan, 0.0)
+        return jnp.array([x * (p["lam"] - x ** 2), y * (p["lam"] - 1.0 - y ** 2) + off_domain])
+
+    prob = C.Problem(residual, 2, {"lam": -0.5}, description={"problem": "two pitchforks, one leaves the domain"})
+    plan = tree.TreePlan(name="p", param="lam", bounds=(-0.5, 1.5), direction=1, params={"lam": -0.5},
+                         switch="all", options=dict(ds=0.05, ds_max=0.1, ds_min=1e-6, tol=1e-12, max_points=200))
+    path = tmp_path / "two.h5"
+    branches = tree.trace_tree(prob, np.array([0.0, 0.0]), plan, path=path)
+    by_name = {b.name: b for b in branches}
+    primary = by_name["p"]
+    assert primary.status == "complete" and [round(s.params["lam"], 6) for s in primary.specials("bp")] == [0.0, 1.0]
+    b1, b2 = (f"p-{s.label}" for s in primary.specials("bp"))
+    assert by_name[b1].status == "complete" and np.max(np.abs(by_name[b1].u[:, 0])) > 0.1  # the x pitchfork's branch
+    assert by_name[b2].status.startswith("failed: corrector did not converge") and len(by_name[b2]) <= 1
+    stored = {n: load(path, n).status for n in list_branches(path)}
+    assert stored[b1] == "complete" and stored[b2].startswith("failed")
+    assert tree.tree_plans(path)["p"].finished

@@ -119,6 +119,11 @@ def test_t2_pair_and_planar_branch():
                  **{**DEFAULT_OPTIONS, "max_points": 200, "max_bps": 1})
     bp = _first(up, "bp")
     assert bp == pytest.approx(T2_PITCHFORK, abs=1e-3) and abs(bp - 77.9) < 0.05
+    # the pair turns at its pitchfork: the branch point is the fold F1 (where B is singular), located
+    # to the tolerance (it was 2.6e-5 deg above F1, within a bracket of 5e-3 deg)
+    (sp,) = up.specials("bp")
+    assert up.specials("fold") and abs(bp - _first(up, "fold")) < 1e-9 and "fold" in sp.info["located"]
+    assert sp.info["located_within"] <= DEFAULT_OPTIONS["locate_tol"] * max(1.0, sp.params["gamma"])
     g_hi = math.radians(110.0)
     u_hi = build_state(6, "T2", g_hi, w_over_t=8.0)
     p_hi = as_param_dict(scene.problem.param_values({"gamma": g_hi}))
@@ -157,6 +162,10 @@ def test_t3_branches_and_no_fold_near_zero():
                  **{**DEFAULT_OPTIONS, "max_points": 200, "max_bps": 1})
     bp6 = _first(up, "bp")
     assert bp6 == pytest.approx(T3_PITCHFORKS[0], abs=1e-3) and abs(bp6 - 46.6) < 0.05
+    # located to the tolerance it reports (it was 46.58263988, 3.1e-4 deg high: the location loop
+    # stopped at the first failed correction beside the point)
+    sp6 = up.specials("bp")[0]
+    assert sp6.info["located_within"] <= DEFAULT_OPTIONS["locate_tol"] * max(1.0, sp6.params["gamma"])
     g, params, u = at(60.0)  # one of the pairs
     assert rodnet.stability(scene, (u, params)).index == 0
     up = C.trace(scene.problem, u, "gamma", params=params, bounds=(g, math.radians(90.0)), direction=1, name="T3",
