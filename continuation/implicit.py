@@ -143,7 +143,8 @@ def equilibrium(problem: Problem, u_guess, p: dict, *, tol: float = 1e-11, max_i
     return Equilibrium(u, stats[0], stats[1], stats[2])
 
 
-def special_point_inputs(problem: Problem, param: str, kind: str, u, params: dict, multiplicity: int = 1):
+def special_point_inputs(problem: Problem, param: str, kind: str, u, params: dict, multiplicity: int = 1, *,
+                         second_derivatives: str = "differences"):
     """What :func:`special_point` needs, from a located special point of ``problem``.
 
     Args:
@@ -154,12 +155,16 @@ def special_point_inputs(problem: Problem, param: str, kind: str, u, params: dic
         u: ``(n,)`` the base unknowns at (or near) the point.
         params: parameter values there (``{name: float}``, ``param`` included).
         multiplicity: 2 for a double branch point held by a symmetry.
+        second_derivatives: how the augmented system differentiates ``F_u``
+            (:func:`continuation.locus.augmented_problem`): ``"differences"`` (central
+            differences of ``F_u``; forward mode only) or ``"forward"`` (nested forward
+            mode, exact; reverse mode too).
 
     Returns:
         ``(augmented, w_guess, p)``: the augmented :class:`Problem`, its start
         ``(u, [delta = 0], lam)`` and its input dict (parameters and bordering data).
     """
-    aug = augmented_problem(problem, param, kind, multiplicity)
+    aug = augmented_problem(problem, param, kind, multiplicity, second_derivatives=second_derivatives)
     m = int(multiplicity)
     data = locus_data(problem, u, params, m, param=param)  # a double point: kernel bases aligned
     w_guess = _augmented_start(u, params, param, kind, m)
@@ -175,5 +180,11 @@ def special_point(augmented: Problem, w_guess, p: dict, *, tol: float = 1e-11, m
     point's parameter, differentiable in every entry of ``p`` (e.g.
     ``d gamma_B1 / d (w/t)``) by the implicit function theorem on the augmented
     system, which is regular at a fold or at a transversal symmetric branch point.
+
+    The derivative needs ``F_u`` differentiated (in the Jacobian of the augmented system and
+    in ``F_p dp``): with the default ``second_derivatives="differences"`` of
+    :func:`special_point_inputs` both are central differences of ``F_u``, so the derivative
+    carries their relative error (about ``1e-10``) and only forward mode (``jax.jvp``,
+    ``jax.jacfwd``) is available; ``"forward"`` is exact and also serves ``jax.grad``.
     """
     return equilibrium(augmented, w_guess, p, tol=tol, max_iter=max_iter)

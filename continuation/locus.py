@@ -49,6 +49,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .branch import Branch
+from .differences import SECOND_DERIVATIVE_STEP, differenced
 from .kernels import kernels_for
 from .problem import Problem, ProblemError
 from .trace import trace
@@ -67,7 +68,13 @@ def _null_vectors(fu: np.ndarray, m: int = 1):
 LOCUS_DATA = ("locus_b", "locus_c", "locus_u0")
 
 
-def augmented_problem(problem: Problem, param: str, kind: str, multiplicity: int = 1) -> Problem:
+SECOND_DERIVATIVES = ("differences", "forward")
+"""How :func:`augmented_problem` differentiates ``F_u``: central differences of ``F_u`` itself
+(:mod:`continuation.differences`; the default) or nested forward mode (exact, compiles far longer)."""
+
+
+def augmented_problem(problem: Problem, param: str, kind: str, multiplicity: int = 1, *,
+                      second_derivatives: str = "differences") -> Problem:
     """The minimally augmented :class:`Problem` whose solutions are the folds
     (``kind="fold"``) or pitchforks (``kind="bp"``) of ``problem`` in ``param``;
     with ``multiplicity=2`` the branch points of multiplicity 2 that a symmetry
@@ -77,6 +84,14 @@ def augmented_problem(problem: Problem, param: str, kind: str, multiplicity: int
     reference ``u_0`` are *data* of the problem (``locus_b``, ``locus_c``,
     ``locus_u0``), traced inputs: one compiled set of kernels serves every locus
     of the same base problem, kind and multiplicity (cached on the base problem).
+
+    The test function ``g`` reads ``F_u``, so the Jacobian of the augmented system and any
+    forward-mode derivative of its residual (``F_lam`` of the locus parameter, ``F_p dp``
+    of a differentiable special point) need derivatives of ``F_u``. With
+    ``second_derivatives="differences"`` they are central differences of ``F_u`` (step
+    ``h = 1e-5 max(1, max|x|)``, relative error about ``1e-10``; the residual itself is
+    exact, so Newton converges to the same points); ``"forward"`` nests forward mode
+    through ``F_u`` (exact to rounding).
     """
     if kind not in ("fold", "bp"):
         raise ProblemError(f"a locus can follow a 'fold' or a 'bp' (pitchfork), not {kind!r}")
@@ -85,7 +100,12 @@ def augmented_problem(problem: Problem, param: str, kind: str, multiplicity: int
         raise ProblemError(
             f"a locus follows a fold, a simple branch point or a symmetric double one; got {kind!r} of multiplicity {multiplicity!r}"
         )
+    if second_derivatives not in SECOND_DERIVATIVES:
+        raise ProblemError(f"second_derivatives is one of {SECOND_DERIVATIVES}, not {second_derivatives!r}")
+    exact = second_derivatives == "forward"
     key = ("locus", param, kind) if m == 1 else ("locus", param, kind, m)
+    if exact:
+        key = key + ("forward",)
     cached = problem._kernels.get(key)
     if cached is not None:
         return cached
@@ -111,15 +131,47 @@ def augmented_problem(problem: Problem, param: str, kind: str, multiplicity: int
         y = jnp.linalg.solve(mat.T, rhs)
         return x[:n], x[n:], y[:n]
 
+    if exact:
+        def jac_in_residual(u, q):
+            return problem.jac_u(u, q)
+    else:
+        # F_u with its forward-mode derivatives (in u and in every parameter) by central differences
+        differenced_jac = differenced(lambda uq: problem.jac_u(*uq))
+
+        def jac_in_residual(u, q):
+            return differenced_jac((u, q))
+
     def residual(w, p):
         u, q, delta = split(w, p)
         f = problem.residual(u, q)
-        _, G, _ = bordered(problem.jac_u(u, q), p)
+        _, G, _ = bordered(jac_in_residual(u, q), p)
         g = jnp.trace(G) / m
         if extra:
             b, c = borders(p)
             return jnp.concatenate([f + b @ delta, g[None], c.T @ (u - p["locus_u0"])])
         return jnp.concatenate([f, g[None]])
+
+    def jac_of(q, u_, lam_):
+        q_ = dict(q)
+        q_[param] = lam_
+        return problem.jac_u(u_, q_)
+
+    def derivatives_of_jac(u, lam, q, v):
+        """``dJ (m+1, n, n)``: ``dJ_k = d/de F_u(u + e v_k, lam)`` for ``k < m`` (``v`` is ``(n, m)``)
+        and ``dJ_m = d/de F_u(u, lam + e)``."""
+        tan_u = jnp.concatenate([v.T, jnp.zeros((1, n))], axis=0)
+        tan_l = jnp.concatenate([jnp.zeros(m), jnp.ones(1)])
+        if exact:
+            # forward mode over the (structured) Jacobian, no reverse pass
+            return jax.vmap(lambda tu, tl: jax.jvp(lambda a, b: jac_of(q, a, b), (u, lam), (tu, tl))[1])(tan_u, tan_l)
+        # central differences along each unit direction (tu, tl) / s (module differences), the
+        # 2 (m + 1) shifted points in one vmapped call: one batched copy of F_u to compile
+        s = jnp.maximum(jnp.max(jnp.abs(tan_u), axis=1), tan_l)
+        h = SECOND_DERIVATIVE_STEP * jnp.maximum(1.0, jnp.maximum(jnp.max(jnp.abs(u)), jnp.abs(lam)))
+        du, dl = h * tan_u / s[:, None], h * tan_l / s
+        js = jax.vmap(lambda a, b: jac_of(q, a, b))(jnp.concatenate([u + du, u - du]), jnp.concatenate([lam + dl, lam - dl]))
+        k = m + 1
+        return (js[:k] - js[k:]) * (s / (2.0 * h))[:, None, None]
 
     def jacobian(w, p):
         u, q, delta = split(w, p)
@@ -127,25 +179,11 @@ def augmented_problem(problem: Problem, param: str, kind: str, multiplicity: int
         fu_ = problem.jac_u(u, q)
         v, _, wv = bordered(fu_, p)
         v, wv = jax.lax.stop_gradient(v), jax.lax.stop_gradient(wv)
+        dJ = derivatives_of_jac(u, lam, q, v)
+        _, f_lam = jax.jvp(lambda l_: problem.residual(u, {**q, param: l_}), (lam,), (jnp.ones_like(lam),))
 
-        def f_of(u_, lam_):
-            q_ = dict(q)
-            q_[param] = lam_
-            return problem.residual(u_, q_)
-
-        def jac_of(u_, lam_):
-            q_ = dict(q)
-            q_[param] = lam_
-            return problem.jac_u(u_, q_)
-
-        _, f_lam = jax.jvp(lambda l_: f_of(u, l_), (lam,), (jnp.ones_like(lam),))
-
-        # dJ_k = d/de F_u(u + e v_k) (k < m) and d/de F_u(u, lam + e): forward mode over the
-        # (structured) Jacobian, no reverse pass. By the symmetry of second derivatives
+        # By the symmetry of second derivatives
         # g_u = -(1/m) sum_k w_k^T dJ_k and g_lam = -(1/m) sum_k w_k^T dJ_lam v_k.
-        tan_u = jnp.concatenate([v.T, jnp.zeros((1, n))], axis=0)
-        tan_l = jnp.concatenate([jnp.zeros(m), jnp.ones(1)])
-        dJ = jax.vmap(lambda tu, tl: jax.jvp(jac_of, (u, lam), (tu, tl))[1])(tan_u, tan_l)
         g_u = -jnp.einsum("ik,kij->j", wv, dJ[:m]) / m
         g_lam = -jnp.einsum("ik,ij,jk->", wv, dJ[m], v) / m
         if extra:
@@ -175,6 +213,8 @@ def augmented_problem(problem: Problem, param: str, kind: str, multiplicity: int
     description = {"locus": kind, "param": param, "base": dict(problem.description)}
     if m > 1:
         description["multiplicity"] = m
+    if exact:
+        description["second_derivatives"] = second_derivatives
     shape = (n,) if m == 1 else (n, m)
     aug = Problem(
         residual=residual,
@@ -211,7 +251,9 @@ def _compiled_fu(problem: Problem, param: str | None, u, params: dict) -> np.nda
     values = problem.param_values(params)
     pfixed = problem.inputs({name: v for name, v in values.items() if name != param})
     z = jnp.asarray(np.concatenate([np.asarray(u, dtype=np.float64), [float(values[param])]]))
-    return np.asarray(k.jac_z(z, pfixed))[:, :-1]
+    # the step kernel's F_z (ContinuationKernels.jacobian): the kernel the branch compiled (or a
+    # persistent-cache hit in a new process), where k.jac_z would be one more compilation
+    return np.asarray(k.jacobian(z, pfixed))[:, :-1]
 
 
 def _align_left_kernel(problem: Problem, u_star, params: dict, param: str, direction, b_vec, c_vec):
