@@ -144,7 +144,7 @@ def equilibrium(problem: Problem, u_guess, p: dict, *, tol: float = 1e-11, max_i
 
 
 def special_point_inputs(problem: Problem, param: str, kind: str, u, params: dict, multiplicity: int = 1, *,
-                         second_derivatives: str = "differences"):
+                         second_derivatives: str = "forward"):
     """What :func:`special_point` needs, from a located special point of ``problem``.
 
     Args:
@@ -182,9 +182,9 @@ def special_point(augmented: Problem, w_guess, p: dict, *, tol: float = 1e-11, m
     system, which is regular at a fold or at a transversal symmetric branch point.
 
     The derivative needs ``F_u`` differentiated (in the Jacobian of the augmented system and
-    in ``F_p dp``): with the default ``second_derivatives="differences"`` of
-    :func:`special_point_inputs` both are central differences of ``F_u``, so the derivative
-    carries their relative error (about ``1e-10``) and only forward mode (``jax.jvp``,
-    ``jax.jacfwd``) is available; ``"forward"`` is exact and also serves ``jax.grad``.
+    in ``F_p dp``): by nested forward mode with the default ``second_derivatives="forward"``
+    of :func:`special_point_inputs` (exact; ``jax.grad`` too); with ``"differences"`` by
+    central differences of ``F_u``, so the derivative carries their relative error (about
+    ``1e-10``) and only forward mode (``jax.jvp``, ``jax.jacfwd``) is available.
     """
     return equilibrium(augmented, w_guess, p, tol=tol, max_iter=max_iter)

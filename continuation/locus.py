@@ -68,13 +68,13 @@ def _null_vectors(fu: np.ndarray, m: int = 1):
 LOCUS_DATA = ("locus_b", "locus_c", "locus_u0")
 
 
-SECOND_DERIVATIVES = ("differences", "forward")
-"""How :func:`augmented_problem` differentiates ``F_u``: central differences of ``F_u`` itself
-(:mod:`continuation.differences`; the default) or nested forward mode (exact, compiles far longer)."""
+SECOND_DERIVATIVES = ("forward", "differences")
+"""How :func:`augmented_problem` differentiates ``F_u``: nested forward mode (exact; the default)
+or central differences of ``F_u`` itself (:mod:`continuation.differences`)."""
 
 
 def augmented_problem(problem: Problem, param: str, kind: str, multiplicity: int = 1, *,
-                      second_derivatives: str = "differences") -> Problem:
+                      second_derivatives: str = "forward") -> Problem:
     """The minimally augmented :class:`Problem` whose solutions are the folds
     (``kind="fold"``) or pitchforks (``kind="bp"``) of ``problem`` in ``param``;
     with ``multiplicity=2`` the branch points of multiplicity 2 that a symmetry
@@ -88,10 +88,11 @@ def augmented_problem(problem: Problem, param: str, kind: str, multiplicity: int
     The test function ``g`` reads ``F_u``, so the Jacobian of the augmented system and any
     forward-mode derivative of its residual (``F_lam`` of the locus parameter, ``F_p dp``
     of a differentiable special point) need derivatives of ``F_u``. With
-    ``second_derivatives="differences"`` they are central differences of ``F_u`` (step
-    ``h = 1e-5 max(1, max|x|)``, relative error about ``1e-10``; the residual itself is
-    exact, so Newton converges to the same points); ``"forward"`` nests forward mode
-    through ``F_u`` (exact to rounding).
+    ``second_derivatives="forward"`` (the default) they nest forward mode through ``F_u``
+    (exact to rounding); with ``"differences"`` they are central differences of ``F_u``
+    itself (:mod:`continuation.differences`, step ``h = 1e-5 max(1, max|x|)``, relative error
+    about ``1e-10``; the residual stays exact, so Newton converges to the same points;
+    forward mode only, no ``jax.grad``).
     """
     if kind not in ("fold", "bp"):
         raise ProblemError(f"a locus can follow a 'fold' or a 'bp' (pitchfork), not {kind!r}")
@@ -104,8 +105,8 @@ def augmented_problem(problem: Problem, param: str, kind: str, multiplicity: int
         raise ProblemError(f"second_derivatives is one of {SECOND_DERIVATIVES}, not {second_derivatives!r}")
     exact = second_derivatives == "forward"
     key = ("locus", param, kind) if m == 1 else ("locus", param, kind, m)
-    if exact:
-        key = key + ("forward",)
+    if not exact:
+        key = key + (second_derivatives,)
     cached = problem._kernels.get(key)
     if cached is not None:
         return cached
@@ -131,20 +132,20 @@ def augmented_problem(problem: Problem, param: str, kind: str, multiplicity: int
         y = jnp.linalg.solve(mat.T, rhs)
         return x[:n], x[n:], y[:n]
 
+    base_residual, raw_jac = problem.residual, problem.jac_u
     if exact:
-        def jac_in_residual(u, q):
-            return problem.jac_u(u, q)
+        base_jac = problem.jac_u
     else:
-        # F_u with its forward-mode derivatives (in u and in every parameter) by central differences
+        # F_u with its forward-mode derivatives (in u and every parameter) by central differences
         differenced_jac = differenced(lambda uq: problem.jac_u(*uq))
 
-        def jac_in_residual(u, q):
+        def base_jac(u, q):
             return differenced_jac((u, q))
 
     def residual(w, p):
         u, q, delta = split(w, p)
-        f = problem.residual(u, q)
-        _, G, _ = bordered(jac_in_residual(u, q), p)
+        f = base_residual(u, q)
+        _, G, _ = bordered(base_jac(u, q), p)
         g = jnp.trace(G) / m
         if extra:
             b, c = borders(p)
@@ -154,7 +155,7 @@ def augmented_problem(problem: Problem, param: str, kind: str, multiplicity: int
     def jac_of(q, u_, lam_):
         q_ = dict(q)
         q_[param] = lam_
-        return problem.jac_u(u_, q_)
+        return raw_jac(u_, q_)
 
     def derivatives_of_jac(u, lam, q, v):
         """``dJ (m+1, n, n)``: ``dJ_k = d/de F_u(u + e v_k, lam)`` for ``k < m`` (``v`` is ``(n, m)``)
@@ -164,8 +165,8 @@ def augmented_problem(problem: Problem, param: str, kind: str, multiplicity: int
         if exact:
             # forward mode over the (structured) Jacobian, no reverse pass
             return jax.vmap(lambda tu, tl: jax.jvp(lambda a, b: jac_of(q, a, b), (u, lam), (tu, tl))[1])(tan_u, tan_l)
-        # central differences along each unit direction (tu, tl) / s (module differences), the
-        # 2 (m + 1) shifted points in one vmapped call: one batched copy of F_u to compile
+        # central differences along each unit direction (tu, tl) / s (continuation.differences),
+        # the 2 (m + 1) shifted points in one vmapped call
         s = jnp.maximum(jnp.max(jnp.abs(tan_u), axis=1), tan_l)
         h = SECOND_DERIVATIVE_STEP * jnp.maximum(1.0, jnp.maximum(jnp.max(jnp.abs(u)), jnp.abs(lam)))
         du, dl = h * tan_u / s[:, None], h * tan_l / s
@@ -176,11 +177,11 @@ def augmented_problem(problem: Problem, param: str, kind: str, multiplicity: int
     def jacobian(w, p):
         u, q, delta = split(w, p)
         lam = w[-1]
-        fu_ = problem.jac_u(u, q)
+        fu_ = raw_jac(u, q)
         v, _, wv = bordered(fu_, p)
         v, wv = jax.lax.stop_gradient(v), jax.lax.stop_gradient(wv)
         dJ = derivatives_of_jac(u, lam, q, v)
-        _, f_lam = jax.jvp(lambda l_: problem.residual(u, {**q, param: l_}), (lam,), (jnp.ones_like(lam),))
+        _, f_lam = jax.jvp(lambda l_: base_residual(u, {**q, param: l_}), (lam,), (jnp.ones_like(lam),))
 
         # By the symmetry of second derivatives
         # g_u = -(1/m) sum_k w_k^T dJ_k and g_lam = -(1/m) sum_k w_k^T dJ_lam v_k.
@@ -206,14 +207,14 @@ def augmented_problem(problem: Problem, param: str, kind: str, multiplicity: int
 
         def g_split(w, p):
             u, q, _ = split(w, p)
-            _, G, _ = bordered(problem.jac_u(u, q), p)
+            _, G, _ = bordered(raw_jac(u, q), p)
             return jnp.max(jnp.abs(G - jnp.trace(G) / m * jnp.eye(m)))
 
         measures["g_split"] = g_split
     description = {"locus": kind, "param": param, "base": dict(problem.description)}
     if m > 1:
         description["multiplicity"] = m
-    if exact:
+    if not exact:
         description["second_derivatives"] = second_derivatives
     shape = (n,) if m == 1 else (n, m)
     aug = Problem(
@@ -308,7 +309,7 @@ def locus_data(problem: Problem, u_star, params: dict, multiplicity: int = 1, *,
     return {"locus_b": b_vec, "locus_c": c_vec, "locus_u0": np.asarray(u_star, dtype=np.float64)}
 
 
-def _locus_setup(branch: Branch, label: str, param2: str, problem: Problem | None):
+def _locus_setup(branch: Branch, label: str, param2: str, problem: Problem | None, second_derivatives: str):
     """``(problem, special point, its Point, multiplicity, augmented problem)`` for a locus of ``label``."""
     problem = problem or branch.problem
     if problem is None:
@@ -320,7 +321,8 @@ def _locus_setup(branch: Branch, label: str, param2: str, problem: Problem | Non
     m = sp.multiplicity if sp.kind == "bp" else 1
     if m > 2:
         raise ProblemError(f"{label} is a branch point of multiplicity {m}; loci follow simple and double ones")
-    return problem, sp, branch.point(sp.index), m, augmented_problem(problem, branch.param, sp.kind, m)
+    aug = augmented_problem(problem, branch.param, sp.kind, m, second_derivatives=second_derivatives)
+    return problem, sp, branch.point(sp.index), m, aug
 
 
 def _augmented_start(u, params: dict, param: str, kind: str, m: int) -> np.ndarray:
@@ -329,14 +331,16 @@ def _augmented_start(u, params: dict, param: str, kind: str, m: int) -> np.ndarr
 
 
 def locus(branch: Branch, label: str, param2: str, *, problem: Problem | None = None,
-          bounds=None, direction: int = 1, **trace_kwargs) -> Branch:
+          bounds=None, direction: int = 1, second_derivatives: str = "forward", **trace_kwargs) -> Branch:
     """Trace the locus of the special point ``label`` of ``branch`` in ``param2``.
 
     The point must be a fold (``kind="fold"``) or a branch point of a
     symmetric branch (``kind="bp"``, a pitchfork); the locus is a branch of the
     augmented problem, whose parameters record both ``branch.param`` and ``param2``.
+    ``second_derivatives``: how the augmented system differentiates ``F_u``
+    (:func:`augmented_problem`).
     """
-    problem, sp, pt, m, aug = _locus_setup(branch, label, param2, problem)
+    problem, sp, pt, m, aug = _locus_setup(branch, label, param2, problem, second_derivatives)
     data = locus_data(problem, pt.u, dict(pt.params), m, param=branch.param, direction=pt.tangent)
     w0 = _augmented_start(pt.u, pt.params, branch.param, sp.kind, m)
     # Branch points of the augmented system are not the interest of a locus (and cost a
@@ -350,7 +354,7 @@ def locus(branch: Branch, label: str, param2: str, *, problem: Problem | None = 
 
 
 def locus_values(branch: Branch, label: str, param2: str, values, *, problem: Problem | None = None,
-                 **trace_kwargs) -> list:
+                 second_derivatives: str = "forward", **trace_kwargs) -> list:
     """The special point ``label`` of ``branch`` followed in ``param2`` to each of ``values``.
 
     ``values`` are visited in the given order (sort them outward from the
@@ -360,11 +364,12 @@ def locus_values(branch: Branch, label: str, param2: str, values, *, problem: Pr
     bordering vectors renewed at the leg's start (so they never grow stale far
     from where they were computed). Returns one ``Point`` of the augmented
     problem per value (its ``params`` hold both parameters); raises
-    :class:`ContinuationError` if a leg does not reach its value.
+    :class:`ContinuationError` if a leg does not reach its value. ``second_derivatives`` as
+    in :func:`locus`.
     """
     from .trace import ContinuationError
 
-    problem, sp, pt, m, aug = _locus_setup(branch, label, param2, problem)
+    problem, sp, pt, m, aug = _locus_setup(branch, label, param2, problem, second_derivatives)
     n = problem.n_unknowns
     trace_kwargs.setdefault("detect_bps", False)
     u, params = np.asarray(pt.u), dict(pt.params)

@@ -100,6 +100,11 @@ class Design:
         fixed: values of the other parameters (``{name: float}``; default: the problem's).
         data: data arrays for the problem (e.g. bordering vectors of a special point).
         tol, max_iter: Newton settings of the implicit solve.
+        host: optional host solver of a special point
+            (:class:`continuation.host_special.HostSpecialPoint` of the base problem): then
+            ``u`` and ``du/dp`` come from its Newton solve and implicit derivative on the
+            base problem's compiled continuation kernels, and ``problem`` (the augmented
+            problem) only names the parameters; see :meth:`evaluate`.
     """
 
     problem: Problem
@@ -110,6 +115,7 @@ class Design:
     data: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     tol: float = 1e-11
     max_iter: int = 30
+    host: Any = None
     _cache: dict = dataclasses.field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self):
@@ -158,8 +164,12 @@ class Design:
     def evaluate(self, z, u_guess):
         """``(J, dJ/dz, u, converged, newton iterations)`` at ``z`` from the warm start ``u_guess``.
 
-        ``dJ/dz`` by forward mode over the implicit solve (``len(z)`` tangents).
+        ``dJ/dz`` by forward mode over the implicit solve (``len(z)`` tangents); with a
+        ``host`` solver, ``dJ/dz_i = (J_u du*/dp_i) dp_i/dz_i + dJ/dz_i|_u`` with ``du*/dp``
+        from the host solver's implicit derivative (``-R_w^{-1} R_p``).
         """
+        if self.host is not None:
+            return self._evaluate_host(z, u_guess)
         objective = self._objective()
 
         def f(zz):
@@ -169,6 +179,25 @@ class Design:
 
         grad, (value, u, conv, its) = jax.jacfwd(f, has_aux=True)(jnp.asarray(z, dtype=jnp.float64))
         return float(value), np.asarray(grad), np.asarray(u), bool(conv > 0.5), int(its)
+
+    def _evaluate_host(self, z, u_guess):
+        z = np.asarray(z, dtype=np.float64)
+        if "objective_grads" not in self._cache:
+            def value_and_grads(u, zz):
+                return jax.value_and_grad(lambda u_, z_: self.objective(u_, self.inputs(z_)), argnums=(0, 1))(u, zz)
+
+            self._cache["objective_grads"] = jax.jit(value_and_grads)
+        values = {**self.problem.param_values(self.fixed), **self.values(z)}
+        sol = self.host.solve(u_guess, values, self.data, tol=self.tol, max_iter=self.max_iter)
+        value, (j_u, j_z) = self._cache["objective_grads"](jnp.asarray(sol.w), jnp.asarray(z))
+        grad = np.asarray(j_z, dtype=np.float64).copy()
+        if sol.converged:
+            dw_dp = self.host.derivative(sol.w, values, self.data, self.names)
+            # dp_i/dz_i of lo + (hi - lo) sigmoid(z_i)
+            sig = 1.0 / (1.0 + np.exp(-z))
+            dp_dz = np.array([(b.hi - b.lo) for b in self.bounds]) * sig * (1.0 - sig)
+            grad += (np.asarray(j_u) @ dw_dp) * dp_dz
+        return float(value), grad, np.asarray(sol.w), sol.converged, int(sol.iterations)
 
 
 @dataclasses.dataclass

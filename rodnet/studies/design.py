@@ -28,6 +28,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import continuation as C
+from continuation.host_special import HostSpecialPoint
 from continuation.implicit import special_point_inputs
 from continuation.newton import newton
 from rodnet.design import Bounded, Design, minimize, squared_distance
@@ -38,29 +39,40 @@ __all__ = ["b1_at", "three_loop_at", "arch_setup", "arch_inverse", "arch_shape",
 DEG = math.pi / 180
 
 
-def _special_design(problem, u, params, param, target_rad, multiplicity, w_bounds, second_derivatives="differences"):
+DERIVATIVES = ("host", "forward", "differences")
+"""How a design study solves and differentiates its special point: ``"host"`` (host Newton on the
+augmented system from the base problem's compiled continuation kernels, derivatives of ``F_u`` by
+central differences: :class:`continuation.host_special.HostSpecialPoint`), ``"forward"`` or
+``"differences"`` (:func:`continuation.implicit.special_point`, compiled, with nested forward
+mode or inline central differences: :func:`continuation.locus.augmented_problem`)."""
+
+
+def _special_design(problem, u, params, param, target_rad, multiplicity, w_bounds, derivatives="host"):
+    if derivatives not in DERIVATIVES:
+        raise ValueError(f"derivatives is one of {DERIVATIVES}, not {derivatives!r}")
+    jax_mode = "forward" if derivatives == "host" else derivatives
     aug, w_guess, p = special_point_inputs(problem, param, "bp", u, params, multiplicity,
-                                           second_derivatives=second_derivatives)
+                                           second_derivatives=jax_mode)
     data = {k: np.asarray(p[k]) for k in aug.data}
+    host = HostSpecialPoint(problem, param, "bp", multiplicity) if derivatives == "host" else None
 
     def objective(w, p_):
         return ((w[-1] - target_rad) / DEG) ** 2  # degrees squared
 
     design = Design(aug, ("w_over_t",), (Bounded(*w_bounds),), objective, fixed=dict(params), data=data,
-                    tol=1e-11)
+                    tol=1e-11, host=host)
     return design, np.asarray(w_guess)
 
 
 def b1_at(target_deg: float = 30.0, *, w_start: float = 2.0, window_deg=(40.0, 50.0), scene=None,
-          w_bounds=(1.05, 20.0), callback=None, save_to=None, second_derivatives: str = "differences") -> dict:
+          w_bounds=(1.05, 20.0), callback=None, save_to=None, derivatives: str = "host") -> dict:
     """The ``w/t`` that puts the bigon's B1 at ``target_deg``.
 
     B1 is located on the planar branch at ``w_start`` (traced over ``window_deg``),
     then ``w/t`` is optimised (L-BFGS on ``(gamma_B1(w/t) - target)^2`` in degrees
     squared, ``w/t`` bounded to ``w_bounds``). Confirmation: the planar branch traced
     afresh at the found ``w/t`` over ``target +- 8 deg`` and its first located branch point.
-    ``second_derivatives`` selects how the augmented system differentiates ``F_u``
-    (:func:`continuation.implicit.special_point_inputs`: ``"differences"`` or ``"forward"``).
+    ``derivatives`` selects how the special point is solved and differentiated (:data:`DERIVATIVES`).
 
     Returns a dict: ``w_over_t``, ``gamma_deg`` (of the designed special point),
     ``confirm_deg`` (the independent trace), ``history``, ``seconds`` (optimisation), ``iterations``.
@@ -75,7 +87,7 @@ def b1_at(target_deg: float = 30.0, *, w_start: float = 2.0, window_deg=(40.0, 5
     b1 = planar.find("B1")
     pt = planar.point(b1.index)
     design, w_guess = _special_design(P, pt.u, dict(pt.params), "gamma", target_deg * DEG, 1, w_bounds,
-                                      second_derivatives)
+                                      derivatives)
     t0 = time.perf_counter()
     hist = minimize(design, {"w_over_t": w_start}, w_guess, gtol=1e-12, ftol=1e-20, max_iter=60,
                     callback=callback, save_to=save_to, info={"study": "b1_at", "target_deg": target_deg})
@@ -90,14 +102,14 @@ def b1_at(target_deg: float = 30.0, *, w_start: float = 2.0, window_deg=(40.0, 5
 
 
 def three_loop_at(target_deg: float = 50.0, *, w_start: float = 8.0, w_bounds=(1.05, 20.0), callback=None,
-                  save_to=None, second_derivatives: str = "differences") -> dict:
+                  save_to=None, derivatives: str = "host") -> dict:
     """The ``w/t`` at which the 6-ring's three-loop state gains stability at ``target_deg``.
 
     The double branch point of the three-loop branch (Table 1: 48.4704 deg at
     ``w/t = 8``) is located at ``w_start`` (:func:`rodnet.studies.ring.three_loop_pitchfork`),
     then ``w/t`` is optimised through the two-vector minimally augmented system.
     Confirmation: the three-loop branch traced afresh at the found ``w/t``.
-    Returns the same keys as :func:`b1_at`; ``second_derivatives`` as there.
+    Returns the same keys as :func:`b1_at`; ``derivatives`` as there.
     """
     from rodnet.scenes.ring import ring
     from rodnet.studies.ring import three_loop_pitchfork
@@ -106,7 +118,7 @@ def three_loop_at(target_deg: float = 50.0, *, w_start: float = 8.0, w_bounds=(1
     branch, bp = three_loop_pitchfork(scene, w_over_t=w_start)
     pt = branch.point(bp.index)
     design, w_guess = _special_design(scene.problem, pt.u, dict(pt.params), "gamma", target_deg * DEG, 2, w_bounds,
-                                      second_derivatives)
+                                      derivatives)
     t0 = time.perf_counter()
     hist = minimize(design, {"w_over_t": w_start}, w_guess, gtol=1e-12, ftol=1e-20, max_iter=60,
                     callback=callback, save_to=save_to, info={"study": "three_loop_at", "target_deg": target_deg})
