@@ -3,7 +3,9 @@ and the slow tests of ``tests/test_design.py`` run.
 
 * :func:`b1_at` -- the ``w/t`` for which the bigon's first branch point B1 sits at a
   given angle: the point is the solution of the minimally augmented system, a
-  differentiable function of ``w/t`` (:func:`continuation.implicit.special_point`);
+  differentiable function of ``w/t`` (by default solved and differentiated on the host
+  from the planar branch's compiled kernels, :class:`continuation.host_special.HostSpecialPoint`;
+  or compiled, :func:`continuation.implicit.special_point`: see :data:`DERIVATIVES`);
   the answer is confirmed by an independent trace of the planar branch at the found
   ``w/t``, whose branch-point detection locates B1 on its own.
 * :func:`three_loop_at` -- the ``w/t`` for which the 6-ring's three-loop state gains
