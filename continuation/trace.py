@@ -1204,6 +1204,10 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
                 info["located_within"] = s_.located_within
             if s_.note is not None:
                 info["located"] = s_.note
+            elif s_.located_within is not None and s_.located_within > tr.tolerance(s_):
+                # say so when the bracket could not be closed to the tolerance asked for
+                info["located"] = (f"to {s_.located_within:.1e} in {param} only: the bracket did not close to "
+                                   f"locate_tol ({tr.tolerance(s_):.1e})")
             if kind == "bp":
                 info["det_changes"] = bool(mult % 2 == 1)
                 m_sv = tr.sv_multiplicity(s_)

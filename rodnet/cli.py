@@ -232,6 +232,11 @@ def cmd_info(args) -> int:
                 "params": {k: _to_display(br.units, k, v) for k, v in sp.params.items()},
                 "measures": {k: _to_display(br.units, k, v) for k, v in sp.measures.items()},
                 **({"mode": sp.info["mode"]} if "mode" in sp.info else {}),
+                # the width of the bracket the point was located in (its error bound), and how it
+                # was located when not by its own test function
+                **({"located_within": _to_display(br.units, br.param, sp.info["located_within"])}
+                   if "located_within" in sp.info else {}),
+                **({"located": sp.info["located"]} if "located" in sp.info else {}),
             })
         stab = br.stability
         out["branches"].append({
@@ -259,7 +264,10 @@ def cmd_info(args) -> int:
             value = sp["params"][b["param"]]
             extra = f" x{sp['multiplicity']}" if sp["kind"] == "bp" and sp["multiplicity"] > 1 else ""
             mode = f"  {sp['mode']}" if sp.get("mode") else ""
-            print(f"   {sp['label']:<6} {sp['kind']:<5}{extra:<3} {b['param']} = {value:.8g}{unit}{mode}")
+            within = f" (+-{sp['located_within']:.1e})" if sp.get("located_within") else ""
+            print(f"   {sp['label']:<6} {sp['kind']:<5}{extra:<3} {b['param']} = {value:.8g}{unit}{within}{mode}")
+            if sp.get("located"):
+                print(f"          {sp['located']}")
     unfinished = _unfinished(args.file, out["branches"])
     if unfinished:
         print(f"interrupted ({', '.join(unfinished)}): `rodnet resume {args.file}` continues it")

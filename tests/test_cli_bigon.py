@@ -72,7 +72,10 @@ def test_info_shows_units_and_the_mode_of_each_branch_point(study, capsys):
     assert "gamma in [40, 50] deg" in out
     b1 = next(line for line in out.splitlines() if line.strip().startswith("B1"))
     assert "deg" in b1 and "out-of-plane, symmetric under the mirror between the strips" in b1
+    assert "(+-" in b1  # the width of the bracket it was located in (degrees)
     assert main(["info", str(study), "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     sp = next(s for s in data["branches"][0]["special"] if s["label"] == "B1")
     assert sp["mode"].startswith("out-of-plane")
+    # located to the tolerance: 1e-8 rad (in arclength) at most, shown in degrees
+    assert 0 <= sp["located_within"] <= math.degrees(1e-8)
