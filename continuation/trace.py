@@ -391,7 +391,7 @@ class _Tracer:
         s_prev = probe = None
         for _ in range(80):
             tol = self.tolerance(best)
-            if abs(hi.sigma - lo.sigma) <= tol:
+            if self.closed(lo, hi, tol):
                 break
             if probe is not None:
                 s, probe = probe, None
@@ -410,7 +410,9 @@ class _Tracer:
                 break
             if s_prev is not None and abs(m.sigma - s_prev) <= 0.5 * tol:
                 other = lo if (f_m > 0) == (f_hi > 0) else hi  # the end where f has the other sign
-                probe = m.sigma + math.copysign(0.9 * tol, other.sigma - m.sigma)
+                # 0.9 tolerances in lam as well as in sigma (lam may move faster than sigma)
+                slope = abs(other.lam - m.lam) / max(abs(other.sigma - m.sigma), 1e-300)
+                probe = m.sigma + math.copysign(0.9 * tol / max(1.0, slope), other.sigma - m.sigma)
             s_prev = m.sigma
             if (f_m > 0) == (f_hi > 0):
                 hi, f_hi = m, f_m
@@ -423,6 +425,12 @@ class _Tracer:
                     f_hi *= 0.5
                 side = -1
         return dataclasses.replace(best, located_within=float(abs(hi.lam - lo.lam)))
+
+    @staticmethod
+    def closed(lo: _State, hi: _State, tol: float) -> bool:
+        """Whether a bracket is closed: within ``tol`` in ``sigma`` and in ``lam`` (``locate_tol`` is a
+        tolerance in the parameter; along a family that turns, ``lam`` can move faster than ``sigma``)."""
+        return abs(hi.sigma - lo.sigma) <= tol and abs(hi.lam - lo.lam) <= tol
 
     def interior_point(self, a: _State, sigma: float, lo: _State, hi: _State) -> _State | None:
         """A point of the family strictly inside ``(lo, hi)``: at ``sigma`` if its correction converges.
@@ -473,7 +481,7 @@ class _Tracer:
             span = (min(lo.sigma, hi.sigma), max(lo.sigma, hi.sigma))
         for _ in range(200):
             odd = lo.det_sign * hi.det_sign < 0
-            if abs(hi.sigma - lo.sigma) <= self.tolerance(hi):
+            if self.closed(lo, hi, self.tolerance(hi)):
                 located = self._finish_bp(a, lo, hi, odd)
                 if not odd and c >= 2:
                     located = self.polish_multiple(a, located, c, span)
