@@ -46,8 +46,8 @@ constant factor, and a backtracking line search may halve it until
 
 The whole iteration runs in one :func:`jax.lax.while_loop`, compiled once per
 problem, norm and line-search setting. The known solutions travel as a
-``(capacity, n)`` array with a mask (capacity a power of two, at least 8), so
-finding a new solution recompiles only when the capacity doubles; parameter
+``(capacity, n)`` array with a mask (capacity a power of two, at least 8 or the
+option ``min_capacity``), so finding a new solution recompiles only when the capacity doubles; parameter
 values, ``p``, ``s``, tolerances and weights are traced.
 
 Deflated search and deflated continuation
@@ -150,6 +150,9 @@ class DeflationOptions:
         predictor: ``"tangent"`` (``u + dlam du/dlam``, falling back to ``u``)
             or ``"previous"`` (``u``).
         max_orbit: largest orbit closed under the symmetry generators.
+        min_capacity: the smallest capacity of the padded array of known solutions
+            and images (rounded up to a power of two, at least 8); a search expected to
+            deflate many images compiles its kernel once with a large enough value.
     """
 
     power: float = 2.0
@@ -168,6 +171,7 @@ class DeflationOptions:
     perturbation: float = 0.5
     predictor: str = "tangent"
     max_orbit: int = 1024
+    min_capacity: int = 8
 
     def __post_init__(self):
         for name in ("power", "tol", "distinct_tol", "perturbation"):
@@ -178,7 +182,7 @@ class DeflationOptions:
             raise ProblemError(f"deflation option shift must be a finite number >= 0, got {self.shift!r}")
         if not isinstance(self.damping, (int, float)) or not 0 < self.damping <= 1:
             raise ProblemError(f"deflation option damping must lie in (0, 1], got {self.damping!r}")
-        for name in ("max_iterations", "max_halvings", "max_orbit"):
+        for name in ("max_iterations", "max_halvings", "max_orbit", "min_capacity"):
             v = getattr(self, name)
             if not isinstance(v, int) or v < 1:
                 raise ProblemError(f"deflation option {name} must be a positive integer, got {v!r}")
@@ -446,7 +450,7 @@ class _Known:
     def arrays(self) -> tuple[jax.Array, jax.Array]:
         m = len(self.images)
         cap = 8
-        while cap < m:
+        while cap < max(m, self.options.min_capacity):
             cap *= 2
         known = np.zeros((cap, self.n))
         if m:

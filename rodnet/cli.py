@@ -582,6 +582,41 @@ def cmd_demo(args) -> int:
 
 
 # -- parser -----------------------------------------------------------------------------------
+def cmd_discover(args) -> int:
+    from rodnet.studies.census import census
+
+    if args.scene != "ring":
+        raise CliError(f"discover knows the ring scene only, not {args.scene!r}")
+    if (args.a is None) != (args.b is None):
+        raise CliError("give both --a and --b, or neither")
+    if args.a is not None and args.w_over_t is not None:
+        raise CliError("give either --w-over-t or --a/--b, not both")
+    if args.singular < 0:
+        raise CliError(f"--singular {args.singular}: give 0 or more directions")
+    n = args.n if args.n is not None else 6
+    if n < 2:
+        raise CliError(f"--n {n}: a ring has at least 2 cells")
+    w = args.w_over_t if args.w_over_t is not None or args.a is not None else 8.0
+    if not 0.0 < args.at < 180.0:
+        raise CliError(f"--at {args.at:g} deg: gamma must lie in (0, 180) deg")
+    if os.path.exists(args.out):
+        from continuation.store import list_branches
+
+        taken = [b for b in list_branches(args.out) if b.startswith(f"{args.prefix}-")]  # StoreError for a foreign file
+        if taken and not args.force:
+            raise CliError(f"{args.out} already holds {', '.join(taken)}; pass --force to replace them or use --prefix")
+    result = census(n, w, math.radians(args.at), a=args.a, b=args.b, segments=args.segments or 2,
+                    steps=args.steps or 8, n_singular=args.singular, stability=not args.no_stability,
+                    log=lambda m: print(m, file=sys.stderr))
+    names = result.save(args.out, force=args.force, prefix=args.prefix)
+    print(result.table())
+    summ = result.summary()
+    print(f"{len(names)} states written to {args.out}; {summ['newton_solves']} Newton solves "
+          f"({summ['newton_iterations']} iterations), search {summ['wall_time_s']:.1f} s, "
+          f"census {summ['census_wall_time_s']:.1f} s")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = _Parser(prog="rodnet", description="Continuation of equilibria of elastic strip networks.")
     ap.add_argument("--version", action="version", version=f"rodnet {_version()}")
@@ -653,6 +688,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--name", default=None, help="locus branch name (default <branch>-<point>-locus)")
     p.add_argument("--force", action="store_true", help="replace an existing output file or branch")
     p.set_defaults(func=cmd_locus)
+
+    p = sub.add_parser("discover", help="census of equilibria at one gamma by deflation -> one-point branches")
+    p.add_argument("scene", choices=["ring"], help="scene (the free bigon ring)")
+    p.add_argument("--n", type=_positive_int, default=None, help="number of bigon cells (default 6)")
+    p.add_argument("--w-over-t", type=_positive, default=None, help="aspect ratio w/t (default 8)")
+    p.add_argument("--a", type=_positive, default=None, help="rigidity ratio EI1/GJ (with --b, instead of --w-over-t)")
+    p.add_argument("--b", type=_positive, default=None, help="rigidity ratio EI2/GJ")
+    p.add_argument("--segments", type=_positive_int, default=None, help="shooting segments per strip (default 2)")
+    p.add_argument("--steps", type=_positive_int, default=None, help="Runge-Kutta steps per segment (default 8)")
+    p.add_argument("--at", type=_finite, required=True, help="gamma, degrees")
+    p.add_argument("--singular", type=int, default=4,
+                   help="softest directions of F_u per guess (each gives two perturbed guesses)")
+    p.add_argument("--no-stability", action="store_true", help="skip the stability index of each state")
+    p.add_argument("--out", required=True, help="HDF5 file (created or extended)")
+    p.add_argument("--prefix", default="state", help="branch names <prefix>-1, <prefix>-2, ...")
+    p.add_argument("--force", action="store_true", help="replace branches of the same names")
+    p.set_defaults(func=cmd_discover)
 
     p = sub.add_parser("resume", help="continue what a killed run left in a file (every tree, children included)")
     p.add_argument("file")

@@ -336,6 +336,22 @@ def test_search_past_the_first_buffer_of_known_solutions_and_max_solutions():
     assert len(set(np.round(roots).astype(int))) == 12
 
 
+def test_min_capacity_compiles_the_kernel_once_past_the_first_buffer():
+    # sin(pi x) again: 12 roots pass the default buffer of 8, which then doubles (a second
+    # compilation); with min_capacity 16 the first compilation serves the whole search
+    def residual(u, p):
+        return jnp.sin(jnp.pi * u)
+
+    for cap, expect in ((8, 2), (16, 1)):
+        prob = C.Problem(residual, 1, {"a": 0.0})
+        result = C.deflated_search(prob, None, [np.array([0.3])], max_solutions=12, min_capacity=cap)
+        kernel = prob._kernels[("deflated_newton", None, "none")]
+        assert len(result.solutions) == 12
+        assert kernel._cache_size() == expect
+    with pytest.raises(C.ProblemError):
+        C.DeflationOptions(min_capacity=0)
+
+
 def test_options_are_validated():
     with pytest.raises(C.ProblemError):
         C.DeflationOptions(power=0.0)

@@ -1,0 +1,240 @@
+r"""A census of the free bigon ring's equilibria at one ``gamma`` by deflation.
+
+:func:`census` runs :func:`continuation.deflated_search` on the ring scene
+(:func:`rodnet.scenes.ring.ring`) at one ``gamma`` from the guesses
+
+* the all-``I`` state (:func:`rodnet.scenes.ring_states.build_state`, ``"IIIIII"``
+  for ``n = 6``: Newton from the circle at 2 deg, continued in ``gamma``) and the
+  exact three-loop state (``scene.start(gamma, "three-loop")``, ``n`` even);
+* each of them moved along the right singular vectors ``v_j`` of ``F_u`` with the
+  ``n_singular`` smallest singular values: ``u +- eps max(1, ||u||) v_j / ||v_j||``
+  (``||.||`` the deflation norm, RMS by default),
+
+deflating every found state's orbit under the ring's mirror and cell rotation
+(:func:`rodnet.scenes.ring_symmetry.ring_symmetries`). No load or moment homotopy
+is used. Each found state is read by :func:`read_state`: its cells
+(:func:`rodnet.scenes.ring.cell_pattern`, named up to rotation and reversal by
+:func:`rodnet.scenes.ring_symmetry.canonical_cells`), whether its nodes lie in
+the ring's plane (``z_max``), its symmetry (mirror-invariant or not, and the
+largest ``C_k`` of cell rotations fixing it), the stability index
+(:func:`rodnet.stability`) and the energy (measure ``epsilon``).
+
+:meth:`Census.save` writes each state as a one-point branch ``state-<k>`` (param
+``gamma``; the point's tangent is the kernel of ``[F_u, F_gamma]``, its stability
+the index; the reading in the branch options under ``"census"``) to an HDF5 file
+of :mod:`continuation.store`. Command line: ``rodnet discover ring --n 6 --w-over-t 8
+--at 60 --out states.h5``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import jax.numpy as jnp
+import numpy as np
+
+from continuation.branch import Branch, Point
+from continuation.deflation import DeflationOptions, _analysis_kernel, deflated_search
+from continuation.problem import as_param_dict
+from rodnet.material import scene_material
+from rodnet.scenes.ring import cell_pattern, ring
+from rodnet.scenes.ring_symmetry import canonical_cells, mirror, ring_symmetries, rotate_cells
+
+__all__ = ["RingState", "Census", "census", "read_state", "PAPER_PATTERNS", "PLANAR_TOL"]
+
+PAPER_PATTERNS = ("IIIIII", "IIIIIO", "IOIIIO", "ISIIIO", "IIOIIO", "IOIOIO", "IOIOOI", "IOOIOO")
+"""The planar I/O/S states of the 6-bigon ring in the paper's Figure SixBigonRingstableAll
+(:data:`rodnet.scenes.ring_states.STATE_NAMES` without the out-of-plane ones)."""
+
+PLANAR_TOL = 1e-6
+"""A state is planar when ``z_max`` (largest ``|z|`` of a node) is below this."""
+
+_SAME_TOL = 1e-6  # RMS distance below which two states (or a state and its image) are one
+
+
+@dataclasses.dataclass(frozen=True)
+class RingState:
+    """The reading of one ring equilibrium.
+
+    Attributes:
+        name: ``"three-loop"``, the canonical cell pattern of a planar state, or the
+            pattern with ``" twisted"`` for a state with nodes out of the ring's plane.
+        cells: the cell pattern as read (:func:`rodnet.scenes.ring.cell_pattern`).
+        planar: ``z_max < PLANAR_TOL``.
+        z_max: largest ``|z|`` of a node.
+        mirror_symmetric: the state is its own image under the mirror through ``z = 0``.
+        rotation_order: the largest ``k`` such that turning the ring by ``n / k`` cells
+            gives the same state (1: no rotation symmetry).
+        index: unstable directions (:func:`rodnet.stability`), ``-1`` if not computed.
+        energy: the measure ``epsilon``.
+        in_paper: a state the paper shows at this ``w/t`` (its pattern in
+            :data:`PAPER_PATTERNS` up to rotation and reversal, or the three-loop).
+    """
+
+    name: str
+    cells: str
+    planar: bool
+    z_max: float
+    mirror_symmetric: bool
+    rotation_order: int
+    index: int
+    energy: float
+    in_paper: bool
+
+    @property
+    def symmetry(self) -> str:
+        """``"mirror, C_k"`` / ``"C_k"`` / ``"mirror"`` / ``"none"``."""
+        parts = (["mirror"] if self.mirror_symmetric else []) + \
+            ([f"C_{self.rotation_order}"] if self.rotation_order > 1 else [])
+        return ", ".join(parts) or "none"
+
+    def to_json(self) -> dict:
+        return {**dataclasses.asdict(self), "symmetry": self.symmetry}
+
+
+def _rms(a, b) -> float:
+    return float(np.sqrt(np.mean((np.asarray(a) - np.asarray(b)) ** 2)))
+
+
+def read_state(scene, u, params: dict, *, stability: bool = True, elements: int = 64) -> RingState:
+    """Name, planarity, symmetry, stability index and energy of the equilibrium ``u`` of the
+    free ring ``scene`` at ``params`` (``{"gamma": rad, "w_over_t": ...}``)."""
+    from rodnet.stability import stability as stability_of
+
+    problem = scene.problem
+    values = problem.param_values(params)
+    p = as_param_dict(values)
+    u = np.asarray(u, dtype=np.float64)
+    measures = {k: float(v) for k, v in problem.eval_measures(jnp.asarray(u), problem.inputs(values)).items()}
+    cells = cell_pattern(scene, u, p)
+    n = len(cells)
+    z_max = measures["z_max"]
+    planar = z_max < PLANAR_TOL
+    mirror_symmetric = _rms(mirror(scene)(u), u) < _SAME_TOL
+    order, w = 1, u
+    for shift in range(1, n + 1):
+        w = rotate_cells(scene, w)
+        if _rms(w, u) < _SAME_TOL:
+            order = n // shift
+            break
+    three = n % 2 == 0 and _rms(np.asarray(scene.start(values["gamma"], "three-loop")), u) < _SAME_TOL
+    if three:
+        name = "three-loop"
+    else:
+        name = canonical_cells(cells) + ("" if planar else " twisted")
+    in_paper = three or (planar and n == 6 and canonical_cells(cells) in {canonical_cells(c) for c in PAPER_PATTERNS})
+    index = int(stability_of(scene, (u, values), elements=elements).index) if stability else -1
+    return RingState(name, cells, planar, z_max, mirror_symmetric, order, index, measures["epsilon"], in_paper)
+
+
+@dataclasses.dataclass
+class Census:
+    """The states found by :func:`census`.
+
+    Attributes:
+        scene: the ring scene.
+        params: parameter values (``gamma`` in rad).
+        states: ``[(u, RingState)]`` in the order found.
+        search: the :class:`continuation.deflation.SearchResult`.
+        guesses: names of the guesses, in order.
+        wall_time: seconds for the whole census (the all-I state's build, the
+            search and the readings).
+    """
+
+    scene: object
+    params: dict
+    states: list
+    search: object
+    guesses: list
+    wall_time: float
+
+    def table(self) -> str:
+        """A text table: name, energy, unstable directions, planar, symmetry, in the paper."""
+        head = f"{'state':<8} {'name':<18} {'cells':<7} {'energy':>10} {'unstable':>8} {'planar':>6} " \
+               f"{'z_max':>8} {'symmetry':<12} paper"
+        rows = [head]
+        for k, (_, s) in enumerate(self.states, start=1):
+            rows.append(f"{'state-' + str(k):<8} {s.name:<18} {s.cells:<7} {s.energy:>10.6f} {s.index:>8d} "
+                        f"{'yes' if s.planar else 'no':>6} {s.z_max:>8.4f} {s.symmetry:<12} "
+                        f"{'yes' if s.in_paper else 'no'}")
+        return "\n".join(rows)
+
+    def summary(self) -> dict:
+        return {**self.search.summary(), "census_wall_time_s": self.wall_time, "states": len(self.states),
+                "gamma_deg": math.degrees(self.params["gamma"]), "guesses": self.guesses}
+
+    def save(self, path, *, force: bool = False, prefix: str = "state") -> list[str]:
+        """Write every state as a one-point branch ``<prefix>-<k>``; returns the names."""
+        problem = self.scene.problem
+        values = problem.param_values(self.params)
+        analysis = _analysis_kernel(problem, "gamma")
+        names = []
+        for k, (u, s) in enumerate(self.states, start=1):
+            fu, fg = (np.asarray(a) for a in analysis(jnp.asarray(u), problem.inputs(values)))
+            t = np.linalg.svd(np.concatenate([fu, fg[:, None]], axis=1))[2][-1]
+            t = -t if t[-1] < 0 else t
+            measures = {m: float(v) for m, v in problem.eval_measures(jnp.asarray(u), problem.inputs(values)).items()}
+            name = f"{prefix}-{k}"
+            br = Branch("gamma", tuple(problem.params), tuple(problem.measures), problem.n_unknowns, name=name,
+                        description=problem.description, units=problem.units,
+                        options={"census": s.to_json(), "census_search": self.summary()}, status="complete")
+            br.append(Point(np.asarray(u), dict(values), measures, t, 0.0, {}, s.index))
+            names.append(br.save(path, name, force=force))
+        return names
+
+
+def _softest_directions(problem, u, values, n_singular: int) -> np.ndarray:
+    fu, _ = _analysis_kernel(problem, "gamma")(jnp.asarray(u), problem.inputs(values))
+    return np.linalg.svd(np.asarray(fu))[2][::-1][:n_singular]
+
+
+def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians(60.0), *, a=None, b=None,
+           segments: int = 2, steps: int = 8, n_singular: int = 4, perturbation: float = 0.5,
+           rotation: bool = True, stability: bool = True, options: DeflationOptions | None = None,
+           log=None) -> Census:
+    """Deflated search for the free ``n``-cell ring's equilibria at ``gamma`` (rad); see the module docstring.
+
+    Args:
+        n, w_over_t, a, b, segments, steps: the ring (:func:`rodnet.scenes.ring.ring`).
+        gamma: the opening angle, rad.
+        n_singular: softest directions of ``F_u`` per guess (each gives two guesses).
+        perturbation: their relative size ``eps``.
+        rotation: deflate the cell-rotation images too (the mirror images always).
+        stability: compute each state's stability index.
+        options: :class:`continuation.DeflationOptions` (default: tol 1e-10, 60 iterations
+            per search solve, capacity 256 so the kernel compiles once).
+        log: ``log(message)`` for progress, or ``None``.
+    """
+    from rodnet.scenes.ring_states import build_state
+
+    t0 = time.perf_counter()
+    _, rig = scene_material(w_over_t, a=a, b=b)
+    scene = ring(n, segments=segments, steps=steps, **rig)
+    problem = scene.problem
+    params = {**rig, "gamma": float(gamma)}
+    values = problem.param_values(params)
+    options = options or DeflationOptions(tol=1e-10, max_iterations=100, search_max_iterations=60, min_capacity=256)
+    bases = [("IIIIII", np.asarray(build_state(n, "I" * n, float(gamma), segments=segments, steps=steps, **rig)))]
+    if n % 2 == 0:
+        bases.append(("three-loop", np.asarray(scene.start(float(gamma), "three-loop"))))
+    if log:
+        log(f"guesses built ({time.perf_counter() - t0:.1f} s)")
+    guesses, names = [], []
+    for label, u in bases:
+        guesses.append(u)
+        names.append(label)
+        scale = perturbation * max(1.0, float(np.sqrt(np.mean(u * u))))
+        for j, v in enumerate(_softest_directions(problem, u, values, n_singular)):
+            v = v / max(float(np.sqrt(np.mean(v * v))), 1e-300)
+            for sign in (1, -1):
+                guesses.append(u + sign * scale * v)
+                names.append(f"{label} {'+' if sign > 0 else '-'}v{j + 1}")
+    search = deflated_search(problem, params, guesses, symmetries=ring_symmetries(scene, rotation=rotation),
+                             options=options)
+    if log:
+        log(f"search: {search.summary()}")
+    states = [(u, read_state(scene, u, params, stability=stability)) for u in search.solutions]
+    return Census(scene, params, states, search, names, time.perf_counter() - t0)
+
