@@ -41,7 +41,7 @@ does not grow with the mesh), or given weights, or any JAX function
 Convergence is judged on the *undeflated* residual: an iterate is a solution
 when ``max|F| <= tol``. It is *new* when its distance to every known solution
 and every image of one exceeds ``distinct_tol``. A step may be damped by a
-constant factor, and a backtracking line search may halve it until
+constant factor, cut to the length ``max_step``, and a backtracking line search may halve it until
 ``||G||_2`` decreases sufficiently (Armijo, on ``log ||G||_2 = log M + log ||F||_2``).
 
 The whole iteration runs in one :func:`jax.lax.while_loop`, compiled once per
@@ -135,6 +135,11 @@ class DeflationOptions:
             solution, so this limit sets most of a search's cost; continuation
             solves (from a nearby solution) keep ``max_iterations``.
         damping: constant factor ``0 < damping <= 1`` of every step.
+        max_step: largest length of a step in the deflation norm (``inf``: no limit);
+            a longer step ``delta`` is scaled to ``max_step delta / ||delta||`` (before any
+            line search). Where ``F_u`` is nearly singular the Newton step from a guess
+            off a soft direction is long, and without a limit the iterate leaves the
+            region where ``F`` is finite.
         line_search: ``"none"`` or ``"backtracking"`` (halve the step fraction
             ``a``, at most ``max_halvings`` times, until
             ``||G(u + a delta)||_2 <= (1 - 1e-4 a) ||G(u)||_2``; the last halving
@@ -163,6 +168,7 @@ class DeflationOptions:
     max_iterations: int = 100
     search_max_iterations: int = 0
     damping: float = 1.0
+    max_step: float = math.inf
     line_search: str = "none"
     max_halvings: int = 10
     distinct_tol: float = 1e-6
@@ -180,6 +186,8 @@ class DeflationOptions:
                 raise ProblemError(f"deflation option {name} must be a positive finite number, got {v!r}")
         if not isinstance(self.shift, (int, float)) or not math.isfinite(self.shift) or self.shift < 0:
             raise ProblemError(f"deflation option shift must be a finite number >= 0, got {self.shift!r}")
+        if not isinstance(self.max_step, (int, float)) or math.isnan(self.max_step) or self.max_step <= 0:
+            raise ProblemError(f"deflation option max_step must be a positive number or inf, got {self.max_step!r}")
         if not isinstance(self.damping, (int, float)) or not 0 < self.damping <= 1:
             raise ProblemError(f"deflation option damping must lie in (0, 1], got {self.damping!r}")
         for name in ("max_iterations", "max_halvings", "max_orbit", "min_capacity"):
@@ -263,7 +271,7 @@ def _norm_fn(options: DeflationOptions):
 
 
 def _deflated_loop(problem: Problem, norm, line_search: bool, u0, p, known, mask, weights, power, shift, tol,
-                   max_iter, damping, max_halvings):
+                   max_iter, damping, max_step, max_halvings):
     """Deflated Newton iteration (see the module docstring); shapes ``u0 (n,)``, ``known (c, n)``, ``mask (c,)``."""
 
     def log_m(u):
@@ -294,6 +302,9 @@ def _deflated_loop(problem: Problem, norm, line_search: bool, u0, p, known, mask
         w = grad_log_m(u)
         scale = 1.0 / (1.0 - w @ d)  # Sherman-Morrison: delta = d / (1 - w . d)
         delta = damping * scale * d
+        # ||delta|| <= max_step in the deflation norm (max_step = inf: no limit)
+        length = norm(delta, weights)
+        delta = delta * jnp.minimum(1.0, max_step / jnp.maximum(length, 1e-300))
         if line_search:
             g0 = log_g(u, f)
 
@@ -517,6 +528,7 @@ class _Solver:
         self.max_iter = jnp.asarray(np.int32(o.max_iterations))
         self.search_max_iter = jnp.asarray(np.int32(o.search_max_iterations or o.max_iterations))
         self.damping = jnp.asarray(np.float64(o.damping))
+        self.max_step = jnp.asarray(np.float64(o.max_step))
         self.max_halvings = jnp.asarray(np.int32(o.max_halvings))
 
     def solve(self, u0, guess: int = -1, add: bool = True, search: bool = False) -> DeflatedSolve:
@@ -525,7 +537,7 @@ class _Solver:
         power, shift, tol = self.scalars
         max_iter = self.search_max_iter if search else self.max_iter
         out = self.kernel(jnp.asarray(_vector(u0, self.n, "a guess")), self.p, known, mask, self.weights, power,
-                          shift, tol, max_iter, self.damping, self.max_halvings)
+                          shift, tol, max_iter, self.damping, self.max_step, self.max_halvings)
         u = np.asarray(out.u)
         converged = bool(out.converged)
         wall = time.perf_counter() - t0

@@ -101,6 +101,23 @@ def test_deflated_step_is_the_newton_step_of_the_deflated_residual():
     assert np.linalg.norm(plain - step) > 1e-3 * np.linalg.norm(step)
 
 
+def test_max_step_cuts_the_step_to_its_length_in_the_deflation_norm():
+    # the same deflated step as above, cut to 1/10 of its weighted length, direction kept
+    prob = circle_hyperbola()
+    known = [np.array([2.0, 1.0]), np.array([-1.0, -2.0])]
+    u0 = np.array([0.7, 0.3])
+    weights = np.array([0.3, 0.7])
+    full = C.deflated_newton(prob, u0, known=known, max_iterations=1, weights=weights)
+    length = float(np.sqrt(np.sum(weights * (full.u - u0) ** 2)))
+    cut = C.deflated_newton(prob, u0, known=known, max_iterations=1, weights=weights, max_step=0.1 * length)
+    np.testing.assert_allclose(cut.u - u0, 0.1 * (full.u - u0), rtol=1e-12, atol=1e-15)
+    # a limit above the step's length changes nothing
+    same = C.deflated_newton(prob, u0, known=known, max_iterations=1, weights=weights, max_step=2.0 * length)
+    np.testing.assert_array_equal(same.u, full.u)
+    with pytest.raises(C.ProblemError):
+        C.DeflationOptions(max_step=0.0)
+
+
 def test_converging_to_a_known_solution_is_reported_as_not_new():
     prob = circle_hyperbola()
     # with no deflation at all (power tiny, shift 1 leaves M ~ 1), Newton from near (2, 1) returns it
