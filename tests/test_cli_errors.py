@@ -165,3 +165,27 @@ def test_render_at_a_value_passed_several_times_says_which(tmp_path, good_file):
     assert "passes lam=0 3 times" in err and "using #2" in err, err
     code, _, err = run("render", str(good_file), "--branch", "s", "--at", "lam=0#4", "--out", str(tmp_path / "r.png"))
     assert_one_line_error(code, err, "passes lam=0 3 time(s)")
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--at", "0"], "gamma must lie in (0, 180) deg"),
+    (["--at", "200"], "gamma must lie in (0, 180) deg"),
+    (["--at", "60", "--singular", "-1"], "--singular -1"),
+    (["--at", "60", "--a", "2.0"], "give both --a and --b"),
+    (["--at", "60", "--w-over-t", "8", "--a", "2", "--b", "1"], "either --w-over-t or --a/--b"),
+])
+def test_discover_refuses_bad_input_before_computing(tmp_path, args, needle):
+    code, _, err = run("discover", "ring", *args, "--out", str(tmp_path / "s.h5"))
+    assert_one_line_error(code, err, needle)
+    assert not (tmp_path / "s.h5").exists()
+
+
+
+def test_discover_does_not_replace_state_branches(tmp_path):
+    path = tmp_path / "t.h5"
+    C.trace(s_curve(), np.array([-1.5]), "lam", **S_CURVE_OPTIONS).save(path, "state-1")
+    code, _, err = run("discover", "ring", "--at", "60", "--out", str(path))
+    assert_one_line_error(code, err, "already holds state-1", "--force")
+    from continuation.store import list_branches
+
+    assert list_branches(path) == ["state-1"]

@@ -62,7 +62,9 @@ class RingState:
         name: ``"three-loop"``, the canonical cell pattern of a planar state, or the
             pattern with ``" twisted"`` for a state with nodes out of the ring's plane.
         cells: the cell pattern as read (:func:`rodnet.scenes.ring.cell_pattern`).
-        planar: ``z_max < PLANAR_TOL``.
+        planar: ``z_max < PLANAR_TOL``: every node in the ring's plane (the strips
+            between them leave it at ``+-gamma/2``, as in every state; the three-loop's
+            nodes lie in the plane too).
         z_max: largest ``|z|`` of a node.
         mirror_symmetric: the state is its own image under the mirror through ``z = 0``.
         rotation_order: the largest ``k`` such that turning the ring by ``n / k`` cells
@@ -71,6 +73,10 @@ class RingState:
         energy: the measure ``epsilon``.
         in_paper: a state the paper shows at this ``w/t`` (its pattern in
             :data:`PAPER_PATTERNS` up to rotation and reversal, or the three-loop).
+        image_of: ``k > 0`` when an earlier state ``state-k`` of the census has the same
+            name, index and energy (to ``1e-9`` relative): the image of it under the
+            reversal of the cell order, which is not a map on the unknowns
+            (:mod:`rodnet.scenes.ring_symmetry`) and so is not deflated; ``0`` otherwise.
     """
 
     name: str
@@ -82,6 +88,7 @@ class RingState:
     index: int
     energy: float
     in_paper: bool
+    image_of: int = 0
 
     @property
     def symmetry(self) -> str:
@@ -158,7 +165,7 @@ class Census:
         for k, (_, s) in enumerate(self.states, start=1):
             rows.append(f"{'state-' + str(k):<8} {s.name:<18} {s.cells:<7} {s.energy:>10.6f} {s.index:>8d} "
                         f"{'yes' if s.planar else 'no':>6} {s.z_max:>8.4f} {s.symmetry:<12} "
-                        f"{'yes' if s.in_paper else 'no'}")
+                        f"{'yes' if s.in_paper else 'no'}" + (f" (reversal image of state-{s.image_of})" if s.image_of else ""))
         return "\n".join(rows)
 
     def summary(self) -> dict:
@@ -203,8 +210,9 @@ def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians
         perturbation: their relative size ``eps``.
         rotation: deflate the cell-rotation images too (the mirror images always).
         stability: compute each state's stability index.
-        options: :class:`continuation.DeflationOptions` (default: tol 1e-10, 60 iterations
-            per search solve, capacity 256 so the kernel compiles once).
+        options: :class:`continuation.DeflationOptions` (default: tol 1e-10, 80 iterations
+            per search solve, steps cut to RMS length 0.3, capacity 256 so the kernel
+            compiles once).
         log: ``log(message)`` for progress, or ``None``.
     """
     from rodnet.scenes.ring_states import build_state
@@ -215,7 +223,8 @@ def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians
     problem = scene.problem
     params = {**rig, "gamma": float(gamma)}
     values = problem.param_values(params)
-    options = options or DeflationOptions(tol=1e-10, max_iterations=100, search_max_iterations=60, min_capacity=256)
+    options = options or DeflationOptions(tol=1e-10, max_iterations=100, search_max_iterations=80, max_step=0.3,
+                                          min_capacity=256)
     bases = [("IIIIII", np.asarray(build_state(n, "I" * n, float(gamma), segments=segments, steps=steps, **rig)))]
     if n % 2 == 0:
         bases.append(("three-loop", np.asarray(scene.start(float(gamma), "three-loop"))))
@@ -235,6 +244,14 @@ def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians
                              options=options)
     if log:
         log(f"search: {search.summary()}")
-    states = [(u, read_state(scene, u, params, stability=stability)) for u in search.solutions]
+    states = []
+    for u in search.solutions:
+        s = read_state(scene, u, params, stability=stability)
+        for k, (_, t) in enumerate(states, start=1):
+            if (t.name, t.index) == (s.name, s.index) and abs(t.energy - s.energy) <= 1e-9 * abs(t.energy) \
+                    and not t.image_of:
+                s = dataclasses.replace(s, image_of=k)
+                break
+        states.append((u, s))
     return Census(scene, params, states, search, names, time.perf_counter() - t0)
 
