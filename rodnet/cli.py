@@ -606,7 +606,8 @@ def cmd_discover(args) -> int:
         if taken and not args.force:
             raise CliError(f"{args.out} already holds {', '.join(taken)}; pass --force to replace them or use --prefix")
     result = census(n, w, math.radians(args.at), a=args.a, b=args.b, segments=args.segments or 2,
-                    steps=args.steps or 8, n_singular=args.singular, stability=not args.no_stability,
+                    steps=args.steps or 8, n_singular=args.singular, rounds=args.rounds,
+                    stability=not args.no_stability,
                     log=lambda m: print(m, file=sys.stderr))
     names = result.save(args.out, force=args.force, prefix=args.prefix)
     print(result.table())
@@ -698,8 +699,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--segments", type=_positive_int, default=None, help="shooting segments per strip (default 2)")
     p.add_argument("--steps", type=_positive_int, default=None, help="Runge-Kutta steps per segment (default 8)")
     p.add_argument("--at", type=_finite, required=True, help="gamma, degrees")
-    p.add_argument("--singular", type=int, default=4,
+    p.add_argument("--singular", type=int, default=10,
                    help="softest directions of F_u per guess (each gives two perturbed guesses)")
+    p.add_argument("--rounds", type=_positive_int, default=2,
+                   help="search rounds (each after the first starts from the states the last one found)")
     p.add_argument("--no-stability", action="store_true", help="skip the stability index of each state")
     p.add_argument("--out", required=True, help="HDF5 file (created or extended)")
     p.add_argument("--prefix", default="state", help="branch names <prefix>-1, <prefix>-2, ...")

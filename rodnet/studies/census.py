@@ -8,7 +8,8 @@ r"""A census of the free bigon ring's equilibria at one ``gamma`` by deflation.
   exact three-loop state (``scene.start(gamma, "three-loop")``, ``n`` even);
 * each of them moved along the right singular vectors ``v_j`` of ``F_u`` with the
   ``n_singular`` smallest singular values: ``u +- eps max(1, ||u||) v_j / ||v_j||``
-  (``||.||`` the deflation norm, RMS by default),
+  (``||.||`` the RMS norm of the deflation), and in later rounds the states found
+  moved the same way,
 
 deflating every found state's orbit under the ring's mirror and cell rotation
 (:func:`rodnet.scenes.ring_symmetry.ring_symmetries`). No load or moment homotopy
@@ -36,17 +37,22 @@ import jax.numpy as jnp
 import numpy as np
 
 from continuation.branch import Branch, Point
-from continuation.deflation import DeflationOptions, _analysis_kernel, deflated_search
+from continuation.deflation import DeflationOptions, SearchResult, _analysis_kernel, deflated_search
 from continuation.problem import as_param_dict
 from rodnet.material import scene_material
 from rodnet.scenes.ring import cell_pattern, ring
 from rodnet.scenes.ring_symmetry import canonical_cells, mirror, ring_symmetries, rotate_cells
 
-__all__ = ["RingState", "Census", "census", "read_state", "PAPER_PATTERNS", "PLANAR_TOL"]
+__all__ = ["RingState", "Census", "census", "read_state", "PAPER_STABLE_DEG", "PLANAR_TOL"]
 
-PAPER_PATTERNS = ("IIIIII", "IIIIIO", "IOIIIO", "ISIIIO", "IIOIIO", "IOIOIO", "IOIOOI", "IOOIOO")
-"""The planar I/O/S states of the 6-bigon ring in the paper's Figure SixBigonRingstableAll
-(:data:`rodnet.scenes.ring_states.STATE_NAMES` without the out-of-plane ones)."""
+PAPER_STABLE_DEG = {"IIIIII": ((0.0, 180.0),), "three-loop": ((48.46, 180.0),),
+                    "IIIIIO": ((16.0, 98.78), (124.16, 180.0)), "IOIIIO": ((22.73, 180.0),),
+                    "ISIIIO": ((53.11, 180.0),), "IIOIIO": ((13.35, 180.0),), "IOIOIO": ((18.07, 180.0),),
+                    "IOIOOI": ((104.4, 180.0),), "IOOIOO": ((33.8, 180.0),)}
+"""The ``gamma`` intervals (deg) in which the paper shows the 6-bigon ring's named states
+stable at ``w/t = 8`` (caption of its Figure SixBigonRingstableAll), for the states
+named by their cells and the three-loop; ``T2``, ``T3`` and ``IIIIIO_1,2`` (out of plane)
+are not named by cells."""
 
 PLANAR_TOL = 1e-6
 """A state is planar when ``z_max`` (largest ``|z|`` of a node) is below this."""
@@ -71,8 +77,9 @@ class RingState:
             gives the same state (1: no rotation symmetry).
         index: unstable directions (:func:`rodnet.stability`), ``-1`` if not computed.
         energy: the measure ``epsilon``.
-        in_paper: a state the paper shows at this ``w/t`` (its pattern in
-            :data:`PAPER_PATTERNS` up to rotation and reversal, or the three-loop).
+        in_paper: the paper shows this state at this ``gamma`` (``n = 6``, index 0,
+            and its name, up to rotation and reversal of the cells, stable at ``gamma``
+            by :data:`PAPER_STABLE_DEG`); out-of-plane states are not matched by name.
         image_of: ``k > 0`` when an earlier state ``state-k`` of the census has the same
             name, index and energy (to ``1e-9`` relative): the image of it under the
             reversal of the cell order, which is not a map on the unknowns
@@ -131,8 +138,11 @@ def read_state(scene, u, params: dict, *, stability: bool = True, elements: int 
         name = "three-loop"
     else:
         name = canonical_cells(cells) + ("" if planar else " twisted")
-    in_paper = three or (planar and n == 6 and canonical_cells(cells) in {canonical_cells(c) for c in PAPER_PATTERNS})
     index = int(stability_of(scene, (u, values), elements=elements).index) if stability else -1
+    g_deg = math.degrees(values["gamma"])
+    paper = {("three-loop" if k == "three-loop" else canonical_cells(k)): v for k, v in PAPER_STABLE_DEG.items()}
+    in_paper = (n == 6 and index == 0 and (three or planar) and
+                any(lo <= g_deg <= hi for lo, hi in paper.get(name, ())))
     return RingState(name, cells, planar, z_max, mirror_symmetric, order, index, measures["epsilon"], in_paper)
 
 
@@ -192,22 +202,35 @@ class Census:
         return names
 
 
-def _softest_directions(problem, u, values, n_singular: int) -> np.ndarray:
+def _perturbed(problem, u, values, n_singular: int, perturbation: float):
+    """``[(label, u +- eps max(1, ||u||) v_j / ||v_j||)]`` along the ``n_singular`` softest
+    right singular vectors ``v_j`` of ``F_u(u)`` (RMS norm)."""
     fu, _ = _analysis_kernel(problem, "gamma")(jnp.asarray(u), problem.inputs(values))
-    return np.linalg.svd(np.asarray(fu))[2][::-1][:n_singular]
+    out = []
+    scale = perturbation * max(1.0, float(np.sqrt(np.mean(u * u))))
+    for j, v in enumerate(np.linalg.svd(np.asarray(fu))[2][::-1][:n_singular]):
+        v = v / max(float(np.sqrt(np.mean(v * v))), 1e-300)
+        out += [(f"+v{j + 1}", u + scale * v), (f"-v{j + 1}", u - scale * v)]
+    return out
 
 
 def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians(60.0), *, a=None, b=None,
-           segments: int = 2, steps: int = 8, n_singular: int = 4, perturbation: float = 0.5,
-           rotation: bool = True, stability: bool = True, options: DeflationOptions | None = None,
+           segments: int = 2, steps: int = 8, n_singular: int = 10, perturbation: float = 0.5,
+           rounds: int = 2, rotation: bool = True, stability: bool = True, options: DeflationOptions | None = None,
            log=None) -> Census:
     """Deflated search for the free ``n``-cell ring's equilibria at ``gamma`` (rad); see the module docstring.
+
+    The all-``I`` and three-loop states are solved first (from themselves); round 1
+    searches from their perturbations, deflating them.
 
     Args:
         n, w_over_t, a, b, segments, steps: the ring (:func:`rodnet.scenes.ring.ring`).
         gamma: the opening angle, rad.
         n_singular: softest directions of ``F_u`` per guess (each gives two guesses).
         perturbation: their relative size ``eps``.
+        rounds: search rounds: round 1 from the guesses above, each further round from the
+            perturbations of the states the round before found (all found states deflated);
+            it stops early after a round that finds nothing.
         rotation: deflate the cell-rotation images too (the mirror images always).
         stability: compute each state's stability index.
         options: :class:`continuation.DeflationOptions` (default: tol 1e-10, 80 iterations
@@ -230,20 +253,35 @@ def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians
         bases.append(("three-loop", np.asarray(scene.start(float(gamma), "three-loop"))))
     if log:
         log(f"guesses built ({time.perf_counter() - t0:.1f} s)")
-    guesses, names = [], []
-    for label, u in bases:
-        guesses.append(u)
-        names.append(label)
-        scale = perturbation * max(1.0, float(np.sqrt(np.mean(u * u))))
-        for j, v in enumerate(_softest_directions(problem, u, values, n_singular)):
-            v = v / max(float(np.sqrt(np.mean(v * v))), 1e-300)
-            for sign in (1, -1):
-                guesses.append(u + sign * scale * v)
-                names.append(f"{label} {'+' if sign > 0 else '-'}v{j + 1}")
-    search = deflated_search(problem, params, guesses, symmetries=ring_symmetries(scene, rotation=rotation),
-                             options=options)
-    if log:
-        log(f"search: {search.summary()}")
+    t_search = time.perf_counter()
+    symmetries = ring_symmetries(scene, rotation=rotation)
+    # the bases themselves first (each converges at once), so every later solve deflates them
+    result = deflated_search(problem, params, [u for _, u in bases], symmetries=symmetries, options=options)
+    found: list[np.ndarray] = list(result.solutions)
+    solves: list = list(result.solves)
+    names: list[str] = [label for label, _ in bases]
+    seeds = bases
+    for round_ in range(1, rounds + 1):
+        guesses = []
+        for label, u in seeds:
+            for v_label, g in _perturbed(problem, u, values, n_singular, perturbation):
+                guesses.append(g)
+                names.append(f"{label} {v_label}")
+        result = deflated_search(problem, params, guesses, known=found, symmetries=symmetries, options=options)
+        solves += result.solves
+        new = list(result.solutions)
+        found += new
+        if log:
+            log(f"round {round_}: {len(guesses)} guesses, {result.n_solves} solves, {len(new)} new, "
+                f"{result.wall_time:.1f} s")
+        if not new:
+            break
+        # the bases' perturbations were guesses of round 1
+        seeds = [(f"state-{len(found) - len(new) + k + 1}", u) for k, u in enumerate(new)
+                 if all(_rms(u, b) > _SAME_TOL for _, b in bases)]
+        if not seeds:
+            break
+    search = SearchResult(tuple(found), (), tuple(solves), time.perf_counter() - t_search)
     states = []
     for u in search.solutions:
         s = read_state(scene, u, params, stability=stability)

@@ -1,0 +1,67 @@
+"""Census of the 6-bigon ring at w/t = 8, gamma = 60 deg by deflation alone (rodnet.studies.census)."""
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from continuation.deflation import orbit
+from continuation.newton import newton
+from rodnet.scenes.ring_states import build_state
+from rodnet.scenes.ring_symmetry import mirror, ring_symmetries, rotate_cells
+from rodnet.studies.census import census
+
+GAMMA = math.radians(60.0)
+
+
+@pytest.fixture(scope="module")
+def result():
+    return census(6, 8.0, GAMMA)
+
+
+def _polish(problem, u, values):
+    r = newton(problem, u, values, tol=1e-13, max_iter=20)
+    assert bool(r.converged)
+    return np.asarray(r.u)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["IIIIII", "three-loop"])
+def test_deflation_finds_the_paper_state_built_by_build_state(result, name):
+    scene = result.scene
+    problem = scene.problem
+    values = problem.param_values(result.params)
+    reference = _polish(problem, build_state(6, name, GAMMA), values)
+    images = orbit(reference, ring_symmetries(scene))
+    matches = []
+    for u, state in result.states:
+        gap = min(float(np.max(np.abs(_polish(problem, u, values) - w))) for w in images)
+        if gap < 1e-8:
+            matches.append(state)
+    assert len(matches) == 1, [s.name for _, s in result.states]
+    assert matches[0].name == name and matches[0].in_paper and matches[0].index == 0
+
+
+@pytest.mark.slow
+def test_every_found_state_is_an_equilibrium_and_so_are_its_images(result):
+    scene = result.scene
+    problem = scene.problem
+    F = jax.jit(problem.residual)
+    p = problem.inputs(problem.param_values(result.params))
+    assert len(result.states) >= 3  # more than the two guesses' states
+    reflect = mirror(scene)
+    for u, state in result.states:
+        for image in (u, reflect(u), rotate_cells(scene, u)):
+            assert float(np.max(np.abs(np.asarray(F(jnp.asarray(image), p))))) < 1e-9, state.name
+    # distinct up to the deflated symmetries
+    gens = ring_symmetries(scene)
+    sols = [u for u, _ in result.states]
+    for i, u in enumerate(sols):
+        images = orbit(u, gens)
+        for v in sols[i + 1:]:
+            assert min(float(np.sqrt(np.mean((v - w) ** 2))) for w in images) > 1e-6
+    s = result.summary()
+    assert s["newton_solves"] == len(result.search.solves) and s["states"] == len(result.states)
+    assert len(result.table().splitlines()) == len(result.states) + 1
