@@ -53,13 +53,19 @@ def test_every_found_state_is_an_equilibrium_and_so_are_its_images(result):
     assert len(result.states) >= 3  # more than the two guesses' states
     reflect = mirror(scene)
     values = problem.param_values(result.params)
+    n, sh = 6, scene.shooting
+    # node n-1 of the rotated ring is the old clamp: its force and moment balance (6 rows) is the
+    # clamp's reaction, zero for the exact ODE but not enforced by any row, so it holds only to the
+    # integration error (the body-frame Runge-Kutta flow does not keep the Cartesian force exactly)
+    balance = 13 * sh.K * (sh.M - 1) + 31 * (n - 2) + np.arange(6)
+    others = np.setdiff1d(np.arange(problem.n_unknowns), balance)
     for u, state in result.states:
         assert float(np.max(np.abs(np.asarray(F(jnp.asarray(u), p))))) <= 1e-10, state.name
-        # the rotation (a rigid motion) took a state at max|F| <= 1e-10 to 3.3e-9 (state-3), so the
-        # images are checked from the state polished to 1e-13
         u = _polish(problem, u, values)
-        for image in (reflect(u), rotate_cells(scene, u)):
-            assert float(np.max(np.abs(np.asarray(F(jnp.asarray(image), p))))) < 1e-9, state.name
+        assert float(np.max(np.abs(np.asarray(F(jnp.asarray(reflect(u)), p))))) < 1e-9, state.name
+        f_rot = np.abs(np.asarray(F(jnp.asarray(rotate_cells(scene, u)), p)))
+        assert float(np.max(f_rot[others])) < 1e-9, state.name
+        assert float(np.max(f_rot[balance])) < 1e-4, state.name
     # distinct up to the deflated symmetries
     gens = ring_symmetries(scene)
     sols = [u for u, _ in result.states]

@@ -45,7 +45,12 @@ multiple of ``4 pi`` (which does not change the quaternion) to lie within
 ``2 pi`` of ``psi_old - psi_A`` (exact for a planar ring, where angles add; the old
 clamp's ``psi_old`` is taken as ``psi_(n-1) + psi_A``).
 Every ingredient is a rigid motion or a relabelling under which the ODE and the
-node conditions are equivariant, so a solution is mapped to a solution.
+node conditions are equivariant, so a solution of the exact ODE is mapped to a
+solution, with one exception for the discretised ``F``: the new node ``n - 1`` is
+the old clamp, whose force and moment balance no row of ``F`` enforces (the clamp
+takes the reaction). For a free ring the reaction is zero for the exact flow, but the
+Runge--Kutta flow of the body-frame force does not conserve the Cartesian force
+exactly, so those six rows of ``F`` at the image hold only to the integration error.
 
 The reversal of the cell order (a mirror through a plane containing the ring's
 axis) reverses the arc length of every strip; the unknowns hold segment *starts*
