@@ -101,6 +101,23 @@ def test_deflated_step_is_the_newton_step_of_the_deflated_residual():
     assert np.linalg.norm(plain - step) > 1e-3 * np.linalg.norm(step)
 
 
+def test_max_step_cuts_the_step_to_its_length_in_the_deflation_norm():
+    # the same deflated step as above, cut to 1/10 of its weighted length, direction kept
+    prob = circle_hyperbola()
+    known = [np.array([2.0, 1.0]), np.array([-1.0, -2.0])]
+    u0 = np.array([0.7, 0.3])
+    weights = np.array([0.3, 0.7])
+    full = C.deflated_newton(prob, u0, known=known, max_iterations=1, weights=weights)
+    length = float(np.sqrt(np.sum(weights * (full.u - u0) ** 2)))
+    cut = C.deflated_newton(prob, u0, known=known, max_iterations=1, weights=weights, max_step=0.1 * length)
+    np.testing.assert_allclose(cut.u - u0, 0.1 * (full.u - u0), rtol=1e-12, atol=1e-15)
+    # a limit above the step's length changes nothing
+    same = C.deflated_newton(prob, u0, known=known, max_iterations=1, weights=weights, max_step=2.0 * length)
+    np.testing.assert_array_equal(same.u, full.u)
+    with pytest.raises(C.ProblemError):
+        C.DeflationOptions(max_step=0.0)
+
+
 def test_converging_to_a_known_solution_is_reported_as_not_new():
     prob = circle_hyperbola()
     # with no deflation at all (power tiny, shift 1 leaves M ~ 1), Newton from near (2, 1) returns it
@@ -334,6 +351,22 @@ def test_search_past_the_first_buffer_of_known_solutions_and_max_solutions():
     assert len(roots) == 12 and result.n_solves == 12  # stops at the limit, every solve a new root
     np.testing.assert_allclose(roots, np.round(roots), rtol=0, atol=1e-10)
     assert len(set(np.round(roots).astype(int))) == 12
+
+
+def test_min_capacity_compiles_the_kernel_once_past_the_first_buffer():
+    # sin(pi x) again: 12 roots pass the default buffer of 8, which then doubles (a second
+    # compilation); with min_capacity 16 the first compilation serves the whole search
+    def residual(u, p):
+        return jnp.sin(jnp.pi * u)
+
+    for cap, expect in ((8, 2), (16, 1)):
+        prob = C.Problem(residual, 1, {"a": 0.0})
+        result = C.deflated_search(prob, None, [np.array([0.3])], max_solutions=12, min_capacity=cap)
+        kernel = prob._kernels[("deflated_newton", None, "none")]
+        assert len(result.solutions) == 12
+        assert kernel._cache_size() == expect
+    with pytest.raises(C.ProblemError):
+        C.DeflationOptions(min_capacity=0)
 
 
 def test_options_are_validated():
