@@ -15,7 +15,7 @@ import os
 import sys
 import time
 
-from rodnet.cli_options import CliError, add_scene_options, finite, positive_int, scene_kwargs, value_list
+from rodnet.cli_options import CliError, add_scene_options, finite, positive, positive_int, scene_kwargs, value_list
 from rodnet.cli_sweep import add_sweep_parser
 
 __all__ = ["main"]
@@ -623,16 +623,16 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("discover", help="census of equilibria at one gamma by deflation -> one-point branches")
     p.add_argument("scene", choices=["ring"], help="scene (the free bigon ring)")
-    p.add_argument("--n", type=_positive_int, default=None, help="number of bigon cells (default 6)")
-    p.add_argument("--w-over-t", type=_positive, default=None, help="aspect ratio w/t (default 8)")
-    p.add_argument("--a", type=_positive, default=None, help="rigidity ratio EI1/GJ (with --b, instead of --w-over-t)")
-    p.add_argument("--b", type=_positive, default=None, help="rigidity ratio EI2/GJ")
-    p.add_argument("--segments", type=_positive_int, default=None, help="shooting segments per strip (default 2)")
-    p.add_argument("--steps", type=_positive_int, default=None, help="Runge-Kutta steps per segment (default 8)")
-    p.add_argument("--at", type=_finite, required=True, help="gamma, degrees")
+    p.add_argument("--n", type=positive_int, default=None, help="number of bigon cells (default 6)")
+    p.add_argument("--w-over-t", type=positive, default=None, help="aspect ratio w/t (default 8)")
+    p.add_argument("--a", type=positive, default=None, help="rigidity ratio EI1/GJ (with --b, instead of --w-over-t)")
+    p.add_argument("--b", type=positive, default=None, help="rigidity ratio EI2/GJ")
+    p.add_argument("--segments", type=positive_int, default=None, help="shooting segments per strip (default 2)")
+    p.add_argument("--steps", type=positive_int, default=None, help="Runge-Kutta steps per segment (default 8)")
+    p.add_argument("--at", type=finite, required=True, help="gamma, degrees")
     p.add_argument("--singular", type=int, default=10,
                    help="softest directions of F_u per guess (each gives two perturbed guesses)")
-    p.add_argument("--rounds", type=_positive_int, default=2,
+    p.add_argument("--rounds", type=positive_int, default=2,
                    help="search rounds (each after the first starts from the states the last one found)")
     p.add_argument("--no-stability", action="store_true", help="skip the stability index of each state")
     p.add_argument("--out", required=True, help="HDF5 file (created or extended)")
