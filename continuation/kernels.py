@@ -72,10 +72,17 @@ class ContinuationKernels:
         self.step_shape: tuple[int, bool] | None = None
 
     def jacobian(self, z, pfixed) -> jax.Array:
-        """``F_z(z)``, ``(n, n+1)``, from the step kernel, so that it compiles nothing new.
+        """``F_z(z)``, ``(n, n+1)``, from the step kernel, so that it compiles nothing new
+        (the ``jacobian_z`` of :meth:`analysis`)."""
+        return self.analysis(z, pfixed).jacobian_z
 
-        One iteration of the corrector builds the bordered matrix at ``z`` itself and
-        returns its first ``n`` rows (``F_z``); the analysis it also does is discarded.
+    def analysis(self, z, pfixed) -> Analysis:
+        """The step kernel's :class:`Analysis` of one corrector iteration at ``z``: its
+        ``jacobian_z`` is ``F_z(z)``, ``(n, n+1)``, and its ``measures`` the problem's measures at
+        the corrected iterate (one update from ``z``, on the hyperplane ``lam = z[-1]``).
+
+        One iteration of the corrector builds the bordered matrix at ``z`` itself; its first
+        ``n`` rows are ``F_z``.
         The variant called is the one a tracer of this kernel used (its eigen-block
         width and whether it ran the eigenvalue test), else the default tracer's
         (block width ``min(8, n + 1)``, eigenvalue test on), so that every process
@@ -89,7 +96,7 @@ class ContinuationKernels:
         one = jnp.asarray(np.int32(1))
         _, analysis = self.step(jnp.asarray(z, dtype=jnp.float64), e, e, pfixed, jnp.asarray(np.float64(1.0)), one,
                                 jnp.asarray(np.int32(0)), block, block, one, with_eigs=with_eigs)
-        return analysis.jacobian_z
+        return analysis
 
     # -- pieces -----------------------------------------------------------------------
     def params_at(self, z, pfixed):
