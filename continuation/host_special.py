@@ -151,14 +151,12 @@ class HostSpecialPoint:
         rn = float(np.max(np.abs(r)))
         return HostSolve(w, rn, its, bool(rn <= tol))
 
-    def derivative(self, w, values: dict, data: dict, names) -> np.ndarray:
-        """``dw*/dp`` (``(len(w), len(names))``) by ``-R_w^{-1} R_p`` at the solution ``w``, ``R_p`` of
-        each parameter in ``names`` by central differences of ``F`` and of ``F_z``."""
+    def parameter_columns(self, w, values: dict, data: dict, names, aux) -> np.ndarray:
+        """``R_p`` (``(len(w), len(names))``) at ``w`` for each parameter in ``names``: central differences
+        of ``F`` and of ``F_z`` (for ``g_p = -(1/m) sum_k w_k^T (dF_u/dp) v_k``, ``v, w`` from ``aux``,
+        the bordered solves of the evaluation at ``w``)."""
         n, m = self.n, self.m
-        if self._last is not None and self._last[0] == self._key(w, values, data):
-            jac, (v, wv, b, c, _) = self._last[1], self._last[2]  # solve ended here: its last Jacobian
-        else:
-            _, jac, (v, wv, b, c, _) = self._residual_and_jacobian(w, values, data)
+        v, wv = aux[0], aux[1]
         u, lam = np.asarray(w[:n]), float(w[-1])
         z = np.concatenate([u, [lam]])
         cols = []
@@ -173,4 +171,13 @@ class HostSpecialPoint:
             g_p = -sum(wv[:, k] @ dfu @ v[:, k] for k in range(m)) / m
             cols.append(np.concatenate([f_p, [g_p], np.zeros(self.extra)]) if self.extra
                         else np.concatenate([f_p, [g_p]]))
-        return -np.linalg.solve(jac, np.stack(cols, axis=1))
+        return np.stack(cols, axis=1)
+
+    def derivative(self, w, values: dict, data: dict, names) -> np.ndarray:
+        """``dw*/dp`` (``(len(w), len(names))``) by ``-R_w^{-1} R_p`` at the solution ``w``, ``R_p`` of
+        each parameter in ``names`` by central differences of ``F`` and of ``F_z``."""
+        if self._last is not None and self._last[0] == self._key(w, values, data):
+            jac, aux = self._last[1], self._last[2]  # solve ended here: its last Jacobian
+        else:
+            _, jac, aux = self._residual_and_jacobian(w, values, data)
+        return -np.linalg.solve(jac, self.parameter_columns(w, values, data, names, aux))

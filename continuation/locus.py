@@ -321,8 +321,36 @@ def _locus_setup(branch: Branch, label: str, param2: str, problem: Problem | Non
     m = sp.multiplicity if sp.kind == "bp" else 1
     if m > 2:
         raise ProblemError(f"{label} is a branch point of multiplicity {m}; loci follow simple and double ones")
-    aug = augmented_problem(problem, branch.param, sp.kind, m, second_derivatives=second_derivatives)
+    if second_derivatives not in LOCUS_METHODS:
+        raise ProblemError(f"second_derivatives is one of {LOCUS_METHODS}, not {second_derivatives!r}")
+    # the host path only names its columns with the augmented problem; it compiles none of its kernels
+    aug = augmented_problem(problem, branch.param, sp.kind, m,
+                            second_derivatives="forward" if second_derivatives == "host" else second_derivatives)
     return problem, sp, branch.point(sp.index), m, aug
+
+
+LOCUS_METHODS = SECOND_DERIVATIVES + ("host",)
+"""How :func:`locus` and :func:`locus_values` follow a special point: :func:`continuation.trace` of
+the compiled augmented problem with exact (``"forward"``) or differenced (``"differences"``)
+derivatives of ``F_u``, or ``"host"``: :class:`continuation.host_locus.HostLocus`, pseudo-arclength
+on the host from the base problem's compiled continuation kernels (no new compilation)."""
+
+
+def _host_trace(problem, aug, branch, sp, m, data, w0, params, param2, bounds, direction, trace_kwargs) -> Branch:
+    """:meth:`HostLocus.trace` with :func:`continuation.trace`'s keywords (``options``, its fields, ``callback``)."""
+    from .host_locus import HostLocus
+    from .options import ContinuationOptions
+
+    kw = dict(trace_kwargs)
+    unsupported = sorted(k for k in ("path", "writer", "stability", "stability_every") if kw.get(k) is not None)
+    if unsupported:
+        raise ProblemError(f"the host locus does not take {', '.join(unsupported)}")
+    for k in ("path", "writer", "stability", "stability_every"):
+        kw.pop(k, None)
+    callback, name, options = kw.pop("callback", None), kw.pop("name", None), kw.pop("options", None)
+    options = (options or ContinuationOptions()).replace(**kw) if kw else (options or ContinuationOptions())
+    host = HostLocus(problem, aug, branch.param, param2, sp.kind, m, data, params)
+    return host.trace(w0, bounds=bounds, direction=direction, options=options, callback=callback, name=name)
 
 
 def _augmented_start(u, params: dict, param: str, kind: str, m: int) -> np.ndarray:
@@ -338,7 +366,8 @@ def locus(branch: Branch, label: str, param2: str, *, problem: Problem | None = 
     symmetric branch (``kind="bp"``, a pitchfork); the locus is a branch of the
     augmented problem, whose parameters record both ``branch.param`` and ``param2``.
     ``second_derivatives``: how the augmented system differentiates ``F_u``
-    (:func:`augmented_problem`).
+    (:func:`augmented_problem`), or ``"host"`` for the host continuation
+    (:mod:`continuation.host_locus`; folds of the locus in ``param2`` are then not detected).
     """
     problem, sp, pt, m, aug = _locus_setup(branch, label, param2, problem, second_derivatives)
     data = locus_data(problem, pt.u, dict(pt.params), m, param=branch.param, direction=pt.tangent)
@@ -346,8 +375,12 @@ def locus(branch: Branch, label: str, param2: str, *, problem: Problem | None = 
     # Branch points of the augmented system are not the interest of a locus (and cost a
     # bordered eigen-analysis of the augmented Jacobian at every point): off unless asked.
     trace_kwargs.setdefault("detect_bps", False)
-    out = trace(aug, w0, param2, params=dict(pt.params), bounds=bounds, direction=direction, data=data,
-                **trace_kwargs)
+    if second_derivatives == "host":
+        out = _host_trace(problem, aug, branch, sp, m, data, w0, dict(pt.params), param2, bounds, direction,
+                          trace_kwargs)
+    else:
+        out = trace(aug, w0, param2, params=dict(pt.params), bounds=bounds, direction=direction, data=data,
+                    **trace_kwargs)
     out.parent = branch.name
     out.parent_point = sp.index
     return out
@@ -365,7 +398,7 @@ def locus_values(branch: Branch, label: str, param2: str, values, *, problem: Pr
     from where they were computed). Returns one ``Point`` of the augmented
     problem per value (its ``params`` hold both parameters); raises
     :class:`ContinuationError` if a leg does not reach its value. ``second_derivatives`` as
-    in :func:`locus`.
+    in :func:`locus` (``"host"`` included).
     """
     from .trace import ContinuationError
 
@@ -382,9 +415,14 @@ def locus_values(branch: Branch, label: str, param2: str, values, *, problem: Pr
             out.append(pt if not out else out[-1])
             continue
         w = _augmented_start(u, params, branch.param, sp.kind, m)
-        leg = trace(aug, w, param2, params=params, bounds=(min(cur, value), max(cur, value)),
-                    direction=1 if value > cur else -1,
-                    data=locus_data(problem, u, params, m, param=branch.param, direction=direction), **trace_kwargs)
+        data = locus_data(problem, u, params, m, param=branch.param, direction=direction)
+        leg_bounds, leg_direction = (min(cur, value), max(cur, value)), 1 if value > cur else -1
+        if second_derivatives == "host":
+            leg = _host_trace(problem, aug, branch, sp, m, data, w, params, param2, leg_bounds, leg_direction,
+                              trace_kwargs)
+        else:
+            leg = trace(aug, w, param2, params=params, bounds=leg_bounds, direction=leg_direction, data=data,
+                        **trace_kwargs)
         direction = None
         last = leg.point(len(leg) - 1)
         if abs(last.params[param2] - value) > 1e-9 * max(1.0, abs(value)):

@@ -115,3 +115,52 @@ def test_host_double_branch_point_matches_analytic_and_forward_mode():
         m = jnp.asarray(np.float64(mu))
         np.testing.assert_allclose(sol.w, np.asarray(exact(m)), atol=1e-12)
         np.testing.assert_allclose(dw, np.asarray(jax.jacfwd(exact)(m)), atol=1e-9)
+
+
+def simple_pitchfork():
+    # (lam - mu^2) x - x^3 + x y = 0, y - lam x^2 = 0: the trivial branch u = 0 has a pitchfork
+    # (symmetric under x -> -x) at lam = mu^2
+    def f(u, p):
+        x, y = u
+        return jnp.array([(p["lam"] - p["mu"] ** 2) * x - x**3 + x * y, y - p["lam"] * x**2])
+
+    return C.Problem(f, 2, {"lam": -0.5, "mu": 0.2}, measures={"x": lambda u, p: u[0]})
+
+
+@pytest.mark.parametrize("case", ["cusp_fold", "pitchfork", "double_point"])
+def test_host_locus_matches_the_exact_locus_point_by_point(case):
+    # the host continuation (continuation.host_locus) and the exact augmented problem (nested forward
+    # mode) land on the same requested mu values; the residual is exact in both, so the points agree
+    # to the corrector's tolerance, far below the tolerance stated here
+    if case == "cusp_fold":
+        prob = C.Problem(lambda u, p: jnp.array([u[0] ** 3 - p["lam"] * u[0] - p["mu"]]), 1, {"lam": 3.0, "mu": 0.1},
+                         measures={"x": lambda u, p: u[0]})
+        b = C.trace(prob, np.array([-1.7]), "lam", bounds=(-1.0, 3.0), direction=-1, locate_tol=1e-12, tol=1e-13)
+        label, values, analytic = "F1", [0.2, 0.35, 0.5, 0.05, 0.02], lambda lam, mu: 27 * mu**2 - 4 * lam**3
+    elif case == "pitchfork":
+        prob = simple_pitchfork()
+        b = C.trace(prob, np.zeros(2), "lam", bounds=(-0.5, 0.5), locate_tol=1e-12, tol=1e-13)
+        label, values, analytic = b.specials("bp")[0].label, [0.4, 0.6, 0.0, -0.3], lambda lam, mu: lam - mu**2
+    else:
+        prob = symmetric_pair()
+        b = C.trace(prob, np.zeros(2), "lam", bounds=(-0.5, 0.5), locate_tol=1e-12, tol=1e-12)
+        label, values, analytic = b.specials("bp")[0].label, [0.3, 0.8], lambda lam, mu: lam - mu**2 - mu
+    kw = dict(tol=1e-13, ds=0.05, ds_max=0.2)
+    exact = C.locus_values(b, label, "mu", values, **kw)
+    host = C.locus_values(b, label, "mu", values, second_derivatives="host", **kw)
+    for pe, ph, v in zip(exact, host, values):
+        assert ph.params["mu"] == v and pe.params["mu"] == pytest.approx(v, abs=1e-12)
+        assert ph.params["lam"] == pytest.approx(pe.params["lam"], abs=1e-10)
+        np.testing.assert_allclose(ph.u, pe.u, rtol=0, atol=1e-10)
+        assert abs(analytic(ph.params["lam"], v)) < 1e-10
+    # the whole locus: a branch with the exact path's columns, ending exactly on the bound
+    mu0 = b.find(label).params["mu"]
+    bounds = (min(values + [mu0]), max(values))
+    loc = C.locus(b, label, "mu", bounds=bounds, second_derivatives="host", **kw)
+    ref = C.locus(b, label, "mu", bounds=bounds, **kw)
+    assert loc.status == "complete" and len(loc) > 3
+    assert loc.param_names == ref.param_names and loc.measure_names == ref.measure_names
+    assert loc.params["mu"][-1] == max(values) and loc.specials("end")[0].info["reason"] == "bound"
+    np.testing.assert_allclose(analytic(loc.params["lam"], loc.params["mu"]), 0.0, atol=1e-10)
+    if "delta" in loc.measure_names:
+        assert np.max(np.abs(loc.measures["delta"])) < 1e-12
