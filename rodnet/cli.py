@@ -422,7 +422,8 @@ def cmd_locus(args) -> int:
     for direction in (1, -1):
         opts = {k: v for k, v in DEFAULT_OPTIONS.items()}
         part = C.locus(br, args.point, args.param2, bounds=(lo, hi), direction=direction,
-                       callback=Progress(args.param2, problem.units.get(args.param2, "")), **opts)
+                       callback=Progress(args.param2, problem.units.get(args.param2, "")),
+                       second_derivatives=args.method, **opts)
         branches.append(part)
     from continuation.join import join_halves
 
@@ -574,6 +575,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--to", type=finite, required=True)
     p.add_argument("--out", default=None, help="file for the locus (default: the input file)")
     p.add_argument("--name", default=None, help="locus branch name (default <branch>-<point>-locus)")
+    p.add_argument("--method", choices=("host", "forward", "differences"), default="host",
+                   help="host: continuation on the host from the branch's compiled step kernel (default; "
+                        "nothing new compiled); forward / differences: trace the compiled augmented problem "
+                        "with exact / differenced derivatives of F_u")
     p.add_argument("--force", action="store_true", help="replace an existing output file or branch")
     p.set_defaults(func=cmd_locus)
 
