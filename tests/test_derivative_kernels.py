@@ -1,7 +1,8 @@
 """Derivatives of F_u without nested forward mode: central differences of F_u itself
-(``continuation.differences``, the ``second_derivatives="differences"`` augmented systems) and
-the host special-point solver on the compiled continuation kernels
-(``continuation.host_special``), against analytic values and the exact forward-mode path."""
+(``continuation.differences``, the ``second_derivatives="differences"`` augmented systems), the
+host special-point solver on the compiled continuation kernels (``continuation.host_special``)
+and the host locus continuation (``continuation.host_locus``, ``second_derivatives="host"``),
+against analytic values and the exact forward-mode path."""
 
 import jax
 import jax.numpy as jnp
