@@ -118,3 +118,81 @@ def shooting_position_cols(scene, axis: int) -> list[int]:
     name = " " + "xyz"[axis]
     return [j for j, s in enumerate(labels) if s.startswith("strip ") and s.endswith(name)]
 
+
+
+# -- the ring: a mirror that swaps strips (rodnet.scenes.ring_symmetry), blocks by its parity -------
+
+@dataclasses.dataclass(frozen=True)
+class MirrorBlocks:
+    """``F_u`` on the even and odd subspaces of a mirror ``M`` (columns ``Q+-``, orthonormal).
+
+    At a symmetric solution ``F_u M = T F_u`` for a row map ``T`` that may change with the state,
+    so the image ``F_u Q+-`` of each subspace is its own invariant subspace ``W+-`` at every point.
+    A block is ``W^T F_u Q`` with ``W`` an orthonormal basis of that image, oriented like the
+    reference point's (``sign det(W_ref^T W) > 0``), so that its determinant's sign is comparable
+    from point to point; its singular values are those of ``F_u Q``.
+    """
+
+    Q: dict
+    W: dict  # at the reference point
+
+    @classmethod
+    def at(cls, mirror_matrix: np.ndarray, jac_ref: np.ndarray) -> "MirrorBlocks":
+        vals, vecs = np.linalg.eigh(0.5 * (mirror_matrix + mirror_matrix.T))
+        assert np.allclose(np.abs(vals), 1.0), "not an involution"
+        Q = {s: vecs[:, np.isclose(vals, s)] for s in (1, -1)}
+        W = {s: np.linalg.qr(jac_ref @ Q[s])[0] for s in (1, -1)}
+        return cls(Q, W)
+
+    def block(self, jac: np.ndarray, parity: int, *, oriented: bool = True) -> np.ndarray:
+        """The block at ``jac``; ``oriented=False`` for its singular values only (at a singular
+        block the image loses dimensions and has no orientation)."""
+        w, r = np.linalg.qr(jac @ self.Q[parity])
+        if not oriented:
+            return r
+        turn = np.linalg.det(self.W[parity].T @ w)
+        assert abs(turn) > 0.5, f"the image of the block turned too far from the reference ({turn:.2f})"
+        return np.diag([np.sign(turn)] + [1.0] * (r.shape[0] - 1)) @ r  # det keeps the reference's orientation
+
+
+def mirror_matrix(signs: np.ndarray, perm: np.ndarray) -> np.ndarray:
+    """The matrix of ``u -> signs * u[perm]``."""
+    n = signs.size
+    m = np.zeros((n, n))
+    m[np.arange(n), perm] = signs
+    return m
+
+
+def symmetric_jacobian_at(scene, branch, gamma: float, mirror: np.ndarray) -> np.ndarray:
+    """``F_u`` at the mirror-symmetric solution at ``gamma``: Newton restricted to the mirror's fixed
+    subspace (regular there: a symmetry-breaking branch point makes only the odd block singular),
+    from the symmetric part of the nearest stored point."""
+    i = int(np.argmin(np.abs(branch.params["gamma"] - gamma)))
+    p = scene.params(**{**branch.point(i).params, "gamma": gamma})
+    res, jac = scene.jitted("residual", scene.problem.residual), scene.jitted("jacobian")
+    vals, vecs = np.linalg.eigh(mirror)
+    q = vecs[:, np.isclose(vals, 1.0)]
+    u = 0.5 * (branch.point(i).u + mirror @ branch.point(i).u)
+    for _ in range(30):
+        f = np.asarray(res(u, p))
+        if np.max(np.abs(f)) <= 1e-12:
+            break
+        u = u + q @ np.linalg.lstsq(np.asarray(jac(u, p)) @ q, -f, rcond=None)[0]
+    assert np.max(np.abs(np.asarray(res(u, p)))) <= 1e-11, f"no symmetric solution at gamma = {gamma}"
+    return np.asarray(jac(u, p))
+
+
+def mirror_evidence(scene, branch, gamma: float, offset: float, mirror: np.ndarray) -> BlockEvidence:
+    """:func:`block_evidence` with the blocks of ``mirror`` (its even block "in-plane", odd "out-of-plane"),
+    from symmetric solutions (:func:`symmetric_jacobian_at`)."""
+    jacs = [symmetric_jacobian_at(scene, branch, g, mirror) for g in (gamma - offset, gamma, gamma + offset)]
+    blocks = MirrorBlocks.at(mirror, jacs[0])
+    sign_change, dips = {}, {}
+    for name, parity in (("in-plane", 1), ("out-of-plane", -1)):
+        left, right = (blocks.block(j, parity) for j in (jacs[0], jacs[2]))
+        at = blocks.block(jacs[1], parity, oriented=False)
+        sign_change[name] = bool(np.linalg.slogdet(left)[0] * np.linalg.slogdet(right)[0] < 0)
+        sv = [np.linalg.svd(x, compute_uv=False) for x in (left, at, right)]
+        floor = 0.1 * min(sv[0][-1], sv[2][-1])
+        dips[name] = int(np.sum(sv[1] < floor))
+    return BlockEvidence(sign_change, dips)

@@ -20,7 +20,7 @@ from rodnet.cli import main
 from rodnet.registry import build_scene
 from rodnet.study import DEFAULT_OPTIONS, trace_tree
 
-from symmetry_blocks import block_evidence, jacobian_at, shooting_position_cols
+from symmetry_blocks import MirrorBlocks, block_evidence, jacobian_at, mirror_evidence, mirror_matrix, shooting_position_cols
 
 DEG = math.pi / 180
 
@@ -151,16 +151,20 @@ def test_flat_six_ring_all_inward_state_is_built_and_traced():
     assert br.status == "complete" and br.special[-1].kind == "end"
 
 
-def _det_signs_and_smallest(scene, branch):
-    """Per stored point: the sign of numpy's det F_u and its smallest singular value."""
+def _ring_mirror(scene):
+    """The matrix of the free ring's mirror z -> -z that swaps each cell's strips."""
+    from rodnet.scenes.ring_symmetry import mirror_permutation, mirror_signs
+
+    return mirror_matrix(mirror_signs(scene), mirror_permutation(scene))
+
+
+def _mirror_block_signs(scene, branch, mirror):
+    """Per stored point of a mirror-symmetric branch: the signs of det of F_u's even and odd blocks."""
     jac_of = scene.jitted("jacobian")
-    signs, smallest = [], []
-    for i in range(len(branch)):
-        pt = branch.point(i)
-        jac = np.asarray(jac_of(np.asarray(pt.u), scene.params(**pt.params)))
-        signs.append(np.linalg.slogdet(jac)[0])
-        smallest.append(np.linalg.svd(jac, compute_uv=False)[-2:])
-    return np.array(signs), np.array(smallest)
+    jacs = [np.asarray(jac_of(np.asarray(branch.point(i).u), scene.params(**branch.point(i).params)))
+            for i in range(len(branch))]
+    blocks = MirrorBlocks.at(mirror, jacs[0])
+    return np.array([[np.linalg.slogdet(blocks.block(j, s))[0] for s in (1, -1)] for j in jacs])
 
 
 @pytest.mark.slow
@@ -168,44 +172,48 @@ def _det_signs_and_smallest(scene, branch):
                                                         (1.5, 1.0, [(1.0, 180.0)])])
 def test_flat_and_nearly_square_six_ring_all_inward_has_no_branch_point(w_over_t, g_build, ranges):
     """The all-I 6-ring at w/t = 20 (very flat; built through w/t) and 1.5: no branch point is
-    reported from 0.5 (or 1) to 180 deg. Independent of the tracer: numpy's det F_u keeps its
-    sign at every stored point, and no pair of singular values comes near zero between them
-    (an even crossing would make the two smallest small together). The ring's cells are not
-    planar curves (each cell's strips leave the plane, mirror images of each other), so F_u
-    does not split by its pattern as the bigon's does (tests/symmetry_blocks.py)."""
+    reported from 0.5 (or 1) to 180 deg, and none is missed: F_u split by the ring's mirror (z -> -z
+    with each cell's strips swapped) into its symmetric and antisymmetric blocks, both keep the sign
+    of their determinant at every stored point (numpy, independent of the tracer)."""
     from rodnet.scenes.ring_states import build_state
 
     scene = build_scene("ring", n=6, w_over_t=w_over_t, cells="IIIIII")
+    mirror = _ring_mirror(scene)
     u = build_state(6, "IIIIII", g_build * DEG, w_over_t=w_over_t)
+    assert np.max(np.abs(mirror @ u - u)) < 1e-9  # the state is its own mirror image
     for g0, g1 in ranges:
         br = C.trace(scene.problem, u, "gamma", params={"gamma": g0 * DEG, "w_over_t": w_over_t},
                      bounds=(min(g0, g1) * DEG, max(g0, g1) * DEG), direction=1 if g1 > g0 else -1,
                      **{**DEFAULT_OPTIONS, "max_points": 600})
         assert br.status == "complete" and abs(math.degrees(br.params["gamma"][-1]) - g1) < 1e-9
         assert br.specials("bp") == [] and br.specials("fold") == []
-        signs, smallest = _det_signs_and_smallest(scene, br)
-        assert np.all(signs == signs[0]), np.flatnonzero(signs != signs[0])
-        second = smallest[:, 0]  # the second smallest singular value at each point
-        assert np.min(second) > 1e-3 * np.median(second), np.min(second)
+        signs = _mirror_block_signs(scene, br, mirror)
+        assert np.all(signs == signs[0]), np.flatnonzero(np.any(signs != signs[0], axis=1))
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("w_over_t, window, printed", [(20.0, (38.0, 50.0), 43.96), (1.5, (70.0, 80.0), 75.32)])
 def test_six_ring_three_loop_double_point_when_flat_and_nearly_square(w_over_t, window, printed):
     """The three-loop's pitchfork (Table 1) traced directly at w/t = 20 and 1.5, not by the locus
-    from w/t = 8: one double point at the printed angle (to half its last digit). Independent:
-    from separate solves, two singular values of F_u vanish there (below 1e-3 of their size
-    0.01 deg away) and det F_u keeps its sign across it (an even crossing)."""
+    from w/t = 8: one double point at the printed angle (to half its last digit), out of the plane.
+    Independent: the three-loop is its own mirror image, and from separate solves two singular
+    values of the antisymmetric block of F_u dip there (none of the symmetric block), whose
+    determinant keeps its sign (an even crossing); the whole F_u agrees."""
     from rodnet.scenes.ring import ring
 
     scene = ring(6, w_over_t)
+    mirror = _ring_mirror(scene)
     g0 = window[0] * DEG
-    br = C.trace(scene.problem, np.asarray(scene.start(g0, "three-loop")), "gamma",
-                 params={"gamma": g0, "w_over_t": w_over_t}, bounds=(g0, window[1] * DEG), direction=1,
-                 **{**DEFAULT_OPTIONS, "max_points": 400})
+    u0 = np.asarray(scene.start(g0, "three-loop"))
+    assert np.max(np.abs(mirror @ u0 - u0)) < 1e-12
+    br = C.trace(scene.problem, u0, "gamma", params={"gamma": g0, "w_over_t": w_over_t}, bounds=(g0, window[1] * DEG),
+                 direction=1, **{**DEFAULT_OPTIONS, "max_points": 400})
     (bp,) = br.specials("bp")
     g = bp.params["gamma"]
     assert bp.multiplicity == 2 and abs(math.degrees(g) - printed) <= 0.005, (bp.multiplicity, math.degrees(g))
+    ev = mirror_evidence(scene, br, g, 0.01 * DEG, mirror)
+    assert ev.dips == {"in-plane": 0, "out-of-plane": 2} and ev.consistent(), ev
+    assert ev.multiplicity == bp.multiplicity and ev.plane == bp.info["plane"] == "out-of-plane", (ev, bp.info)
     d = 0.01 * DEG
     svs, signs = [], []
     for x in (g - d, g, g + d):

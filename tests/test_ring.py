@@ -134,6 +134,8 @@ def test_iiiiio_branch_point_is_located_to_its_tolerance(ring6):
     g_bp = bp.params["gamma"]
     tol = DEFAULT_OPTIONS["locate_tol"] * max(1.0, g_bp)
     assert bp.multiplicity == 1 and bp.info["located_within"] <= tol, bp.info
+    # the out-of-plane pair IIIIIO_1,2 is born here: the mode is antisymmetric under the mirror
+    assert bp.info["plane"] == "out-of-plane" and bp.info["parity_residual"] < 1e-4, bp.info
 
     def det_sign(u, g_deg):
         g = math.radians(g_deg)

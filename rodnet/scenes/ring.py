@@ -71,6 +71,7 @@ from rodnet.network import Attach, Clamped, FrameSpring, FreeRigid, Network, Net
     RotationControl, Strip
 from rodnet.params import Expr
 from rodnet.rotations import about_d2, axis_angle, quat_mul, quat_to_euler312, rotation_matrix
+from rodnet.scenes.ring_symmetry import BROKEN_BY, mirror_arrays, mirror_mode
 from rodnet.scenes.scene import Scene
 from rodnet.shooting import Shooting
 
@@ -596,6 +597,25 @@ def _ring_core(n, w_over_t, a, b, segments, steps, solver, method, gamma, load_c
         description["twist_nodes"] = [[j, list(ax), list(ref), c, t] for j, ax, ref, c, t in twist_nodes]
     if gravity:
         description["gravity"] = True
+    free = not any(k in description for k in BROKEN_BY)
+    if free:
+        mirror_signs_, mirror_perm_ = mirror_arrays(shooting)
+
+    def describe_kernel(u, p_values, kernel):
+        # the mode's parity under the mirror z -> -z that swaps each cell's strips (a symmetry of
+        # the free ring only: loads, controls and charts break it). At a located branch point the
+        # corrector's state has drifted off the mirror's fixed subspace by rounding amplified along
+        # the kernel (the three-loop's double point: 1e-6), and the kernel vectors mix with it; the
+        # mode is read from F_u at the state's symmetric part, where F_u is block diagonal.
+        u = np.asarray(u, dtype=np.float64)
+        image = mirror_signs_ * u[mirror_perm_]
+        if np.max(np.abs(image - u)) > 1e-4 * max(1.0, float(np.max(np.abs(u)))):
+            return mirror_mode(shooting, kernel)  # not a symmetric state: the vectors as they are
+        fu = np.asarray(problem.jac_u(0.5 * (u + image), problem.inputs(problem.param_values(dict(p_values)))))
+        m = np.asarray(kernel).shape[1]
+        null = np.linalg.svd(fu)[2][-m:].T  # (n, m) the m smallest right singular vectors
+        return mirror_mode(shooting, np.vstack([null, np.zeros((1, m))]))
+
     problem = Problem(
         residual=shooting.residual,
         n_unknowns=shooting.n_unknowns,
@@ -604,6 +624,7 @@ def _ring_core(n, w_over_t, a, b, segments, steps, solver, method, gamma, load_c
         units=units,
         jacobian=shooting.jacobian,
         description=description,
+        describe_kernel=describe_kernel if free else None,
     )
     return Scene("ring", problem, shooting, start)
 

@@ -78,7 +78,8 @@ _STATE_SIGNS = np.array([-1, 1, 1,  # N1, N2, N3
                         dtype=np.float64)
 _ANGLE_SIGNS = np.array([1.0, -1.0, -1.0])  # psi, theta, phi
 
-_RESTRICTED = ("load_cells", "node_loads", "twist_nodes", "frame_nodes", "spring_nodes", "charts", "gravity")
+#: scene options (description keys) that break the free ring's symmetries
+BROKEN_BY = ("load_cells", "node_loads", "twist_nodes", "frame_nodes", "spring_nodes", "charts", "gravity")
 
 
 def check_free_ring(scene) -> int:
@@ -86,7 +87,7 @@ def check_free_ring(scene) -> int:
     d = scene.problem.description
     if d.get("scene") != "ring":
         raise ValueError(f"ring symmetries need a ring scene, got {d.get('scene')!r}")
-    extra = [k for k in _RESTRICTED if k in d]
+    extra = [k for k in BROKEN_BY if k in d]
     if extra:
         raise ValueError(f"ring symmetries are those of the free ring; this one has {', '.join(extra)}")
     return int(d["n"])
@@ -95,20 +96,55 @@ def check_free_ring(scene) -> int:
 def mirror_signs(scene) -> np.ndarray:
     """``(n_unknowns,)`` float64 of ``+-1``: the signs ``S`` of :func:`mirror` (``u -> S (Pi u)``)."""
     check_free_ring(scene)
-    sh = scene.shooting
-    return np.concatenate([np.tile(_STATE_SIGNS, sh.K * sh.M), np.ones(sh.K),
-                           np.tile(_ANGLE_SIGNS, sh.network.n_node_unknowns // 3)])
+    return _mirror_signs(scene.shooting)
 
 
 def mirror_permutation(scene) -> np.ndarray:
     """``(n_unknowns,)`` int: the strip swap ``Pi`` of :func:`mirror` (``(Pi u)_i = u[perm[i]]``)."""
     check_free_ring(scene)
-    sh = scene.shooting
+    return _mirror_permutation(scene.shooting)
+
+
+def _mirror_signs(sh) -> np.ndarray:
+    return np.concatenate([np.tile(_STATE_SIGNS, sh.K * sh.M), np.ones(sh.K),
+                           np.tile(_ANGLE_SIGNS, sh.network.n_node_unknowns // 3)])
+
+
+def _mirror_permutation(sh) -> np.ndarray:
     strips = np.arange(sh.K).reshape(-1, 2)[:, ::-1].reshape(-1)  # 2i-1 <-> 2i
     colY = np.arange(sh.n_states).reshape(sh.K, sh.M, -1)[strips].reshape(-1)
     colmu = sh.n_states + strips
     nodes = sh.n_states + sh.K + np.arange(sh.network.n_node_unknowns)
     return np.concatenate([colY, colmu, nodes])
+
+
+def mirror_arrays(shooting) -> tuple[np.ndarray, np.ndarray]:
+    """``(signs, perm)`` of the mirror for a free ring's :class:`rodnet.shooting.Shooting`:
+    ``u -> signs * u[perm]`` (:func:`mirror`, without the scene)."""
+    return _mirror_signs(shooting), _mirror_permutation(shooting)
+
+
+def mirror_mode(shooting, kernel) -> dict:
+    """The parity of a branch point's mode under the mirror (a ``describe_kernel`` of a free ring).
+
+    ``kernel``: ``(n + 1, m)`` kernel vectors ``(du, dlam)`` of the point. Each ``du`` is
+    symmetric (``M du = du``: the nodes stay in the plane, "in-plane") or antisymmetric
+    (``M du = -du``: "out-of-plane") to ``1e-3`` relative, or neither ("mixed"); with ``m``
+    vectors the mode is the common class, else "mixed". ``parity_residual``: the largest
+    ``min(|M du - du|, |M du + du|) / |du|``.
+    """
+    signs, perm = mirror_arrays(shooting)
+    classes, residual = [], 0.0
+    for du in np.asarray(kernel, dtype=np.float64)[:-1].T:
+        scale = float(np.linalg.norm(du)) or 1.0
+        image = signs * du[perm]
+        sym, anti = np.linalg.norm(image - du) / scale, np.linalg.norm(image + du) / scale
+        residual = max(residual, float(min(sym, anti)))
+        classes.append("in-plane" if sym < 1e-3 else ("out-of-plane" if anti < 1e-3 else "mixed"))
+    plane = classes[0] if len(set(classes)) == 1 else "mixed"
+    parity = {"in-plane": "symmetric", "out-of-plane": "antisymmetric"}.get(plane, "none")
+    return {"mode": f"{plane} ({parity} under the mirror z -> -z that swaps each cell's strips)",
+            "plane": plane, "mirror_parity": parity, "parity_residual": residual}
 
 
 def mirror(scene):
