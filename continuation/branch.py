@@ -12,7 +12,8 @@ Shapes, for a branch of ``N`` points of a problem with ``n`` unknowns:
 * ``measures[name]``: ``(N,)`` float64;
 * ``tangent``: ``(N, n + 1)`` float64, unit tangent in ``(u, lambda)``;
 * ``step``: ``(N,)`` float64, the arclength step that reached the point (0 for the first);
-* ``tests[name]``: ``(N,)`` float64, test-function values (see :mod:`continuation.detect`);
+* ``tests[name]``: ``(N,)`` float64, test-function values (written by :func:`continuation.trace`:
+  ``fold`` = t_lam, ``det_sign``, ``log_abs_det``, ``eig_nearest``, ``eig_neg``, ``eig_pos``, ``next_ds``);
 * ``stability``: ``(N,)`` int8, number of unstable directions, ``-1`` if unknown.
 """
 
