@@ -118,6 +118,7 @@ def test_three_loop_gains_stability_at_its_double_branch_point(ring6):
         assert r.index == index, (g_deg, r.index, r.eigenvalues[:4])
 
 
+@pytest.mark.slow
 def test_iiiiio_branch_point_is_located_to_its_tolerance(ring6):
     """IIIIIO's branch point near 98.787 deg (w/t = 8) met its location tolerance only on some paths:
     tracing 97 -> 100 deg it came out 1.35e-5 deg low (60 -> 130: 6e-6), where ``locate_tol`` asks
