@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from .branch import Branch, SpecialPoint
+from .branch import Branch
 from .trace import BranchStart, trace
 
 __all__ = ["trace_both", "join_halves"]

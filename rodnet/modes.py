@@ -18,7 +18,6 @@ alternatives, so a mixed (non-symmetric) mode is recognisable.
 from __future__ import annotations
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 __all__ = ["mode_displacements", "planar_mode_class"]

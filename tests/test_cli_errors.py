@@ -1,6 +1,5 @@
 """Bad input at the command line: one clear line on stderr, exit status 2, no traceback, no clobbering."""
 
-import os
 import subprocess
 import sys
 

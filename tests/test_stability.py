@@ -26,7 +26,6 @@ import numpy as np
 import pytest
 
 import continuation as C
-from continuation.problem import as_param_dict
 from rodnet.cli import main
 from rodnet.modes import planar_mode_class
 from rodnet.network import Attach, Clamped, FreeRigid, Network, Node, NetworkError, SlidingClamp, Strip
