@@ -15,7 +15,7 @@ import os
 import sys
 import time
 
-from rodnet.cli_options import CliError, add_scene_options, finite, positive, positive_int, scene_kwargs, value_list
+from rodnet.cli_options import CliError, add_scene_options, finite, positive_int, scene_kwargs, value_list
 from rodnet.cli_sweep import add_sweep_parser
 
 __all__ = ["main"]
@@ -626,14 +626,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="replace an existing output file or branch")
     p.set_defaults(func=cmd_locus)
 
-    p = sub.add_parser("discover", help="census of equilibria at one gamma by deflation -> one-point branches")
+    p = sub.add_parser("discover", help="census of equilibria at one gamma by deflation -> one-point branches",
+                       description="Defaults: 6 cells, w/t = 8, 2 segments, 8 Runge-Kutta steps.")
     p.add_argument("scene", choices=["ring"], help="scene (the free bigon ring)")
-    p.add_argument("--n", type=positive_int, default=None, help="number of bigon cells (default 6)")
-    p.add_argument("--w-over-t", type=positive, default=None, help="aspect ratio w/t (default 8)")
-    p.add_argument("--a", type=positive, default=None, help="rigidity ratio EI1/GJ (with --b, instead of --w-over-t)")
-    p.add_argument("--b", type=positive, default=None, help="rigidity ratio EI2/GJ")
-    p.add_argument("--segments", type=positive_int, default=None, help="shooting segments per strip (default 2)")
-    p.add_argument("--steps", type=positive_int, default=None, help="Runge-Kutta steps per segment (default 8)")
+    add_scene_options(p, cells=False)
     p.add_argument("--at", type=finite, required=True, help="gamma, degrees")
     p.add_argument("--singular", type=int, default=10,
                    help="softest directions of F_u per guess (each gives two perturbed guesses)")

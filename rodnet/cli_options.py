@@ -56,14 +56,17 @@ def positive_int(text: str) -> int:
     return v
 
 
-def add_scene_options(p):
-    """Add the options that build a scene (material, shooting, ring cells) to the parser ``p``."""
+def add_scene_options(p, *, cells: bool = True):
+    """Add the options that build a scene (material, shooting, ``--n``, and ``--cells`` unless
+    ``cells`` is false: a command that finds the states itself) to the parser ``p``."""
     p.add_argument("--w-over-t", type=positive, default=None, help="aspect ratio w/t of the strips' cross section")
     p.add_argument("--a", type=positive, default=None, help="rigidity ratio EI1/GJ (with --b, instead of --w-over-t)")
     p.add_argument("--b", type=positive, default=None, help="rigidity ratio EI2/GJ")
     p.add_argument("--segments", type=positive_int, default=None, help="shooting segments per strip")
     p.add_argument("--steps", type=positive_int, default=None, help="Runge-Kutta steps per segment")
     p.add_argument("--n", type=positive_int, default=None, help="ring: number of bigon cells (default 6); hinged-arm: number of cells N_b (default 3)")
+    if not cells:
+        return
     p.add_argument("--cells", default=None,
                    help="ring: the state, a pattern of I, O, S (e.g. IIIIIO), three-loop or IIIIIO_1, IIIIIO_2 (default all I)")
 
