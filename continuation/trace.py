@@ -438,9 +438,8 @@ class _Tracer:
         Beside a branch point the correction from ``z_a + sigma t_a`` (a step away) can fail:
         the bordered matrix is singular at the point. It is retried from the nearer bracket end
         (a guess as close as the bracket is narrow), then at other points of the bracket, any of
-        which shrinks it. Before, the first failure ended the location with the best point so
-        far: the IIIIIO branch point of the 6-bigon ring (w/t = 8) came out 6e-6 or 1.4e-5 deg
-        low depending on the path, where ``locate_tol`` asks for 1e-8 rad in arclength.
+        which shrinks it; ending the location at the first failure would leave the point as far
+        off as the last bracket was wide (docs/findings/2026-12-22-location-accuracy.md).
         """
         m = self.point_at(a, sigma, polish=1, near=(lo, hi))
         for frac in (0.5, 0.3, 0.7):
@@ -460,8 +459,7 @@ class _Tracer:
         branch at which ``F_z`` has a two-dimensional kernel and ``B`` is singular, while at a
         plain fold ``B`` is regular. The fold is a regular zero of ``t_lam`` and is located to
         the tolerance; the branch point's own location cannot be: beside it the corrections
-        from the step's start land on either branch (T2's pair on the 6-bigon ring, w/t = 8,
-        gave a branch point 6e-5 deg above its fold, within a bracket 5e-3 deg wide). A branch
+        from the step's start land on either branch, and its bracket stays wide. A branch
         point whose final bracket holds the fold, when ``B`` is singular at the fold (the test
         of :meth:`genuine`), is replaced by the fold's point.
         """

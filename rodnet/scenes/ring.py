@@ -605,7 +605,7 @@ def _ring_core(n, w_over_t, a, b, segments, steps, solver, method, gamma, load_c
         # the mode's parity under the mirror z -> -z that swaps each cell's strips (a symmetry of
         # the free ring only: loads, controls and charts break it). At a located branch point the
         # corrector's state has drifted off the mirror's fixed subspace by rounding amplified along
-        # the kernel (the three-loop's double point: 1e-6), and the kernel vectors mix with it; the
+        # the kernel (at a double point, enough to mix the kernel vectors' parities); the
         # mode is read from F_u at the state's symmetric part, where F_u is block diagonal.
         u = np.asarray(u, dtype=np.float64)
         image = mirror_signs_ * u[mirror_perm_]
