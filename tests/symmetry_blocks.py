@@ -90,6 +90,17 @@ class BlockEvidence:
         names = [k for k, v in self.dips.items() if v > 0]
         return names[0] if len(names) == 1 else ("mixed" if names else "none")
 
+    @classmethod
+    def of(cls, blocks: dict) -> "BlockEvidence":
+        """From ``{name: (left, at, right)}``, each block's matrix on one side of the point, at it and
+        on the other side."""
+        sign_change, dips = {}, {}
+        for name, (left, at, right) in blocks.items():
+            sign_change[name] = bool(np.linalg.slogdet(left)[0] * np.linalg.slogdet(right)[0] < 0)
+            sv = [np.linalg.svd(x, compute_uv=False) for x in (left, at, right)]
+            dips[name] = int(np.sum(sv[1] < 0.1 * min(sv[0][-1], sv[2][-1])))
+        return cls(sign_change, dips)
+
     def consistent(self) -> bool:
         """Each block's parity of dips equals its determinant's sign change."""
         return all((self.dips[k] % 2 == 1) == self.sign_change[k] for k in self.dips)
@@ -102,14 +113,7 @@ def block_evidence(scene, branch, gamma: float, offset: float, out_of_plane_cols
     blocks = plane_blocks(jacs[1], out_of_plane_cols)
     for j in jacs:
         assert blocks.off_block_size(j) < 1e-12, "the state is not planar: the blocks couple"
-    sign_change, dips = {}, {}
-    for name in ("in-plane", "out-of-plane"):
-        left, at, right = (blocks.block(j, name) for j in jacs)
-        sign_change[name] = bool(np.linalg.slogdet(left)[0] * np.linalg.slogdet(right)[0] < 0)
-        sv = [np.linalg.svd(x, compute_uv=False) for x in (left, at, right)]
-        floor = 0.1 * min(sv[0][-1], sv[2][-1])
-        dips[name] = int(np.sum(sv[1] < floor))
-    return BlockEvidence(sign_change, dips)
+    return BlockEvidence.of({name: tuple(blocks.block(j, name) for j in jacs) for name in ("in-plane", "out-of-plane")})
 
 
 def shooting_position_cols(scene, axis: int) -> list[int]:
@@ -187,12 +191,6 @@ def mirror_evidence(scene, branch, gamma: float, offset: float, mirror: np.ndarr
     from symmetric solutions (:func:`symmetric_jacobian_at`)."""
     jacs = [symmetric_jacobian_at(scene, branch, g, mirror) for g in (gamma - offset, gamma, gamma + offset)]
     blocks = MirrorBlocks.at(mirror, jacs[0])
-    sign_change, dips = {}, {}
-    for name, parity in (("in-plane", 1), ("out-of-plane", -1)):
-        left, right = (blocks.block(j, parity) for j in (jacs[0], jacs[2]))
-        at = blocks.block(jacs[1], parity, oriented=False)
-        sign_change[name] = bool(np.linalg.slogdet(left)[0] * np.linalg.slogdet(right)[0] < 0)
-        sv = [np.linalg.svd(x, compute_uv=False) for x in (left, at, right)]
-        floor = 0.1 * min(sv[0][-1], sv[2][-1])
-        dips[name] = int(np.sum(sv[1] < floor))
-    return BlockEvidence(sign_change, dips)
+    return BlockEvidence.of({name: (blocks.block(jacs[0], parity), blocks.block(jacs[1], parity, oriented=False),
+                                    blocks.block(jacs[2], parity))
+                             for name, parity in (("in-plane", 1), ("out-of-plane", -1))})
