@@ -77,12 +77,10 @@ class ContinuationKernels:
         return self.analysis(z, pfixed).jacobian_z
 
     def analysis(self, z, pfixed) -> Analysis:
-        """The step kernel's :class:`Analysis` of one corrector iteration at ``z``: its
-        ``jacobian_z`` is ``F_z(z)``, ``(n, n+1)``, and its ``measures`` the problem's measures at
-        the corrected iterate (one update from ``z``, on the hyperplane ``lam = z[-1]``).
+        """The step kernel's :class:`Analysis` at ``z`` itself (no Newton update,
+        ``max_iter = 0``): its ``jacobian_z`` is ``F_z(z)``, ``(n, n+1)``, and its ``measures``
+        the problem's measures at ``z``.
 
-        One iteration of the corrector builds the bordered matrix at ``z`` itself; its first
-        ``n`` rows are ``F_z``.
         The variant called is the one a tracer of this kernel used (its eigen-block
         width and whether it ran the eigenvalue test), else the default tracer's
         (block width ``min(8, n + 1)``, eigenvalue test on), so that every process
@@ -94,8 +92,9 @@ class ContinuationKernels:
         e = jnp.asarray(e)
         block = jnp.asarray(np.zeros((self.n + 1, p)))
         one = jnp.asarray(np.int32(1))
-        _, analysis = self.step(jnp.asarray(z, dtype=jnp.float64), e, e, pfixed, jnp.asarray(np.float64(1.0)), one,
-                                jnp.asarray(np.int32(0)), block, block, one, with_eigs=with_eigs)
+        _, analysis = self.step(jnp.asarray(z, dtype=jnp.float64), e, e, pfixed, jnp.asarray(np.float64(1.0)),
+                                jnp.asarray(np.int32(0)), jnp.asarray(np.int32(0)), block, block, one,
+                                with_eigs=with_eigs)
         return analysis
 
     # -- pieces -----------------------------------------------------------------------
@@ -111,6 +110,12 @@ class ContinuationKernels:
 
     def _jac_z(self, z, pfixed):
         """``F_z = [F_u, F_lam]``, shape ``(n, n+1)``; ``F_lam`` by one forward JVP."""
+        return self._linearize_z(z, pfixed)[1]
+
+    def _linearize_z(self, z, pfixed):
+        """``(F(z) (n,), F_z(z) (n, n+1))``: ``F`` and ``F_u`` from :meth:`Problem.linearize`
+        (one pass), ``F_lam`` by one forward JVP in ``lam`` (whose primal is unused, so a
+        parameter that does not enter the integrated equations costs no integration)."""
         u, lam = z[:-1], z[-1]
 
         def f_of_lam(lam_):
@@ -120,12 +125,9 @@ class ContinuationKernels:
 
         p = dict(pfixed)
         p[self.param] = lam
-        f_u = self.problem.jac_u(u, p)
+        f, f_u = self.problem.linearize(u, p)
         _, f_lam = jax.jvp(f_of_lam, (lam,), (jnp.ones_like(lam),))
-        return jnp.concatenate([f_u, f_lam[:, None]], axis=1)
-
-    def _bordered(self, z, t_ref, pfixed):
-        return jnp.concatenate([self._jac_z(z, pfixed), t_ref[None, :]], axis=0)
+        return f, jnp.concatenate([f_u, f_lam[:, None]], axis=1)
 
     # -- corrector and analysis in one kernel -----------------------------------------------
     def _step(self, z_pred, t_row, t_orient, pfixed, tol, max_iter, polish, eig_start, sing_start, eig_iters,
@@ -133,10 +135,12 @@ class ContinuationKernels:
         """Correct ``z_pred`` on the hyperplane ``t_row . (z - z_pred) = 0``, then analyse the point.
 
         Newton iterates ``z <- z - B(z)^{-1} [F(z); t_row . (z - z_pred)]`` until
-        ``max|F| <= tol`` and ``polish`` further updates (at least one update).
-        The LU of the *last* bordered matrix (at the iterate before the final
-        update, within the last Newton step of the result) gives, without a
-        further Jacobian:
+        ``max|F| <= tol`` and ``polish`` further updates (at least one update unless
+        ``max_iter = 0``), at most ``max_iter`` updates. Each iteration evaluates ``F`` and
+        ``F_z`` together at its iterate (:meth:`_linearize_z`, one integration), checks
+        convergence there and only then updates, so the loop ends having evaluated ``F`` and
+        the bordered matrix ``B`` *at the returned* ``z``; ``max_iter = 0`` analyses
+        ``z_pred`` itself. The LU of that ``B`` gives, without a further Jacobian:
 
         * the tangent ``t = s B^{-1} e_{n+1} / |B^{-1} e_{n+1}|`` with ``s = +-1``
           chosen so that ``t . t_orient > 0``;
@@ -152,28 +156,30 @@ class ContinuationKernels:
         """
         n1 = self.n + 1
 
-        # The state carries F(z) so each iterate's residual is evaluated once.
         def cond(state):
-            z, f, k, extra, _, _, _ = state
-            r = jnp.max(jnp.abs(f))
-            return ((r > tol) | (extra < polish) | (k == 0)) & (k < max_iter) & jnp.isfinite(r)
+            return ~state[3]
 
         def body(state):
-            z, f, k, extra, _, _, _ = state
-            converged_before = jnp.max(jnp.abs(f)) <= tol
-            b = self._bordered(z, t_row, pfixed)
+            z, k, extra, _, _, _, _, _ = state
+            f, fz = self._linearize_z(z, pfixed)
+            b = jnp.concatenate([fz, t_row[None, :]], axis=0)
             lu, piv = lu_factor(b)
+            r = jnp.max(jnp.abs(f))
+            converged = r <= tol
+            stop = (converged & (extra >= polish) & (k > 0)) | (k >= max_iter) | ~jnp.isfinite(r)
             dz = lu_solve((lu, piv), jnp.concatenate([f, (t_row @ (z - z_pred))[None]]))
             # A singular B (exactly at a branch point) gives a non-finite update:
             # keep the iterate, which then already satisfies the equations.
-            z = jnp.where(jnp.all(jnp.isfinite(dz)), z - dz, z)
-            extra = jnp.where(converged_before, extra + 1, extra)
-            return z, self._residual(z, pfixed), k + 1, extra, b, lu, piv
+            z_next = jnp.where(jnp.all(jnp.isfinite(dz)), z - dz, z)
+            z = jnp.where(stop, z, z_next)
+            k = jnp.where(stop, k, k + 1)
+            extra = jnp.where(~stop & converged, extra + 1, extra)
+            return z, k, extra, stop, f, b, lu, piv
 
         eye = jnp.eye(n1)
-        init = (z_pred, self._residual(z_pred, pfixed), jnp.asarray(0), jnp.asarray(0), eye, eye,
+        init = (z_pred, jnp.asarray(0), jnp.asarray(0), jnp.asarray(False), jnp.zeros(self.n), eye, eye,
                 jnp.arange(n1, dtype=jnp.int32))
-        z, f, k, _, b, lu, piv = jax.lax.while_loop(cond, body, init)
+        z, k, _, _, f, b, lu, piv = jax.lax.while_loop(cond, body, init)
         r = jnp.max(jnp.abs(f))
         correction = Correction(z, (r <= tol) & jnp.all(jnp.isfinite(z)), k, r)
 

@@ -11,7 +11,11 @@ A :class:`Problem` holds
 * optionally ``jacobian(u, p) -> (n, n)``, a *structured* ``F_u`` (e.g. the
   shooting Jacobian assembled from per-segment flow maps). It must be derived
   by autodiff inside the problem; it is never a hand-derived formula. Without
-  it, ``F_u = jax.jacfwd(residual)``.
+  it, ``F_u = jax.jacfwd(residual)``. Optionally also
+  ``residual_and_jacobian(u, p) -> (F, F_u)`` computing both from one pass (the
+  shooting flow maps integrated once with their tangents); the corrector
+  evaluates ``F`` and ``F_u`` together at every iterate (:meth:`Problem.linearize`),
+  so that a compiled corrector holds one copy of the residual's program.
 * ``data``: named arrays the residual reads from ``p`` like parameters but
   that are never continued or recorded per point (e.g. the bordering vectors
   of a minimally augmented system). They are traced inputs, so new values
@@ -81,6 +85,8 @@ class Problem:
         domains: ``{name: (lo, hi)}``, the closed interval where a parameter has
             a meaning (e.g. an intersection angle in ``[0, pi]``); front ends
             refuse values outside it. Parameters not named are unrestricted.
+        residual_and_jacobian: optional ``(u, p) -> (F (n,), F_u (n, n))`` from one pass,
+            equal to ``(residual, jacobian)`` to rounding (see :meth:`linearize`).
     """
 
     residual: Callable[[jax.Array, dict], jax.Array]
@@ -96,6 +102,7 @@ class Problem:
     data: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     describe_kernel: Callable[[Any, dict, Any], Mapping[str, Any]] | None = None
     domains: Mapping[str, tuple[float, float]] = dataclasses.field(default_factory=dict)
+    residual_and_jacobian: Callable[[jax.Array, dict], tuple[jax.Array, jax.Array]] | None = None
     # Compiled kernels, one set per continued parameter (never part of equality).
     _kernels: dict = dataclasses.field(default_factory=dict, repr=False, compare=False)
 
@@ -177,6 +184,23 @@ class Problem:
         if self.jacobian is not None:
             return self.jacobian(u, p)
         return jax.jacfwd(self.residual, argnums=0)(u, p)
+
+    def linearize(self, u: jax.Array, p: dict) -> tuple[jax.Array, jax.Array]:
+        """``(F(u, p), F_u(u, p))``, shapes ``(n,)`` and ``(n, n)``, from one pass where the
+        problem allows it: its ``residual_and_jacobian``; else ``jacfwd`` of the residual with
+        the residual as auxiliary output (one primal for all tangents); a structured
+        ``jacobian`` without ``residual_and_jacobian`` is evaluated beside the residual."""
+        if self.residual_and_jacobian is not None:
+            return self.residual_and_jacobian(u, p)
+        if self.jacobian is not None:
+            return self.residual(u, p), self.jacobian(u, p)
+
+        def both(v):
+            f = self.residual(v, p)
+            return f, f
+
+        jac, f = jax.jacfwd(both, has_aux=True)(u)
+        return f, jac
 
     def eval_measures(self, u: jax.Array, p: dict) -> dict[str, jax.Array]:
         return {name: jnp.asarray(m(u, p), dtype=jnp.float64) for name, m in self.measures.items()}

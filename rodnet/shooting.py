@@ -143,10 +143,23 @@ class Shooting:
         return Y, mu, node_u, sp, Y.reshape(-1, NS), jnp.repeat(mu, self.M), _repeat(sp, self.M)
 
     def segment_ends(self, u, p):
-        """``Phi`` of every segment, shape ``(K, M, 13)`` (states at segment ends)."""
+        """``Phi`` of every segment, shape ``(K, M, 13)`` (states at segment ends).
+
+        The first output of :meth:`ends_and_energies`: measures built from segment ends and
+        from strip energies then trace the same integration twice, and XLA's common
+        subexpression elimination compiles it once."""
+        return self.ends_and_energies(u, p)[0]
+
+    def ends_and_energies(self, u, p):
+        """``(Phi (K, M, 13), energies (K,))`` from one integration of the 14-state system
+        ``(y, e)``, ``e' = energy_density(y)`` (:func:`rodnet.strip.rhs_with_energy`), over
+        every segment: the states at segment ends and ``0.5 int_0^1 (a (k1-k1n)^2 +
+        b (k2-k2n)^2 + (tau-taun)^2) ds`` per strip. Measures only; the residual integrates
+        the 13 states alone."""
         Y, mu, node_u, sp, Ys, mus, sps = self._segment_inputs(u, p)
-        Y1 = self.integrator.flows(rhs, Ys, mus, jnp.asarray(self._s0), jnp.asarray(self._s1), sps)
-        return Y1.reshape(self.K, self.M, NS)
+        Ye = jnp.concatenate([Ys, jnp.zeros((Ys.shape[0], 1))], axis=1)
+        out = self.integrator.flows(rhs_with_energy, Ye, mus, jnp.asarray(self._s0), jnp.asarray(self._s1), sps)
+        return out[:, :NS].reshape(self.K, self.M, NS), out[:, NS].reshape(self.K, self.M).sum(axis=1)
 
     def end_states(self, u, p):
         """States at the ``0`` and ``1`` ends of every strip: ``(Y0 (K, 13), Y1 (K, 13))``."""
@@ -206,12 +219,9 @@ class Shooting:
 
     # -- measures helpers (integrate only; never part of the residual) --------------------
     def strip_energies(self, u, p):
-        """``0.5 int_0^1 (a (k1-k1n)^2 + b (k2-k2n)^2 + (tau-taun)^2) ds`` per strip, ``(K,)``,
-        by integrating a quadrature state alongside each segment (same steps)."""
-        Y, mu, node_u, sp, Ys, mus, sps = self._segment_inputs(u, p)
-        Ye = jnp.concatenate([Ys, jnp.zeros((Ys.shape[0], 1))], axis=1)
-        out = self.integrator.flows(rhs_with_energy, Ye, mus, jnp.asarray(self._s0), jnp.asarray(self._s1), sps)
-        return out[:, NS].reshape(self.K, self.M).sum(axis=1)
+        """``0.5 int_0^1 (a (k1-k1n)^2 + b (k2-k2n)^2 + (tau-taun)^2) ds`` per strip, ``(K,)``:
+        the second output of :meth:`ends_and_energies`."""
+        return self.ends_and_energies(u, p)[1]
 
     def sample(self, u, p, s):
         """States at the arc lengths ``s`` (``(n_s,)`` in ``[0, 1]``) of every strip,

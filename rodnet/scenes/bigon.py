@@ -211,6 +211,7 @@ def bigon(
         measures=measures,
         units=units,
         jacobian=shooting.jacobian,
+        residual_and_jacobian=shooting.residual_and_jacobian,
         description=description,
         describe_kernel=describe_kernel,
         domains={"gamma": (0.0, math.pi)},  # the angle between the strips at their crossing

@@ -275,7 +275,8 @@ def _chain_core(n, w_over_t, a, b, ends, segments, steps, solver, method, gamma)
                    "steps": shooting.integrator.steps, "solver": shooting.integrator.solver,
                    "method": shooting.integrator.method}
     problem = Problem(residual=shooting.residual, n_unknowns=shooting.n_unknowns, params=params,
-                      measures=measures, units=units, jacobian=shooting.jacobian, description=description)
+                      measures=measures, units=units, jacobian=shooting.jacobian,
+                      residual_and_jacobian=shooting.residual_and_jacobian, description=description)
 
     def start(*args, **kwargs):
         raise ValueError("a bigon chain is started by rodnet.scenes.chain.chain_start (free, arch) "

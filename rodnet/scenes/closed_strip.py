@@ -123,6 +123,7 @@ def _closed_core(w_over_t, a, b, segments, steps, solver, method, overcurvature)
         measures={"epsilon": epsilon, "z_max": z_max, "tau_0": tau_0, "mu_max": mu_max},
         units={},
         jacobian=shooting.jacobian,
+        residual_and_jacobian=shooting.residual_and_jacobian,
         description={"scene": "closed-strip", **rig, "segments": shooting.segments,
                      "steps": shooting.integrator.steps, "solver": shooting.integrator.solver,
                      "method": shooting.integrator.method},

@@ -128,6 +128,7 @@ def column(
         params={"P": float(P)},
         measures=measures,
         jacobian=shooting.jacobian,
+        residual_and_jacobian=shooting.residual_and_jacobian,
         description=description,
     )
     return Scene("column", problem, shooting, start)

@@ -362,6 +362,7 @@ def network_scene(description: Mapping, *, segments: int = 2, steps: int = 8, so
         measures=measures,
         units=units,
         jacobian=shooting.jacobian,
+        residual_and_jacobian=shooting.residual_and_jacobian,
         description={"scene": "network", "description": description, "segments": shooting.segments,
                      "steps": shooting.integrator.steps, "solver": shooting.integrator.solver,
                      "method": shooting.integrator.method},

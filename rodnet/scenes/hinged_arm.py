@@ -167,6 +167,7 @@ def hinged_arm(
         measures=measures,
         units=units,
         jacobian=shooting.jacobian,
+        residual_and_jacobian=shooting.residual_and_jacobian,
         description=description,
     )
 

@@ -623,6 +623,7 @@ def _ring_core(n, w_over_t, a, b, segments, steps, solver, method, gamma, load_c
         measures=measures,
         units=units,
         jacobian=shooting.jacobian,
+        residual_and_jacobian=shooting.residual_and_jacobian,
         description=description,
         describe_kernel=describe_kernel if free else None,
     )
