@@ -321,7 +321,7 @@ def minimize(design: Design, start: Mapping[str, float], u_guess, *, optimizer=N
         The :class:`History`; ``history.u`` is the final solution.
 
     Raises:
-        DesignError if the solve does not converge at ``start``.
+        DesignError: if the solve does not converge at ``start``.
     """
     import optax
 

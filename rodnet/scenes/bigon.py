@@ -137,7 +137,7 @@ def bigon(
         ``start(gamma)`` is the exact planar two-arc solution.
 
     Raises:
-        ValueError (or its subclass ``NetworkError``) for bad settings.
+        ValueError: (or its subclass ``NetworkError``) for bad settings.
     """
     for name, v in (("gamma", gamma), ("length", length)):
         if not math.isfinite(float(v)):

@@ -1,0 +1,75 @@
+site_name: rodnet
+site_description: Differentiable numerical continuation for networks of elastic strips (Kirchhoff rods), in JAX
+repo_url: ""
+strict: true
+theme:
+  name: mkdocs
+docs_dir: docs
+site_dir: site
+markdown_extensions:
+  - admonition
+  - toc:
+      permalink: true
+  - tables
+  - pymdownx.superfences
+  - pymdownx.arithmatex:
+      generic: true
+plugins:
+  - search
+  - mkdocstrings:
+      default_handler: python
+      handlers:
+        python:
+          paths: [.]
+          options:
+            docstring_style: google
+            docstring_options:
+              warn_unknown_params: false
+              warn_missing_types: false
+            show_source: false
+            show_root_heading: false
+            show_root_toc_entry: false
+            heading_level: 3
+            members_order: source
+            show_if_no_docstring: false
+            filters: ["!^_"]
+            show_signature_annotations: false
+            separate_signature: true
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
+nav:
+  - Home: index.md
+  - User guide:
+      - Install: guide/install.md
+      - Command line: guide/cli.md
+      - Python API: guide/python.md
+      - HDF5 layout: guide/hdf5.md
+      - Scenes: guide/scenes.md
+      - Network files: guide/network-files.md
+      - Adding a node kind: guide/node-kinds.md
+  - The paper's numbers: paper-numbers.md
+  - Findings:
+      - findings/2026-12-22-deflation.md
+      - findings/2026-12-22-derivative-kernels.md
+      - findings/2026-12-22-killed-runs-flat-strips-compile.md
+      - findings/2026-12-22-location-accuracy.md
+      - findings/2026-12-22-ring-census.md
+      - findings/batch.md
+      - findings/design.md
+      - findings/fifteen-refinement.md
+      - findings/fifteen-ring.md
+      - findings/integrate.md
+      - findings/networks.md
+      - findings/ring-phase.md
+      - findings/ring-stability.md
+      - findings/ring-states.md
+      - findings/ring.md
+      - findings/run-times.md
+      - findings/stability-cost.md
+      - findings/test-run-times.md
+  - API reference:
+      - continuation: api/continuation.md
+      - rodnet: api/rodnet.md
