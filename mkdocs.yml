@@ -6,6 +6,8 @@ theme:
   name: mkdocs
 docs_dir: docs
 site_dir: site
+exclude_docs: |
+  _ext/
 markdown_extensions:
   - admonition
   - toc:
@@ -22,6 +24,8 @@ plugins:
         python:
           paths: [.]
           options:
+            extensions:
+              - docs/_ext/rst_markup.py:RstMarkup
             docstring_style: google
             docstring_options:
               warn_unknown_params: false
