@@ -76,4 +76,7 @@ nav:
       - findings/test-run-times.md
   - API reference:
       - continuation: api/continuation.md
-      - rodnet: api/rodnet.md
+      - rodnet, the model: api/rodnet-model.md
+      - rodnet, scenes: api/rodnet-scenes.md
+      - rodnet, analysis and CLI: api/rodnet-analysis.md
+      - rodnet.studies: api/rodnet-studies.md
