@@ -1,6 +1,5 @@
 site_name: rodnet
 site_description: Differentiable numerical continuation for networks of elastic strips (Kirchhoff rods), in JAX
-repo_url: ""
 strict: true
 theme:
   name: mkdocs
