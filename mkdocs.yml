@@ -13,8 +13,6 @@ markdown_extensions:
       permalink: true
   - tables
   - pymdownx.superfences
-  - pymdownx.arithmatex:
-      generic: true
 plugins:
   - search
   - mkdocstrings:
