@@ -43,6 +43,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from continuation.problem import Problem
 from rodnet.integrate import Integrator
 from rodnet.network import Network, NetworkError
 from rodnet.strip import N_STATES, StripParams, energy_density, rhs, rhs_with_energy
@@ -120,7 +121,7 @@ class Shooting:
         return out + list(self.network.node_unknown_names())
 
     def _build_indices(self):
-        K, M, n = self.K, self.M, self.n_unknowns
+        K, M = self.K, self.M
         colY = np.arange(NS * K * M).reshape(K, M, NS)
         colmu = NS * K * M + np.arange(K)
         colnode = NS * K * M + K + np.arange(self.network.n_node_unknowns)
@@ -252,6 +253,17 @@ class Shooting:
         ys = self.sample(u, p, s)
         sp = jax.tree_util.tree_map(lambda v: v[:, None], self.strip_params(p))
         return energy_density(ys, sp)
+
+    def problem(self, params, **fields) -> Problem:
+        """The :class:`continuation.problem.Problem` of this shooting system.
+
+        Its ``residual``, ``n_unknowns``, structured ``jacobian`` and ``residual_and_jacobian``
+        (both from one integration) are this system's; ``params`` and every other field
+        (``measures``, ``units``, ``description``, ``describe_kernel``, ``domains``, ...) are
+        the scene's, passed through unchanged.
+        """
+        return Problem(residual=self.residual, n_unknowns=self.n_unknowns, params=params,
+                       jacobian=self.jacobian, residual_and_jacobian=self.residual_and_jacobian, **fields)
 
     def to_json(self) -> dict[str, Any]:
         return {"segments": self.segments, "integrator": self.integrator.to_json(), "network": self.network.to_json()}

@@ -54,7 +54,6 @@ import math
 import jax.numpy as jnp
 import numpy as np
 
-from continuation.problem import Problem
 from rodnet.integrate import Integrator
 from rodnet.material import scene_material
 from rodnet.modes import planar_mode_class
@@ -204,14 +203,10 @@ def bigon(
         dY = shooting.unpack(np.asarray(kernel[:-1, 0]))[0]  # (K, M, 13)
         return planar_mode_class(dY[..., 10:13], (0.0, 1.0, 0.0), mirror, [(0, 1)])
 
-    problem = Problem(
-        residual=shooting.residual,
-        n_unknowns=shooting.n_unknowns,
-        params=params,
+    problem = shooting.problem(
+        params,
         measures=measures,
         units=units,
-        jacobian=shooting.jacobian,
-        residual_and_jacobian=shooting.residual_and_jacobian,
         description=description,
         describe_kernel=describe_kernel,
         domains={"gamma": (0.0, math.pi)},  # the angle between the strips at their crossing

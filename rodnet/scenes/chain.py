@@ -50,7 +50,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from continuation.problem import Problem, as_param_dict
+from continuation.problem import as_param_dict
 from rodnet.integrate import Integrator
 from rodnet.material import scene_material
 from rodnet.network import Attach, Clamped, EndData, FreeRigid, Network, NetworkError, Node, NodeKind, Strip, \
@@ -274,9 +274,7 @@ def _chain_core(n, w_over_t, a, b, ends, segments, steps, solver, method, gamma)
     description = {"scene": "chain", "n": n, "ends": ends, **rig, "segments": shooting.segments,
                    "steps": shooting.integrator.steps, "solver": shooting.integrator.solver,
                    "method": shooting.integrator.method}
-    problem = Problem(residual=shooting.residual, n_unknowns=shooting.n_unknowns, params=params,
-                      measures=measures, units=units, jacobian=shooting.jacobian,
-                      residual_and_jacobian=shooting.residual_and_jacobian, description=description)
+    problem = shooting.problem(params, measures=measures, units=units, description=description)
 
     def start(*args, **kwargs):
         raise ValueError("a bigon chain is started by rodnet.scenes.chain.chain_start (free, arch) "

@@ -38,7 +38,6 @@ import math
 
 import jax.numpy as jnp
 
-from continuation.problem import Problem
 from rodnet.integrate import Integrator
 from rodnet.material import scene_material
 from rodnet.network import Attach, Clamped, Network, NetworkError, Node, Strip
@@ -116,14 +115,10 @@ def _closed_core(w_over_t, a, b, segments, steps, solver, method, overcurvature)
     def mu_max(u, p):
         return jnp.max(jnp.abs(shooting.unpack(u)[1]))
 
-    problem = Problem(
-        residual=shooting.residual,
-        n_unknowns=shooting.n_unknowns,
-        params=params,
+    problem = shooting.problem(
+        params,
         measures={"epsilon": epsilon, "z_max": z_max, "tau_0": tau_0, "mu_max": mu_max},
         units={},
-        jacobian=shooting.jacobian,
-        residual_and_jacobian=shooting.residual_and_jacobian,
         description={"scene": "closed-strip", **rig, "segments": shooting.segments,
                      "steps": shooting.integrator.steps, "solver": shooting.integrator.solver,
                      "method": shooting.integrator.method},

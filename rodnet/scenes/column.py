@@ -30,7 +30,6 @@ import math
 
 import jax.numpy as jnp
 
-from continuation.problem import Problem
 from rodnet.integrate import Integrator
 from rodnet.material import Rigidities, rigidity_ratios
 from rodnet.network import Attach, Clamped, FreeRigid, Network, Node, SlidingClamp, Strip
@@ -122,13 +121,9 @@ def column(
         "length": float(length),
         **({} if gravity is None else {"gravity": float(gravity)}),
     }
-    problem = Problem(
-        residual=shooting.residual,
-        n_unknowns=shooting.n_unknowns,
-        params={"P": float(P)},
+    problem = shooting.problem(
+        {"P": float(P)},
         measures=measures,
-        jacobian=shooting.jacobian,
-        residual_and_jacobian=shooting.residual_and_jacobian,
         description=description,
     )
     return Scene("column", problem, shooting, start)

@@ -355,14 +355,10 @@ def network_scene(description: Mapping, *, segments: int = 2, steps: int = 8, so
             measures[key] = (lambda idx: lambda u, p: u[idx])(ny + j)
             units[key] = "rad"
     units.update({k: str(v) for k, v in description.get("units", {}).items()})
-    problem = Problem(
-        residual=shooting.residual,
-        n_unknowns=shooting.n_unknowns,
-        params=params,
+    problem = shooting.problem(
+        params,
         measures=measures,
         units=units,
-        jacobian=shooting.jacobian,
-        residual_and_jacobian=shooting.residual_and_jacobian,
         description={"scene": "network", "description": description, "segments": shooting.segments,
                      "steps": shooting.integrator.steps, "solver": shooting.integrator.solver,
                      "method": shooting.integrator.method},

@@ -43,7 +43,6 @@ import math
 import jax.numpy as jnp
 import numpy as np
 
-from continuation.problem import Problem
 from rodnet.beam_model import angle_sequence
 from rodnet.integrate import Integrator
 from rodnet.material import scene_material
@@ -160,14 +159,10 @@ def hinged_arm(
         "solver": shooting.integrator.solver,
         "method": shooting.integrator.method,
     }
-    problem = Problem(
-        residual=shooting.residual,
-        n_unknowns=shooting.n_unknowns,
-        params=params,
+    problem = shooting.problem(
+        params,
         measures=measures,
         units=units,
-        jacobian=shooting.jacobian,
-        residual_and_jacobian=shooting.residual_and_jacobian,
         description=description,
     )
 

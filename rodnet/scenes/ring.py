@@ -64,7 +64,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from continuation.problem import Problem
 from rodnet.integrate import Integrator
 from rodnet.material import scene_material
 from rodnet.network import Attach, Clamped, FrameSpring, FreeRigid, Network, NetworkError, Node, PrescribedFrame, \
@@ -616,14 +615,10 @@ def _ring_core(n, w_over_t, a, b, segments, steps, solver, method, gamma, load_c
         null = np.linalg.svd(fu)[2][-m:].T  # (n, m) the m smallest right singular vectors
         return mirror_mode(shooting, np.vstack([null, np.zeros((1, m))]))
 
-    problem = Problem(
-        residual=shooting.residual,
-        n_unknowns=shooting.n_unknowns,
-        params=params,
+    problem = shooting.problem(
+        params,
         measures=measures,
         units=units,
-        jacobian=shooting.jacobian,
-        residual_and_jacobian=shooting.residual_and_jacobian,
         description=description,
         describe_kernel=describe_kernel if free else None,
     )
