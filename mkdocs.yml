@@ -58,6 +58,7 @@ nav:
       - findings/2026-12-22-killed-runs-flat-strips-compile.md
       - findings/2026-12-22-location-accuracy.md
       - findings/2026-12-22-ring-census.md
+      - findings/2026-12-22-step-kernel-compile.md
       - findings/batch.md
       - findings/design.md
       - findings/fifteen-refinement.md

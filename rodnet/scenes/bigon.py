@@ -51,6 +51,7 @@ from __future__ import annotations
 
 import math
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -152,12 +153,18 @@ def bigon(
     iB = network.node_unknown_offset[network.node_index("B")]
     s_starts = jnp.arange(M, dtype=jnp.float64) / M
 
-    def start(gamma_value, p=None):
-        """The planar two-arc solution at ``gamma_value`` (rad): ``u0`` float64 ``(n,)``."""
-        g = jnp.asarray(gamma_value, dtype=jnp.float64)
+    @jax.jit
+    def planar_start(g):
         Y = planar_bigon_states(g, s_starts, float(length))  # (2, M, 13)
         node_u = jnp.stack([jnp.zeros(()), jnp.zeros(()), 0.5 * g])
         return shooting.pack(Y, jnp.zeros(K), node_u)
+
+    def start(gamma_value, p=None):
+        """The planar two-arc solution at ``gamma_value`` (rad): ``u0`` float64 ``(n,)``.
+
+        One compiled call (run eagerly, its two dozen small operations would each be
+        compiled, or read from the compilation cache, on a first run)."""
+        return planar_start(jnp.asarray(np.float64(gamma_value)))
 
     def end_B(u, p):
         return shooting.segment_ends(u, p)[0, -1, 10:13]
