@@ -77,10 +77,12 @@ class ContinuationKernels:
         return self.analysis(z, pfixed).jacobian_z
 
     def analysis(self, z, pfixed) -> Analysis:
-        """The step kernel's :class:`Analysis` at ``z`` itself (no Newton update,
-        ``max_iter = 0``): its ``jacobian_z`` is ``F_z(z)``, ``(n, n+1)``, and its ``measures``
-        the problem's measures at ``z``.
+        """The step kernel's :class:`Analysis` of one corrector iteration at ``z``: its
+        ``jacobian_z`` is ``F_z(z)``, ``(n, n+1)``, and its ``measures`` the problem's measures at
+        the corrected iterate (one update from ``z``, on the hyperplane ``lam = z[-1]``).
 
+        One iteration of the corrector builds the bordered matrix at ``z`` itself; its first
+        ``n`` rows are ``F_z``.
         The variant called is the one a tracer of this kernel used (its eigen-block
         width and whether it ran the eigenvalue test), else the default tracer's
         (block width ``min(8, n + 1)``, eigenvalue test on), so that every process
@@ -92,9 +94,8 @@ class ContinuationKernels:
         e = jnp.asarray(e)
         block = jnp.asarray(np.zeros((self.n + 1, p)))
         one = jnp.asarray(np.int32(1))
-        _, analysis = self.step(jnp.asarray(z, dtype=jnp.float64), e, e, pfixed, jnp.asarray(np.float64(1.0)),
-                                jnp.asarray(np.int32(0)), jnp.asarray(np.int32(0)), block, block, one,
-                                with_eigs=with_eigs)
+        _, analysis = self.step(jnp.asarray(z, dtype=jnp.float64), e, e, pfixed, jnp.asarray(np.float64(1.0)), one,
+                                jnp.asarray(np.int32(0)), block, block, one, with_eigs=with_eigs)
         return analysis
 
     # -- pieces -----------------------------------------------------------------------
@@ -135,12 +136,14 @@ class ContinuationKernels:
         """Correct ``z_pred`` on the hyperplane ``t_row . (z - z_pred) = 0``, then analyse the point.
 
         Newton iterates ``z <- z - B(z)^{-1} [F(z); t_row . (z - z_pred)]`` until
-        ``max|F| <= tol`` and ``polish`` further updates (at least one update unless
-        ``max_iter = 0``), at most ``max_iter`` updates. Each iteration evaluates ``F`` and
-        ``F_z`` together at its iterate (:meth:`_linearize_z`, one integration), checks
-        convergence there and only then updates, so the loop ends having evaluated ``F`` and
-        the bordered matrix ``B`` *at the returned* ``z``; ``max_iter = 0`` analyses
-        ``z_pred`` itself. The LU of that ``B`` gives, without a further Jacobian:
+        ``max|F| <= tol`` and ``polish`` further updates (at least one update). Each
+        iteration takes ``F`` and ``F_z`` at its iterate from one integration
+        (:meth:`_linearize_z`), updates, and evaluates the residual alone at the new
+        iterate for the convergence test: two copies of the integrator in the program, and
+        no Jacobian evaluated at the converged point (for a large system the Jacobian and
+        its LU cost many residuals). The LU of the *last* bordered matrix (at the iterate
+        before the final update, within the last Newton step of the result) gives, without
+        a further Jacobian:
 
         * the tangent ``t = s B^{-1} e_{n+1} / |B^{-1} e_{n+1}|`` with ``s = +-1``
           chosen so that ``t . t_orient > 0``;
@@ -156,30 +159,30 @@ class ContinuationKernels:
         """
         n1 = self.n + 1
 
+        # The state carries F at the current iterate (NaN before the first iteration,
+        # which always runs: its F comes with F_z).
         def cond(state):
-            return ~state[3]
+            z, f, k, extra, _, _, _ = state
+            r = jnp.max(jnp.abs(f))
+            return (k < max_iter) & ((k == 0) | (((r > tol) | (extra < polish)) & jnp.isfinite(r)))
 
         def body(state):
-            z, k, extra, _, _, _, _, _ = state
+            z, _, k, extra, _, _, _ = state
             f, fz = self._linearize_z(z, pfixed)
+            converged_before = jnp.max(jnp.abs(f)) <= tol
             b = jnp.concatenate([fz, t_row[None, :]], axis=0)
             lu, piv = lu_factor(b)
-            r = jnp.max(jnp.abs(f))
-            converged = r <= tol
-            stop = (converged & (extra >= polish) & (k > 0)) | (k >= max_iter) | ~jnp.isfinite(r)
             dz = lu_solve((lu, piv), jnp.concatenate([f, (t_row @ (z - z_pred))[None]]))
             # A singular B (exactly at a branch point) gives a non-finite update:
             # keep the iterate, which then already satisfies the equations.
-            z_next = jnp.where(jnp.all(jnp.isfinite(dz)), z - dz, z)
-            z = jnp.where(stop, z, z_next)
-            k = jnp.where(stop, k, k + 1)
-            extra = jnp.where(~stop & converged, extra + 1, extra)
-            return z, k, extra, stop, f, b, lu, piv
+            z = jnp.where(jnp.all(jnp.isfinite(dz)), z - dz, z)
+            extra = jnp.where(converged_before, extra + 1, extra)
+            return z, self._residual(z, pfixed), k + 1, extra, b, lu, piv
 
         eye = jnp.eye(n1)
-        init = (z_pred, jnp.asarray(0), jnp.asarray(0), jnp.asarray(False), jnp.zeros(self.n), eye, eye,
+        init = (z_pred, jnp.full((self.n,), jnp.nan), jnp.asarray(0), jnp.asarray(0), eye, eye,
                 jnp.arange(n1, dtype=jnp.int32))
-        z, k, _, _, f, b, lu, piv = jax.lax.while_loop(cond, body, init)
+        z, f, k, _, b, lu, piv = jax.lax.while_loop(cond, body, init)
         r = jnp.max(jnp.abs(f))
         correction = Correction(z, (r <= tol) & jnp.all(jnp.isfinite(z)), k, r)
 
