@@ -44,6 +44,7 @@ because ``d1 = R e3``, ``d3 = R e1`` and ``-d2 = R e2``.
 from __future__ import annotations
 
 import jax.numpy as jnp
+import numpy as np
 
 __all__ = [
     "IDENTITY",
@@ -59,6 +60,13 @@ __all__ = [
     "euler312_elementary",
     "rotate_about_d2",
     "about_d2",
+    "twist_about",
+    "twist_gradient",
+    "roll_about",
+    "roll_gradient",
+    "frame_with_d1",
+    "charted_frame",
+    "chart_angles",
 ]
 
 IDENTITY = (1.0, 0.0, 0.0, 0.0)
@@ -192,3 +200,83 @@ def rotate_about_d2(q, beta):
     node follows from the node frame and the strip's angle about the shared normal.
     """
     return quat_mul(q, about_d2(beta))
+
+
+def frame_with_d1(axis: np.ndarray) -> tuple[float, float, float, float]:
+    """A unit quaternion whose frame has ``d1 = R e3 = axis``: the shortest rotation from ``e3``."""
+    e3 = np.array([0.0, 0.0, 1.0])
+    c = float(np.dot(e3, axis))
+    if c < -1.0 + 1e-12:  # axis = -e3: half a turn about e1
+        return (0.0, 1.0, 0.0, 0.0)
+    # q = (1 + c, e3 x axis) normalised: the rotation by acos(c) about e3 x axis
+    q = np.concatenate([[1.0 + c], np.cross(e3, axis)])
+    return tuple(float(v) for v in q / np.linalg.norm(q))
+
+
+def twist_about(r, axis):
+    r"""The twist ``t`` of the rotation ``r`` (unit quaternion) about the unit vector ``axis``.
+
+    Swing--twist split ``r = s (x) q_axis(t)`` with ``s`` a rotation about an axis
+    orthogonal to ``axis``: ``t = 2 atan2(a . v, w)`` for ``r = (w, v)``
+    (``t in (-2 pi, 2 pi]``; ``-r`` gives ``t -+ 2 pi``, the same rotation).
+    Twists add under rotations about the same axis: ``twist(q_axis(c) (x) r) = c + twist(r)``.
+    """
+    a = jnp.asarray(axis, dtype=jnp.float64)
+    return 2.0 * jnp.arctan2(jnp.dot(a, r[1:]), r[0])
+
+
+def twist_gradient(r, axis):
+    r"""The gradient of :func:`twist_about` with respect to a spatial rotation increment.
+
+    With ``r -> (1, delta/2) (x) r`` (the rotation ``delta`` applied in space after
+    ``r``), ``delta t = g . delta`` with
+
+    .. math::  g = \frac{w\,(w\,a + v \times a) + (a\cdot v)\,v}{w^2 + (a\cdot v)^2},
+
+    ``r = (w, v)``; ``g = a`` when ``r`` is a pure twist about ``a``. A moment ``T g``
+    on a body does the virtual work ``T delta t``: ``T`` is the moment work-conjugate
+    to the twist.
+    """
+    a = jnp.asarray(axis, dtype=jnp.float64)
+    w, v = r[0], r[1:]
+    s = jnp.dot(a, v)
+    return (w * (w * a + jnp.cross(v, a)) + s * v) / (w * w + s * s)
+
+
+def roll_about(q, direction):
+    r"""The roll of the frame ``q`` about its own ``d3`` relative to the spatial unit vector ``direction``.
+
+    With ``b = R(q)^T e`` (``e = direction`` in body components; ``d1 = R e3``,
+    ``d2 = -R e2``) the roll is ``atan2(b_2, b_3) = atan2(-d2 . e, d1 . e)``: the angle
+    by which ``d1`` has turned about ``d3`` away from ``e``. It is unchanged by turns
+    about ``e`` and singular only where ``d3`` is parallel to ``e``.
+    """
+    b = rotation_matrix(q).T @ jnp.asarray(direction, dtype=jnp.float64)
+    return jnp.arctan2(b[1], b[2])
+
+
+def roll_gradient(q, direction):
+    r"""The gradient of :func:`roll_about` with respect to a spatial rotation increment ``delta``:
+    ``delta roll = g . delta`` with ``g = (R c) x e``, ``c = (0, b_3, -b_2) / (b_2^2 + b_3^2)``,
+    ``b = R^T e`` (from ``delta b = R^T (e x delta)``)."""
+    e = jnp.asarray(direction, dtype=jnp.float64)
+    R = rotation_matrix(q)
+    b = R.T @ e
+    c = jnp.stack([jnp.zeros(()), b[2], -b[1]]) / (b[1] * b[1] + b[2] * b[2])
+    return jnp.cross(R @ c, e)
+
+
+def charted_frame(chart, angles):
+    """``chart (x) q_312(angles[0], angles[1], angles[2])``: a frame from 3-1-2 Euler angles
+    taken relative to the fixed unit quaternion ``chart`` (a tuple of 4 floats)."""
+    q = euler312_to_quat(angles[0], angles[1], angles[2])
+    if tuple(chart) == (1.0, 0.0, 0.0, 0.0):
+        return q
+    return quat_mul(jnp.asarray(chart, dtype=jnp.float64), q)
+
+
+def chart_angles(chart, q):
+    """The Euler angles ``(psi, theta, phi)`` (float64 NumPy ``(3,)``) with
+    ``chart (x) q_312(psi, theta, phi) = +q``, the sign of ``q`` included."""
+    rel = quat_mul(quat_conj(jnp.asarray(chart, dtype=jnp.float64)), jnp.asarray(q, dtype=jnp.float64))
+    return np.asarray([float(v) for v in quat_to_euler312_same_sign(rel)], dtype=np.float64)

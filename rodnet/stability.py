@@ -44,7 +44,7 @@ frame of the element's rotation), so no perturbation stretches or shears a
 strip. The energy ``V_h(z)`` is the sum over elements (gravity by the
 trapezoidal rule); its error is ``O(h^2)``.
 
-Constraints ``c(z) = 0`` per node kind (:func:`register_stability_rule`):
+Constraints ``c(z) = 0`` per node kind (its :meth:`rodnet.network.NodeKind.stability_constraints`):
 
 * clamped: ``theta = 0`` and ``X = const`` at every end;
 * free rigid: ``theta_j = theta_1`` (every end turns with the node: the strips'
@@ -100,7 +100,8 @@ import numpy as np
 import scipy.linalg
 
 from continuation.problem import as_param_dict
-from rodnet.network import Clamped, FreeRigid, NodeKind, SlidingClamp
+from rodnet.errors import StabilityError
+from rodnet.network import NodeKind
 from rodnet.rotations import directors, quat_conj, quat_mul, tangent
 from rodnet.strip import SLICE_Q, SLICE_X
 
@@ -118,10 +119,6 @@ DEFAULT_ELEMENTS = (32, 64)
 """Elements per strip of the discrete second variation: two resolutions, whose
 Richardson extrapolation gives the index (eigenvalue errors ``O(h^4)``; see
 ``benchmarks/stability.py``)."""
-
-
-class StabilityError(ValueError):
-    """A network the stability test cannot handle (unknown node kind, applied moment)."""
 
 
 # ----------------------------------------------------------------------------- result
@@ -177,78 +174,32 @@ class StabilityResult:
 
 
 # ----------------------------------------------------------------------------- node rules
-_RULES: dict[type, Callable] = {}
-
-
 def register_stability_rule(kind_cls: type):
-    """Decorator: ``rule(kind, ends, theta, X, p) -> (constraints, potential)`` for a node kind.
-
-    ``ends`` is a list of ``(strip k, sample i)`` (``i = 0`` or ``n``) of the node's
-    attached ends, ``theta(k, i)`` and ``X(k, i)`` return the end's rotation
-    vector and position (traced, ``(3,)``), ``p`` the parameters. ``constraints``
-    is a list of arrays that vanish on admissible configurations (their constant
-    parts are irrelevant: only derivatives at ``z = 0`` are used) and
-    ``potential`` the node's load potential (a scalar, ``0.0`` for none).
-    A rule may define ``rule.check(kind, p)`` raising :class:`StabilityError`.
+    """Decorator: give the node kind ``kind_cls`` the rule ``rule(kind, ends, theta, X, p) ->
+    (constraints, potential)`` as its :meth:`rodnet.network.NodeKind.stability_constraints`
+    (for a kind defined elsewhere; a kind of one's own defines the method itself).
+    ``rule.check(kind, p)``, if defined, becomes its ``check_stability``.
     """
 
     def wrap(fn):
-        _RULES[kind_cls] = fn
+        kind_cls.stability_constraints = fn
+        check = getattr(fn, "check", None)
+        if check is not None:
+            kind_cls.check_stability = check
         return fn
 
     return wrap
 
 
-@register_stability_rule(Clamped)
-def _clamped(kind, ends, theta, X, p):
-    cons = []
-    for k, i in ends:
-        cons += [theta(k, i), X(k, i)]
-    return cons, 0.0
-
-
-@register_stability_rule(FreeRigid)
-def _free_rigid(kind, ends, theta, X, p):
-    k1, i1 = ends[0]
-    cons = []
-    for k, i in ends[1:]:
-        cons += [theta(k, i) - theta(k1, i1), X(k, i) - X(k1, i1)]
-    potential = 0.0
-    if kind.force is not None:
-        potential = -jnp.dot(jnp.stack([e(p) for e in kind.force]), X(k1, i1))
-    return cons, potential
-
-
-def _check_free_rigid(kind, p):
-    if kind.moment is not None:
-        m = np.asarray([float(e(p)) for e in kind.moment])
-        if np.any(m != 0.0):
-            raise StabilityError(
-                f"an applied node moment {m.tolist()} has no potential in three dimensions; "
-                "the stability test handles applied forces only"
-            )
-
-
-_free_rigid.check = _check_free_rigid
-
-
-@register_stability_rule(SlidingClamp)
-def _sliding_clamp(kind, ends, theta, X, p):
-    k1, i1 = ends[0]
-    cons = [theta(k, i) for k, i in ends]
-    cons += [X(k, i) - X(k1, i1) for k, i in ends[1:]]
-    cons.append(jnp.asarray(kind.across) @ X(k1, i1))
-    potential = -kind.force(p) * jnp.dot(jnp.asarray(kind.axis), X(k1, i1))
-    return cons, potential
-
-
 def _rule(kind: NodeKind):
-    for cls in type(kind).__mro__:
-        if cls in _RULES:
-            return _RULES[cls]
-    raise StabilityError(
-        f"no stability rule for node kind {kind.kind!r}; register one with rodnet.stability.register_stability_rule"
-    )
+    """The kind's stability rule as a function ``(kind, ends, theta, X, p)``."""
+    method = type(kind).stability_constraints
+    if method is None:
+        raise StabilityError(
+            f"no stability rule for node kind {kind.kind!r}; define its stability_constraints "
+            "(or register one with rodnet.stability.register_stability_rule)"
+        )
+    return method
 
 
 # ----------------------------------------------------------------------------- discrete energy
@@ -431,10 +382,8 @@ def _point(point, params):
 
 def _check(network, p):
     for node in network.nodes:
-        rule = _rule(node.kind)
-        check = getattr(rule, "check", None)
-        if check is not None:
-            check(node.kind, p)
+        _rule(node.kind)
+        node.kind.check_stability(p)
 
 
 # ----------------------------------------------------------------------------- public API

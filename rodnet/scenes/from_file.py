@@ -11,12 +11,22 @@ Description (the network part is exactly :meth:`rodnet.network.Network.to_json`)
       "nodes": [{"name": "c11", "kind": {"kind": "pin", "groups": [0, 0, 1, 1]},
                  "ends": [{"strip": "x1a", "end": 1, "angle": 0.0}, ...],
                  "guess": {"position": [x, y, z], "frame": [q1, q2, q3, q4], "deltas": [0.0]}}, ...],
-      "gravity": 0.0                                 # optional
+      "gravity": 0.0,                                # optional
+      "plugins": ["my_kinds", "kinds/torsion.py"]    # optional: modules that define node kinds
     }
+
+Node kinds defined outside rodnet (a :class:`rodnet.network.NodeKind` subclass registered
+with :func:`rodnet.network.register_node_kind`) are found through ``plugins``: each entry
+is a Python module, imported before the network is decoded so that its kinds register.
+An entry ending in ``.py`` is a file, relative to the network file's directory (made
+absolute by :func:`read_network_file`, so a stored description still finds it); any other
+entry is a module name on the import path (``importlib.import_module``). A file already
+imported under some name (a module of the running program) is not imported again.
 
 Each node that is not clamped needs a ``guess``: a ``position`` and optionally a node
 ``frame`` (unit quaternion, default identity) or ``euler`` (3-1-2 angles, rad) and the
-joint angles ``deltas`` of a pin/flexible node (default 0). A clamp's own position,
+joint angles ``deltas`` of a pin/flexible node (default 0); the kind turns the guess into
+its own unknowns (:meth:`rodnet.network.NodeKind.start_unknowns`). A clamp's own position,
 motion and frame are used.
 
 Start (:func:`guess_from_nodes`): what can be said about a general network is its node
@@ -39,9 +49,12 @@ joint angles ``<node>_delta<g>`` (rad) -- the change of the crossing angle.
 
 from __future__ import annotations
 
+import importlib
+import importlib.util
 import json
 import math
 import os
+import sys
 from collections.abc import Mapping
 from typing import Any
 
@@ -50,20 +63,21 @@ import numpy as np
 
 from continuation.problem import Problem
 from rodnet.integrate import Integrator
-from rodnet.network import Clamped, Network, NetworkError, NodeKind, SlidingClamp, _Hinged
-from rodnet.rotations import euler312_to_quat, quat_mul, quat_conj, quat_to_euler312, rotate_about_d2, tangent
+from rodnet.errors import MissingFileError
+from rodnet.network import Clamped, Network, NetworkError, SlidingClamp
+from rodnet.rotations import euler312_to_quat, quat_mul, quat_conj, rotate_about_d2, tangent
 from rodnet.scenes.scene import Scene
 from rodnet.shooting import Shooting
 
-__all__ = ["read_network_file", "network_scene", "guess_from_nodes", "check_description"]
+__all__ = ["read_network_file", "network_scene", "guess_from_nodes", "check_description", "load_plugins"]
 
-_TOP_KEYS = {"name", "params", "units", "strips", "nodes", "gravity", "comment"}
+_TOP_KEYS = {"name", "params", "units", "strips", "nodes", "gravity", "comment", "plugins"}
 
 
 def read_network_file(path: str) -> dict:
     """The description in ``path`` (``.json`` or ``.toml``), checked (:func:`check_description`)."""
     if not os.path.exists(path):
-        raise FileNotFoundError(f"network file {path} does not exist")
+        raise MissingFileError(f"network file {path} does not exist")
     ext = os.path.splitext(path)[1].lower()
     try:
         if ext == ".toml":
@@ -82,8 +96,43 @@ def read_network_file(path: str) -> dict:
         if isinstance(error, NetworkError):
             raise
         raise NetworkError(f"network file {path} is not valid TOML: {error}") from None
+    if isinstance(obj, Mapping) and isinstance(obj.get("plugins"), list):
+        here = os.path.dirname(os.path.abspath(path))
+        obj["plugins"] = [os.path.normpath(os.path.join(here, entry))
+                          if isinstance(entry, str) and entry.endswith(".py") else entry for entry in obj["plugins"]]
     check_description(obj, where=f"network file {path}")
     return obj
+
+
+def load_plugins(entries, where: str = "network description") -> None:
+    """Import the modules named by a description's ``plugins`` (module docstring), so that the
+    node kinds they define are registered; :class:`NetworkError` for an entry that cannot be
+    found. An exception raised while a found module runs is its own (a bug of the plugin)."""
+    if not isinstance(entries, list) or not all(isinstance(e, str) and e for e in entries):
+        raise NetworkError(f"{where}: 'plugins' is a list of module names or .py files, got {entries!r}")
+    for entry in entries:
+        if not entry.endswith(".py"):
+            if importlib.util.find_spec(entry) is None:
+                raise NetworkError(f"{where}: plugin module {entry!r} is not on the import path")
+            importlib.import_module(entry)
+            continue
+        path = os.path.abspath(entry)
+        if not os.path.isfile(path):
+            raise NetworkError(f"{where}: plugin file {entry} does not exist")
+        if any(_same_file(getattr(m, "__file__", None), path) for m in list(sys.modules.values())):
+            continue
+        name = "rodnet_plugin_" + "".join(c if c.isalnum() else "_" for c in path)
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+
+
+def _same_file(a, b) -> bool:
+    try:
+        return a is not None and os.path.samefile(a, b)
+    except OSError:
+        return False
 
 
 def check_description(obj: Any, where: str = "network description") -> Network:
@@ -106,6 +155,8 @@ def check_description(obj: Any, where: str = "network description") -> Network:
             raise NetworkError(f"{where}: every node is an object with a 'name', got {node!r}")
         if "guess" in node:
             _node_guess(node, where)
+    if "plugins" in obj:
+        load_plugins(obj["plugins"], where)
     try:
         net = Network.from_json({k: obj[k] for k in ("nodes", "strips", "gravity") if k in obj})
     except NetworkError as error:
@@ -221,29 +272,24 @@ def guess_from_nodes(network: Network, description: Mapping, p: Mapping[str, flo
             g = _node_guess(raw[node.name], "network description")
             frames[node.name], positions[node.name] = g["frame"], g["position"]
             deltas[node.name] = g["deltas"]
-    node_u = []
+    node_u, turns = [], {}
     for node in network.nodes:
         names = node.kind.unknown_names
-        if not names:
-            continue
-        psi, theta, phi = (float(v) for v in quat_to_euler312(jnp.asarray(frames[node.name])))
-        own = [psi, theta, phi]
-        if isinstance(node.kind, _Hinged):
-            d = list(deltas.get(node.name, ()))
-            need = node.kind.n_groups - 1
-            if d and len(d) != need:
-                raise NetworkError(f"node {node.name!r}: guess 'deltas' has {len(d)} entries, the joint has {need}")
-            own += d or [0.0] * need
-        if len(own) != len(names):
+        try:
+            made = node.kind.start_unknowns(frames[node.name], deltas.get(node.name, np.zeros(0)))
+        except NetworkError as error:
+            raise NetworkError(f"node {node.name!r}: {error}") from None
+        if made is None or len(made[0]) != len(names):
             raise NetworkError(f"node {node.name!r} ({node.kind.kind}): no start guess for its unknowns {names}")
-        node_u += own
+        node_u += [float(v) for v in made[0]]
+        turns[node.name] = made[1]
     end_frame = {}
     for node in network.nodes:
-        delta = np.concatenate([[0.0], deltas.get(node.name, np.zeros(0))]) if isinstance(node.kind, _Hinged) else None
+        turn = turns[node.name]
         for j, att in enumerate(node.ends):
             beta = float(att.angle.default(p))
-            if delta is not None and delta.size == node.kind.n_groups:
-                beta += float(delta[node.kind.groups[j]])
+            if turn is not None:
+                beta += float(turn[j])
             q = np.asarray(rotate_about_d2(jnp.asarray(frames[node.name]), beta)) * att.qsign
             end_frame[(att.strip, att.end)] = (q, positions[node.name])
     Y = []
