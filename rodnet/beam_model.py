@@ -42,6 +42,8 @@ from fractions import Fraction
 
 import numpy as np
 
+from rodnet.errors import OptionError
+
 __all__ = ["angle_ratios", "angle_sequence", "end_stiffness", "ASYMPTOTIC_RATIO"]
 
 ASYMPTOTIC_RATIO = 2.0 - math.sqrt(3.0)
@@ -50,7 +52,7 @@ ASYMPTOTIC_RATIO = 2.0 - math.sqrt(3.0)
 
 def _check_cells(n_cells) -> int:
     if not isinstance(n_cells, (int, np.integer)) or isinstance(n_cells, bool) or n_cells < 1:
-        raise ValueError(f"the number of bigon cells N_b is a positive integer, got {n_cells!r}")
+        raise OptionError(f"the number of bigon cells N_b is a positive integer, got {n_cells!r}")
     return int(n_cells)
 
 

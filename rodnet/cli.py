@@ -17,6 +17,7 @@ import time
 
 from rodnet.cli_options import CliError, add_scene_options, finite, positive_int, scene_kwargs, value_list
 from rodnet.cli_sweep import add_sweep_parser
+from rodnet.errors import RodnetError
 
 __all__ = ["main"]
 
@@ -654,16 +655,19 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    # the engine's errors of input beside rodnet's (rodnet.errors); imported after parsing, so
+    # that --help and --version do not load the engine
     from continuation.problem import ProblemError
     from continuation.store import StoreError
     from continuation.trace import ContinuationError
 
-    known = (CliError, ProblemError, StoreError, ContinuationError, ValueError, KeyError, FileNotFoundError)
+    input_errors = (RodnetError, ProblemError, StoreError, ContinuationError)
     try:
         code = args.func(args)
         sys.stdout.flush()  # a closed pipe shows here, not at interpreter exit
         return code
-    except known as error:
+    except input_errors as error:
+        # an error of input is one line; any other exception is a bug and keeps its traceback
         message = error.args[0] if isinstance(error, KeyError) and error.args else str(error)
         print(f"rodnet {args.command}: error: {message}", file=sys.stderr)
         return EXIT_USAGE

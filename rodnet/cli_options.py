@@ -11,10 +11,12 @@ from __future__ import annotations
 import argparse
 import math
 
+from rodnet.errors import RodnetError
+
 __all__ = ["CliError", "finite", "positive", "value_list", "positive_int", "add_scene_options", "scene_kwargs"]
 
 
-class CliError(Exception):
+class CliError(RodnetError):
     """An error to report in one line."""
 
 

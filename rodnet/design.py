@@ -42,6 +42,7 @@ import numpy as np
 
 from continuation.implicit import equilibrium
 from continuation.problem import Problem, ProblemError
+from rodnet.errors import RodnetError
 
 __all__ = ["Bounded", "Design", "DesignError", "History", "minimize", "load_history", "squared_distance",
            "HISTORY_FORMAT"]
@@ -50,7 +51,7 @@ HISTORY_FORMAT = "rodnet-design-history"
 HISTORY_VERSION = 1
 
 
-class DesignError(ValueError):
+class DesignError(RodnetError, ValueError):
     """A design that cannot be run (bad bounds, unknown parameter, failed solve), with the reason."""
 
 

@@ -10,14 +10,12 @@ The subclasses that describe a bad value also subclass :class:`ValueError` (and
 :class:`MissingFileError` :class:`FileNotFoundError`), so code that catches the built-in
 exception keeps working. The engine (:mod:`continuation`, which knows nothing of rodnet)
 has its own errors of input, :class:`continuation.problem.ProblemError`,
-:class:`continuation.store.StoreError` and :class:`continuation.trace.ContinuationError`;
-:data:`INPUT_ERRORS` is the family with them, the tuple the command line catches.
+:class:`continuation.store.StoreError` and :class:`continuation.trace.ContinuationError`,
+which the command line reports in the same way. This module imports nothing, so that every
+module of rodnet, the light ones included, can raise these.
 """
 
 from __future__ import annotations
-
-from continuation import ContinuationError, ProblemError
-from continuation.store import StoreError
 
 __all__ = [
     "RodnetError",
@@ -25,7 +23,11 @@ __all__ = [
     "SceneError",
     "StabilityError",
     "MissingFileError",
-    "INPUT_ERRORS",
+    "ParameterError",
+    "ParameterTypeError",
+    "MissingParameterError",
+    "MaterialError",
+    "OptionError",
 ]
 
 
@@ -49,5 +51,24 @@ class MissingFileError(RodnetError, FileNotFoundError):
     """An input file that does not exist."""
 
 
-INPUT_ERRORS: tuple[type[Exception], ...] = (RodnetError, ProblemError, StoreError, ContinuationError)
-"""Every error of input, rodnet's and the engine's: what the command line reports in one line."""
+class ParameterError(RodnetError, ValueError):
+    """A parameter expression or value that cannot be used (a non-finite number, a bad name)."""
+
+
+class ParameterTypeError(ParameterError, TypeError):
+    """A value of a type that is no parameter expression (a boolean, a list)."""
+
+
+class MissingParameterError(RodnetError, KeyError):
+    """A parameter that an expression reads but the parameter values do not give."""
+
+    def __str__(self) -> str:  # the message itself, not the repr KeyError would show
+        return str(self.args[0]) if self.args else ""
+
+
+class MaterialError(RodnetError, ValueError):
+    """A material that cannot be used (``w/t <= 0``, a rigidity ratio that is not finite)."""
+
+
+class OptionError(RodnetError, ValueError):
+    """An option of a function that cannot be used, with what would be valid."""

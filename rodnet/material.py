@@ -38,6 +38,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from rodnet.params import Expr, ExprLike, as_expr
+from rodnet.errors import MaterialError
 
 __all__ = [
     "NU",
@@ -64,9 +65,9 @@ def _check_aspect(w_over_t) -> None:
     try:
         r = np.asarray(w_over_t, dtype=np.float64)
     except (TypeError, ValueError):
-        raise ValueError(f"w/t must be a positive finite number, got {w_over_t!r}") from None
+        raise MaterialError(f"w/t must be a positive finite number, got {w_over_t!r}") from None
     if not np.all(np.isfinite(r)) or not np.all(r > 0):
-        raise ValueError(f"w/t must be a positive finite number, got {w_over_t!r}")
+        raise MaterialError(f"w/t must be a positive finite number, got {w_over_t!r}")
 
 
 def timoshenko_lambda(w_over_t, terms: int = LAMBDA_TERMS):
@@ -108,17 +109,17 @@ def rigidity_ratios(w_over_t=None, *, a=None, b=None, nu: float = NU):
     """
     if w_over_t is not None:
         if a is not None or b is not None:
-            raise ValueError("give either w_over_t or (a, b), not both")
+            raise MaterialError("give either w_over_t or (a, b), not both")
         lam = timoshenko_lambda(w_over_t)
         a_ = (1.0 + nu) / (6.0 * lam)
         return a_, a_ * w_over_t**2
     if a is None or b is None:
-        raise ValueError("give w_over_t, or both a and b")
+        raise MaterialError("give w_over_t, or both a and b")
     for name, v in (("a", a), ("b", b)):
         if not isinstance(v, (jax.Array, jax.core.Tracer)):
             fv = float(v)
             if not math.isfinite(fv) or fv <= 0:
-                raise ValueError(f"rigidity ratio {name} must be a positive finite number, got {v!r}")
+                raise MaterialError(f"rigidity ratio {name} must be a positive finite number, got {v!r}")
     if isinstance(a, (jax.Array, jax.core.Tracer)) or isinstance(b, (jax.Array, jax.core.Tracer)):
         return a, b
     return float(a), float(b)
@@ -175,7 +176,7 @@ def material_from_json(obj: Mapping) -> Material:
         return AspectRatio(as_expr(obj["w_over_t"]))
     if kind == "rigidities":
         return Rigidities(as_expr(obj["a"]), as_expr(obj["b"]))
-    raise ValueError(f"unknown material kind {kind!r}")
+    raise MaterialError(f"unknown material kind {kind!r}")
 
 
 def scene_material(w_over_t=None, *, a=None, b=None) -> tuple[Material, dict[str, float]]:
@@ -187,7 +188,7 @@ def scene_material(w_over_t=None, *, a=None, b=None) -> tuple[Material, dict[str
     for values :func:`rigidity_ratios` refuses (w/t <= 0, non-finite).
     """
     if (a is None) != (b is None):
-        raise ValueError("give both a and b, or neither")
+        raise MaterialError("give both a and b, or neither")
     if a is not None:
         a, b = rigidity_ratios(a=a, b=b)
         return Rigidities("a", "b"), {"a": a, "b": b}

@@ -23,6 +23,7 @@ import math
 
 
 import continuation as C
+from rodnet.errors import OptionError
 
 __all__ = ["bigon_tangent_angle", "overcurvature"]
 
@@ -89,7 +90,7 @@ def bigon_tangent_angle(gamma: float, w_over_t: float, *, segments: int = 4, ste
     """
     gamma, w_over_t = float(gamma), float(w_over_t)
     if not 0.0 <= gamma <= math.pi:
-        raise ValueError(f"gamma must lie in [0, pi] rad for the bigon's tangent angle, got {gamma!r}")
+        raise OptionError(f"gamma must lie in [0, pi] rad for the bigon's tangent angle, got {gamma!r}")
     scene, end = _buckled_end(gamma, min(w_over_t, REFERENCE_W_OVER_T), segments, steps)
     if end is None:
         return 0.0

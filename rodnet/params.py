@@ -20,6 +20,8 @@ from typing import Any, Union
 
 import jax.numpy as jnp
 
+from rodnet.errors import MissingParameterError, ParameterError, ParameterTypeError
+
 __all__ = ["Expr", "as_expr", "ExprLike"]
 
 
@@ -41,10 +43,10 @@ class Expr:
         for name in ("offset", "coef"):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not math.isfinite(float(v)):
-                raise ValueError(f"Expr.{name} must be a finite number, got {v!r}")
+                raise ParameterError(f"Expr.{name} must be a finite number, got {v!r}")
             object.__setattr__(self, name, float(v))
         if self.param is not None and (not isinstance(self.param, str) or not self.param.isidentifier()):
-            raise ValueError(f"Expr.param must be an identifier or None, got {self.param!r}")
+            raise ParameterError(f"Expr.param must be an identifier or None, got {self.param!r}")
 
     @property
     def is_constant(self) -> bool:
@@ -55,7 +57,7 @@ class Expr:
         if self.param is None:
             return jnp.asarray(self.offset, dtype=jnp.float64)
         if self.param not in p:
-            raise KeyError(f"parameter {self.param!r} is needed but not among {sorted(p)}")
+            raise MissingParameterError(f"parameter {self.param!r} is needed but not among {sorted(p)}")
         return self.offset + self.coef * jnp.asarray(p[self.param], dtype=jnp.float64)
 
     def default(self, params: Mapping[str, float]) -> float:
@@ -84,11 +86,11 @@ def as_expr(x: ExprLike) -> Expr:
     if isinstance(x, Expr):
         return x
     if isinstance(x, bool):
-        raise TypeError("a boolean is not a parameter expression")
+        raise ParameterTypeError("a boolean is not a parameter expression")
     if isinstance(x, (int, float)):
         return Expr(offset=float(x))
     if isinstance(x, str):
         return Expr(coef=1.0, param=x)
     if isinstance(x, Mapping):
         return Expr(**dict(x))
-    raise TypeError(f"cannot make a parameter expression from {x!r}")
+    raise ParameterTypeError(f"cannot make a parameter expression from {x!r}")

@@ -8,15 +8,15 @@ self-contained.
 
 from __future__ import annotations
 
+import importlib
+import inspect
 import json
 from collections.abc import Mapping
 from typing import Any
 
+from rodnet.errors import SceneError
+
 __all__ = ["SCENES", "build_scene", "scene_from_description", "SceneError"]
-
-
-class SceneError(ValueError):
-    """An unknown scene or a scene option that cannot be used."""
 
 
 def _bigon(**options):
@@ -77,14 +77,37 @@ def build_scene(name: str, **options: Any):
     if name not in SCENES:
         raise SceneError(f"unknown scene {name!r}; available scenes: {', '.join(sorted(SCENES))}")
     options = {k: v for k, v in options.items() if v is not None}
-    try:
-        scene = SCENES[name](**options)  # cheap: nothing is compiled until a kernel runs
-    except TypeError as error:
-        raise SceneError(f"scene {name!r} does not take these options: {error}") from None
+    _check_options(name, options)
+    scene = SCENES[name](**options)  # cheap: nothing is compiled until a kernel runs
     # identical descriptions are the same scene, however the options were spelled (a ring's
     # named state only changes its start, so it is part of the key)
     key = json.dumps([scene.problem.description, options.get("cells")], sort_keys=True)
     return _BUILT.setdefault(key, scene)
+
+
+_BUILDERS = {"bigon": "rodnet.scenes.bigon:bigon", "chain": "rodnet.scenes.chain:chain",
+             "column": "rodnet.scenes.column:column", "ring": "rodnet.scenes.ring:ring",
+             "hinged-arm": "rodnet.scenes.hinged_arm:hinged_arm", "network": "rodnet.scenes.from_file:network_scene"}
+"""The function behind each entry of :data:`SCENES`, whose signature says which options it takes."""
+
+
+def _check_options(name: str, options: Mapping[str, Any]) -> None:
+    """:class:`SceneError` unless the builder of scene ``name`` takes these keyword options.
+
+    Checked against the builder's signature before it runs, so that a ``TypeError`` raised
+    inside a builder is shown as the bug it is. The ring's named state (``cells``,
+    :func:`rodnet.scenes.ring_states.ring_state`) takes the ring's options and ``cells``.
+    """
+    if name in _BUILDERS:
+        module, _, function = _BUILDERS[name].partition(":")
+        builder = getattr(importlib.import_module(module), function)
+    else:  # a scene added to SCENES at run time: its own signature
+        builder = SCENES[name]
+    rest = {k: v for k, v in options.items() if not (name == "ring" and k == "cells")}
+    try:
+        inspect.signature(builder).bind(**rest)
+    except TypeError as error:
+        raise SceneError(f"scene {name!r} does not take these options: {error}") from None
 
 
 def scene_from_description(description: Mapping[str, Any]):

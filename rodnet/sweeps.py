@@ -61,6 +61,8 @@ import uuid
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any
 
+from rodnet.errors import RodnetError
+
 __all__ = [
     "Task",
     "TaskResult",
@@ -78,7 +80,7 @@ META_KEY = "sweep"
 SWITCH = ("none", "first", "all")
 
 
-class SweepError(ValueError):
+class SweepError(RodnetError, ValueError):
     """A task or sweep setting that cannot be used, or a file that does not fit the sweep."""
 
 

@@ -11,6 +11,7 @@ from collections.abc import Mapping
 from rodnet.scenes.bigon import bigon
 from rodnet.scenes.column import column
 from rodnet.scenes.scene import Scene
+from rodnet.errors import SceneError
 
 __all__ = ["Scene", "bigon", "column", "SCENES", "from_description"]
 
@@ -22,5 +23,5 @@ def from_description(description: Mapping) -> Scene:
     settings = dict(description)
     name = settings.pop("scene", None)
     if name not in SCENES:
-        raise ValueError(f"unknown scene {name!r}; known: {', '.join(sorted(SCENES))}")
+        raise SceneError(f"unknown scene {name!r}; known: {', '.join(sorted(SCENES))}")
     return SCENES[name](**settings)

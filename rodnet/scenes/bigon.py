@@ -63,6 +63,7 @@ from rodnet.params import Expr
 from rodnet.rotations import about_d2
 from rodnet.scenes.scene import Scene
 from rodnet.shooting import Shooting
+from rodnet.errors import SceneError
 
 __all__ = ["bigon", "bigon_network", "planar_bigon_states"]
 
@@ -141,9 +142,9 @@ def bigon(
     """
     for name, v in (("gamma", gamma), ("length", length)):
         if not math.isfinite(float(v)):
-            raise ValueError(f"{name} must be finite, got {v!r}")
+            raise SceneError(f"{name} must be finite, got {v!r}")
     if not float(length) > 0:
-        raise ValueError(f"length must be positive, got {length!r}")
+        raise SceneError(f"length must be positive, got {length!r}")
     material, rig = scene_material(w_over_t, a=a, b=b)
     params = {"gamma": float(gamma), **rig}
     network = bigon_network(material, float(length))

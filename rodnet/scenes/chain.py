@@ -60,6 +60,7 @@ from rodnet.rotations import euler312_to_quat, quat_mul, quat_to_euler312, rotat
     about_d2
 from rodnet.scenes.scene import Scene
 from rodnet.shooting import Shooting
+from rodnet.errors import SceneError
 
 __all__ = ["chain", "chain_network", "ClampedPose", "gamma_names", "node_positions", "compose_cells",
            "CHAIN_ENDS"]
@@ -173,9 +174,9 @@ def compose_cells(shooting: Shooting, cells: Sequence, gammas: Sequence[float], 
     K = shooting.K
     n = K // 2
     if len(cells) != n or len(gammas) != n:
-        raise ValueError(f"a chain of {n} cells needs {n} bigon solutions and angles, got {len(cells)}, {len(gammas)}")
+        raise SceneError(f"a chain of {n} cells needs {n} bigon solutions and angles, got {len(cells)}, {len(gammas)}")
     if bigon_shooting.M != shooting.M:
-        raise ValueError(f"the bigon cells have {bigon_shooting.M} segments per strip but the chain {shooting.M}")
+        raise SceneError(f"the bigon cells have {bigon_shooting.M} segments per strip but the chain {shooting.M}")
     X = np.zeros(3)
     q = np.array([1.0, 0.0, 0.0, 0.0])
     angles = np.zeros(3)
@@ -248,7 +249,7 @@ def chain(
 @functools.lru_cache(maxsize=16)
 def _chain_core(n, w_over_t, a, b, ends, segments, steps, solver, method, gamma) -> Scene:
     if not math.isfinite(gamma):
-        raise ValueError(f"gamma must be finite, got {gamma!r}")
+        raise SceneError(f"gamma must be finite, got {gamma!r}")
     material, rig = scene_material(w_over_t, a=a, b=b)
     network = chain_network(n, material, ends)
     params = {name: gamma for name in gamma_names(n)}
@@ -278,7 +279,7 @@ def _chain_core(n, w_over_t, a, b, ends, segments, steps, solver, method, gamma)
                       measures=measures, units=units, jacobian=shooting.jacobian, description=description)
 
     def start(*args, **kwargs):
-        raise ValueError("a bigon chain is started by rodnet.scenes.chain.chain_start (free, arch) "
+        raise SceneError("a bigon chain is started by rodnet.scenes.chain.chain_start (free, arch) "
                          "or by the ring's states (ring)")
 
     scene = Scene("chain", problem, shooting, start)
@@ -295,13 +296,13 @@ def chain_start(scene: Scene, cells: Sequence, gammas: Sequence[float], bigon_sc
     """
     desc = scene.problem.description
     if desc.get("ends") not in ("free", "arch"):
-        raise ValueError(f"chain_start builds free chains and arches, not a {desc.get('ends')!r} chain")
+        raise SceneError(f"chain_start builds free chains and arches, not a {desc.get('ends')!r} chain")
     u, poses = compose_cells(scene.shooting, cells, gammas, bigon_scene.shooting, bigon_params)
     params = scene.problem.param_values({name: float(g) for name, g in zip(gamma_names(len(gammas)), gammas)})
     if desc["ends"] == "arch":
         X, angles = poses[-1]
         if abs(X[2]) > 1e-9 or abs(angles[1]) > 1e-9 or abs(angles[2]) > 1e-9:
-            raise ValueError(f"the free chain's tip is out of the x-y plane (z = {X[2]:.3g}, theta = {angles[1]:.3g}, "
+            raise SceneError(f"the free chain's tip is out of the x-y plane (z = {X[2]:.3g}, theta = {angles[1]:.3g}, "
                              f"phi = {angles[2]:.3g}); an arch support holds a planar tip")
         params.update({"end_x": float(X[0]), "end_y": float(X[1]), "end_angle": float(angles[0])})
     return np.asarray(u), params
@@ -330,7 +331,7 @@ def buckled_cells(bigon_scene: Scene, w_over_t: float, gammas: Sequence[float], 
     for g in gammas:
         gd = math.degrees(float(g))
         if not lo <= gd <= hi:
-            raise ValueError(f"gamma = {gd:.4g} deg is outside the buckled branch traced at w/t = {w_over_t:g} "
+            raise SceneError(f"gamma = {gd:.4g} deg is outside the buckled branch traced at w/t = {w_over_t:g} "
                              f"({lo:.4g} to {hi:.4g} deg)")
         pt = point_near(branch, gd)
         q = bigon_scene.problem.param_values({**pt.params, "gamma": float(g)})

@@ -46,6 +46,7 @@ from rodnet.params import Expr
 from rodnet.scenes.ring import arc_states
 from rodnet.scenes.scene import Scene
 from rodnet.shooting import Shooting
+from rodnet.errors import SceneError
 
 __all__ = ["closed_strip", "closed_strip_network", "circle_energy"]
 
@@ -88,7 +89,7 @@ def closed_strip(w_over_t: float = 8.0, *, a: float | None = None, b: float | No
 @functools.lru_cache(maxsize=16)
 def _closed_core(w_over_t, a, b, segments, steps, solver, method, overcurvature) -> Scene:
     if not math.isfinite(overcurvature):
-        raise ValueError(f"overcurvature must be finite, got {overcurvature!r}")
+        raise SceneError(f"overcurvature must be finite, got {overcurvature!r}")
     material, rig = scene_material(w_over_t, a=a, b=b)
     network = closed_strip_network(material)
     params = {"overcurvature": overcurvature, **rig}

@@ -37,6 +37,7 @@ from rodnet.network import Attach, Clamped, FreeRigid, Network, Node, SlidingCla
 from rodnet.params import Expr
 from rodnet.scenes.scene import Scene
 from rodnet.shooting import Shooting
+from rodnet.errors import SceneError
 
 __all__ = ["column", "column_network", "ENDS"]
 
@@ -47,7 +48,7 @@ def column_network(ends: str, a: float, b: float, length: float = 1.0, gravity: 
     """The column's :class:`Network` for ``ends`` in :data:`ENDS`, rigidities ``a, b`` and an
     optional constant gravity ``g`` (load ``-g z_hat`` per length)."""
     if ends not in ENDS:
-        raise ValueError(f"ends must be one of {', '.join(ENDS)}, got {ends!r}")
+        raise SceneError(f"ends must be one of {', '.join(ENDS)}, got {ends!r}")
     f = Expr(coef=-min(a, b) / length**2, param="P")  # applied axial force over GJ
     strip = Strip("1", Rigidities(a, b), length)
     if ends == "clamped-free":
@@ -85,7 +86,7 @@ def column(
         A :class:`Scene`; ``start(P)`` is the straight state (exact without gravity).
     """
     if not (math.isfinite(float(length)) and float(length) > 0):
-        raise ValueError(f"length must be positive and finite, got {length!r}")
+        raise SceneError(f"length must be positive and finite, got {length!r}")
     a, b = rigidity_ratios(w_over_t)
     network = column_network(ends, a, b, float(length), None if gravity is None else float(gravity))
     shooting = Shooting(network, segments, Integrator(solver, steps, method))

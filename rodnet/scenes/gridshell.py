@@ -41,6 +41,8 @@ import math
 
 import numpy as np
 
+from rodnet.errors import SceneError
+
 __all__ = ["gridshell_description"]
 
 Q_X = (math.sqrt(0.5), -math.sqrt(0.5), 0.0, 0.0)
@@ -77,7 +79,7 @@ def gridshell_description(*, spacing: float = 1.0, end_length: float = 1.0, w_ov
     ``-g z_hat`` per unit length, parameter ``g`` (default 0), compiled in."""
     h, e = float(spacing), float(end_length)
     if not (h > 0 and e > 0 and w_over_t > 0 and 0 < shrink_guess < h + 2 * e):
-        raise ValueError("gridshell needs spacing, end_length, w_over_t > 0 and 0 < shrink_guess < the strip length")
+        raise SceneError("gridshell needs spacing, end_length, w_over_t > 0 and 0 < shrink_guess < the strip length")
     L = h + 2 * e
     Lc = L - shrink_guess
     A = (2 / math.pi) * math.sqrt(shrink_guess * Lc)

@@ -52,6 +52,7 @@ from rodnet.params import Expr
 from rodnet.rotations import about_d2
 from rodnet.scenes.scene import Scene
 from rodnet.shooting import Shooting
+from rodnet.errors import SceneError
 
 __all__ = ["hinged_arm", "hinged_arm_network", "linear_arm_states"]
 
@@ -126,7 +127,7 @@ def hinged_arm(
     """
     n = _check_n(n)
     if not math.isfinite(float(gamma_1)):
-        raise ValueError(f"gamma_1 must be finite, got {gamma_1!r}")
+        raise SceneError(f"gamma_1 must be finite, got {gamma_1!r}")
     material, rig = scene_material(w_over_t, a=a, b=b)
     params = {"gamma_1": float(gamma_1), **rig}
     network = hinged_arm_network(n, material)

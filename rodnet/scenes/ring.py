@@ -74,6 +74,7 @@ from rodnet.rotations import about_d2, axis_angle, quat_mul, quat_to_euler312, r
 from rodnet.scenes.ring_symmetry import BROKEN_BY, mirror_arrays, mirror_mode
 from rodnet.scenes.scene import Scene
 from rodnet.shooting import Shooting
+from rodnet.errors import SceneError
 
 __all__ = ["ring", "ring_network", "arc_states", "cell_signs", "CELL_KINDS"]
 
@@ -93,13 +94,13 @@ def cell_signs(cells: str) -> tuple[int, ...]:
 def check_cells(cells: str, n: int | None = None) -> str:
     """Validate a cell pattern (a string of ``I``, ``O``, ``S``), returning it upper-cased."""
     if not isinstance(cells, str) or not cells:
-        raise ValueError(f"a cell pattern is a string of I, O, S such as 'IIIIIO', got {cells!r}")
+        raise SceneError(f"a cell pattern is a string of I, O, S such as 'IIIIIO', got {cells!r}")
     cells = cells.upper()
     bad = sorted(set(cells) - set(CELL_KINDS))
     if bad:
-        raise ValueError(f"cell pattern {cells!r}: unknown letters {bad}; use I (inward), O (outward), S")
+        raise SceneError(f"cell pattern {cells!r}: unknown letters {bad}; use I (inward), O (outward), S")
     if n is not None and len(cells) != n:
-        raise ValueError(f"cell pattern {cells!r} has {len(cells)} cells but the ring has n = {n}")
+        raise SceneError(f"cell pattern {cells!r} has {len(cells)} cells but the ring has n = {n}")
     return cells
 
 
@@ -466,7 +467,7 @@ def _ring_core(n, w_over_t, a, b, segments, steps, solver, method, gamma, load_c
     """The ring scene of :func:`ring` without a named state, cached by its structure
     (``start(gamma, state="circle" | "three-loop")``)."""
     if not math.isfinite(float(gamma)):
-        raise ValueError(f"gamma must be finite, got {gamma!r}")
+        raise SceneError(f"gamma must be finite, got {gamma!r}")
     material, rig = scene_material(w_over_t, a=a, b=b)
     params = {"gamma": float(gamma), **rig}
     load_pattern = None
@@ -512,7 +513,7 @@ def _ring_core(n, w_over_t, a, b, segments, steps, solver, method, gamma, load_c
     def three_loop(g):
         """The exact spherical three-loop state (``n`` even), any ``gamma``."""
         if n % 2:
-            raise ValueError(f"the three-loop (spherical) state needs an even number of cells, got n = {n}")
+            raise SceneError(f"the three-loop (spherical) state needs an even number of cells, got n = {n}")
         g = jnp.asarray(g, dtype=jnp.float64)
         far = jnp.array([0.0, 2.0 / jnp.pi, 0.0])
         Y = []
@@ -534,7 +535,7 @@ def _ring_core(n, w_over_t, a, b, segments, steps, solver, method, gamma, load_c
             return circle_guess(gamma_value)
         if state == "three-loop":
             return three_loop(gamma_value)
-        raise ValueError(f"unknown start state {state!r}; use 'circle' or 'three-loop'")
+        raise SceneError(f"unknown start state {state!r}; use 'circle' or 'three-loop'")
 
     def epsilon(u, p):
         return jnp.sum(shooting.strip_energies(u, p))

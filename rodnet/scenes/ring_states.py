@@ -70,10 +70,12 @@ import numpy as np
 import continuation as C
 from continuation.newton import newton
 from continuation.problem import as_param_dict
+from rodnet.errors import RodnetError
 from rodnet.material import scene_material
 from rodnet.network import PrescribedFrame
 from rodnet.scenes.ring import cell_pattern, check_cells, ring
 from rodnet.scenes.scene import Scene
+from rodnet.errors import SceneError
 
 __all__ = ["build_state", "ring_state", "NAMED_STATES", "RingStateError", "BUILD_TRIES", "STATE_NAMES",
            "bifurcated_pair", "twisted_two", "twisted_three", "zero_load_states"]
@@ -100,7 +102,7 @@ PAIR_WINDOW_DEG = (95.0, 101.0)
 """Where ``IIIIIO`` is traced to find the branch point ``B1`` of the pair ``IIIIIO_1,2`` (w/t = 8: 98.79 deg)."""
 
 
-class RingStateError(C.ContinuationError):
+class RingStateError(RodnetError, C.ContinuationError):
     """A named ring state could not be reached."""
 
 
@@ -414,19 +416,19 @@ def build_state(n: int, cells: str, gamma: float, *, w_over_t: float | None = 8.
         return np.asarray(scene.start(gamma, "three-loop"))
     if cells in ("IIIIIO_1", "IIIIIO_2"):
         if n != 6:
-            raise ValueError(f"{cells} is a state of the 6-bigon ring, not of n = {n}")
+            raise SceneError(f"{cells} is a state of the 6-bigon ring, not of n = {n}")
         return bifurcated_pair(scene, float(gamma), rig, int(cells[-1]), segments=segments, steps=steps)
     if cells == "T2":
         if n != 6:
-            raise ValueError(f"T2 is a state of the 6-bigon ring, not of n = {n}")
+            raise SceneError(f"T2 is a state of the 6-bigon ring, not of n = {n}")
         return twisted_two(scene, float(gamma), rig, segments=segments, steps=steps)
     if cells == "T3":
         if n != 6:
-            raise ValueError(f"T3 is a state of the 6-bigon ring, not of n = {n}")
+            raise SceneError(f"T3 is a state of the 6-bigon ring, not of n = {n}")
         return twisted_three(scene, float(gamma), rig, segments=segments, steps=steps)
     cells = check_cells(cells, n)
     if cells.count("S") > 1:
-        raise ValueError(f"pattern {cells!r}: one S cell is built automatically, not {cells.count('S')}")
+        raise SceneError(f"pattern {cells!r}: one S cell is built automatically, not {cells.count('S')}")
     if "S" in cells:
         u = one_s_cell(n, cells, rig, segments=segments, steps=steps)
         return _continue(scene, u, {**rig, "gamma": S_GAMMA}, "gamma", float(gamma), f"state {cells}")

@@ -67,6 +67,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from rodnet.rotations import euler312_to_quat, quat_conj, quat_mul, quat_to_euler312_same_sign, rotation_matrix
+from rodnet.errors import SceneError
 
 __all__ = ["mirror_signs", "mirror_permutation", "mirror", "rotate_cells", "ring_symmetries", "canonical_cells", "check_free_ring"]
 
@@ -86,10 +87,10 @@ def check_free_ring(scene) -> int:
     """The number of cells ``n`` of a free ring scene, or ``ValueError`` for any other scene."""
     d = scene.problem.description
     if d.get("scene") != "ring":
-        raise ValueError(f"ring symmetries need a ring scene, got {d.get('scene')!r}")
+        raise SceneError(f"ring symmetries need a ring scene, got {d.get('scene')!r}")
     extra = [k for k in BROKEN_BY if k in d]
     if extra:
-        raise ValueError(f"ring symmetries are those of the free ring; this one has {', '.join(extra)}")
+        raise SceneError(f"ring symmetries are those of the free ring; this one has {', '.join(extra)}")
     return int(d["n"])
 
 

@@ -39,6 +39,7 @@ import continuation as C
 from continuation.join import join_halves
 from rodnet.material import rigidity_ratios
 from rodnet.study import DEFAULT_OPTIONS
+from rodnet.errors import OptionError
 
 __all__ = [
     "DEG",
@@ -142,7 +143,7 @@ def buckled_from_b1(scene, w_over_t: float, to_deg: float = 180.0, *, half: str 
         of the planar branch (``b1.params["gamma"]`` in radians).
     """
     if half not in ("positive", "both"):
-        raise ValueError(f"half must be 'positive' or 'both', got {half!r}")
+        raise OptionError(f"half must be 'positive' or 'both', got {half!r}")
     if search_deg is None:
         search_deg = 1.5 * float(approx_lateral_buckling(w_over_t, 1)) + 1.0
     search_deg = min(float(search_deg), float(to_deg))
@@ -297,7 +298,7 @@ def planar_crossing(scene, w_over_t: float, lo_deg: float, hi_deg: float, *, tol
         sign, _ = _det_on(scene, w_over_t, g)
         flips = np.nonzero(sign[1:] != sign[:-1])[0]
         if len(flips) != 1:
-            raise ValueError(f"det F_u changes sign {len(flips)} times in [{lo}, {hi}] deg (w/t={w_over_t:g}); "
+            raise OptionError(f"det F_u changes sign {len(flips)} times in [{lo}, {hi}] deg (w/t={w_over_t:g}); "
                              "give a bracket with one crossing")
         lo, hi = g[flips[0]], g[flips[0] + 1]
     return 0.5 * (lo + hi)

@@ -34,6 +34,7 @@ from continuation.host_special import HostSpecialPoint
 from continuation.implicit import special_point_inputs
 from continuation.newton import newton
 from rodnet.design import Bounded, Design, minimize, squared_distance
+from rodnet.errors import OptionError
 
 __all__ = ["b1_at", "three_loop_at", "arch_setup", "arch_inverse", "arch_shape", "ellipse_radial_gap", "draw_arch_shape",
            "cell_clearance"]
@@ -51,7 +52,7 @@ mode or inline central differences: :func:`continuation.locus.augmented_problem`
 
 def _special_design(problem, u, params, param, target_rad, multiplicity, w_bounds, derivatives="host"):
     if derivatives not in DERIVATIVES:
-        raise ValueError(f"derivatives is one of {DERIVATIVES}, not {derivatives!r}")
+        raise OptionError(f"derivatives is one of {DERIVATIVES}, not {derivatives!r}")
     jax_mode = "forward" if derivatives == "host" else derivatives
     aug, w_guess, p = special_point_inputs(problem, param, "bp", u, params, multiplicity,
                                            second_derivatives=jax_mode)
