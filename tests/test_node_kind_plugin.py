@@ -161,6 +161,7 @@ def test_the_kind_round_trips_through_json():
         check_description(cantilever(["no_such_rodnet_plugin"]))
 
 
+@pytest.mark.slow  # compiling the continuation kernels of a new network takes a minute on a loaded machine
 def test_rodnet_trace_network_loads_the_plugin_and_matches_the_closed_form(tmp_path):
     """The CLI in a fresh process finds the kind only through ``plugins`` (a path relative to
     the network file), traces the tip moment, and the branch matches the closed form."""
