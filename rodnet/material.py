@@ -37,8 +37,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from rodnet.params import Expr, ExprLike, as_expr
 from rodnet.errors import MaterialError
+from rodnet.params import Expr, ExprLike, as_expr
 
 __all__ = [
     "NU",

@@ -8,10 +8,10 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+from rodnet.errors import SceneError
 from rodnet.scenes.bigon import bigon
 from rodnet.scenes.column import column
 from rodnet.scenes.scene import Scene
-from rodnet.errors import SceneError
 
 __all__ = ["Scene", "bigon", "column", "SCENES", "from_description"]
 

@@ -55,6 +55,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from continuation.problem import Problem
+from rodnet.errors import SceneError
 from rodnet.integrate import Integrator
 from rodnet.material import scene_material
 from rodnet.modes import planar_mode_class
@@ -63,7 +64,6 @@ from rodnet.params import Expr
 from rodnet.rotations import about_d2
 from rodnet.scenes.scene import Scene
 from rodnet.shooting import Shooting
-from rodnet.errors import SceneError
 
 __all__ = ["bigon", "bigon_network", "planar_bigon_states"]
 

@@ -51,6 +51,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from continuation.problem import Problem, as_param_dict
+from rodnet.errors import SceneError
 from rodnet.integrate import Integrator
 from rodnet.material import scene_material
 from rodnet.network import Attach, Clamped, EndData, FreeRigid, Network, NetworkError, Node, NodeKind, Strip, \
@@ -60,7 +61,6 @@ from rodnet.rotations import euler312_to_quat, quat_mul, quat_to_euler312, rotat
     about_d2
 from rodnet.scenes.scene import Scene
 from rodnet.shooting import Shooting
-from rodnet.errors import SceneError
 
 __all__ = ["chain", "chain_network", "ClampedPose", "gamma_names", "node_positions", "compose_cells",
            "CHAIN_ENDS"]

@@ -39,6 +39,7 @@ import math
 import jax.numpy as jnp
 
 from continuation.problem import Problem
+from rodnet.errors import SceneError
 from rodnet.integrate import Integrator
 from rodnet.material import scene_material
 from rodnet.network import Attach, Clamped, Network, NetworkError, Node, Strip
@@ -46,7 +47,6 @@ from rodnet.params import Expr
 from rodnet.scenes.ring import arc_states
 from rodnet.scenes.scene import Scene
 from rodnet.shooting import Shooting
-from rodnet.errors import SceneError
 
 __all__ = ["closed_strip", "closed_strip_network", "circle_energy"]
 

@@ -31,13 +31,13 @@ import math
 import jax.numpy as jnp
 
 from continuation.problem import Problem
+from rodnet.errors import SceneError
 from rodnet.integrate import Integrator
 from rodnet.material import Rigidities, rigidity_ratios
 from rodnet.network import Attach, Clamped, FreeRigid, Network, Node, SlidingClamp, Strip
 from rodnet.params import Expr
 from rodnet.scenes.scene import Scene
 from rodnet.shooting import Shooting
-from rodnet.errors import SceneError
 
 __all__ = ["column", "column_network", "ENDS"]
 

@@ -62,8 +62,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from continuation.problem import Problem
-from rodnet.integrate import Integrator
 from rodnet.errors import MissingFileError
+from rodnet.integrate import Integrator
 from rodnet.network import Clamped, Network, NetworkError, SlidingClamp
 from rodnet.rotations import euler312_to_quat, quat_mul, quat_conj, rotate_about_d2, tangent
 from rodnet.scenes.scene import Scene

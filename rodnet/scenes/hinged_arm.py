@@ -45,6 +45,7 @@ import numpy as np
 
 from continuation.problem import Problem
 from rodnet.beam_model import angle_sequence
+from rodnet.errors import SceneError
 from rodnet.integrate import Integrator
 from rodnet.material import scene_material
 from rodnet.network import Attach, Clamped, Network, NetworkError, Node, Pin, Strip
@@ -52,7 +53,6 @@ from rodnet.params import Expr
 from rodnet.rotations import about_d2
 from rodnet.scenes.scene import Scene
 from rodnet.shooting import Shooting
-from rodnet.errors import SceneError
 
 __all__ = ["hinged_arm", "hinged_arm_network", "linear_arm_states"]
 

@@ -65,6 +65,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from continuation.problem import Problem
+from rodnet.errors import SceneError
 from rodnet.integrate import Integrator
 from rodnet.material import scene_material
 from rodnet.network import Attach, Clamped, FrameSpring, FreeRigid, Network, NetworkError, Node, PrescribedFrame, \
@@ -74,7 +75,6 @@ from rodnet.rotations import about_d2, axis_angle, quat_mul, quat_to_euler312, r
 from rodnet.scenes.ring_symmetry import BROKEN_BY, mirror_arrays, mirror_mode
 from rodnet.scenes.scene import Scene
 from rodnet.shooting import Shooting
-from rodnet.errors import SceneError
 
 __all__ = ["ring", "ring_network", "arc_states", "cell_signs", "CELL_KINDS"]
 

@@ -70,12 +70,11 @@ import numpy as np
 import continuation as C
 from continuation.newton import newton
 from continuation.problem import as_param_dict
-from rodnet.errors import RodnetError
+from rodnet.errors import RodnetError, SceneError
 from rodnet.material import scene_material
 from rodnet.network import PrescribedFrame
 from rodnet.scenes.ring import cell_pattern, check_cells, ring
 from rodnet.scenes.scene import Scene
-from rodnet.errors import SceneError
 
 __all__ = ["build_state", "ring_state", "NAMED_STATES", "RingStateError", "BUILD_TRIES", "STATE_NAMES",
            "bifurcated_pair", "twisted_two", "twisted_three", "zero_load_states"]

@@ -66,8 +66,8 @@ import math
 import jax.numpy as jnp
 import numpy as np
 
-from rodnet.rotations import euler312_to_quat, quat_conj, quat_mul, quat_to_euler312_same_sign, rotation_matrix
 from rodnet.errors import SceneError
+from rodnet.rotations import euler312_to_quat, quat_conj, quat_mul, quat_to_euler312_same_sign, rotation_matrix
 
 __all__ = ["mirror_signs", "mirror_permutation", "mirror", "rotate_cells", "ring_symmetries", "canonical_cells", "check_free_ring"]
 

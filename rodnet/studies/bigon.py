@@ -37,9 +37,9 @@ import numpy as np
 
 import continuation as C
 from continuation.join import join_halves
+from rodnet.errors import OptionError
 from rodnet.material import rigidity_ratios
 from rodnet.study import DEFAULT_OPTIONS
-from rodnet.errors import OptionError
 
 __all__ = [
     "DEG",
