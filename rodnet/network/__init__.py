@@ -46,6 +46,9 @@ its own; it is *well posed* when that equals its condition count.
   ``(Mx, My, Mz)`` (``7n+3``).
 * :class:`FrameSpring` ``(target, stiffness)``: a free rigid node tied to a fixed frame
   by a conservative rotational spring (``7n+3``); ``stiffness -> 0`` releases it.
+* :class:`Pin` and :class:`Flexible` ``(groups, laws)`` (:class:`HingedJoint`): ends in
+  groups that turn about the shared normal, freely or held by an :class:`AngleLaw`
+  (``7n + G + 2`` conditions for ``G`` groups).
 
 Sign conventions: see :mod:`rodnet.network.kind`.
 
