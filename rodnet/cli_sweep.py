@@ -20,6 +20,7 @@ import math
 import sys
 
 from rodnet.cli_options import add_scene_options, finite, scene_kwargs
+from rodnet.errors import RodnetError
 from rodnet.registry import SCENES, build_scene
 from rodnet.sweeps import SweepError, Task, stored_tasks, sweep, validate
 
@@ -111,14 +112,14 @@ def _tasks_from_args(args) -> list:
     name, values = _split_over(args.over)
     try:
         base = {k: v for k, v in scene_kwargs(args).items() if v is not None}
-    except Exception as error:  # rodnet.cli_options.CliError, reported as a sweep error
+    except RodnetError as error:  # a CliError, a network file that cannot be read: reported as a sweep error
         raise SweepError(str(error)) from None
     tasks = []
     locus = _parse_locus(args.locus) if args.locus else None
     for v in values:
         try:
             scene = build_scene(args.scene, **{**base, name: v})
-        except (ValueError, TypeError) as error:
+        except RodnetError as error:  # an option value the scene refuses
             raise SweepError(f"--over {name}={v:g}: {error}") from None
         problem = scene.problem
         if args.param not in problem.params:

@@ -176,7 +176,7 @@ def validate(task: Task):
 
     try:
         scene = scene_from_description(task.scene)
-    except (ValueError, TypeError) as error:
+    except (RodnetError, C.ProblemError) as error:  # a description the scenes refuse
         raise SweepError(f"task {task.name!r}: {error}") from None
     problem = scene.problem
     for name in [task.param, *task.params] + ([task.locus["param2"]] if task.locus else []):

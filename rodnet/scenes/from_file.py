@@ -62,7 +62,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from continuation.problem import Problem
-from rodnet.errors import MissingFileError
+from rodnet.errors import MissingFileError, RodnetError
 from rodnet.integrate import Integrator
 from rodnet.network import Clamped, Network, NetworkError, SlidingClamp
 from rodnet.rotations import euler312_to_quat, quat_mul, quat_conj, rotate_about_d2, tangent
@@ -159,9 +159,7 @@ def check_description(obj: Any, where: str = "network description") -> Network:
         load_plugins(obj["plugins"], where)
     try:
         net = Network.from_json({k: obj[k] for k in ("nodes", "strips", "gravity") if k in obj})
-    except NetworkError as error:
-        raise NetworkError(f"{where}: {error}") from None
-    except (ValueError, TypeError) as error:
+    except RodnetError as error:  # the network's own, or a material or parameter expression refused
         raise NetworkError(f"{where}: {error}") from None
     units = obj.get("units", {})
     if not isinstance(units, Mapping) or not all(k in params and v in ("rad", "") for k, v in units.items()):
