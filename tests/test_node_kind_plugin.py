@@ -184,3 +184,26 @@ def test_rodnet_trace_network_loads_the_plugin_and_matches_the_closed_form(tmp_p
     tip = np.array([arc_heights(float(v))[1] for v in m])
     np.testing.assert_allclose(branch.measures["z_max"], tip, rtol=0, atol=1e-8)
     assert tip[-1] > 0.5  # far from the straight line: the kink and the arcs are tested
+
+
+def test_a_bad_plugin_entry_is_one_line_and_a_broken_plugin_is_the_bug_it_is(tmp_path, capsys):
+    """An entry that names no file is an error of input (one line, exit status 2); an exception
+    raised by the plugin's own code is a bug, which the command line does not catch (so Python
+    shows its traceback)."""
+    from rodnet.cli import main
+
+    (tmp_path / "broken_kind.py").write_text('raise RuntimeError("a bug in the plugin")\n')
+
+    def trace(plugins):
+        path = tmp_path / "net.json"
+        path.write_text(json.dumps(cantilever(plugins)))
+        return main(["trace", "network", "--file", str(path), "--param", "m", "--from", "0", "--to", "0.1",
+                     "--out", str(tmp_path / "x.h5")])
+
+    assert trace(["missing_kind.py"]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "plugin file" in lines[0] and "missing_kind.py does not exist" in lines[0], lines
+    with pytest.raises(RuntimeError, match="a bug in the plugin"):
+        trace(["broken_kind.py"])
+    assert not any("broken_kind" in name for name in sys.modules)
+    assert not (tmp_path / "x.h5").exists()

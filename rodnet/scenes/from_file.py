@@ -125,7 +125,11 @@ def load_plugins(entries, where: str = "network description") -> None:
         spec = importlib.util.spec_from_file_location(name, path)
         module = importlib.util.module_from_spec(spec)
         sys.modules[name] = module
-        spec.loader.exec_module(module)
+        try:
+            spec.loader.exec_module(module)
+        except BaseException:
+            del sys.modules[name]  # a failed import leaves no half module behind
+            raise
 
 
 def _same_file(a, b) -> bool:
