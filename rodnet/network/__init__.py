@@ -5,19 +5,9 @@ node-kind protocol and registry), :mod:`rodnet.network.nodes` (the built-in kind
 module each) and :mod:`rodnet.network.laws` (angle laws of flexible joints). Every public
 name is importable from ``rodnet.network``.
 
-Data model (all frozen dataclasses, JSON round-trippable):
-
-* :class:`Strip` -- a strip: ``name``, ``material`` (:class:`rodnet.material.AspectRatio`
-  or :class:`rodnet.material.Rigidities`), ``length`` and optional natural
-  curvatures ``natural = (k1n, k2n, taun)`` (each an :class:`rodnet.params.Expr`).
-* :class:`Attach` -- a strip end at a node: ``strip`` (name), ``end`` (``0`` or
-  ``1``), ``angle`` ``beta`` (an ``Expr``, radians): the strip's frame at that end
-  is the node frame turned about the shared normal ``d2`` by ``beta``,
-  ``q_strip = q_node (x) (cos(beta/2), 0, -sin(beta/2), 0)``
-  (:func:`rodnet.rotations.rotate_about_d2`).
-* :class:`Node` -- ``name``, a node ``kind`` and the tuple of its ``ends``.
-* :class:`Network` -- nodes, strips and an optional global gravity ``g``
-  (load ``-g z_hat`` per unit length on every strip); validated on construction.
+Data model (:mod:`rodnet.network.model`): a :class:`Network` of :class:`Node` s (a name,
+a kind and the attached strip ends, :class:`Attach`) and :class:`Strip` s, validated on
+construction and JSON round-trippable.
 
 Node kinds (subclasses of :class:`NodeKind`) report their own scalar unknowns and
 their number of conditions for ``n`` attached ends, produce their residual

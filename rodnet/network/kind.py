@@ -36,10 +36,11 @@ from typing import ClassVar, NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from rodnet.errors import NetworkError
 from rodnet.params import Expr, as_expr
-from rodnet.rotations import quat_to_euler312, rotate_about_d2
+from rodnet.rotations import chart_angles, charted_frame, quat_to_euler312, rotate_about_d2
 
 __all__ = [
     "STRIP_END_UNKNOWNS",
@@ -50,6 +51,10 @@ __all__ = [
     "node_kinds",
     "unit_quaternion",
     "vec3",
+    "unit_vector",
+    "freeze_loads",
+    "loads_json",
+    "ChartedEulerFrame",
     "rigid_rows",
 ]
 
@@ -207,6 +212,56 @@ def vec3(v, what) -> tuple[Expr, Expr, Expr]:
     if len(v) != 3:
         raise NetworkError(f"{what} has 3 components, got {len(v)}")
     return v
+
+
+def unit_vector(v, what) -> tuple[float, float, float]:
+    """``v`` (3 finite entries, not all zero) normalised to unit length (``what`` names it in the error)."""
+    ax = np.asarray([float(e) for e in v], dtype=np.float64)
+    norm = float(np.linalg.norm(ax)) if ax.shape == (3,) else 0.0
+    if ax.shape != (3,) or not np.all(np.isfinite(ax)) or norm == 0.0:
+        raise NetworkError(f"{what} has 3 finite entries, not all zero, got {v!r}")
+    return tuple(float(e) for e in ax / norm)
+
+
+_LOAD_NAMES = {"force": "an applied force", "moment": "an applied moment"}
+
+
+def freeze_loads(kind, names=("force", "moment")) -> None:
+    """In a kind's ``__post_init__``: each optional load field ``names`` that is given
+    (not ``None``) becomes 3 :class:`rodnet.params.Expr` (Cartesian components)."""
+    for name in names:
+        if getattr(kind, name) is not None:
+            object.__setattr__(kind, name, vec3(getattr(kind, name), _LOAD_NAMES[name]))
+
+
+def loads_json(kind, out: dict, names=("force", "moment")) -> dict:
+    """``out`` with the given optional loads of ``kind`` added in JSON form."""
+    for name in names:
+        if getattr(kind, name) is not None:
+            out[name] = [e.to_json() for e in getattr(kind, name)]
+    return out
+
+
+class ChartedEulerFrame:
+    """Mixin of a node kind with a ``chart`` field (a unit quaternion) whose own unknowns are
+    the 3-1-2 Euler angles ``(psi, theta, phi)`` of the node frame relative to the chart:
+    ``q_node = chart (x) q_312(psi, theta, phi)``."""
+
+    @property
+    def unknown_names(self) -> tuple[str, ...]:
+        return ("psi", "theta", "phi")
+
+    @property
+    def unknown_units(self) -> dict[str, str]:
+        return {"psi": "rad", "theta": "rad", "phi": "rad"}
+
+    def frame(self, own) -> jax.Array:
+        """The node frame ``q_node = chart (x) q_312(psi, theta, phi)`` from the own unknowns."""
+        return charted_frame(self.chart, own)
+
+    def own_from_frame(self, q_node) -> np.ndarray:
+        """The Euler angles that give the frame ``q_node`` exactly (its sign included)."""
+        return chart_angles(self.chart, q_node)
 
 
 def rigid_rows(ends: EndData, q_node, p, force=None, moment=None, extra_moment=None) -> list:

@@ -7,18 +7,18 @@ from typing import Any, ClassVar
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 
-from rodnet.network.kind import EndData, NodeKind, register_node_kind, rigid_rows, unit_quaternion, vec3
+from rodnet.network.kind import ChartedEulerFrame, EndData, NodeKind, freeze_loads, loads_json, register_node_kind, \
+    rigid_rows, unit_quaternion
 from rodnet.params import Expr, as_expr
-from rodnet.rotations import chart_angles, charted_frame, quat_conj, quat_mul
+from rodnet.rotations import quat_conj, quat_mul
 
 __all__ = ["FrameSpring"]
 
 
 @register_node_kind
 @dataclasses.dataclass(frozen=True)
-class FrameSpring(NodeKind):
+class FrameSpring(ChartedEulerFrame, NodeKind):
     r"""A free rigid node tied to a fixed ``target`` frame by a rotational spring of ``stiffness`` ``k``.
 
     As :class:`FreeRigid` (own unknowns the Euler angles ``(psi, theta, phi)``, ``7n+3``
@@ -42,16 +42,7 @@ class FrameSpring(NodeKind):
         object.__setattr__(self, "target", unit_quaternion(self.target))
         object.__setattr__(self, "chart", unit_quaternion(self.chart))
         object.__setattr__(self, "stiffness", as_expr(self.stiffness))
-        if self.force is not None:
-            object.__setattr__(self, "force", vec3(self.force, "an applied force"))
-
-    @property
-    def unknown_names(self) -> tuple[str, ...]:
-        return ("psi", "theta", "phi")
-
-    @property
-    def unknown_units(self) -> dict[str, str]:
-        return {"psi": "rad", "theta": "rad", "phi": "rad"}
+        freeze_loads(self, ("force",))
 
     def n_conditions(self, n_ends: int) -> int:
         return 7 * n_ends + 3
@@ -61,14 +52,6 @@ class FrameSpring(NodeKind):
         r = quat_mul(jnp.asarray(self.target), quat_conj(q_node))
         return 2.0 * self.stiffness(p) * r[0] * r[1:]
 
-    def frame(self, own) -> jax.Array:
-        """The node frame ``chart (x) q_312(psi, theta, phi)`` (chart as in :class:`FreeRigid`)."""
-        return charted_frame(self.chart, own)
-
-    def own_from_frame(self, q_node) -> np.ndarray:
-        """The Euler angles that give the frame ``q_node`` exactly (its sign included)."""
-        return chart_angles(self.chart, q_node)
-
     def residual(self, ends: EndData, own, p):
         q_node = self.frame(own)
         return jnp.concatenate(rigid_rows(ends, q_node, p, self.force, extra_moment=self.spring_moment(q_node, p)))
@@ -77,6 +60,4 @@ class FrameSpring(NodeKind):
         out: dict[str, Any] = {"kind": self.kind, "target": list(self.target), "stiffness": self.stiffness.to_json()}
         if self.chart != (1.0, 0.0, 0.0, 0.0):
             out["chart"] = list(self.chart)
-        if self.force is not None:
-            out["force"] = [e.to_json() for e in self.force]
-        return out
+        return loads_json(self, out, ("force",))

@@ -5,21 +5,20 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, ClassVar
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 
 from rodnet.errors import StabilityError
-from rodnet.network.kind import EndData, NodeKind, register_node_kind, rigid_rows, unit_quaternion, vec3
+from rodnet.network.kind import ChartedEulerFrame, EndData, NodeKind, freeze_loads, loads_json, register_node_kind, \
+    rigid_rows, unit_quaternion
 from rodnet.params import Expr
-from rodnet.rotations import chart_angles, charted_frame
 
 __all__ = ["FreeRigid"]
 
 
 @register_node_kind
 @dataclasses.dataclass(frozen=True)
-class FreeRigid(NodeKind):
+class FreeRigid(ChartedEulerFrame, NodeKind):
     """A rigid node free to move and rotate; the strips share the normal ``d2`` there.
 
     Own unknowns: ``(psi, theta, phi)``, 3-1-2 Euler angles of the node frame
@@ -41,29 +40,10 @@ class FreeRigid(NodeKind):
 
     def __post_init__(self):
         object.__setattr__(self, "chart", unit_quaternion(self.chart))
-        if self.force is not None:
-            object.__setattr__(self, "force", vec3(self.force, "an applied force"))
-        if self.moment is not None:
-            object.__setattr__(self, "moment", vec3(self.moment, "an applied moment"))
-
-    @property
-    def unknown_names(self) -> tuple[str, ...]:
-        return ("psi", "theta", "phi")
-
-    @property
-    def unknown_units(self) -> dict[str, str]:
-        return {"psi": "rad", "theta": "rad", "phi": "rad"}
+        freeze_loads(self)
 
     def n_conditions(self, n_ends: int) -> int:
         return 7 * n_ends + 3
-
-    def frame(self, own) -> jax.Array:
-        """The node frame ``q_node = chart (x) q_312(psi, theta, phi)`` from the own unknowns."""
-        return charted_frame(self.chart, own)
-
-    def own_from_frame(self, q_node) -> np.ndarray:
-        """The Euler angles that give the frame ``q_node`` exactly (its sign included)."""
-        return chart_angles(self.chart, q_node)
 
     def residual(self, ends: EndData, own, p):
         return jnp.concatenate(rigid_rows(ends, self.frame(own), p, self.force, self.moment))
@@ -94,8 +74,4 @@ class FreeRigid(NodeKind):
         out: dict[str, Any] = {"kind": self.kind}
         if self.chart != (1.0, 0.0, 0.0, 0.0):
             out["chart"] = list(self.chart)
-        if self.force is not None:
-            out["force"] = [e.to_json() for e in self.force]
-        if self.moment is not None:
-            out["moment"] = [e.to_json() for e in self.moment]
-        return out
+        return loads_json(self, out)

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import jax.numpy as jnp
 import numpy as np
 
 from rodnet.errors import NetworkError
-from rodnet.network.kind import EndData, NodeKind, register_node_kind, vec3
+from rodnet.network.kind import EndData, NodeKind, freeze_loads, loads_json, register_node_kind
 from rodnet.network.laws import AngleLaw
 from rodnet.params import Expr
 from rodnet.rotations import directors, euler312_to_quat, quat_to_euler312, rotate_about_d2
@@ -52,10 +52,7 @@ class HingedJoint(NodeKind):
             raise NetworkError(f"{self.kind} joint: groups {self.groups!r} form one group; a joint needs two or more "
                                "(use free_rigid for a rigid node)")
         object.__setattr__(self, "groups", g)
-        if self.force is not None:
-            object.__setattr__(self, "force", vec3(self.force, "an applied force"))
-        if self.moment is not None:
-            object.__setattr__(self, "moment", vec3(self.moment, "an applied moment"))
+        freeze_loads(self)
 
     @property
     def n_groups(self) -> int:
@@ -120,12 +117,7 @@ class HingedJoint(NodeKind):
         ])
 
     def _json_common(self) -> dict:
-        out: dict[str, Any] = {"kind": self.kind, "groups": list(self.groups)}
-        if self.force is not None:
-            out["force"] = [e.to_json() for e in self.force]
-        if self.moment is not None:
-            out["moment"] = [e.to_json() for e in self.moment]
-        return out
+        return loads_json(self, {"kind": self.kind, "groups": list(self.groups)})
 
     def to_json(self) -> dict:
         return self._json_common()

@@ -7,10 +7,9 @@ from typing import Any, ClassVar
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 
-from rodnet.errors import NetworkError
-from rodnet.network.kind import EndData, NodeKind, register_node_kind, rigid_rows, unit_quaternion, vec3
+from rodnet.network.kind import EndData, NodeKind, freeze_loads, loads_json, register_node_kind, rigid_rows, \
+    unit_quaternion, unit_vector
 from rodnet.params import Expr, as_expr
 from rodnet.rotations import quat_mul
 
@@ -45,15 +44,10 @@ class PrescribedFrame(NodeKind):
     force: tuple[Expr, Expr, Expr] | None = None
 
     def __post_init__(self):
-        ax = np.asarray([float(v) for v in self.axis], dtype=np.float64)
-        norm = float(np.linalg.norm(ax)) if ax.shape == (3,) else 0.0
-        if ax.shape != (3,) or not np.all(np.isfinite(ax)) or norm == 0.0:
-            raise NetworkError(f"a prescribed-frame axis has 3 finite entries, not all zero, got {self.axis!r}")
-        object.__setattr__(self, "axis", tuple(float(v) for v in ax / norm))
+        object.__setattr__(self, "axis", unit_vector(self.axis, "a prescribed-frame axis"))
         object.__setattr__(self, "reference", unit_quaternion(self.reference))
         object.__setattr__(self, "angle", as_expr(self.angle))
-        if self.force is not None:
-            object.__setattr__(self, "force", vec3(self.force, "an applied force"))
+        freeze_loads(self, ("force",))
 
     @property
     def unknown_names(self) -> tuple[str, ...]:
@@ -74,6 +68,4 @@ class PrescribedFrame(NodeKind):
     def to_json(self) -> dict:
         out: dict[str, Any] = {"kind": self.kind, "axis": list(self.axis), "reference": list(self.reference),
                                "angle": self.angle.to_json()}
-        if self.force is not None:
-            out["force"] = [e.to_json() for e in self.force]
-        return out
+        return loads_json(self, out, ("force",))

@@ -10,7 +10,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from rodnet.errors import NetworkError
-from rodnet.network.kind import EndData, NodeKind, register_node_kind, rigid_rows, unit_quaternion, vec3
+from rodnet.network.kind import EndData, NodeKind, freeze_loads, loads_json, register_node_kind, rigid_rows, \
+    unit_quaternion, unit_vector
 from rodnet.params import Expr, as_expr
 from rodnet.rotations import chart_angles, charted_frame, frame_with_d1, quat_conj, quat_mul, roll_about, \
     roll_gradient, rotation_matrix, twist_about, twist_gradient
@@ -70,19 +71,12 @@ class RotationControl(NodeKind):
     base_axis: tuple[float, float, float] | None = None
 
     def __post_init__(self):
-        ax = np.asarray([float(v) for v in self.axis], dtype=np.float64)
-        norm = float(np.linalg.norm(ax)) if ax.shape == (3,) else 0.0
-        if ax.shape != (3,) or not np.all(np.isfinite(ax)) or norm == 0.0:
-            raise NetworkError(f"a rotation-control axis has 3 finite entries, not all zero, got {self.axis!r}")
-        object.__setattr__(self, "axis", tuple(float(v) for v in ax / norm))
+        object.__setattr__(self, "axis", unit_vector(self.axis, "a rotation-control axis"))
         object.__setattr__(self, "reference", unit_quaternion(self.reference))
         if self.measure not in ("twist", "roll"):
             raise NetworkError(f"a rotation-control measure is 'twist' or 'roll', got {self.measure!r}")
         if self.base_axis is not None:
-            bx = np.asarray([float(v) for v in self.base_axis], dtype=np.float64)
-            if bx.shape != (3,) or not np.all(np.isfinite(bx)) or float(np.linalg.norm(bx)) == 0.0:
-                raise NetworkError(f"a base axis has 3 finite entries, not all zero, got {self.base_axis!r}")
-            object.__setattr__(self, "base_axis", tuple(float(v) for v in bx / np.linalg.norm(bx)))
+            object.__setattr__(self, "base_axis", unit_vector(self.base_axis, "a base axis"))
         if (self.angle is None) == (self.torque is None):
             raise NetworkError("a rotation-control node takes exactly one of angle (rotation control: the torque "
                                "becomes an unknown) and torque (moment control: the twist is free), "
@@ -90,10 +84,7 @@ class RotationControl(NodeKind):
         for name in ("angle", "torque"):
             if getattr(self, name) is not None:
                 object.__setattr__(self, name, as_expr(getattr(self, name)))
-        if self.force is not None:
-            object.__setattr__(self, "force", vec3(self.force, "an applied force"))
-        if self.moment is not None:
-            object.__setattr__(self, "moment", vec3(self.moment, "an applied moment"))
+        freeze_loads(self)
 
     @property
     def controls_angle(self) -> bool:
@@ -177,7 +168,4 @@ class RotationControl(NodeKind):
         for name in ("angle", "torque"):
             if getattr(self, name) is not None:
                 out[name] = getattr(self, name).to_json()
-        for name in ("force", "moment"):
-            if getattr(self, name) is not None:
-                out[name] = [e.to_json() for e in getattr(self, name)]
-        return out
+        return loads_json(self, out)

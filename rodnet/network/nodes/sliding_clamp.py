@@ -10,7 +10,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from rodnet.errors import NetworkError
-from rodnet.network.kind import EndData, NodeKind, register_node_kind, unit_quaternion
+from rodnet.network.kind import EndData, NodeKind, register_node_kind, unit_quaternion, unit_vector
 from rodnet.params import Expr, as_expr
 from rodnet.rotations import rotate_about_d2
 
@@ -40,11 +40,7 @@ class SlidingClamp(NodeKind):
     force: Expr = Expr()
 
     def __post_init__(self):
-        ax = np.asarray([float(v) for v in self.axis], dtype=np.float64)
-        norm = float(np.linalg.norm(ax)) if ax.shape == (3,) else 0.0
-        if ax.shape != (3,) or not np.all(np.isfinite(ax)) or norm == 0.0:
-            raise NetworkError(f"a sliding axis has 3 finite entries, not all zero, got {self.axis!r}")
-        object.__setattr__(self, "axis", tuple(float(v) for v in ax / norm))
+        object.__setattr__(self, "axis", unit_vector(self.axis, "a sliding axis"))
         pos = tuple(float(v) for v in self.position)
         if len(pos) != 3 or not all(math.isfinite(v) for v in pos):
             raise NetworkError(f"a sliding clamp position has 3 finite entries, got {self.position!r}")
