@@ -304,16 +304,29 @@ def cmd_plot(args) -> int:
         raise CliError(f"{args.file} has no branch {missing[0]!r}; it has: {', '.join(branches)}")
     sel = [branches[n] for n in names]
     for name in (args.x, args.y):
-        try:
-            sel[0].values(name)
-        except KeyError as error:
-            raise CliError(str(error.args[0])) from None
+        _values(sel[0], name)
     fig, ax = plt.subplots(figsize=(5.5, 4.2))
     diagram(sel, args.x, args.y, ax=ax)
     fig.tight_layout()
     fig.savefig(args.out, dpi=130)
     print(f"wrote {args.out}")
     return 0
+
+
+def _find(branch, label: str):
+    """``branch.find(label)``, a label the branch does not have reported as an error of input."""
+    try:
+        return branch.find(label)
+    except KeyError as error:
+        raise CliError(str(error.args[0])) from None
+
+
+def _values(branch, name: str):
+    """``branch.values(name)``, a name the branch does not have reported as an error of input."""
+    try:
+        return branch.values(name)
+    except KeyError as error:
+        raise CliError(str(error.args[0])) from None
 
 
 def _point_at(branch, at: str):
@@ -326,7 +339,7 @@ def _point_at(branch, at: str):
     import numpy as np
 
     if "=" not in at:
-        return branch.find(at).index, None
+        return _find(branch, at).index, None
     name, _, value = at.partition("=")
     value, _, which = value.partition("#")
     try:
@@ -337,7 +350,7 @@ def _point_at(branch, at: str):
         k = int(which) if which else 1
     except ValueError:
         raise CliError(f"--at {at!r}: after '#' comes the number of the crossing (1, 2, ...)") from None
-    vals = branch.values(name)
+    vals = _values(branch, name)
     unit = _display_unit(branch.units, name)
     v_int = math.radians(v) if unit else v
     lo, hi = float(np.min(vals)), float(np.max(vals))
@@ -419,7 +432,7 @@ def cmd_locus(args) -> int:
     br.problem = problem
     if args.param2 not in problem.params:
         raise CliError(f"--param2 {args.param2!r} is not a parameter of this scene; it has: {', '.join(problem.params)}")
-    sp = br.find(args.point)
+    sp = _find(br, args.point)
     a = _to_internal(problem, args.param2, getattr(args, "from"))
     b = _to_internal(problem, args.param2, args.to)
     out = args.out or args.file
