@@ -188,3 +188,14 @@ def test_discover_does_not_replace_state_branches(tmp_path):
     from continuation.store import list_branches
 
     assert list_branches(path) == ["state-1"]
+
+
+def test_a_label_or_measure_the_branch_lacks_is_one_line(tmp_path, good_file, capsys):
+    """``--at`` naming no special point and no measure of the branch: an error of input."""
+    from rodnet.cli import main
+
+    for at, needle in (("Q7", "no special point 'Q7'"), ("nosuch=1", "'nosuch' is neither a parameter nor a measure")):
+        code = main(["render", str(good_file), "--branch", "s", "--at", at, "--out", str(tmp_path / "r.png")])
+        err = capsys.readouterr().err
+        assert_one_line_error(code, err, needle)
+    assert not (tmp_path / "r.png").exists()
