@@ -82,7 +82,6 @@ class EndData(NamedTuple):
     angle: jax.Array
 
 
-
 class NodeKind:
     """Base class of node kinds. Subclasses are frozen dataclasses and define:
 
@@ -158,6 +157,7 @@ class NodeKind:
     def check_stability(self, p: Mapping) -> None:
         """Raise :class:`rodnet.errors.StabilityError` where the stability test cannot handle
         this node at the parameters ``p`` (default: it can)."""
+
 
 _KINDS: dict[str, type] = {}
 
