@@ -61,6 +61,8 @@ import uuid
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any
 
+from rodnet.errors import RodnetError
+
 __all__ = [
     "Task",
     "TaskResult",
@@ -78,7 +80,7 @@ META_KEY = "sweep"
 SWITCH = ("none", "first", "all")
 
 
-class SweepError(ValueError):
+class SweepError(RodnetError, ValueError):
     """A task or sweep setting that cannot be used, or a file that does not fit the sweep."""
 
 
@@ -174,7 +176,7 @@ def validate(task: Task):
 
     try:
         scene = scene_from_description(task.scene)
-    except (ValueError, TypeError) as error:
+    except (RodnetError, C.ProblemError) as error:  # a description the scenes refuse
         raise SweepError(f"task {task.name!r}: {error}") from None
     problem = scene.problem
     for name in [task.param, *task.params] + ([task.locus["param2"]] if task.locus else []):

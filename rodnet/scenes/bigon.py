@@ -55,6 +55,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from rodnet.errors import SceneError
 from rodnet.integrate import Integrator
 from rodnet.material import scene_material
 from rodnet.modes import planar_mode_class
@@ -141,9 +142,9 @@ def bigon(
     """
     for name, v in (("gamma", gamma), ("length", length)):
         if not math.isfinite(float(v)):
-            raise ValueError(f"{name} must be finite, got {v!r}")
+            raise SceneError(f"{name} must be finite, got {v!r}")
     if not float(length) > 0:
-        raise ValueError(f"length must be positive, got {length!r}")
+        raise SceneError(f"length must be positive, got {length!r}")
     material, rig = scene_material(w_over_t, a=a, b=b)
     params = {"gamma": float(gamma), **rig}
     network = bigon_network(material, float(length))

@@ -38,6 +38,7 @@ import math
 
 import jax.numpy as jnp
 
+from rodnet.errors import SceneError
 from rodnet.integrate import Integrator
 from rodnet.material import scene_material
 from rodnet.network import Attach, Clamped, Network, NetworkError, Node, Strip
@@ -87,7 +88,7 @@ def closed_strip(w_over_t: float = 8.0, *, a: float | None = None, b: float | No
 @functools.lru_cache(maxsize=16)
 def _closed_core(w_over_t, a, b, segments, steps, solver, method, overcurvature) -> Scene:
     if not math.isfinite(overcurvature):
-        raise ValueError(f"overcurvature must be finite, got {overcurvature!r}")
+        raise SceneError(f"overcurvature must be finite, got {overcurvature!r}")
     material, rig = scene_material(w_over_t, a=a, b=b)
     network = closed_strip_network(material)
     params = {"overcurvature": overcurvature, **rig}

@@ -44,6 +44,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from rodnet.beam_model import angle_sequence
+from rodnet.errors import SceneError
 from rodnet.integrate import Integrator
 from rodnet.material import scene_material
 from rodnet.network import Attach, Clamped, Network, NetworkError, Node, Pin, Strip
@@ -125,7 +126,7 @@ def hinged_arm(
     """
     n = _check_n(n)
     if not math.isfinite(float(gamma_1)):
-        raise ValueError(f"gamma_1 must be finite, got {gamma_1!r}")
+        raise SceneError(f"gamma_1 must be finite, got {gamma_1!r}")
     material, rig = scene_material(w_over_t, a=a, b=b)
     params = {"gamma_1": float(gamma_1), **rig}
     network = hinged_arm_network(n, material)
