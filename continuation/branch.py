@@ -199,15 +199,6 @@ class Branch:
     def specials(self, kind: str | None = None) -> list[SpecialPoint]:
         return [s for s in self.special if kind is None or s.kind == kind]
 
-    def save(self, path, name: str | None = None, *, force: bool = False) -> str:
-        """Write the whole branch to ``path`` under ``/branches/<name>``.
-
-        Refuses to overwrite an existing branch unless ``force``. Returns the name used.
-        """
-        from .store import save_branch
-
-        return save_branch(self, path, name or self.name, force=force)
-
     def __repr__(self) -> str:
         sp = ", ".join(f"{s.label}@{s.params[self.param]:.6g}" for s in self.special)
         return f"Branch(name={self.name!r}, param={self.param!r}, points={len(self)}, status={self.status!r}, special=[{sp}])"

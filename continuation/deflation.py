@@ -96,7 +96,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from .branch import Branch
+from .join import trace_both
 from .problem import Problem, ProblemError
+from .trace import BranchStart
 
 __all__ = [
     "DeflationOptions",
@@ -731,8 +733,6 @@ class DeflatedContinuation:
 
     def starts(self):
         """One :class:`continuation.BranchStart` per branch, at its first point, pointing to increasing ``param``."""
-        from .trace import BranchStart
-
         out = []
         for i, b in enumerate(self.branches):
             lam = float(self.values[b.first])
@@ -826,8 +826,6 @@ def trace_found(result: DeflatedContinuation, *, bounds: tuple[float, float] | N
     the branch of found branch ``i`` is named ``f"{name_prefix}{i + 1}"``.
     ``trace_kwargs`` go to :func:`continuation.trace` (options such as ``ds``).
     """
-    from .join import trace_both
-
     problem = result.problem
     distance = _Distance(result.options, problem.n_unknowns)
     starts = result.starts()

@@ -50,9 +50,11 @@ import numpy as np
 
 from .branch import Branch
 from .differences import SECOND_DERIVATIVE_STEP, differenced
+from .host_locus import HostLocus
 from .kernels import kernels_for
+from .options import ContinuationOptions
 from .problem import Problem, ProblemError
-from .trace import trace
+from .trace import ContinuationError, trace
 
 __all__ = ["locus", "locus_values", "augmented_problem", "locus_data"]
 
@@ -338,9 +340,6 @@ on the host from the base problem's compiled continuation kernels (no new compil
 
 def _host_trace(problem, aug, branch, sp, m, data, w0, params, param2, bounds, direction, trace_kwargs) -> Branch:
     """:meth:`HostLocus.trace` with :func:`continuation.trace`'s keywords (``options``, its fields, ``callback``)."""
-    from .host_locus import HostLocus
-    from .options import ContinuationOptions
-
     kw = dict(trace_kwargs)
     unsupported = sorted(k for k in ("path", "writer", "stability", "stability_every") if kw.get(k) is not None)
     if unsupported:
@@ -400,8 +399,6 @@ def locus_values(branch: Branch, label: str, param2: str, values, *, problem: Pr
     :class:`ContinuationError` if a leg does not reach its value. ``second_derivatives`` as
     in :func:`locus` (``"host"`` included).
     """
-    from .trace import ContinuationError
-
     problem, sp, pt, m, aug = _locus_setup(branch, label, param2, problem, second_derivatives)
     n = problem.n_unknowns
     trace_kwargs.setdefault("detect_bps", False)

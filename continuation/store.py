@@ -91,6 +91,7 @@ import math
 import os
 import time
 import uuid
+from importlib.metadata import version
 from collections.abc import Iterable
 from typing import Any
 
@@ -149,8 +150,6 @@ class StoreError(Exception):
 
 def _creator() -> str:
     try:
-        from importlib.metadata import version
-
         return f"rodnet {version('rodnet')}"
     except Exception:  # not installed (e.g. running from a source tree)
         return "rodnet (not installed)"

@@ -42,6 +42,7 @@ import numpy as np
 
 from .branch import Branch
 from .kernels import kernels_for
+from .nullspace import kernel_at
 from .problem import ProblemError
 from .trace import BranchStart
 
@@ -302,24 +303,6 @@ def branch_tangent(branch: Branch, index: int, agree: float = 0.99) -> np.ndarra
     if own_norm > 0 and abs(float(own @ t)) / own_norm >= agree:
         return own
     return t
-
-
-def kernel_at(problem, param: str, z0, t0, pfixed: dict, multiplicity: int, fz=None) -> np.ndarray:
-    """Kernel directions of ``F_z(z0)`` orthogonal to the branch tangent ``t0``: ``(n+1, m)``.
-
-    ``fz``: ``F_z`` at ``z0`` if the caller has it (e.g. from the corrector), else it is computed.
-    """
-    if fz is None:
-        fz = kernels_for(problem, param).jacobian(z0, pfixed)
-    fz = np.asarray(fz)
-    n = problem.n_unknowns
-    m = max(1, int(multiplicity))
-    _, _, vt = np.linalg.svd(fz, full_matrices=True)
-    null = vt[n - m:].T
-    t = null @ (null.T @ np.asarray(t0, dtype=np.float64))
-    t /= np.linalg.norm(t)
-    q, _ = np.linalg.qr(np.column_stack([t, null]))
-    return q[:, 1 : m + 1]
 
 
 def kernel(branch: Branch, label: str, *, problem=None) -> np.ndarray:

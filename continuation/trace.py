@@ -55,8 +55,10 @@ import numpy as np
 
 from .branch import Branch, Point, SpecialPoint
 from .kernels import kernels_for
+from .nullspace import kernel_at
 from .options import ContinuationOptions
 from .problem import Problem, ProblemError
+from .store import BranchWriter
 
 __all__ = ["BranchStart", "trace", "continue_branch", "ContinuationError"]
 
@@ -853,8 +855,6 @@ def trace(
             raise ProblemError("give either path or writer, not both")
         if not name:
             raise ProblemError("streaming a branch to a file needs a branch name")
-        from .store import BranchWriter
-
         writer = BranchWriter(path, name, branch, force=force)
         try:
             return _start_and_run(tr, branch, problem, start, values, param, direction, options, (lo, hi),
@@ -1070,7 +1070,6 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
             index = record(s, step, next_ds, force_stability=True)
         stab_next[0] = stab_fn is not None
         if kind == "bp" and problem.describe_kernel is not None:
-            from .switch import kernel_at
 
             try:
                 vecs = kernel_at(problem, param, s.z, s.t, tr.pfixed, multiplicity, fz=s.fz)

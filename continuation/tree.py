@@ -50,6 +50,7 @@ from .store import (
     load,
     open_for_resume,
     read_file_attribute,
+    save_branch,
     write_file_attribute,
 )
 from .switch import switch as switch_at
@@ -306,7 +307,7 @@ def _child(problem, st: BranchStart, cname: str, path, existing, force, stream, 
     hows = {how_f, how_b}
     how = "traced" if hows == {"traced"} else "stored" if hows == {"stored"} else "resumed"
     if path is not None:
-        joined.save(path, cname, force=True if force or cname in existing else False)
+        save_branch(joined, path, cname, force=True if force or cname in existing else False)
         delete_branch(path, fwd_name)
         delete_branch(path, bwd_name)
         joined = load(path, cname)

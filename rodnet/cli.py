@@ -448,10 +448,11 @@ def cmd_locus(args) -> int:
                        second_derivatives=args.method, **opts)
         branches.append(part)
     from continuation.join import join_halves
+    from continuation.store import save_branch
 
     joined = join_halves(branches[1], branches[0], name=name)
     joined.parent, joined.parent_point = br.name, sp.index
-    joined.save(out, name, force=args.force)
+    save_branch(joined, out, name, force=args.force)
     p1 = br.param
     print(f"locus of {br.name}:{args.point} in ({p1}, {args.param2}): {len(joined)} points, {joined.status} "
           f"(started at {args.param2}={_to_display(problem.units, args.param2, start_v):.6g}) -> {out}:{name}")

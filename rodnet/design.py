@@ -43,6 +43,8 @@ import numpy as np
 from continuation.implicit import equilibrium
 from continuation.problem import Problem, ProblemError
 from rodnet.errors import RodnetError
+import h5py
+import optax
 
 __all__ = ["Bounded", "Design", "DesignError", "History", "minimize", "load_history", "squared_distance",
            "HISTORY_FORMAT"]
@@ -244,7 +246,6 @@ class History:
     def save(self, path: str) -> None:
         """Write the history to ``path`` (HDF5), atomically: a new file is written beside the
         target and renamed over it, so ``path`` is always either the old or the new, complete, file."""
-        import h5py
 
         directory = os.path.dirname(os.path.abspath(path))
         if not os.path.isdir(directory):
@@ -274,7 +275,6 @@ class History:
 
 def load_history(path: str) -> History:
     """Read a :class:`History` saved by :meth:`History.save` (:class:`DesignError` for another file)."""
-    import h5py
 
     try:
         f = h5py.File(path, "r")
@@ -324,7 +324,6 @@ def minimize(design: Design, start: Mapping[str, float], u_guess, *, optimizer=N
     Raises:
         DesignError: if the solve does not converge at ``start``.
     """
-    import optax
 
     opt = optimizer if optimizer is not None else optax.lbfgs(learning_rate=1.0, linesearch=None)
     z = jnp.asarray(design.latent(start))

@@ -1,7 +1,7 @@
 """Classify a branch point of a planar strip network by the symmetry of its mode.
 
 At a branch point the kernel direction ``(du, dlam)`` (see
-:func:`continuation.switch.kernel_at`) is turned into the displacement field of
+:func:`continuation.nullspace.kernel_at`) is turned into the displacement field of
 the centerlines, ``dX_k(s) = d/de X_k(s; u + e du)`` (a forward JVP of the
 sampled solution). For a network that lies in a plane with unit normal ``n``:
 

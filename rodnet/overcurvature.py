@@ -24,6 +24,9 @@ import math
 
 import continuation as C
 from rodnet.errors import OptionError
+from rodnet.material import rigidity_ratios
+from rodnet.scenes.bigon import bigon
+from rodnet.study import DEFAULT_OPTIONS
 
 __all__ = ["bigon_tangent_angle", "overcurvature"]
 
@@ -32,8 +35,6 @@ _B1_CACHE: dict = {}
 
 def _bigon_b1(w_over_t: float, segments: int, steps: int):
     """``(scene, planar branch, B1 special point or None)`` of the planar bigon up to 180 deg."""
-    from rodnet.material import rigidity_ratios
-    from rodnet.scenes.bigon import bigon
 
     key = (float(w_over_t), int(segments), int(steps))
     if key not in _B1_CACHE:
@@ -57,7 +58,6 @@ buckled state is reached from w/t = 8 at the same gamma by continuation in w/t."
 
 
 def _opts(**changes) -> dict:
-    from rodnet.study import DEFAULT_OPTIONS
 
     return {**DEFAULT_OPTIONS, "max_points": 400, **changes}
 

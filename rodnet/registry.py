@@ -15,12 +15,18 @@ from collections.abc import Mapping
 from typing import Any
 
 from rodnet.errors import SceneError
+from rodnet.scenes.bigon import bigon
+from rodnet.scenes.ring_states import ring_state
+from rodnet.scenes.ring import ring
+from rodnet.scenes.column import column
+from rodnet.scenes.hinged_arm import hinged_arm
+from rodnet.scenes.from_file import network_scene
+from rodnet.scenes.chain import chain
 
 __all__ = ["SCENES", "build_scene", "scene_from_description", "SceneError"]
 
 
 def _bigon(**options):
-    from rodnet.scenes.bigon import bigon
 
     return bigon(**options)
 
@@ -28,34 +34,28 @@ def _bigon(**options):
 def _ring(cells=None, **options):
     """The ring; with ``cells``, the ring whose start is that named state."""
     if cells is None:
-        from rodnet.scenes.ring import ring
 
         return ring(**options)
-    from rodnet.scenes.ring_states import ring_state
 
     return ring_state(cells=cells, **options)
 
 
 def _column(**options):
-    from rodnet.scenes.column import column
 
     return column(**options)
 
 
 def _hinged_arm(**options):
-    from rodnet.scenes.hinged_arm import hinged_arm
 
     return hinged_arm(**options)
 
 
 def _network(**options):
-    from rodnet.scenes.from_file import network_scene
 
     return network_scene(**options)
 
 
 def _chain(**options):
-    from rodnet.scenes.chain import chain
 
     return chain(**options)
 

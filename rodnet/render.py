@@ -8,6 +8,7 @@ when the scene provides a colouring); axes are equal so shapes are not distorted
 from __future__ import annotations
 
 import numpy as np
+from rodnet.stability import mode_shape
 
 __all__ = ["render_shape", "render_mode", "strip_surfaces"]
 
@@ -60,7 +61,6 @@ def render_mode(scene, point, result, k: int = 0, *, amplitude: float = 0.15, ax
     (largest centreline displacement ``amplitude``) in colour; returns the 3-D axes."""
     import matplotlib.pyplot as plt
 
-    from rodnet.stability import mode_shape
 
     if ax is None:
         fig = plt.figure(figsize=(4, 4))

@@ -47,6 +47,7 @@ from continuation.problem import Problem
 from rodnet.integrate import Integrator
 from rodnet.network import Network, NetworkError
 from rodnet.strip import N_STATES, StripParams, energy_density, rhs, rhs_with_energy
+from rodnet.strip import STATE_NAMES
 
 __all__ = ["Shooting"]
 
@@ -109,7 +110,6 @@ class Shooting:
 
     def unknown_labels(self) -> list[str]:
         """A label per entry of ``u``, e.g. ``"strip 1 seg 0 k2"``, ``"mu 2"``, ``"B.psi"``."""
-        from rodnet.strip import STATE_NAMES
 
         out = [
             f"strip {s.name} seg {m} {STATE_NAMES[i]}"

@@ -20,11 +20,12 @@ import numpy as np
 
 import continuation as C
 from continuation import tree
+from continuation.store import list_branches, load, open_for_resume
+from rodnet.registry import scene_from_description
+from rodnet.scenes.scene import DEFAULT_OPTIONS  # the strip scenes' continuation settings, re-exported
+from rodnet.stability import stability_index
 
-__all__ = ["Progress", "trace_tree", "resume_file", "stability_hook"]
-
-# Continuation settings that work for the strip scenes (steps in the norm of (u, gamma)).
-DEFAULT_OPTIONS = dict(ds=0.05, ds_min=1e-6, ds_max=0.5, tol=1e-12, max_points=1500, locate_tol=1e-8)
+__all__ = ["DEFAULT_OPTIONS", "Progress", "trace_tree", "resume_file", "stability_hook"]
 
 
 class Progress:
@@ -60,7 +61,6 @@ class Progress:
 def stability_hook(scene, elements: int):
     """The stability hook of ``rodnet trace --stability`` at ``elements`` elements per strip
     (two resolutions, ``elements // 2`` and ``elements``, extrapolated)."""
-    from rodnet.stability import stability_index
 
     return stability_index(scene, elements=(max(elements // 2, 2), elements))
 
@@ -161,9 +161,7 @@ def resume_file(path, branch: str | None = None, *, progress: bool | None = None
         ``(branch, how)`` for every branch looked at, ``how`` one of ``"resumed"``,
         ``"traced"`` (had not started) or ``"stored"`` (was already finished).
     """
-    from continuation.store import list_branches, load, open_for_resume
 
-    from rodnet.registry import scene_from_description
 
     plans = tree.tree_plans(path)
     names = list_branches(path)
@@ -217,7 +215,6 @@ def resume_file(path, branch: str | None = None, *, progress: bool | None = None
 
 def _tree_description(path, plan, names):
     """The scene description of a tree: its primary's, or (primary not begun) the plan's."""
-    from continuation.store import load
 
     for n in names:
         if tree.belongs(n, plan.name):

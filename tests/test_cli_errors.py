@@ -30,7 +30,7 @@ def assert_one_line_error(code, err, *needles):
 def good_file(tmp_path_factory):
     path = tmp_path_factory.mktemp("cli") / "s.h5"
     b = C.trace(s_curve(), np.array([-1.5]), "lam", **S_CURVE_OPTIONS)
-    b.save(path, "s")
+    C.save(b, path, "s")
     return path
 
 
@@ -182,7 +182,7 @@ def test_discover_refuses_bad_input_before_computing(tmp_path, args, needle):
 
 def test_discover_does_not_replace_state_branches(tmp_path):
     path = tmp_path / "t.h5"
-    C.trace(s_curve(), np.array([-1.5]), "lam", **S_CURVE_OPTIONS).save(path, "state-1")
+    C.save(C.trace(s_curve(), np.array([-1.5]), "lam", **S_CURVE_OPTIONS), path, "state-1")
     code, _, err = run("discover", "ring", "--at", "60", "--out", str(path))
     assert_one_line_error(code, err, "already holds state-1", "--force")
     from continuation.store import list_branches

@@ -11,6 +11,7 @@ import sys
 import numpy as np
 
 from continuation.branch import Branch, Point, SpecialPoint
+from continuation.store import save_branch
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -30,9 +31,9 @@ def test_rodnet_plot_draws_labels_colours_energy_axis_and_stability_legend(tmp_p
     close = [int(np.argmin(abs(np.degrees(xs) - g))) for g in (91.1, 91.7, 136.9, 137.0)]
     stab = (np.degrees(xs) > 91.4).astype(int)
     path = tmp_path / "twelve.h5"
-    _branch("main", xs, np.zeros_like(xs), stab, [(f"B{k + 1}", i) for k, i in enumerate(close)]).save(path, "main")
+    save_branch(_branch("main", xs, np.zeros_like(xs), stab, [(f"B{k + 1}", i) for k, i in enumerate(close)]), path, "main")
     for k in range(1, 12):
-        _branch(f"b{k}", xs, 0.01 * k * np.sin(xs), stab).save(path, f"b{k}")
+        save_branch(_branch(f"b{k}", xs, 0.01 * k * np.sin(xs), stab), path, f"b{k}")
     rc = tmp_path / "mpl"
     rc.mkdir()
     (rc / "matplotlibrc").write_text("svg.fonttype: none\n")  # keep the SVG's texts as text

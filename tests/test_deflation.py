@@ -307,7 +307,7 @@ def test_deflated_continuation_bratu_finds_both_branches_and_the_fold(tmp_path):
     (fold,) = branch.specials("fold")
     lam_h = fold.params["lam"]
     # a traced branch is a branch like any other: it goes to HDF5 and back
-    branch.save(tmp_path / "bratu.h5")
+    C.save(branch, tmp_path / "bratu.h5")
     again = C.load(tmp_path / "bratu.h5", branch.name)
     assert len(again) == len(branch) and again.find(fold.label).params["lam"] == lam_h
     lam_star = bratu_lambda_fold()

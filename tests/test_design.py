@@ -163,7 +163,8 @@ def test_b1_gradient_matches_the_slope_of_the_traced_locus(bigon_scene):
 @pytest.mark.slow
 def test_free_chain_of_bigon_cells_is_exact(bigon_scene):
     from continuation.problem import as_param_dict
-    from rodnet.scenes.chain import buckled_cells, chain, chain_start, node_positions
+    from rodnet.scenes.chain import chain, chain_start, node_positions
+    from rodnet.studies.bigon import buckled_cells
 
     gammas = np.radians([12.0, 20.0, 30.0])
     cells, cell_params = buckled_cells(bigon_scene, 8.0, gammas, to_deg=40.0)

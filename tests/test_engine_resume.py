@@ -84,9 +84,9 @@ def test_branch_save_load_round_trip_and_no_silent_overwrite(tmp_path):
     prob = s_curve()
     b = C.trace(prob, np.array([-1.5]), "lam", **S_CURVE_OPTIONS)
     path = tmp_path / "b.h5"
-    b.save(path, "s")
+    C.save(b, path, "s")
     with pytest.raises(StoreError, match="already exists"):
-        b.save(path, "s")
+        C.save(b, path, "s")
     got = C.load(path, "s")
     np.testing.assert_array_equal(got.u, b.u)
     np.testing.assert_array_equal(got.tangent, b.tangent)

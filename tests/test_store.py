@@ -165,7 +165,7 @@ def test_round_trip_every_field(tmp_path):
 def test_round_trip_via_branch_save_and_empty_branch(tmp_path):
     path = tmp_path / "b.h5"
     ref = make_branch(1, 8, name="B1")
-    assert ref.save(path) == "B1"
+    assert save_branch(ref, path) == "B1"
     assert_branch_equal(load(path, "B1"), ref, "B1")
     empty = Branch("gamma", PARAMS, MEASURES, N_UNKNOWNS, status="running")
     save_branch(empty, path, "empty")

@@ -305,38 +305,3 @@ def chain_start(scene: Scene, cells: Sequence, gammas: Sequence[float], bigon_sc
                              f"phi = {angles[2]:.3g}); an arch support holds a planar tip")
         params.update({"end_x": float(X[0]), "end_y": float(X[1]), "end_angle": float(angles[0])})
     return np.asarray(u), params
-
-
-_BUCKLED: dict = {}
-
-
-def buckled_cells(bigon_scene: Scene, w_over_t: float, gammas: Sequence[float], *, to_deg: float = 120.0,
-                  tol: float = 1e-12) -> tuple[list, list]:
-    """Single-bigon solutions on the buckled branch (``alpha > 0``, born at B1) at each of ``gammas`` (rad).
-
-    The branch is traced once per bigon scene and ``w/t`` (:func:`rodnet.studies.bigon.buckled_from_b1`,
-    up to ``to_deg``) and cached; each solution is the branch point nearest ``gamma_i`` corrected by
-    Newton at ``gamma_i`` exactly. Returns ``(solutions, params)``, one per cell.
-    """
-    from continuation.newton import newton
-    from rodnet.studies.bigon import buckled_from_b1, point_near
-
-    key = (id(bigon_scene), float(w_over_t), float(to_deg))
-    if key not in _BUCKLED:
-        _BUCKLED[key] = (bigon_scene, buckled_from_b1(bigon_scene, float(w_over_t), to_deg=float(to_deg))[0])
-    branch = _BUCKLED[key][1]
-    lo, hi = (math.degrees(v) for v in (branch.params["gamma"].min(), branch.params["gamma"].max()))
-    sols, params = [], []
-    for g in gammas:
-        gd = math.degrees(float(g))
-        if not lo <= gd <= hi:
-            raise SceneError(f"gamma = {gd:.4g} deg is outside the buckled branch traced at w/t = {w_over_t:g} "
-                             f"({lo:.4g} to {hi:.4g} deg)")
-        pt = point_near(branch, gd)
-        q = bigon_scene.problem.param_values({**pt.params, "gamma": float(g)})
-        r = newton(bigon_scene.problem, pt.u, q, tol=tol, max_iter=40)
-        if not bool(r.converged):
-            raise RuntimeError(f"the buckled bigon did not converge at gamma = {gd:.6g} deg")
-        sols.append(np.asarray(r.u))
-        params.append(q)
-    return sols, params

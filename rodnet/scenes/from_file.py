@@ -68,6 +68,8 @@ from rodnet.network import Clamped, Network, NetworkError, SlidingClamp
 from rodnet.rotations import euler312_to_quat, quat_mul, quat_conj, rotate_about_d2, tangent
 from rodnet.scenes.scene import Scene
 from rodnet.shooting import Shooting
+import tomllib
+import continuation as C
 
 __all__ = ["read_network_file", "network_scene", "guess_from_nodes", "check_description", "load_plugins"]
 
@@ -81,7 +83,6 @@ def read_network_file(path: str) -> dict:
     ext = os.path.splitext(path)[1].lower()
     try:
         if ext == ".toml":
-            import tomllib
 
             with open(path, "rb") as f:
                 obj = tomllib.load(f)
@@ -321,7 +322,6 @@ def homotopy_solve(problem: Problem, u0, values: Mapping[str, float], *, tol: fl
     hom = Problem(residual=residual, n_unknowns=problem.n_unknowns, params={**values, name: 0.0},
                   jacobian=problem.jacobian, data={"homotopy_r0": r0},
                   description={"homotopy": dict(problem.description)})
-    import continuation as C
 
     br = C.trace(hom, np.asarray(u0), name, params={**values, name: 0.0}, bounds=(-1.0, 1.0), tol=tol,
                  ds=0.05, ds_min=1e-7, ds_max=0.25, max_points=max_points, detect_bps=False, eigen_test=False)
@@ -374,7 +374,6 @@ def network_scene(description: Mapping, *, segments: int = 2, steps: int = 8, so
         u0, values = guess(value, p)
         if not solve:
             return u0
-        import continuation as C
 
         res = C.newton(problem, u0, values, tol=1e-11)
         if bool(res.converged):

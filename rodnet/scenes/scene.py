@@ -15,7 +15,10 @@ from rodnet.rotations import directors
 from rodnet.shooting import Shooting
 from rodnet.strip import SLICE_Q, SLICE_X
 
-__all__ = ["Scene"]
+__all__ = ["Scene", "DEFAULT_OPTIONS"]
+
+# Continuation settings that work for the strip scenes (steps in the norm of (u, gamma)).
+DEFAULT_OPTIONS = dict(ds=0.05, ds_min=1e-6, ds_max=0.5, tol=1e-12, max_points=1500, locate_tol=1e-8)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

@@ -37,11 +37,15 @@ import numpy as np
 
 import continuation as C
 from continuation.join import join_halves
-from rodnet.errors import OptionError
+from continuation.newton import newton
+from rodnet.errors import OptionError, SceneError
 from rodnet.material import rigidity_ratios
+from rodnet.scenes.scene import Scene
 from rodnet.study import DEFAULT_OPTIONS
+from scipy.interpolate import CubicSpline
 
 __all__ = [
+    "buckled_cells",
     "DEG",
     "planar_branch",
     "planar_and_switched",
@@ -316,7 +320,6 @@ def gamma_at(locus: C.Branch, w_over_t: float) -> float:
     """``gamma`` (degrees) of a locus at ``w/t`` (cubic interpolation in ``w/t`` between the
     stored points; the locus must be monotone in ``w/t``; exact at a stored point such as
     an end on a bound)."""
-    from scipy.interpolate import CubicSpline
 
     w, g = locus.params["w_over_t"], np.degrees(locus.params["gamma"])
     order = np.argsort(w)
@@ -328,10 +331,41 @@ def gamma_at(locus: C.Branch, w_over_t: float) -> float:
 def w_at(locus: C.Branch, gamma_deg: float) -> float:
     """``w/t`` of a locus where it reaches ``gamma_deg`` (cubic interpolation in ``gamma``;
     the locus must be monotone in ``gamma`` there)."""
-    from scipy.interpolate import CubicSpline
 
     g, w = np.degrees(locus.params["gamma"]), locus.params["w_over_t"]
     order = np.argsort(g)
     g, w = g[order], w[order]
     keep = np.concatenate([[True], np.diff(g) > 1e-9])
     return float(CubicSpline(g[keep], w[keep])(gamma_deg))
+
+
+_BUCKLED: dict = {}
+
+
+def buckled_cells(bigon_scene: Scene, w_over_t: float, gammas: Sequence[float], *, to_deg: float = 120.0,
+                  tol: float = 1e-12) -> tuple[list, list]:
+    """Single-bigon solutions on the buckled branch (``alpha > 0``, born at B1) at each of ``gammas`` (rad).
+
+    The branch is traced once per bigon scene and ``w/t`` (:func:`buckled_from_b1`,
+    up to ``to_deg``) and cached; each solution is the branch point nearest ``gamma_i`` corrected by
+    Newton at ``gamma_i`` exactly. Returns ``(solutions, params)``, one per cell.
+    """
+    key = (id(bigon_scene), float(w_over_t), float(to_deg))
+    if key not in _BUCKLED:
+        _BUCKLED[key] = (bigon_scene, buckled_from_b1(bigon_scene, float(w_over_t), to_deg=float(to_deg))[0])
+    branch = _BUCKLED[key][1]
+    lo, hi = (math.degrees(v) for v in (branch.params["gamma"].min(), branch.params["gamma"].max()))
+    sols, params = [], []
+    for g in gammas:
+        gd = math.degrees(float(g))
+        if not lo <= gd <= hi:
+            raise SceneError(f"gamma = {gd:.4g} deg is outside the buckled branch traced at w/t = {w_over_t:g} "
+                             f"({lo:.4g} to {hi:.4g} deg)")
+        pt = point_near(branch, gd)
+        q = bigon_scene.problem.param_values({**pt.params, "gamma": float(g)})
+        r = newton(bigon_scene.problem, pt.u, q, tol=tol, max_iter=40)
+        if not bool(r.converged):
+            raise RuntimeError(f"the buckled bigon did not converge at gamma = {gd:.6g} deg")
+        sols.append(np.asarray(r.u))
+        params.append(q)
+    return sols, params

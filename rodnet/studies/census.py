@@ -39,6 +39,7 @@ import numpy as np
 from continuation.branch import Branch, Point
 from continuation.deflation import DeflationOptions, SearchResult, _analysis_kernel, deflated_search
 from continuation.problem import as_param_dict
+from continuation.store import save_branch
 from rodnet.material import scene_material
 from rodnet.scenes.ring import cell_pattern, ring
 from rodnet.scenes.ring_symmetry import canonical_cells, mirror, ring_symmetries, rotate_cells
@@ -198,7 +199,7 @@ class Census:
                         description=problem.description, units=problem.units,
                         options={"census": s.to_json(), "census_search": self.summary()}, status="complete")
             br.append(Point(np.asarray(u), dict(values), measures, t, 0.0, {}, s.index))
-            names.append(br.save(path, name, force=force))
+            names.append(save_branch(br, path, name, force=force))
         return names
 
 

@@ -35,6 +35,11 @@ from continuation.implicit import special_point_inputs
 from continuation.newton import newton
 from rodnet.design import Bounded, Design, minimize, squared_distance
 from rodnet.errors import OptionError
+from rodnet.registry import build_scene
+from rodnet.studies.bigon import buckled_cells, planar_branch
+from rodnet.scenes.ring import ring
+from rodnet.studies.ring import three_loop_pitchfork
+from rodnet.scenes.chain import chain, chain_start, gamma_names, node_positions
 
 __all__ = ["b1_at", "three_loop_at", "arch_setup", "arch_inverse", "arch_shape", "ellipse_radial_gap", "draw_arch_shape",
            "cell_clearance"]
@@ -80,8 +85,6 @@ def b1_at(target_deg: float = 30.0, *, w_start: float = 2.0, window_deg=(40.0, 5
     Returns a dict: ``w_over_t``, ``gamma_deg`` (of the designed special point),
     ``confirm_deg`` (the independent trace), ``history``, ``seconds`` (optimisation), ``iterations``.
     """
-    from rodnet.registry import build_scene
-    from rodnet.studies.bigon import planar_branch
 
     scene = scene or build_scene("bigon")
     P = scene.problem
@@ -114,8 +117,6 @@ def three_loop_at(target_deg: float = 50.0, *, w_start: float = 8.0, w_bounds=(1
     Confirmation: the three-loop branch traced afresh at the found ``w/t``.
     Returns the same keys as :func:`b1_at`; ``derivatives`` as there.
     """
-    from rodnet.scenes.ring import ring
-    from rodnet.studies.ring import three_loop_pitchfork
 
     scene = ring(6, w_start)
     branch, bp = three_loop_pitchfork(scene, w_over_t=w_start)
@@ -135,8 +136,6 @@ def three_loop_at(target_deg: float = 50.0, *, w_start: float = 8.0, w_bounds=(1
 def arch_setup(gammas_deg: Sequence[float], *, w_over_t: float = 2.0, bigon_scene=None):
     """A 5-cell (``len(gammas_deg)``) arch held where the free chain of buckled bigon cells at
     ``gammas_deg`` ends: ``(arch scene, u, params, bigon scene)``, ``u`` exact."""
-    from rodnet.registry import build_scene
-    from rodnet.scenes.chain import buckled_cells, chain, chain_start
 
     bs = bigon_scene or build_scene("bigon")
     g = np.asarray(gammas_deg, dtype=np.float64) * DEG
@@ -148,7 +147,6 @@ def arch_setup(gammas_deg: Sequence[float], *, w_over_t: float = 2.0, bigon_scen
 
 def _move_gammas(scene, u, params, gammas_rad, steps=20):
     """Natural continuation of the per-cell angles to ``gammas_rad`` (Newton at each step)."""
-    from rodnet.scenes.chain import gamma_names
 
     names = gamma_names(len(gammas_rad))
     g0 = np.array([params[n] for n in names])
@@ -177,7 +175,6 @@ def arch_inverse(hidden_deg=(50.0, 55.0, 60.0, 55.0, 50.0), offset_deg: float = 
     Returns a dict: ``hidden_deg``, ``recovered_deg``, ``max_error_deg``, ``fit`` (max
     node distance), ``history``, ``seconds``, ``iterations``.
     """
-    from rodnet.scenes.chain import gamma_names, node_positions
 
     hidden = np.asarray(hidden_deg, dtype=np.float64)
     start = hidden + offset_deg
@@ -250,7 +247,6 @@ def arch_shape(rise_ratio: float = 0.9, start_deg=(52.0, 52.0, 52.0, 52.0, 52.0)
     ``start_clearance``, ``angles_deg``, ``history``, ``seconds``, ``iterations``, ``scene``, ``u``,
     ``params``, ``u_start``, ``params_start``.
     """
-    from rodnet.scenes.chain import gamma_names, node_positions
 
     arch, u0, params, _ = arch_setup(start_deg, w_over_t=w_over_t)
     names = gamma_names(len(start_deg))
@@ -297,7 +293,6 @@ def draw_arch_shape(result: dict, fig=None):
     cell, nodes as dots, the target half-ellipse dashed; returns the matplotlib figure."""
     import matplotlib.pyplot as plt
 
-    from rodnet.scenes.chain import node_positions
 
     sc = result["scene"]
     fig = fig or plt.figure(figsize=(10, 4.2))

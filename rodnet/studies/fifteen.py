@@ -54,6 +54,16 @@ import continuation as C
 from continuation.newton import newton
 from rodnet.scenes.ring import ring
 from rodnet.study import DEFAULT_OPTIONS
+from continuation.switch import branch_directions
+from rodnet.overcurvature import _bigon_b1
+from rodnet.scenes.closed_strip import closed_strip
+from continuation.join import join_halves
+import jax.numpy as jnp
+import jax
+from continuation.problem import as_param_dict
+from rodnet.scenes.ring_states import build_state
+from rodnet.scenes.ring import cell_pattern
+from rodnet.scenes.ring_states import zero_load_states
 
 __all__ = ["CascadeLeg", "Cascade", "GravityRoute", "planar_single_loop", "fold_cascade", "gravity_route", "switch_starts",
            "RefinedPoint", "REFINEMENT_RESOLUTIONS", "continue_to", "refine_point", "OCellLeg", "OCellCascade",
@@ -201,7 +211,6 @@ def switch_starts(branch: C.Branch, label: str, problem, offset: float = 0.0) ->
     along its direction (``on_branch=False``: :func:`continuation.trace` corrects it
     onto the new branch on the hyperplane normal to the direction).
     """
-    from continuation.switch import branch_directions
 
     sp = branch.find(label)
     i = sp.index
@@ -488,7 +497,6 @@ def overcurvature_curve(n: int = 15, w_over_t: float = 8.0, *, segments: int = 4
     one trace per ring point as :func:`rodnet.overcurvature.overcurvature` does.
     Returns a vectorised function.
     """
-    from rodnet.overcurvature import _bigon_b1
 
     scene, planar, b1 = _bigon_b1(float(w_over_t), segments, steps)
     if b1 is None:
@@ -546,7 +554,6 @@ def closed_strip_circles(loops=(1, 3, 5), *, w_over_t: float = 8.0, c_range=(0.5
     (above), both double. ``segments_per_loop`` shooting segments per covering
     (the frame turns by ``2 pi m``). Returns ``{m: branch}``.
     """
-    from rodnet.scenes.closed_strip import closed_strip
 
     say = log or (lambda s: None)
     out = {}
@@ -559,7 +566,6 @@ def closed_strip_circles(loops=(1, 3, 5), *, w_over_t: float = 8.0, c_range=(0.5
             halves.append(C.trace(scene.problem, scene.start(c0, loops=m), "overcurvature", params=params,
                                   bounds=(min(c0, bound), max(c0, bound)), direction=direction,
                                   name=f"{m}-loop circle", **_opts(options)))
-        from continuation.join import join_halves
 
         b = join_halves(halves[0], halves[1], name=f"{m}-loop circle")
         b.problem = scene.problem
@@ -586,7 +592,6 @@ def phase_fixed(problem) -> "C.Problem":
     compiled kernels). On an exact family ``sigma = 0`` (recorded as the measure
     ``phase_sigma``), so ``u`` solves the original problem.
     """
-    import jax.numpy as jnp
 
     n = problem.n_unknowns
 
@@ -612,9 +617,7 @@ def phase_fixed(problem) -> "C.Problem":
 
 def phase_data(problem, u, params) -> dict:
     """``{"phase_l", "phase_r", "phase_u0"}`` at the solution ``u`` of ``problem`` (see :func:`phase_fixed`)."""
-    import jax
 
-    from continuation.problem import as_param_dict
 
     J = np.asarray(jax.jit(problem.jac_u)(np.asarray(u), as_param_dict(problem.param_values(params))))
     U, s, Vt = np.linalg.svd(J)
@@ -777,9 +780,7 @@ class OCellCascade:
 
 def _relative_smin(problem, u, values) -> float:
     """``s_min / s_max`` of ``F_u`` at ``u``: ~1e-9 or below on a continuous family of solutions."""
-    import jax
 
-    from continuation.problem import as_param_dict
 
     J = np.asarray(jax.jit(problem.jac_u)(np.asarray(u), as_param_dict(problem.param_values(values))))
     s = np.linalg.svd(J, compute_uv=False)
@@ -814,7 +815,6 @@ def o_cell_cascade(cells: str, *, n: int = 15, w_over_t: float = 8.0, legs: int 
     ring keeps only a mirror symmetry (through the ``O`` cell, for one cell) and the mirror
     in ``z``, so the all-``I`` ring's double points split into pairs of simple ones.
     """
-    from rodnet.scenes.ring_states import build_state
 
     say = log or (lambda s: None)
     opts = _opts(options)
@@ -931,9 +931,6 @@ def seven_offset_loops(u_seven_loop, gamma_seven_loop: float, *, gamma: float = 
     Raises:
         ContinuationError: a step did not reach its target, or no crossing is the state.
     """
-    from continuation.problem import as_param_dict
-    from rodnet.scenes.ring import cell_pattern
-    from rodnet.scenes.ring_states import zero_load_states
 
     say = log or (lambda s: None)
     n = 15

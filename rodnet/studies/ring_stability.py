@@ -38,6 +38,7 @@ import time
 import numpy as np
 
 import continuation as C
+from continuation.store import list_branches, load, save_branch
 from rodnet.scenes.ring import ring
 from rodnet.scenes.ring_states import build_state
 from rodnet.stability import stability_index
@@ -405,8 +406,6 @@ def six_ring_states(names=tuple(STATE_RANGES), *, path=None, log=None, **kwargs)
     (``<name>-up2``, ...) as soon as each is traced, and legs already in the file are
     loaded instead of recomputed (an interrupted run resumes from its last stored leg).
     """
-    from continuation.store import list_branches, load
-
     out = {}
     stored = set(list_branches(path)) if path is not None and os.path.exists(path) else set()
     for name in names:
@@ -421,7 +420,7 @@ def six_ring_states(names=tuple(STATE_RANGES), *, path=None, log=None, **kwargs)
 
         def save(leg, branch, legs=legs):
             if path is not None:
-                branch.save(path, legs[leg], force=True)
+                save_branch(branch, path, legs[leg], force=True)
 
         out[name] = state_branch(name, gamma_start_deg=start, lo_deg=lo, hi_deg=hi, log=log, done=done,
                                  on_leg=save, **kwargs)
