@@ -37,7 +37,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from continuation.branch import Branch, Point
-from continuation.deflation import DeflationOptions, SearchResult, _analysis_kernel, deflated_search
+from continuation.deflation import DeflationOptions, SearchResult, _analysis_kernel, _vector, deflated_search
 from continuation.problem import as_param_dict
 from rodnet.material import scene_material
 from rodnet.scenes.ring import cell_pattern, ring
@@ -217,7 +217,7 @@ def _perturbed(problem, u, values, n_singular: int, perturbation: float):
 def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians(60.0), *, a=None, b=None,
            segments: int = 2, steps: int = 8, n_singular: int = 10, perturbation: float = 0.5,
            rounds: int = 2, rotation: bool = True, stability: bool = True, options: DeflationOptions | None = None,
-           log=None) -> Census:
+           bases=None, log=None) -> Census:
     """Deflated search for the free ``n``-cell ring's equilibria at ``gamma`` (rad); see the module docstring.
 
     The all-``I`` and three-loop states are solved first (from themselves); round 1
@@ -236,6 +236,9 @@ def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians
         options: :class:`continuation.DeflationOptions` (default: tol 1e-10, 80 iterations
             per search solve, steps cut to RMS length 0.3, capacity 256 so the kernel
             compiles once).
+        bases: ``[(label, u)]``, equilibria of ``ring(n, ...)`` at ``gamma`` to use
+            instead of the all-``I`` and three-loop states (e.g. a ring with ``O`` cells built
+            by a homotopy); solved first and perturbed in round 1 like them.
         log: ``log(message)`` for progress, or ``None``.
     """
     from rodnet.scenes.ring_states import build_state
@@ -248,9 +251,14 @@ def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians
     values = problem.param_values(params)
     options = options or DeflationOptions(tol=1e-10, max_iterations=100, search_max_iterations=80, max_step=0.3,
                                           min_capacity=256)
-    bases = [("IIIIII", np.asarray(build_state(n, "I" * n, float(gamma), segments=segments, steps=steps, **rig)))]
-    if n % 2 == 0:
-        bases.append(("three-loop", np.asarray(scene.start(float(gamma), "three-loop"))))
+    if bases is not None:
+        bases = [(str(label), _vector(u, problem.n_unknowns, f"base {label!r}")) for label, u in bases]
+        if not bases:
+            raise ValueError("census: bases is empty; give at least one (label, u) or None for the default guesses")
+    else:
+        bases = [("I" * n, np.asarray(build_state(n, "I" * n, float(gamma), segments=segments, steps=steps, **rig)))]
+        if n % 2 == 0:
+            bases.append(("three-loop", np.asarray(scene.start(float(gamma), "three-loop"))))
     if log:
         log(f"guesses built ({time.perf_counter() - t0:.1f} s)")
     t_search = time.perf_counter()
