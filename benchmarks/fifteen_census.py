@@ -18,8 +18,9 @@ Parts:
 * ``census``: :func:`rodnet.studies.census.census` with these bases at each ``--census-at``
   angle: the bases solved first, then ``rounds`` rounds from the states moved by
   ``+- eps max(1, ||u||) v_j / ||v_j||`` (eps 0.5) along the ``--n-singular`` softest right
-  singular vectors of F_u; mirror and cell-rotation orbits deflated. Each state is read by its cells,
-  symmetry, stability index and energy.
+  singular vectors of F_u; mirror and cell-rotation orbits deflated. Each state is read by its
+  cells, symmetry and energy, and (not for a reversal image) its stability index with
+  ``--stability-elements`` elements per strip (``rodnet.stability``).
 * ``dc``: :func:`continuation.deflated_continuation` over the grid ``--dc-from`` ..
   ``--dc-to`` step ``--dc-step`` (deg) from the bases at the first value, then every found
   branch (rotation/reversal images left out: same name and energy as an earlier one) traced in
@@ -59,6 +60,7 @@ from continuation.deflation import DeflationOptions, deflated_continuation, trac
 from continuation.problem import as_param_dict
 from rodnet.scenes.ring import ring
 from rodnet.scenes.ring_symmetry import ring_symmetries
+from rodnet.stability import stability as stability_of
 from rodnet.studies.census import census, read_state
 from rodnet.studies.fifteen import ONE_O_CELL, PAPER_ONE_O, continue_to, seven_offset_loops
 from rodnet.study import DEFAULT_OPTIONS
@@ -118,18 +120,27 @@ def run_census(args, bases) -> list[dict]:
     rows = []
     for g in args.census_at:
         t = time.perf_counter()
-        c = census(15, W_OVER_T, math.radians(g), n_singular=args.n_singular, rounds=args.rounds,
+        c = census(15, W_OVER_T, math.radians(g), n_singular=args.n_singular, rounds=args.rounds, stability=False,
                    options=options(args, args.n_singular), bases=[(f"{k}@{g:g}", bases[k][float(g)]) for k in bases], log=log)
         problem = c.scene.problem
         values = problem.param_values(c.params)
+        t_search = time.perf_counter() - t
         states = []
         for k, (u, s) in enumerate(c.states, start=1):
-            states.append({"state": f"state-{k}", **s.to_json(), "max_residual": max_residual(problem, u, values)})
+            seconds = 0.0
+            if args.stability_elements and not s.image_of:
+                t1 = time.perf_counter()
+                s = dataclasses.replace(s, index=int(stability_of(c.scene, (u, values), elements=args.stability_elements).index))
+                seconds = time.perf_counter() - t1
+                c.states[k - 1] = (u, s)
+            states.append({"state": f"state-{k}", **s.to_json(), "max_residual": max_residual(problem, u, values),
+                           "stability_seconds": seconds})
+            log(f"state-{k}: {s.name}, index {s.index} ({seconds:.0f} s), epsilon {s.energy:.6f}")
         summary = c.summary()
         log(f"census at {g:g} deg: {len(c.states)} states, {summary['newton_solves']} solves, "
             f"{summary['newton_iterations']} iterations, {time.perf_counter() - t:.0f} s\n{c.table()}")
         rows.append({"gamma_deg": float(g), "summary": summary, "states": states,
-                     "seconds": time.perf_counter() - t,
+                     "seconds": time.perf_counter() - t, "search_and_reading_seconds": t_search,
                      "solves": [{"guess": s.guess, "reason": s.reason, "iterations": s.iterations,
                                  "residual": s.residual_norm} for s in c.search.solves]})
         np.savez(os.path.splitext(args.out)[0] + f"_census_{g:g}.npz", **{f"state-{k}": u for k, (u, _) in
@@ -153,7 +164,7 @@ def run_dc(args, bases) -> dict:
     readings, keep = [], []
     for i, b in enumerate(res.branches):
         g = float(np.radians(grid_deg[b.first]))
-        s = read_state(scene, b.u[0], {"w_over_t": W_OVER_T, "gamma": g}, stability=args.dc_stability)
+        s = read_state(scene, b.u[0], {"w_over_t": W_OVER_T, "gamma": g}, stability=False)
         values = problem.param_values({"w_over_t": W_OVER_T, "gamma": g})
         image = next((j for j, (r, bj) in enumerate(zip(readings, res.branches))
                       if bj.first <= b.first <= bj.last and r["name"] == s.name and
@@ -165,6 +176,10 @@ def run_dc(args, bases) -> dict:
                          "image_of": None if image is None else f"D{image + 1}"})
         if image is None:
             keep.append(i)
+            if args.dc_stability and args.stability_elements:
+                s = dataclasses.replace(s, index=int(stability_of(scene, (b.u[0], values),
+                                                                  elements=args.stability_elements).index))
+                readings[-1]["index"] = s.index
         log(f"D{i + 1}: {b.origin}, {grid_deg[b.first]:g}..{grid_deg[b.last]:g} deg, {s.name}, index {s.index}, "
             f"epsilon {s.energy:.6f}" + ("" if image is None else f" (image of D{image + 1})"))
     traced = []
@@ -201,6 +216,8 @@ def main() -> None:
     ap.add_argument("--dc-to", type=float, default=170.0)
     ap.add_argument("--dc-step", type=float, default=3.0)
     ap.add_argument("--dc-stability", action="store_true", help="stability index of each found branch's first state")
+    ap.add_argument("--stability-elements", type=int, default=32,
+                    help="elements per strip of the census states' stability index (0: not computed)")
     ap.add_argument("--no-trace", dest="trace", action="store_false")
     ap.add_argument("--n-singular", type=int, default=3)
     ap.add_argument("--dc-n-singular", type=int, default=1)

@@ -9,7 +9,7 @@ regression in what they reproduce fails here too.
 
 ``notebooks/01_bigon.ipynb`` takes about 2-3 minutes on a 2-core machine. A
 notebook whose metadata has ``"rodnet": {"slow": true}`` (a long reproduction)
-runs only with ``-m slow``.
+runs only with ``-m slow`` (02, 04, 05 and 06, the 6-ring census by deflation).
 """
 
 from __future__ import annotations

@@ -5,7 +5,8 @@ r"""A census of the free bigon ring's equilibria at one ``gamma`` by deflation.
 
 * the all-``I`` state (:func:`rodnet.scenes.ring_states.build_state`, ``"IIIIII"``
   for ``n = 6``: Newton from the circle at 2 deg, continued in ``gamma``) and the
-  exact three-loop state (``scene.start(gamma, "three-loop")``, ``n`` even);
+  exact three-loop state (``scene.start(gamma, "three-loop")``, ``n`` even), or the
+  states given as ``bases``;
 * each of them moved along the right singular vectors ``v_j`` of ``F_u`` with the
   ``n_singular`` smallest singular values: ``u +- eps max(1, ||u||) v_j / ||v_j||``
   (``||.||`` the RMS norm of the deflation), and in later rounds the states found
