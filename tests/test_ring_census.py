@@ -77,3 +77,14 @@ def test_every_found_state_is_an_equilibrium_and_so_are_its_images(result):
     s = result.summary()
     assert s["newton_solves"] == len(result.search.solves) and s["states"] == len(result.states)
     assert len(result.table().splitlines()) == len(result.states) + 1
+
+
+def test_census_refuses_empty_or_misshapen_bases():
+    """``bases`` replaces the default guesses; an empty list or a vector of the wrong size is refused
+    before any solve."""
+    from continuation.problem import ProblemError
+
+    with pytest.raises(ValueError, match="bases is empty"):
+        census(6, 8.0, GAMMA, bases=[])
+    with pytest.raises(ProblemError, match="base 'x' has shape \\(3,\\)"):
+        census(6, 8.0, GAMMA, bases=[("x", np.zeros(3))])
