@@ -38,7 +38,7 @@ Run:  python benchmarks/fifteen_census.py [--parts census dc] [--census-at 150 1
 
 Prints a table per part and writes the JSON (states' readings, solve counts, residuals,
 special points) and ``.npz`` files of the states beside it; the bases are kept in
-``<out>_bases.npz`` and read from there on a later run. Measured values, with the command:
+``<out>_bases.npz`` (or ``--bases``) and read from there on a later run. Measured values, with the command:
 docs/findings/2026-12-22-fifteen-census.md.
 """
 
@@ -116,8 +116,8 @@ def max_residual(problem, u, values) -> float:
     return float(np.max(np.abs(np.asarray(problem.residual(jnp.asarray(u), as_param_dict(values))))))
 
 
-def run_census(args, bases) -> list[dict]:
-    rows = []
+def run_census(args, bases, out: dict) -> list[dict]:
+    rows = out.setdefault("census", [])
     for g in args.census_at:
         t = time.perf_counter()
         c = census(15, W_OVER_T, math.radians(g), n_singular=args.n_singular, rounds=args.rounds, stability=False,
@@ -143,6 +143,7 @@ def run_census(args, bases) -> list[dict]:
                      "seconds": time.perf_counter() - t, "search_and_reading_seconds": t_search,
                      "solves": [{"guess": s.guess, "reason": s.reason, "iterations": s.iterations,
                                  "residual": s.residual_norm} for s in c.search.solves]})
+        json.dump(out, open(args.out, "w"), indent=1)  # after every angle, so a stopped run keeps its results
         np.savez(os.path.splitext(args.out)[0] + f"_census_{g:g}.npz", **{f"state-{k}": u for k, (u, _) in
                                                                            enumerate(c.states, start=1)})
     return rows
@@ -208,9 +209,63 @@ def run_dc(args, bases) -> dict:
                         "iterations": s.iterations, "residual": s.residual_norm} for s in res.solves]}
 
 
+def run_retrace(args) -> list[dict]:
+    """Trace the deflated continuation's solution ``D<i>@<deg>`` (from ``<out>_dc.npz`` of an earlier
+    ``dc`` run, ``--dc-out``) in both directions over ``--dc-from .. --dc-to`` with the usual detection,
+    and say which stored solutions of every branch the trace passes through (user points at the grid
+    values, RMS distance below 1e-6). A branch of deflated continuation is a sequence of solutions on
+    consecutive grid values; past a fold between two values it may continue on another branch, which
+    :func:`continuation.trace_found` (tracing from each branch's first solution) does not trace."""
+    scene = ring(15, W_OVER_T)
+    problem = scene.problem
+    stored = dict(np.load(os.path.splitext(args.dc_out)[0] + ".npz"))
+    labels = sorted({k.split("/")[0] for k in stored})
+    grid = sorted({float(g) for lab in labels for g in stored[f"{lab}/gamma_deg"]})
+    rows = []
+    for item in args.retrace:
+        lab, deg = item.split("@")
+        gammas = list(stored[f"{lab}/gamma_deg"])
+        u = stored[f"{lab}/u"][gammas.index(float(deg))]
+        values = {"w_over_t": W_OVER_T, "gamma": math.radians(float(deg))}
+        from continuation.deflation import _analysis_kernel
+        from continuation.trace import BranchStart
+
+        fu, fg = (np.asarray(a) for a in _analysis_kernel(problem, "gamma")(jnp.asarray(u), problem.inputs(problem.param_values(values))))
+        t = np.linalg.svd(np.concatenate([fu, fg[:, None]], axis=1))[2][-1]
+        t = -t if t[-1] < 0 else t
+        start = BranchStart(np.concatenate([u, [values["gamma"]]]), t, "gamma", problem.param_values(values), on_branch=False,
+                            label=item)
+        t0 = time.perf_counter()
+        branch = C.trace_both(problem, start, bounds=(math.radians(args.dc_from), math.radians(args.dc_to)),
+                              user_values=tuple(math.radians(g) for g in grid), name=f"retrace {item}", **DEFAULT_OPTIONS)
+        through = []
+        for sp in branch.specials("user"):
+            g = math.degrees(sp.params["gamma"])
+            for other in labels:
+                gs = [float(x) for x in stored[f"{other}/gamma_deg"]]
+                k = next((j for j, x in enumerate(gs) if abs(x - g) < 1e-6), None)
+                if k is not None and float(np.sqrt(np.mean((branch.point(sp.index).u - stored[f"{other}/u"][k]) ** 2))) < 1e-6:
+                    through.append(f"{other}@{g:g}")
+        sp = [{"kind": s.kind, "gamma_deg": math.degrees(s.params["gamma"]), "multiplicity": s.multiplicity,
+               "epsilon": float(branch.measures["epsilon"][s.index]), "z_max": float(branch.measures["z_max"][s.index])}
+              for s in branch.special if s.kind in ("bp", "fold")]
+        rows.append({"start": item, "points": len(branch), "status": branch.status, "through": sorted(set(through)),
+                     "specials": sp, "gamma_range_deg": [float(np.degrees(branch.params["gamma"]).min()),
+                                                         float(np.degrees(branch.params["gamma"]).max())],
+                     "z_max_range": [float(np.min(branch.measures["z_max"])), float(np.max(branch.measures["z_max"]))],
+                     "seconds": time.perf_counter() - t0})
+        log(f"retraced {item}: {len(branch)} points, {branch.status}, gamma {rows[-1]['gamma_range_deg']}, through "
+            f"{rows[-1]['through']}; specials {[(s['kind'], round(s['gamma_deg'], 4)) for s in sp]} "
+            f"({rows[-1]['seconds']:.0f} s)")
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--parts", nargs="+", default=["census", "dc"], choices=["census", "dc"])
+    ap.add_argument("--parts", nargs="+", default=["census", "dc"], choices=["census", "dc", "retrace"])
+    ap.add_argument("--retrace", nargs="+", default=[], metavar="D<i>@<deg>",
+                    help="part retrace: solutions of an earlier dc run (--dc-out) to trace")
+    ap.add_argument("--dc-out", default=os.path.join(HERE, "results", "fifteen_census_dc.json"))
     ap.add_argument("--census-at", nargs="+", type=float, default=[150.0, 155.0, 160.0])
     ap.add_argument("--dc-from", type=float, default=140.0)
     ap.add_argument("--dc-to", type=float, default=170.0)
@@ -225,11 +280,18 @@ def main() -> None:
     ap.add_argument("--search-iterations", type=int, default=30)
     ap.add_argument("--distinct-tol", type=float, default=1e-4)
     ap.add_argument("--skip-a", action="store_true")
+    ap.add_argument("--bases", default=None, help="the bases' .npz (default <out>_bases.npz): read if it has them, else written")
     ap.add_argument("--out", default=os.path.join(HERE, "results", "fifteen_census.json"))
     args = ap.parse_args()
     t0 = time.perf_counter()
+    if args.parts == ["retrace"]:
+        out = {"command": "python benchmarks/fifteen_census.py " + " ".join(os.sys.argv[1:]), "load_start": os.getloadavg(),
+               "retrace": run_retrace(args), "load_end": os.getloadavg(), "wall_s": time.perf_counter() - t0}
+        json.dump(out, open(args.out, "w"), indent=1)
+        log(f"done in {out['wall_s']:.0f} s -> {args.out}")
+        return
     angles = (list(args.census_at) if "census" in args.parts else []) + ([args.dc_from] if "dc" in args.parts else [])
-    cache = os.path.splitext(args.out)[0] + "_bases.npz"
+    cache = args.bases or os.path.splitext(args.out)[0] + "_bases.npz"
     stored = dict(np.load(cache)) if os.path.exists(cache) else {}
     wanted = ["single"] + ([] if args.skip_a else ["A"])
     if all(f"{k}/{a:g}" in stored for k in wanted for a in angles):
@@ -242,8 +304,7 @@ def main() -> None:
            "load_start": os.getloadavg(), "unknowns": ring(15, W_OVER_T).problem.n_unknowns,
            "jax": jax.__version__}
     if "census" in args.parts:
-        out["census"] = run_census(args, bases)
-        json.dump(out, open(args.out, "w"), indent=1)
+        run_census(args, bases, out)
     if "dc" in args.parts:
         out["dc"] = run_dc(args, bases)
     out["load_end"] = os.getloadavg()
