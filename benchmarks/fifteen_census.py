@@ -218,7 +218,7 @@ def run_retrace(args) -> list[dict]:
     :func:`continuation.trace_found` (tracing from each branch's first solution) does not trace."""
     scene = ring(15, W_OVER_T)
     problem = scene.problem
-    stored = dict(np.load(os.path.splitext(args.dc_out)[0] + ".npz"))
+    stored = dict(np.load(os.path.splitext(args.dc_out)[0] + "_dc.npz"))
     labels = sorted({k.split("/")[0] for k in stored})
     grid = sorted({float(g) for lab in labels for g in stored[f"{lab}/gamma_deg"]})
     rows = []
