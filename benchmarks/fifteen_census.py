@@ -56,8 +56,9 @@ import jax.numpy as jnp
 import numpy as np
 
 import continuation as C
-from continuation.deflation import DeflationOptions, deflated_continuation, trace_found
+from continuation.deflation import DeflationOptions, _analysis_kernel, deflated_continuation, trace_found
 from continuation.problem import as_param_dict
+from continuation.trace import BranchStart
 from rodnet.scenes.ring import ring
 from rodnet.scenes.ring_symmetry import ring_symmetries
 from rodnet.stability import stability as stability_of
@@ -227,9 +228,6 @@ def run_retrace(args) -> list[dict]:
         gammas = list(stored[f"{lab}/gamma_deg"])
         u = stored[f"{lab}/u"][gammas.index(float(deg))]
         values = {"w_over_t": W_OVER_T, "gamma": math.radians(float(deg))}
-        from continuation.deflation import _analysis_kernel
-        from continuation.trace import BranchStart
-
         fu, fg = (np.asarray(a) for a in _analysis_kernel(problem, "gamma")(jnp.asarray(u), problem.inputs(problem.param_values(values))))
         t = np.linalg.svd(np.concatenate([fu, fg[:, None]], axis=1))[2][-1]
         t = -t if t[-1] < 0 else t
