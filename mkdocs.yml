@@ -54,6 +54,7 @@ nav:
   - The paper's numbers: paper-numbers.md
   - Findings:
       - findings/2026-12-22-deflation.md
+      - findings/2026-12-22-fifteen-census.md
       - findings/2026-12-22-derivative-kernels.md
       - findings/2026-12-22-killed-runs-flat-strips-compile.md
       - findings/2026-12-22-location-accuracy.md
