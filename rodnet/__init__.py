@@ -57,16 +57,8 @@ def _enable_compilation_cache() -> None:
 
 _enable_compilation_cache()
 
-from rodnet.sweeps import Task, sweep  # noqa: E402  (stdlib only at import; JAX work happens in tasks)
+from rodnet import stability  # noqa: E402
+from rodnet.sweeps import Task, sweep  # noqa: E402
 
 __all__ = ["__version__", "stability", "Task", "sweep"]
-
-
-def __getattr__(name):
-    """``rodnet.stability`` on first use (it imports scipy; ``rodnet`` alone stays light)."""
-    if name == "stability":
-        import importlib
-
-        return importlib.import_module("rodnet.stability")
-    raise AttributeError(f"module 'rodnet' has no attribute {name!r}")
 __version__ = "0.1.0"

@@ -14,10 +14,25 @@ import math
 import os
 import sys
 import time
+from importlib.metadata import PackageNotFoundError, version
 
+import numpy as np
+
+import continuation as C
+import rodnet.stability as stab
+from continuation.join import join_halves
+from continuation.problem import ProblemError
+from continuation.store import StoreError, list_branches, load, save_branch
+from continuation.trace import ContinuationError
+from continuation.tree import tree_plans
 from rodnet.cli_options import CliError, add_scene_options, finite, positive_int, scene_kwargs, value_list
 from rodnet.cli_sweep import add_sweep_parser
 from rodnet.errors import RodnetError
+from rodnet.plot import diagram
+from rodnet.registry import build_scene, scene_from_description
+from rodnet.render import render_mode, render_shape
+from rodnet.studies.census import census
+from rodnet.study import DEFAULT_OPTIONS, Progress, resume_file, trace_tree
 
 __all__ = ["main"]
 
@@ -47,7 +62,6 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
 
     try:
         return version("rodnet")
@@ -82,8 +96,6 @@ def _refuse_clobber(path: str, force: bool, what: str = "output file"):
 
 # -- commands ---------------------------------------------------------------------------------
 def cmd_trace(args) -> int:
-    from rodnet.registry import build_scene
-    from rodnet.study import trace_tree
 
     kw = scene_kwargs(args)
     scene = build_scene(args.scene, **kw)
@@ -119,7 +131,6 @@ def cmd_trace(args) -> int:
 def _check_out(path: str, force: bool, branch: str):
     """An existing file may gain branches, but an existing branch is never replaced without --force."""
     if os.path.exists(path):
-        from continuation.store import list_branches
 
         names = list_branches(path)  # StoreError for a foreign or broken file
         if branch in names and not force:
@@ -150,13 +161,11 @@ def _print_specials(branches, stream=None):
 
 
 def _load_all(path):
-    from continuation.store import load
 
     return load(path)
 
 
 def _load_one(path, name):
-    from continuation.store import load
 
     return load(path, name)
 
@@ -277,7 +286,6 @@ def cmd_info(args) -> int:
 
 def _unfinished(path, branches) -> list[str]:
     """Branches still running and trees whose plan is not carried out to the end (names)."""
-    from continuation.tree import tree_plans
 
     names = [b["name"] for b in branches if b["status"] == "running"]
     for plan in tree_plans(path).values():
@@ -289,12 +297,11 @@ def _unfinished(path, branches) -> list[str]:
 
 
 def cmd_plot(args) -> int:
-    import matplotlib
+    import matplotlib  # imported here: the Agg backend (no display) is chosen before pyplot is loaded
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from rodnet.plot import diagram
 
     _refuse_clobber(args.out, args.force)
     branches = _load_all(args.file)
@@ -336,7 +343,6 @@ def _point_at(branch, at: str):
     default the first) where ``NAME`` passes ``VALUE``; a value the branch never
     reaches is refused with its range, and a value passed several times is named.
     """
-    import numpy as np
 
     if "=" not in at:
         return _find(branch, at).index, None
@@ -380,15 +386,11 @@ def _point_at(branch, at: str):
 
 
 def cmd_render(args) -> int:
-    import matplotlib
+    import matplotlib  # imported here: the Agg backend (no display) is chosen before pyplot is loaded
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    import numpy as np
 
-    import continuation as C
-    from rodnet.registry import scene_from_description
-    from rodnet.render import render_shape
 
     _refuse_clobber(args.out, args.force)
     br = _load_one(args.file, args.branch)
@@ -407,8 +409,6 @@ def cmd_render(args) -> int:
     ax = fig.add_subplot(projection="3d")
     title = ", ".join(f"{k}={_to_display(br.units, k, v):.4g}" for k, v in params.items())
     if args.mode is not None:
-        import rodnet.stability as stab
-        from rodnet.render import render_mode
 
         res = stab.stability(scene, (u, params), n_modes=max(args.mode, 1))
         render_mode(scene, (u, params), res, args.mode - 1, ax=ax,
@@ -422,9 +422,6 @@ def cmd_render(args) -> int:
 
 
 def cmd_locus(args) -> int:
-    import continuation as C
-    from rodnet.registry import scene_from_description
-    from rodnet.study import DEFAULT_OPTIONS, Progress
 
     br = _load_one(args.file, args.branch)
     scene = scene_from_description(br.description)
@@ -447,8 +444,6 @@ def cmd_locus(args) -> int:
                        callback=Progress(args.param2, problem.units.get(args.param2, "")),
                        second_derivatives=args.method, **opts)
         branches.append(part)
-    from continuation.join import join_halves
-    from continuation.store import save_branch
 
     joined = join_halves(branches[1], branches[0], name=name)
     joined.parent, joined.parent_point = br.name, sp.index
@@ -460,7 +455,6 @@ def cmd_locus(args) -> int:
 
 
 def cmd_resume(args) -> int:
-    from rodnet.study import resume_file
 
     done = resume_file(args.file, args.branch, log=lambda m: print(m, file=sys.stderr))
     if all(how == "stored" for _, how in done):
@@ -478,16 +472,11 @@ def cmd_resume(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    import matplotlib
+    import matplotlib  # imported here: the Agg backend (no display) is chosen before pyplot is loaded
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    import numpy as np
 
-    from rodnet.plot import diagram
-    from rodnet.registry import build_scene
-    from rodnet.render import render_shape
-    from rodnet.study import trace_tree
 
     os.makedirs(args.out, exist_ok=True)
     h5 = os.path.join(args.out, "bigon.h5")
@@ -530,7 +519,6 @@ def cmd_demo(args) -> int:
 
 # -- parser -----------------------------------------------------------------------------------
 def cmd_discover(args) -> int:
-    from rodnet.studies.census import census
 
     if args.scene != "ring":
         raise CliError(f"discover knows the ring scene only, not {args.scene!r}")
@@ -547,7 +535,6 @@ def cmd_discover(args) -> int:
     if not 0.0 < args.at < 180.0:
         raise CliError(f"--at {args.at:g} deg: gamma must lie in (0, 180) deg")
     if os.path.exists(args.out):
-        from continuation.store import list_branches
 
         taken = [b for b in list_branches(args.out) if b.startswith(f"{args.prefix}-")]  # StoreError for a foreign file
         if taken and not args.force:
@@ -671,9 +658,6 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     # the engine's errors of input beside rodnet's (rodnet.errors); imported after parsing, so
     # that --help and --version do not load the engine
-    from continuation.problem import ProblemError
-    from continuation.store import StoreError
-    from continuation.trace import ContinuationError
 
     input_errors = (RodnetError, ProblemError, StoreError, ContinuationError)
     try:

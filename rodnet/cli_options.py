@@ -12,6 +12,7 @@ import argparse
 import math
 
 from rodnet.errors import RodnetError
+from rodnet.scenes.from_file import read_network_file
 
 __all__ = ["CliError", "finite", "positive", "value_list", "positive_int", "add_scene_options", "scene_kwargs"]
 
@@ -96,8 +97,6 @@ def scene_kwargs(args) -> dict:
             raise CliError("the network scene needs --file NET.json (or .toml): nodes, strips, ends, materials")
         if args.w_over_t is not None or args.a is not None:
             raise CliError("the network scene takes its materials from --file, not --w-over-t/--a/--b")
-        # imported here: it loads the shooting machinery, which only the network scene needs
-        from rodnet.scenes.from_file import read_network_file
 
         kw = {"description": read_network_file(args.file), "segments": args.segments, "steps": args.steps}
     if (args.a is None) != (args.b is None):

@@ -23,6 +23,7 @@ from rodnet.cli_options import add_scene_options, finite, scene_kwargs
 from rodnet.errors import RodnetError
 from rodnet.registry import SCENES, build_scene
 from rodnet.sweeps import SweepError, Task, stored_tasks, sweep, validate
+from continuation.store import load
 
 __all__ = ["add_sweep_parser", "cmd_sweep", "tasks_from_cli_json"]
 
@@ -142,7 +143,6 @@ def _tasks_from_args(args) -> list:
 
 def _summary(report, tasks, stream=None, measures=()) -> dict:
     stream = stream or sys.stdout
-    from continuation.store import load
 
     rows = []
     on_file = load(report.path)

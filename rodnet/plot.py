@@ -31,7 +31,7 @@ def axis_label(branch, name: str) -> str:
 def branch_colors(n: int, colors=None) -> list:
     """``n`` distinct colours: ``colors`` if given (cycled), the default cycle while it lasts,
     ``tab20`` up to 20 branches, then evenly spaced hues."""
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # on first use: importing rodnet must not choose a backend before a notebook does
 
     if colors:
         return [colors[i % len(colors)] for i in range(n)]
@@ -92,7 +92,7 @@ def _segments_by_stability(stab: np.ndarray):
 
 def diagram(branches: Iterable, x: str, y: str, *, ax=None, labels: bool = True, colors=None, legend: bool = True):
     """Draw ``y`` against ``x`` for each branch; returns the matplotlib axes."""
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # on first use: importing rodnet must not choose a backend before a notebook does
 
     if ax is None:
         _, ax = plt.subplots(figsize=(5, 4))
@@ -133,7 +133,7 @@ def diagram(branches: Iterable, x: str, y: str, *, ax=None, labels: bool = True,
     if legend and (len(branches) > 1 or with_stability):
         handles, names = ax.get_legend_handles_labels()
         if with_stability:
-            from matplotlib.lines import Line2D
+            from matplotlib.lines import Line2D  # with pyplot, on first use
 
             handles += [Line2D([], [], color="k", ls="-", lw=1.6), Line2D([], [], color="k", ls="--", lw=1.6)]
             names += ["stable", "unstable"]

@@ -32,7 +32,7 @@ def _equal_axes(ax, pts: np.ndarray, elev: float, azim: float) -> None:
 def render_shape(scene, u, p, *, ax=None, width: float = 0.06, n_samples: int = 65, colors=None,
                  title: str | None = None, elev: float = 25.0, azim: float = -60.0):
     """Draw the network of ``scene`` at the solution ``u`` and parameters ``p``; returns the 3-D axes."""
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # on first use: importing rodnet must not choose a backend before a notebook does
 
     if ax is None:
         fig = plt.figure(figsize=(4, 4))
@@ -59,7 +59,7 @@ def render_mode(scene, point, result, k: int = 0, *, amplitude: float = 0.15, ax
     """Draw mode ``k`` of a :class:`rodnet.stability.StabilityResult`: the equilibrium ``point``
     (``(u, params)`` or a continuation ``Point``) in grey and the shape displaced along the mode
     (largest centreline displacement ``amplitude``) in colour; returns the 3-D axes."""
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # on first use: importing rodnet must not choose a backend before a notebook does
 
 
     if ax is None:

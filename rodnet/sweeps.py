@@ -53,15 +53,23 @@ import dataclasses
 import datetime
 import json
 import math
+import multiprocessing as mp
 import os
+import queue
 import socket
 import sys
 import time
 import uuid
 from collections.abc import Callable, Iterator, Mapping, Sequence
+from multiprocessing.connection import wait
 from typing import Any
 
+import continuation as C
+from continuation.join import join_halves
+from continuation.store import list_branches, read_file_attribute, save_branch, write_file_attribute
 from rodnet.errors import RodnetError
+from rodnet.registry import scene_from_description
+from rodnet.study import DEFAULT_OPTIONS, trace_tree
 
 __all__ = [
     "Task",
@@ -171,8 +179,6 @@ class Task:
 
 def validate(task: Task):
     """Build ``task``'s scene (cheap: nothing compiles) and check its names; returns the scene."""
-    import continuation as C
-    from rodnet.registry import scene_from_description
 
     try:
         scene = scene_from_description(task.scene)
@@ -184,7 +190,6 @@ def validate(task: Task):
             raise SweepError(f"task {task.name!r}: {name!r} is not a parameter of scene "
                              f"{task.scene['scene']!r}; it has: {', '.join(problem.params)}")
     try:
-        from rodnet.study import DEFAULT_OPTIONS
 
         C.ContinuationOptions(**{**DEFAULT_OPTIONS, **task.options})
         if task.locus:
@@ -233,7 +238,6 @@ def scene_for(description: Mapping[str, Any]):
     Returns:
         ``(scene, values, shared_problem_was_new)``.
     """
-    from rodnet.registry import scene_from_description
 
     own = scene_from_description(description)
     problem = own.problem
@@ -285,10 +289,6 @@ def run_task(task: Task | Mapping[str, Any], send: Callable[[dict], None] | None
         task: a :class:`Task` or its JSON.
         send: optional ``send(message)`` for progress messages (dicts of JSON types).
     """
-    import continuation as C
-    from continuation.join import join_halves
-    from rodnet.registry import scene_from_description
-    from rodnet.study import DEFAULT_OPTIONS, trace_tree
 
     task = task if isinstance(task, Task) else Task.from_json(task)
     t0 = time.perf_counter()
@@ -365,7 +365,6 @@ class _LocalPool:
     """``n`` spawned worker processes, one task each at a time; a dead worker loses only its task."""
 
     def __init__(self, n: int):
-        import multiprocessing as mp
 
         self.ctx = mp.get_context("spawn")
         self.n = n
@@ -379,7 +378,6 @@ class _LocalPool:
         self.workers.append([proc, parent, None])
 
     def run(self, tasks: Sequence[Task]) -> Iterator[tuple[str, Any]]:
-        from multiprocessing.connection import wait
 
         pending = collections.deque(tasks)
         try:
@@ -453,10 +451,9 @@ def _dask_run(task_json: dict, topic: str) -> TaskResult:
 
 
 def _dask(tasks: Sequence[Task], address: str, connect_timeout: float = 20.0) -> Iterator[tuple[str, Any]]:
-    import queue
 
     try:
-        from distributed import Client
+        from distributed import Client  # Dask is optional: imported only for a Dask sweep
     except ImportError:
         raise SweepError("--scheduler needs dask.distributed; install rodnet[dask]") from None
     try:
@@ -564,7 +561,6 @@ class SweepReport:
 
 def _placeholder(task: Task, status: str):
     """A point-less branch standing for a task that sent nothing back, with its failure."""
-    import continuation as C
 
     scene = validate(task)
     p = scene.problem
@@ -575,7 +571,6 @@ def _placeholder(task: Task, status: str):
 
 def stored_tasks(path) -> tuple[list[Task], dict]:
     """The tasks and results recorded in ``path`` by earlier sweeps: ``(tasks, results)``."""
-    from continuation.store import read_file_attribute
 
     meta = read_file_attribute(path, META_KEY, None)
     if meta is None:
@@ -621,7 +616,6 @@ def sweep(
     Returns:
         A :class:`SweepReport`.
     """
-    from continuation.store import list_branches, read_file_attribute, save_branch, write_file_attribute
 
     path = os.fspath(path)
     tasks = [t if isinstance(t, Task) else Task.from_json(t) for t in tasks]

@@ -97,6 +97,26 @@ def test_the_engine_imports_at_the_top_of_its_files_in_floors():
     assert lazy == {}, f"imports inside functions of continuation/: {lazy}"
 
 
+# What rodnet may import inside a function: pyplot only after a backend is chosen (the CLI's
+# Agg, a notebook's own), Dask only for a Dask sweep. Each such line says why in a comment.
+LAZY_ALLOWED = ("matplotlib", "distributed", "dask")
+
+
+def test_rodnet_imports_inside_functions_only_matplotlib_and_dask_each_with_its_reason():
+    _, inner = _graph(["rodnet"])
+    found = []
+    for module, imports in inner.items():
+        path = _modules("rodnet")[module]
+        lines = open(path, encoding="utf-8").read().splitlines()
+        for line, node in imports:
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module or ""]
+            allowed = all(n.split(".")[0] in LAZY_ALLOWED for n in names)
+            reasoned = "#" in lines[line - 1] or "#" in lines[line - 2] or (line >= 4 and "#" in lines[line - 4])
+            if not (allowed and reasoned):
+                found.append(f"{module}:{line} {names}")
+    assert found == [], f"imports inside functions of rodnet/: {found}"
+
+
 def test_no_circle_of_top_level_imports_in_rodnet_and_the_engine():
     top, _ = _graph(["continuation", "rodnet"])
     # a package's __init__ re-exporting its modules is not a circle of its modules

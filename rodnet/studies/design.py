@@ -291,7 +291,7 @@ def draw_arch_shape(result: dict, fig=None):
     """The start and the designed arch of :func:`arch_shape` side by side, drawn in the frame of the
     supports' chord (``x`` along it from its midpoint, ``y`` towards the arch): strips coloured by
     cell, nodes as dots, the target half-ellipse dashed; returns the matplotlib figure."""
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # on first use: importing rodnet must not choose a backend before a notebook does
 
 
     sc = result["scene"]
