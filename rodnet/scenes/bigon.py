@@ -165,7 +165,7 @@ def bigon(
 
         One compiled call (run eagerly, its two dozen small operations would each be
         compiled, or read from the compilation cache, on a first run)."""
-        return planar_start(jnp.asarray(np.float64(gamma_value)))
+        return planar_start(jnp.asarray(gamma_value, dtype=jnp.float64))
 
     def end_B(u, p):
         return shooting.segment_ends(u, p)[0, -1, 10:13]
