@@ -6,41 +6,10 @@ Given an accepted point ``z_a`` with unit tangent ``t_a``, a step ``ds`` predict
 ``ds * shrink``, when the corrector fails or the tangent turns by more than
 ``max_turn``; after an easy step ``ds`` grows by ``growth``.
 
-Test functions between consecutive points ``a, b``:
-
-* fold: ``t_lam`` (parameter component of the tangent) changes sign;
-* branch point: ``sign det B`` changes (an odd number of real eigenvalues of
-  the bordered Jacobian ``B`` crossed zero);
-* eigenvalue test: the numbers ``(N_-, N_+)`` of real eigenvalues of ``B`` in
-  ``(-r, 0)`` and ``(0, r)``, counted in a disc of radius ``r`` that both
-  points resolve. A crossing moves one eigenvalue from one side to the other
-  (``dN_- = -dN_+``); two crossings at once (a double branch point of a
-  symmetric problem) leave ``det B`` unchanged but change the counts by two.
-* singular triplets: the smallest singular triplets ``(sigma, u, v)`` of ``B``,
-  followed by their vectors; ``sign(u_a . u_b) sign(v_a . v_b) < 0`` marks a
-  singular value of the analytic SVD passing through zero. This sees two
-  branch points within one step whose eigenvalues cross in *opposite*
-  directions (det and counts unchanged), and it is immune to the complex
-  pairs that the eigenvalues of a non-normal ``B`` form near zero. A step is
-  accepted only if these triplets can be followed across it;
-* a local minimum of ``log|det B|`` deeper than ``det_dip`` on both sides is
-  searched inside (``refine_dip``);
-* events: a chosen measure changes sign;
-* user values: the continued parameter passes a value of ``user_values``
-  (the point there is located exactly, by a correction at that value).
-
-A located branch point is kept only if ``B`` is nearly singular there (its
-smallest singular value below a tenth of those at the step's ends, or, beside a
-direction nearly singular along the whole step, one small singular value more
-than the ends have).
-
-Location works on the family ``z(sigma)`` of corrections from ``z_a + sigma t_a``,
-``sigma in [0, sigma_b]``: Illinois (regula falsi) on ``t_lam`` for folds, on
-``sign(det B) exp(log|det B| - log|det B_a|)`` for an odd crossing, and
-bisection on the eigenvalue counts that splits an interval holding several
-crossings (two branch points closer than one step) until each piece holds one
-location, located to ``locate_tol * max(1, |lam|)``. An even crossing that never
-splits is a multiple branch point (``multiplicity`` = number of eigenvalues).
+The points are evaluated, the test functions read and the special points located by
+:mod:`continuation.detect`; this module holds the public API (:func:`trace`,
+:func:`continue_branch`, :class:`BranchStart`) and the loop that steps along a branch,
+records every point and special point and streams them to a file.
 """
 
 from __future__ import annotations
@@ -50,11 +19,10 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-import jax.numpy as jnp
 import numpy as np
 
 from .branch import Branch, Point, SpecialPoint
-from .kernels import kernels_for
+from .detect import State, Tracer, state_from_arrays, state_to_arrays
 from .nullspace import kernel_at
 from .options import ContinuationOptions
 from .problem import Problem, ProblemError
@@ -105,633 +73,6 @@ class BranchStart:
         return dataclasses.replace(self, direction=-np.asarray(self.direction))
 
 
-@dataclasses.dataclass
-class _State:
-    """Host copy of one corrected point and its analysis."""
-
-    z: np.ndarray
-    t: np.ndarray
-    det_sign: float
-    log_abs_det: float
-    eigs: np.ndarray  # complex (p,)
-    eigvecs: np.ndarray  # complex (n+1, p) unit Ritz vectors
-    eig_resid: np.ndarray  # (p,) |B y - lam y| of each Ritz pair
-    sing: np.ndarray  # (p,) smallest singular values of B
-    sing_u: Any  # (n+1, p) left singular vectors (device; warm start)
-    sing_v: np.ndarray  # (n+1, p) right singular vectors
-    ritz: Any  # device array (n+1, p), warm start for the next point
-    measures: dict
-    iterations: int
-    sigma: float = 0.0  # position along the location family
-    fz: Any = None  # device (n, n+1): F_z from the corrector's last bordered matrix (None: not kept)
-    located_within: float | None = None  # a located point: width in lam of the bracket it was found in
-    note: str | None = None  # a located point: how it was located, when not by its own test function
-
-    @property
-    def lam(self) -> float:
-        return float(self.z[-1])
-
-
-_STATE_ARRAYS = ("z", "t", "eigs", "eigvecs", "eig_resid", "sing", "sing_u", "sing_v", "ritz")
-_STATE_SCALARS = ("det_sign", "log_abs_det", "iterations", "sigma")
-
-
-def state_to_arrays(s: _State, measure_names) -> dict[str, np.ndarray]:
-    """The arrays that rebuild ``s`` exactly (host copies; measures in ``measure_names`` order)."""
-    out = {k: np.asarray(getattr(s, k)) for k in _STATE_ARRAYS}
-    out.update({k: np.asarray(getattr(s, k), dtype=np.float64) for k in _STATE_SCALARS})
-    out["measures"] = np.array([s.measures[m] for m in measure_names], dtype=np.float64).reshape(-1)
-    return out
-
-
-def state_from_arrays(d, measure_names) -> _State:
-    """The inverse of :func:`state_to_arrays` (warm-start blocks back on the device)."""
-    kw = {k: np.asarray(d[k]) for k in _STATE_ARRAYS}
-    kw["ritz"] = jnp.asarray(kw["ritz"])
-    kw["sing_u"] = jnp.asarray(kw["sing_u"])
-    kw["det_sign"] = float(d["det_sign"])
-    kw["log_abs_det"] = float(d["log_abs_det"])
-    kw["iterations"] = int(d["iterations"])
-    kw["sigma"] = float(d["sigma"])
-    kw["measures"] = {m: float(v) for m, v in zip(measure_names, np.asarray(d["measures"]).reshape(-1))}
-    return _State(**kw)
-
-
-def _widest_gap(sing) -> tuple[int, float, float] | None:
-    """The widest gap (in ratio) between consecutive sorted singular values in their smaller half.
-
-    Returns ``(k, ratio, tau)``: the gap lies after the ``k+1`` smallest, ``ratio`` is
-    ``s_{k+1} / s_k`` and ``tau`` their geometric mean; ``None`` for fewer than two values
-    or a non-finite one.
-    """
-    sv = np.sort(np.asarray(sing, dtype=np.float64))
-    if sv.size < 2 or not np.all(np.isfinite(sv)):
-        return None
-    half = max(1, sv.size // 2)
-    ratios = sv[1 : half + 1] / np.maximum(sv[:half], 1e-300)
-    k = int(np.argmax(ratios))
-    return k, float(ratios[k]), math.sqrt(sv[k] * sv[k + 1])
-
-
-class _Tracer:
-    def __init__(self, problem: Problem, param: str, pfixed_values: dict, options: ContinuationOptions,
-                 data: dict | None = None):
-        self.problem = problem
-        self.param = param
-        self.options = options
-        self.k = kernels_for(problem, param)
-        self.pfixed_values = {k: v for k, v in pfixed_values.items() if k != param}
-        self.pfixed = problem.inputs(self.pfixed_values, data)
-        self.n = problem.n_unknowns
-        self.p = min(options.n_eigs, self.n + 1)
-        self.tol = jnp.asarray(np.float64(options.tol))
-        self.max_iter = jnp.asarray(np.int32(options.max_iterations))
-        rng = np.random.default_rng(0)
-        self.eig_start = jnp.asarray(rng.standard_normal((self.n + 1, self.p)))
-        self.eig_iters = jnp.asarray(np.int32(options.eig_iters))
-        self.with_eigs = bool(options.detect_bps and options.eigen_test)
-        self.k.step_shape = (self.p, self.with_eigs)
-
-    # -- evaluations ------------------------------------------------------------------
-    def evaluate(self, z_pred, t_row, t_orient, *, max_iter=None, polish=0, warm=None, sigma=0.0) -> _State | None:
-        """Correct ``z_pred`` on the hyperplane normal to ``t_row`` and analyse it (``None`` if it fails)."""
-        c, a = self.k.step(
-            jnp.asarray(z_pred, dtype=jnp.float64), jnp.asarray(t_row, dtype=jnp.float64),
-            jnp.asarray(t_orient, dtype=jnp.float64), self.pfixed, self.tol,
-            self.max_iter if max_iter is None else jnp.asarray(np.int32(max_iter)),
-            jnp.asarray(np.int32(polish)), self.eig_start if warm is None else warm[0],
-            self.eig_start if warm is None else warm[1], self.eig_iters,
-            with_eigs=self.with_eigs,
-        )
-        if not bool(c.converged):
-            return None
-        t = np.asarray(a.tangent)
-        if not np.all(np.isfinite(t)):
-            # B is exactly singular (the point sits on a branch point): keep the orientation direction
-            t = np.asarray(t_orient, dtype=np.float64) / np.linalg.norm(t_orient)
-        return _State(
-            z=np.asarray(c.z),
-            t=t,
-            det_sign=float(a.det_sign),
-            log_abs_det=float(a.log_abs_det),
-            eigs=np.asarray(a.eigenvalues),
-            eigvecs=np.asarray(a.eigenvectors),
-            eig_resid=np.asarray(a.eig_residual),
-            sing=np.asarray(a.singular_values),
-            sing_u=a.left_singular,
-            sing_v=np.asarray(a.right_singular),
-            ritz=a.ritz_basis,
-            measures={k: float(v) for k, v in a.measures.items()},
-            iterations=int(c.iterations),
-            sigma=sigma,
-            fz=a.jacobian_z,
-        )
-
-    def residual_norm(self, z) -> float:
-        return float(np.max(np.abs(np.asarray(self.k.residual(jnp.asarray(z), self.pfixed)))))
-
-    def point_at(self, a: _State, sigma: float, polish: int = 0, near: tuple = ()) -> _State | None:
-        """Correction from ``z_a + sigma t_a`` on the hyperplane through it normal to ``t_a``.
-
-        If that fails and points ``near`` of the same family are given, the correction is tried
-        again from the nearest of them, ``z_near + (sigma - sigma_near) t_a``, which lies on the
-        same hyperplane.
-        """
-        out = self.evaluate(a.z + sigma * a.t, a.t, a.t, polish=polish, warm=(a.ritz, a.sing_u), sigma=sigma)
-        if out is not None or not near:
-            return out
-        b = min(near, key=lambda s_: abs(s_.sigma - sigma))
-        return self.evaluate(b.z + (sigma - b.sigma) * a.t, a.t, a.t, polish=polish, warm=(b.ritz, b.sing_u),
-                             sigma=sigma)
-
-    def point_at_param(self, a: _State, b: _State, value: float) -> _State | None:
-        """The point with ``lam = value`` between ``a`` and ``b`` (natural-parameter correction)."""
-        frac = (value - a.lam) / (b.lam - a.lam) if b.lam != a.lam else 1.0
-        z_pred = a.z + frac * (b.z - a.z)
-        z_pred[-1] = value
-        e = np.zeros(self.n + 1)
-        e[-1] = 1.0
-        landed = self.evaluate(z_pred, e, a.t, max_iter=2 * self.options.max_iterations, polish=1, warm=(a.ritz, a.sing_u))
-        if landed is None:
-            return None
-        # analyse with the same bordering row as the other points of this step
-        return self.evaluate(landed.z, a.t, a.t, warm=(a.ritz, a.sing_u), sigma=float(a.t @ (landed.z - a.z)))
-
-    # -- test functions ---------------------------------------------------------------
-    def trusted(self, s: _State) -> int:
-        """How many of the Ritz values nearest zero are converged (sorted by modulus).
-
-        With the whole spectrum (``p = n + 1``) every eigenvalue; otherwise the
-        leading run of the nearer half of the block whose residuals
-        ``|B y - lam y|`` are below a tenth of ``|lam|`` (so the sign of a real
-        ``lam`` is certain): an unconverged Ritz value must never be counted.
-        """
-        lam = s.eigs
-        if lam.size == 0 or not np.all(np.isfinite(lam)):
-            return 0
-        if self.p >= self.n + 1:
-            return lam.size
-        k = max(1, self.p // 2 + 1)
-        ok = s.eig_resid[:k] <= 0.1 * np.abs(lam[:k])
-        return int(np.argmin(ok)) if not np.all(ok) else k
-
-    def trusted_moduli(self, s: _State) -> np.ndarray:
-        """Moduli of the converged eigenvalues of ``B`` nearest zero (see :meth:`trusted`)."""
-        return np.abs(s.eigs[: self.trusted(s)])
-
-    def window(self, a: _State, b: _State) -> float:
-        """A counting radius ``r`` resolved at both points, placed in a spectral gap.
-
-        ``r`` must not exceed what either point resolves, and no eigenvalue of
-        either point may sit near the circle ``|lam| = r`` (an eigenvalue entering
-        or leaving the disc would otherwise look like a crossing). Among the gaps
-        between consecutive moduli of both points, the widest (in ratio) is used.
-        """
-        ma, mb = self.trusted_moduli(a), self.trusted_moduli(b)
-        if ma.size == 0 or mb.size == 0:
-            return 0.0
-        full = self.p >= self.n + 1
-        limit = math.inf if full else float(min(ma[-1], mb[-1]))
-        mods = np.sort(np.concatenate([ma, mb]))
-        mods = mods[mods < limit]
-        if mods.size == 0:
-            return limit
-        if full:
-            return float(mods[-1]) * 2.0
-        cand = np.concatenate([mods, [limit]])
-        ratios = cand[1:] / np.maximum(cand[:-1], 1e-300)
-        i = int(np.argmax(ratios))
-        return float(math.sqrt(cand[i] * cand[i + 1]))
-
-    def counts(self, s: _State, radius: float) -> tuple[int, int]:
-        lam = s.eigs[: self.trusted(s)]
-        if lam.size == 0:
-            return 0, 0
-        scale = float(np.max(np.abs(lam)))
-        real = np.abs(lam.imag) <= 1e-6 * np.abs(lam) + 1e-13 * (1.0 + scale)
-        inside = np.abs(lam) < radius
-        return int(np.sum(real & inside & (lam.real < 0))), int(np.sum(real & inside & (lam.real > 0)))
-
-    def singular_match(self, a: _State, b: _State) -> tuple[int, bool]:
-        """Zero crossings of singular values of ``B`` followed by their vectors.
-
-        Along a path the analytic SVD ``B = U S V^T`` has singular values that
-        pass through zero where ``B`` is singular; a computed SVD returns
-        ``|sigma|`` and flips one of the two vectors instead. Triplets of ``a``
-        and ``b`` are matched by ``|v_a . v_b|`` (at least 0.6, with the left
-        vectors agreeing too); a matched pair with ``sign(u_a . u_b) sign(v_a . v_b) < 0``
-        crossed zero. Unlike eigenvalues these vectors are real and robust, so
-        two nearby crossings in opposite directions are both seen.
-
-        Returns ``(crossings, resolved)``; ``resolved`` is false when one of the
-        trusted smallest triplets of ``a`` found no partner at ``b`` (the step is
-        too long for the test to follow them, see :meth:`scan_bps`).
-        """
-        if a.sing.size == 0 or not (np.all(np.isfinite(a.sing)) and np.all(np.isfinite(b.sing))):
-            return 0, True
-        k = max(1, a.sing.size // 2 + 1)  # the better converged half of the block
-        ua, va = np.asarray(a.sing_u)[:, :k], a.sing_v[:, :k]
-        ub, vb = np.asarray(b.sing_u)[:, :k], b.sing_v[:, :k]
-        ov, ou = va.T @ vb, ua.T @ ub
-        used_a, used_b, c = set(), set(), 0
-        for flat in np.argsort(-np.abs(ov), axis=None):
-            i, j = np.unravel_index(flat, ov.shape)
-            if abs(ov[i, j]) < 0.6:
-                break
-            if i in used_a or j in used_b or abs(ou[i, j]) < 0.6:
-                continue
-            used_a.add(i)
-            used_b.add(j)
-            if ov[i, j] * ou[i, j] < 0:
-                c += 1
-        resolved = all(i in used_a for i in range(k))
-        return c, resolved
-
-    def singular_flips(self, a: _State, b: _State) -> int:
-        return self.singular_match(a, b)[0]
-
-    def crossings(self, a: _State, b: _State) -> int:
-        """Number of real eigenvalues of ``B`` that crossed zero between ``a`` and ``b``."""
-        det_changed = a.det_sign * b.det_sign < 0
-        c = 0
-        if self.with_eigs:
-            r = self.window(a, b)
-            na, pa = self.counts(a, r)
-            nb, pb = self.counts(b, r)
-            dn, dp = nb - na, pb - pa
-            if dn * dp < 0:
-                c = min(abs(dn), abs(dp))
-            # (eigenvector-matched sign changes are not used: a real eigenvalue of the
-            # non-normal B can change sign through a complex pair without B turning singular)
-            c = max(c, self.singular_flips(a, b))
-        if det_changed and c % 2 == 0:
-            c += 1  # the determinant's parity is exact; trust it over a truncated window
-        return c
-
-    def det_ratio(self, s: _State, ref: _State) -> float:
-        return s.det_sign * math.exp(max(min(s.log_abs_det - ref.log_abs_det, 700.0), -700.0))
-
-    # -- location ---------------------------------------------------------------------
-    def tolerance(self, s: _State) -> float:
-        return self.options.locate_tol * max(1.0, abs(s.lam))
-
-    def illinois(self, a: _State, lo: _State, hi: _State, f: Callable[[_State], float]) -> _State:
-        """Zero of ``f`` along ``z(sigma)`` between ``lo`` and ``hi`` (bracketing, Illinois).
-
-        Regula falsi whose retained end has its value halved when it is kept
-        twice (superlinear, never leaves the bracket), until the bracket is below
-        the location tolerance. When the estimates converge from one side (the
-        last move below half the tolerance) the next evaluation is placed just
-        past the estimate, towards the other end, so that the bracket closes.
-        Returns the evaluated point with the smallest ``|f|``; its
-        ``located_within`` is the final bracket's width in ``lam``, a bound on
-        its error.
-        """
-        f_lo, f_hi = f(lo), f(hi)
-        best, f_best = (lo, f_lo) if abs(f_lo) < abs(f_hi) else (hi, f_hi)
-        side = 0
-        s_prev = probe = None
-        for _ in range(80):
-            tol = self.tolerance(best)
-            if self.closed(lo, hi, tol):
-                break
-            if probe is not None:
-                s, probe = probe, None
-            else:
-                s = hi.sigma - f_hi * (hi.sigma - lo.sigma) / (f_hi - f_lo) if f_hi != f_lo else 0.5 * (lo.sigma + hi.sigma)
-            if not (min(lo.sigma, hi.sigma) < s < max(lo.sigma, hi.sigma)):
-                s = 0.5 * (lo.sigma + hi.sigma)
-            m = self.interior_point(a, s, lo, hi)
-            if m is None:
-                break
-            f_m = f(m)
-            if abs(f_m) <= abs(f_best):
-                best, f_best = m, f_m
-            if f_m == 0.0:
-                lo = hi = m
-                break
-            if s_prev is not None and abs(m.sigma - s_prev) <= 0.5 * tol:
-                other = lo if (f_m > 0) == (f_hi > 0) else hi  # the end where f has the other sign
-                # 0.9 tolerances in lam as well as in sigma (lam may move faster than sigma)
-                slope = abs(other.lam - m.lam) / max(abs(other.sigma - m.sigma), 1e-300)
-                probe = m.sigma + math.copysign(0.9 * tol / max(1.0, slope), other.sigma - m.sigma)
-            s_prev = m.sigma
-            if (f_m > 0) == (f_hi > 0):
-                hi, f_hi = m, f_m
-                if side == 1:
-                    f_lo *= 0.5
-                side = 1
-            else:
-                lo, f_lo = m, f_m
-                if side == -1:
-                    f_hi *= 0.5
-                side = -1
-        return dataclasses.replace(best, located_within=float(abs(hi.lam - lo.lam)))
-
-    @staticmethod
-    def closed(lo: _State, hi: _State, tol: float) -> bool:
-        """Whether a bracket is closed: within ``tol`` in ``sigma`` and in ``lam`` (``locate_tol`` is a
-        tolerance in the parameter; along a family that turns, ``lam`` can move faster than ``sigma``)."""
-        return abs(hi.sigma - lo.sigma) <= tol and abs(hi.lam - lo.lam) <= tol
-
-    def interior_point(self, a: _State, sigma: float, lo: _State, hi: _State) -> _State | None:
-        """A point of the family strictly inside ``(lo, hi)``: at ``sigma`` if its correction converges.
-
-        Beside a branch point the correction from ``z_a + sigma t_a`` (a step away) can fail:
-        the bordered matrix is singular at the point. It is retried from the nearer bracket end
-        (a guess as close as the bracket is narrow), then at other points of the bracket, any of
-        which shrinks it; ending the location at the first failure would leave the point as far
-        off as the last bracket was wide (docs/findings/2026-12-22-location-accuracy.md).
-        """
-        m = self.point_at(a, sigma, polish=1, near=(lo, hi))
-        for frac in (0.5, 0.3, 0.7):
-            if m is not None:
-                break
-            m = self.point_at(a, lo.sigma + frac * (hi.sigma - lo.sigma), polish=1, near=(lo, hi))
-        return m
-
-    def locate_fold(self, a: _State, b: _State) -> _State:
-        return self.illinois(a, a, b, lambda s: float(s.t[-1]))
-
-    def onto_fold(self, bp: _State, fold: _State, a: _State, b: _State) -> _State:
-        """A branch point located beside a fold at which ``B`` is singular: the two are one point.
-
-        On the branch born at a pitchfork, ``lam`` turns where the branch meets the one it
-        bifurcates from (``lam - lam* ~ amplitude^2``), so the pitchfork is a fold of the
-        branch at which ``F_z`` has a two-dimensional kernel and ``B`` is singular, while at a
-        plain fold ``B`` is regular. The fold is a regular zero of ``t_lam`` and is located to
-        the tolerance; the branch point's own location cannot be: beside it the corrections
-        from the step's start land on either branch, and its bracket stays wide. A branch
-        point whose final bracket holds the fold, when ``B`` is singular at the fold (the test
-        of :meth:`genuine`), is replaced by the fold's point.
-        """
-        width = max(bp.located_within or 0.0, 2.0 * self.tolerance(fold))
-        if abs(bp.lam - fold.lam) > width or not self.genuine(fold, a, b):
-            return bp
-        return dataclasses.replace(fold, note="at a fold where B is singular (a pitchfork crossed on its "
-                                              "bifurcating branch): located as the fold")
-
-    def locate_bps(self, a: _State, lo: _State, hi: _State, c: int, depth: int = 0,
-                   span: tuple[float, float] | None = None) -> list[tuple[_State, int]]:
-        """Branch points between ``lo`` and ``hi`` holding ``c`` crossings in all (``span``: the
-        step's interval in ``sigma``, which the polish of an even crossing does not leave)."""
-        if c == 0:
-            return []
-        if span is None:
-            span = (min(lo.sigma, hi.sigma), max(lo.sigma, hi.sigma))
-        for _ in range(200):
-            odd = lo.det_sign * hi.det_sign < 0
-            if self.closed(lo, hi, self.tolerance(hi)):
-                located = self._finish_bp(a, lo, hi, odd)
-                if not odd and c >= 2:
-                    located = self.polish_multiple(a, located, c, span)
-                return [(dataclasses.replace(located, located_within=abs(hi.lam - lo.lam)), c)]
-            if odd and c == 1:
-                s = self.illinois(a, lo, hi, lambda s_: self.det_ratio(s_, a))
-                return [(s, 1)]
-            m = None
-            # Next to a multiple point the corrector from z_a (a step away) may fail: B is singular
-            # there and nearly so around. Any interior point splits the bracket, so points off the
-            # middle are tried, each also from the nearer bracket end (an excellent guess). Before,
-            # the first failure ended the search with the bracket's end: IOOIOO's double point on
-            # the 6-bigon ring (w/t = 8) came out at 33.81596 deg from a bracket 4.7e-4 wide,
-            # where the pair's singular values of F_u vanish together at 33.8165.
-            for frac in (0.5, 0.3, 0.7, 0.15, 0.85):
-                m = self.point_at(a, lo.sigma + frac * (hi.sigma - lo.sigma), polish=1, near=(lo, hi))
-                if m is not None:
-                    break
-            if m is None:
-                return [(dataclasses.replace(hi, located_within=abs(hi.lam - lo.lam)), c)]
-            if m.det_sign == 0.0:
-                return [(dataclasses.replace(m, located_within=0.0), c)]  # B exactly singular: the branch point
-            cl, cr = self.crossings(lo, m), self.crossings(m, hi)
-            if cl > 0 and cr > 0 and depth < 40:
-                return self.locate_bps(a, lo, m, cl, depth + 1, span) + self.locate_bps(a, m, hi, cr, depth + 1, span)
-            if cl > 0:
-                hi, c = m, cl
-            elif cr > 0:
-                lo, c = m, cr
-            else:
-                # counts lost (window too small): keep the half where det changed, else the nearer zero
-                if lo.det_sign * m.det_sign < 0:
-                    hi = m
-                else:
-                    lo = m
-        return [(dataclasses.replace(hi, located_within=abs(hi.lam - lo.lam)), c)]
-
-    def scan_bps(self, a: _State, lo: _State, hi: _State, depth: int) -> list[tuple[_State, int]]:
-        """Branch points between ``lo`` and ``hi``.
-
-        When the end-point tests see no crossing but the smallest singular
-        triplets could not be followed across the interval (their vectors turned
-        too far), the interval is halved and both halves examined, ``depth``
-        levels: a step too long for the test functions is never trusted.
-        """
-        c = self.crossings(lo, hi)
-        if c > 0:
-            return self.locate_bps(a, lo, hi, c)
-        if depth <= 0 or not self.with_eigs or self.singular_match(lo, hi)[1]:
-            return []
-        m = self.point_at(a, 0.5 * (lo.sigma + hi.sigma))
-        if m is None:
-            return []
-        return self.scan_bps(a, lo, m, depth - 1) + self.scan_bps(a, m, hi, depth - 1)
-
-    def sv_multiplicity(self, s: _State) -> int | None:
-        """Dimension of the kernel of ``B`` at a located branch point, from its singular values.
-
-        The number of smallest singular values below the widest gap (ratio) among the
-        first half of the computed ones, if that gap exceeds ``1e3``; else ``None``.
-        At a branch point of multiplicity ``m`` the bordered matrix ``B`` has an
-        ``m``-dimensional kernel; the eigenvalue counts can miss one of two
-        eigenvalues that cross together (a double point held by a symmetry).
-        """
-        if not self.with_eigs:
-            return None
-        gap = _widest_gap(s.sing)
-        if gap is None:
-            return None
-        k, ratio, _ = gap
-        return k + 1 if ratio >= 1e3 else None
-
-    def dipping(self, s: _State, a: _State, b: _State) -> int:
-        """How many singular values of ``B`` at ``s`` lie below a tenth of the smallest at ``a`` and ``b``.
-
-        The singular values that vanish at a branch point dip there from their size at
-        the ends of the step; one as small at both ends belongs to a nearly singular
-        direction along the whole step, not to this point.
-        """
-        if not self.with_eigs or s.sing.size == 0:
-            return 0
-        ends = [float(x.sing[0]) for x in (a, b) if x.sing.size and np.isfinite(x.sing[0])]
-        if not ends or not np.all(np.isfinite(s.sing)):
-            return 0
-        return int(np.sum(np.asarray(s.sing) < 0.1 * min(ends)))
-
-    def same_bp(self, s1: _State, s2: _State) -> bool:
-        """Whether two located branch points are one.
-
-        Within twice the location tolerance they are. A multiple point is located
-        less sharply: its eigenvalues cross together, and each bisection stops on
-        one of them, so the two locations of one double point can differ by a few
-        hundred tolerances in the parameter (and, with a tight ``locate_tol``, by
-        ``~1e-7`` whatever the tolerance), more in arclength. Two locations whose
-        parameter values agree to ``max(1e3 tol, 1e-6 max(1, |lam|))`` and at *each*
-        of which ``B`` has a kernel of dimension ``>= 2`` are one multiple point (two
-        distinct multiple points that close could not be told apart anyway).
-        """
-        tol = self.tolerance(s2)
-        if abs(s2.sigma - s1.sigma) <= 2.0 * tol:
-            return True
-        if abs(s2.lam - s1.lam) > max(1e3 * tol, 1e-6 * max(1.0, abs(s2.lam))):
-            return False
-        m1, m2 = self.sv_multiplicity(s1), self.sv_multiplicity(s2)
-        return m1 is not None and m2 is not None and m1 >= 2 and m2 >= 2
-
-    def genuine(self, s: _State, a: _State, b: _State) -> bool:
-        """A located branch point must make ``B`` (nearly) singular.
-
-        Its smallest singular value must be below a tenth of the larger of those
-        at the ends of the step; otherwise the detection was spurious and is dropped.
-        """
-        if not self.with_eigs or s.sing.size == 0 or not np.isfinite(s.sing[0]):
-            return True
-        ends = max(float(a.sing[0]), float(b.sing[0]))
-        return s.det_sign == 0.0 or float(s.sing[0]) <= 0.1 * ends or self.extra_small(s, a, b) >= 1
-
-    def extra_small(self, s: _State, a: _State, b: _State) -> int:
-        """How many more singular values of ``B`` are small at ``s`` than at the step's ends.
-
-        "Small" is below the widest gap (in ratio) among the smaller half of the singular
-        values at the ends. A flat strip keeps a nearly singular direction along the whole
-        step (w/t = 20: a singular value ~1e-8 at every point below 3 deg), so the smallest
-        singular value at a branch point located to the tolerance (~1e-9) is not a tenth of
-        the ends'; the point shows instead as one small singular value more than the ends have.
-        """
-        taus = []
-        for x in (a, b):
-            gap = _widest_gap(x.sing)
-            if gap is None or gap[1] < 1e2:
-                return 0  # no clear gap: nothing persistently small
-            taus.append(gap[2])
-        tau = min(taus)
-        sv_s = np.asarray(s.sing, dtype=np.float64)
-        if not np.all(np.isfinite(sv_s)):
-            return 0
-        n_ends = max(int(np.sum(np.asarray(x.sing) < tau)) for x in (a, b))
-        return int(np.sum(sv_s < tau)) - n_ends
-
-    def refine_dip(self, a: _State, lo: _State, hi: _State, depth: int) -> list[tuple[_State, int]]:
-        """Branch points hidden in an interval beside a ``log|det B|`` dip.
-
-        Two branch points closer together than the step, whose eigenvalues
-        cross in opposite directions, change neither ``sign det B`` nor the
-        eigenvalue counts at the ends. The interval is sampled at
-        ``det_refine_points`` interior points; each piece is tested again, and
-        a piece that still holds a dip (an interior sample lower than both of
-        its neighbours by ``det_dip``) is refined further, ``depth`` levels.
-        """
-        m = self.options.det_refine_points
-        pieces = [lo]
-        for sigma in np.linspace(lo.sigma, hi.sigma, m + 2)[1:-1]:
-            s = self.point_at(a, float(sigma), polish=1)
-            if s is not None:
-                pieces.append(s)
-        pieces.append(hi)
-        out = []
-        for left, right in zip(pieces[:-1], pieces[1:]):
-            out += self.scan_bps(a, left, right, 0)
-        if not out and depth > 1:
-            lds = [p.log_abs_det for p in pieces]
-            for i in range(1, len(pieces) - 1):
-                if lds[i] < lds[i - 1] - self.options.det_dip * 0.25 and lds[i] < lds[i + 1] - self.options.det_dip * 0.25:
-                    out += self.refine_dip(a, pieces[i - 1], pieces[i], depth - 1)
-                    out += self.refine_dip(a, pieces[i], pieces[i + 1], depth - 1)
-        return out
-
-    def kernel_ratio(self, s: _State) -> float:
-        """``s_2(F_u) / s_1(F_u)`` at ``s``: how clearly the kernel of a simple point stands apart."""
-        fz = s.fz if s.fz is not None else self.k.jacobian(s.z, self.pfixed)
-        sv = np.linalg.svd(np.asarray(fz)[:, :-1], compute_uv=False)
-        return float(sv[-2] / max(sv[-1], 1e-300))
-
-    def kernel_gap(self, s: _State, m: int) -> float:
-        """The ``m``-th smallest singular value of ``F_u`` at ``s`` (a dense SVD)."""
-        fz = s.fz if s.fz is not None else self.k.jacobian(s.z, self.pfixed)
-        fu = np.asarray(fz)[:, :-1]  # F_z = [F_u | F_lam]
-        return float(np.linalg.svd(fu, compute_uv=False)[-m])
-
-    def polish_multiple(self, a: _State, s: _State, m: int, span: tuple[float, float]) -> _State:
-        """The point near ``s`` where ``F_u`` comes closest to a kernel of dimension ``m``.
-
-        Why: an even crossing is located by bisection on eigenvalue counts of ``B``, but the
-        eigenvalues of the non-normal ``B`` that leave together may form a complex pair whose
-        real part changes sign a little away from where ``F_u`` is singular: on the 6-bigon ring
-        IOOIOO (w/t = 8) the double point came out 1e-4..6e-4 deg short, depending on the step.
-        The kernel, not the eigenvalues, defines the point: the ``m`` smallest singular values of
-        ``F_u`` vanish there, each like ``|sigma - sigma*|``. So ``f = s_m(F_u)`` (dense SVD) is
-        minimised along ``z(sigma)``: steps out both ways, doubling from ten location tolerances,
-        until ``f`` rises (inside ``span``), then golden-section search to the location
-        tolerance. Returns ``s`` when no such bracket is found or nothing is smaller.
-        """
-        f_s = self.kernel_gap(s, m)
-        best, f_best = s, f_s
-        tol = self.tolerance(s)
-        ends = []
-        for direction in (-1.0, 1.0):
-            h, run_min, end = 10.0 * tol, f_s, None
-            while span[0] <= s.sigma + direction * h <= span[1] and h < 1e6 * tol:
-                pt = self.point_at(a, s.sigma + direction * h, polish=1, near=(s,))
-                if pt is None:
-                    break
-                fx = self.kernel_gap(pt, m)
-                if fx < f_best:
-                    best, f_best = pt, fx
-                if fx > run_min:  # rising: the minimum is bracketed on this side
-                    end = pt
-                    break
-                run_min = fx
-                h *= 2.0
-            ends.append(end)
-        if None in ends:
-            return best
-        lo_x, hi_x = ends[0].sigma, ends[1].sigma
-        ratio = 0.5 * (math.sqrt(5.0) - 1.0)
-        x1, x2 = hi_x - ratio * (hi_x - lo_x), lo_x + ratio * (hi_x - lo_x)
-        p1, p2 = self.point_at(a, x1, polish=1, near=(best,)), self.point_at(a, x2, polish=1, near=(best,))
-        f1 = None if p1 is None else self.kernel_gap(p1, m)
-        f2 = None if p2 is None else self.kernel_gap(p2, m)
-        for _ in range(200):
-            if p1 is None or p2 is None or hi_x - lo_x <= tol:
-                break
-            for p_, fp in ((p1, f1), (p2, f2)):
-                if fp < f_best:
-                    best, f_best = p_, fp
-            if f1 < f2:  # the minimum lies in [lo, x2]
-                hi_x, x2, p2, f2 = x2, x1, p1, f1
-                x1 = hi_x - ratio * (hi_x - lo_x)
-                p1 = self.point_at(a, x1, polish=1, near=(best,))
-                f1 = None if p1 is None else self.kernel_gap(p1, m)
-            else:  # in [x1, hi]
-                lo_x, x1, p1, f1 = x1, x2, p2, f2
-                x2 = lo_x + ratio * (hi_x - lo_x)
-                p2 = self.point_at(a, x2, polish=1, near=(best,))
-                f2 = None if p2 is None else self.kernel_gap(p2, m)
-        return best
-
-    def _finish_bp(self, a: _State, lo: _State, hi: _State, odd: bool) -> _State:
-        if odd:
-            f_lo, f_hi = self.det_ratio(lo, a), self.det_ratio(hi, a)
-            s = lo.sigma - f_lo * (hi.sigma - lo.sigma) / (f_hi - f_lo) if f_hi != f_lo else 0.5 * (lo.sigma + hi.sigma)
-        else:
-            s = 0.5 * (lo.sigma + hi.sigma)
-        m = self.point_at(a, s, polish=1)
-        return m if m is not None else hi
-
-    def locate_event(self, a: _State, b: _State, name: str) -> _State:
-        return self.illinois(a, a, b, lambda s: s.measures[name])
-
-
 def _params_of(problem: Problem, param: str, pfixed: dict, z: np.ndarray) -> dict[str, float]:
     values = dict(pfixed)
     values[param] = float(z[-1])
@@ -740,7 +81,7 @@ def _params_of(problem: Problem, param: str, pfixed: dict, z: np.ndarray) -> dic
     return {k: float(values[k]) for k in problem.params}
 
 
-def _tests_of(tr: _Tracer, s: _State, next_ds: float) -> dict[str, float]:
+def _tests_of(tr: Tracer, s: State, next_ds: float) -> dict[str, float]:
     lam = s.eigs
     nearest = float(lam[0].real) if lam.size and np.isfinite(lam[0]) else float("nan")
     neg, pos = tr.counts(s, tr.window(s, s)) if tr.with_eigs else (-1, -1)
@@ -834,7 +175,7 @@ def trace(
         raise ProblemError(f"bounds must satisfy lo < hi, got {bounds!r}")
     stability = _every(stability, stability_every)
 
-    tr = _Tracer(problem, param, values, options, data)
+    tr = Tracer(problem, param, values, options, data)
     stored_data = {k: np.asarray(v, dtype=np.float64).tolist() for k, v in (data or {}).items()}
     branch = Branch(
         param,
@@ -948,7 +289,7 @@ def continue_branch(problem: Problem, branch: Branch, *, writer=None, callback=N
     if option_changes:
         options = options.replace(**option_changes)
     last = branch.point(len(branch) - 1)
-    tr = _Tracer(problem, branch.param, dict(last.params), options, data)
+    tr = Tracer(problem, branch.param, dict(last.params), options, data)
     branch.problem = problem
     stability = _every(stability, stability_every)
     if checkpoint is not None:
@@ -985,14 +326,14 @@ class _Resumed:
 class _Step:
     """An accepted step from ``a``: the new point, what lies between, and the step sizes."""
 
-    b: _State
+    b: State
     found: list  # (sigma, kind, state, multiplicity) between a and b, sorted along the step
     end_value: float | None  # the bound b landed on, if any
     ds: float  # the step that reached b
     next_ds: float  # the step to try from b
 
 
-def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, writer, stability,
+def _run(tr: Tracer, branch: Branch, a: State, ds: float, bounds, callback, writer, stability,
          skip_first_detection: bool, append_first: bool = True, resumed: _Resumed | None = None) -> Branch:
     """The continuation loop.
 
@@ -1018,7 +359,7 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
     stop_reason: list[str | None] = [None]  # set by a truthy callback return
     checkpoints = writer is not None and getattr(writer, "takes_checkpoints", False)
 
-    def record(s: _State, step: float, next_ds: float, force_stability: bool = False,
+    def record(s: State, step: float, next_ds: float, force_stability: bool = False,
                checkpoint: dict | None = None) -> int:
         u = s.z[:-1]
         pv = _params_of(problem, param, tr.pfixed_values, s.z)
@@ -1042,7 +383,7 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
                 stop_reason[0] = verdict if isinstance(verdict, str) else "callback"
         return index
 
-    def special(kind: str, s: _State, step: float, next_ds: float, multiplicity: int = 1, info=None, label=None,
+    def special(kind: str, s: State, step: float, next_ds: float, multiplicity: int = 1, info=None, label=None,
                 index=None, sides=None):
         if sides is not None:
             # the stability index just before and just after the point along the branch: at the
@@ -1092,7 +433,7 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
             writer.set_status(status)
         return branch
 
-    def detect(a0: _State, b: _State) -> list:
+    def detect(a0: State, b: State) -> list:
         """Special points strictly between ``a0`` (sigma = 0) and ``b``, sorted along the step."""
         found = []
         fold = None
@@ -1124,13 +465,13 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
                     found.append((s_.sigma, "user", s_, 1))
         return sorted(found, key=lambda x: x[0])
 
-    def dip_extras(left: _State, right: _State) -> list:
+    def dip_extras(left: State, right: State) -> list:
         """Branch points hidden beside a dip of ``log|det B|``, between ``left`` and ``right``."""
         l0 = dataclasses.replace(left, sigma=0.0)
         return [(s_.sigma, "bp", s_, m) for s_, m in
                 tr.refine_dip(l0, l0, right, options.det_refine_depth) if tr.genuine(s_, l0, right)]
 
-    def advance(a: _State, ds: float, skip: bool):
+    def advance(a: State, ds: float, skip: bool):
         """The accepted step from ``a`` (a :class:`_Step`), or the reason the branch fails (a str).
 
         A failed corrector or a tangent that turns more than ``max_turn`` shrinks
@@ -1175,7 +516,7 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
             next_ds = min(ds * options.growth, options.ds_max) if b.iterations <= options.easy_iterations else ds
             return _Step(b, found, end_value, ds, next_ds)
 
-    def side_stability(base: _State, s_: _State, sigmas: list) -> dict:
+    def side_stability(base: State, s_: State, sigmas: list) -> dict:
         """``stability_sides``: the index at ``sigma -+ d`` on the location family from ``base``.
 
         ``d`` is a tenth of the distance to the nearest other located point or end of the
@@ -1198,7 +539,7 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
             out.append(int(stab_fn(pt.z[:-1], _params_of(problem, param, tr.pfixed_values, pt.z))))
         return {"stability_sides": out, "side_offset": float(d * slope)}
 
-    def write_specials(found, bracket, ds_used, base: _State, end: _State):
+    def write_specials(found, bracket, ds_used, base: State, end: State):
         """Write the special points ``found`` on the step from ``base`` to ``end``."""
         sigmas = [0.0, end.sigma] + [f[0] for f in found]
         for sigma, kind, s_, mult in found:
@@ -1257,7 +598,7 @@ def _run(tr: _Tracer, branch: Branch, a: _State, ds: float, bounds, callback, wr
         record(a, 0.0, ds, checkpoint=first_checkpoint)
     cos_max = math.cos(options.max_turn)
     # pending: the accepted point not yet written, with what lies between its predecessor and it
-    prev: _State | None = None  # written predecessor of `a` (sigma family from prev reaches a)
+    prev: State | None = None  # written predecessor of `a` (sigma family from prev reaches a)
     pending = None  # (found, bracket, step, next_ds) of `a` when `a` is not yet written
     # after a checkpoint: the end checks already passed, and whether the dip search runs on this step
     checks_done = resumed is not None and resumed.checks_done
