@@ -13,9 +13,9 @@ A :class:`Problem` holds
   by autodiff inside the problem; it is never a hand-derived formula. Without
   it, ``F_u = jax.jacfwd(residual)``. Optionally also
   ``residual_and_jacobian(u, p) -> (F, F_u)`` computing both from one pass (the
-  shooting flow maps integrated once with their tangents); the corrector
-  evaluates ``F`` and ``F_u`` together at every iterate (:meth:`Problem.linearize`),
-  so that a compiled corrector holds one copy of the residual's program.
+  shooting flow maps integrated once with their tangents); the corrector takes
+  ``F`` from the same pass as ``F_u`` at each iterate (:meth:`Problem.linearize`),
+  so that it needs no separate residual before its first update.
 * ``data``: named arrays the residual reads from ``p`` like parameters but
   that are never continued or recorded per point (e.g. the bordering vectors
   of a minimally augmented system). They are traced inputs, so new values
