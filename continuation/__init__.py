@@ -19,7 +19,8 @@ from .switch import switch  # noqa: E402
 from .join import trace_both  # noqa: E402
 from .locus import locus, locus_values  # noqa: E402
 from .batch import BatchResult, batch_newton  # noqa: E402
-from .store import load as _load, save_branch  # noqa: E402
+from .store import load  # noqa: E402
+from .store import save_branch as save  # noqa: E402  (continuation.save(branch, path, name))
 from .deflation import (  # noqa: E402
     DeflatedContinuation,
     DeflatedSolve,
@@ -64,15 +65,4 @@ __all__ = [
     "trace_found",
 ]
 
-
-def load(path, name=None):
-    """Read branches from an HDF5 file (see :func:`continuation.store.load`)."""
-    return _load(path, name)
-
-
-def save(branch: Branch, path, name: str | None = None, *, force: bool = False) -> str:
-    """Write a whole branch to ``path`` under ``/branches/<name>`` (default its own name),
-    appearing complete or not at all; refuses to overwrite unless ``force``. Returns the name
-    (see :func:`continuation.store.save_branch`)."""
-    return save_branch(branch, path, name, force=force)
 __version__ = "0.1.0"

@@ -91,8 +91,8 @@ import math
 import os
 import time
 import uuid
-from importlib.metadata import version
 from collections.abc import Iterable
+from importlib.metadata import version
 from typing import Any
 
 import h5py

@@ -411,7 +411,6 @@ def _run(tr: Tracer, branch: Branch, a: State, ds: float, bounds, callback, writ
             index = record(s, step, next_ds, force_stability=True)
         stab_next[0] = stab_fn is not None
         if kind == "bp" and problem.describe_kernel is not None:
-
             try:
                 vecs = kernel_at(problem, param, s.z, s.t, tr.pfixed, multiplicity, fz=s.fz)
                 info = {**(info or {}), **dict(problem.describe_kernel(s.z[:-1], branch.point(index).params, vecs))}

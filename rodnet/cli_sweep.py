@@ -19,11 +19,11 @@ import json
 import math
 import sys
 
+from continuation.store import load
 from rodnet.cli_options import add_scene_options, finite, scene_kwargs
 from rodnet.errors import RodnetError
 from rodnet.registry import SCENES, build_scene
 from rodnet.sweeps import SweepError, Task, stored_tasks, sweep, validate
-from continuation.store import load
 
 __all__ = ["add_sweep_parser", "cmd_sweep", "tasks_from_cli_json"]
 

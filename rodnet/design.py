@@ -36,15 +36,15 @@ import uuid
 from collections.abc import Callable, Mapping
 from typing import Any
 
+import h5py
 import jax
 import jax.numpy as jnp
 import numpy as np
+import optax
 
 from continuation.implicit import equilibrium
 from continuation.problem import Problem, ProblemError
 from rodnet.errors import RodnetError
-import h5py
-import optax
 
 __all__ = ["Bounded", "Design", "DesignError", "History", "minimize", "load_history", "squared_distance",
            "HISTORY_FORMAT"]
@@ -246,7 +246,6 @@ class History:
     def save(self, path: str) -> None:
         """Write the history to ``path`` (HDF5), atomically: a new file is written beside the
         target and renamed over it, so ``path`` is always either the old or the new, complete, file."""
-
         directory = os.path.dirname(os.path.abspath(path))
         if not os.path.isdir(directory):
             raise DesignError(f"cannot save the design history: directory {directory} does not exist")
@@ -275,7 +274,6 @@ class History:
 
 def load_history(path: str) -> History:
     """Read a :class:`History` saved by :meth:`History.save` (:class:`DesignError` for another file)."""
-
     try:
         f = h5py.File(path, "r")
     except (OSError, FileNotFoundError) as error:
@@ -324,7 +322,6 @@ def minimize(design: Design, start: Mapping[str, float], u_guess, *, optimizer=N
     Raises:
         DesignError: if the solve does not converge at ``start``.
     """
-
     opt = optimizer if optimizer is not None else optax.lbfgs(learning_rate=1.0, linesearch=None)
     z = jnp.asarray(design.latent(start))
     units = {n: design.problem.units.get(n, "") for n in design.names}

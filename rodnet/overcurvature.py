@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import math
 
-
 import continuation as C
 from rodnet.errors import OptionError
 from rodnet.material import rigidity_ratios
@@ -35,7 +34,6 @@ _B1_CACHE: dict = {}
 
 def _bigon_b1(w_over_t: float, segments: int, steps: int):
     """``(scene, planar branch, B1 special point or None)`` of the planar bigon up to 180 deg."""
-
     key = (float(w_over_t), int(segments), int(steps))
     if key not in _B1_CACHE:
         scene = bigon(float(w_over_t), segments=segments, steps=steps)
@@ -58,7 +56,6 @@ buckled state is reached from w/t = 8 at the same gamma by continuation in w/t."
 
 
 def _opts(**changes) -> dict:
-
     return {**DEFAULT_OPTIONS, "max_points": 400, **changes}
 
 

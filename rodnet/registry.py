@@ -8,7 +8,6 @@ self-contained.
 
 from __future__ import annotations
 
-import importlib
 import inspect
 import json
 from collections.abc import Mapping
@@ -16,52 +15,25 @@ from typing import Any
 
 from rodnet.errors import SceneError
 from rodnet.scenes.bigon import bigon
-from rodnet.scenes.ring_states import ring_state
-from rodnet.scenes.ring import ring
-from rodnet.scenes.column import column
-from rodnet.scenes.hinged_arm import hinged_arm
-from rodnet.scenes.from_file import network_scene
 from rodnet.scenes.chain import chain
+from rodnet.scenes.column import column
+from rodnet.scenes.from_file import network_scene
+from rodnet.scenes.hinged_arm import hinged_arm
+from rodnet.scenes.ring import ring
+from rodnet.scenes.ring_states import ring_state
 
 __all__ = ["SCENES", "build_scene", "scene_from_description", "SceneError"]
-
-
-def _bigon(**options):
-
-    return bigon(**options)
 
 
 def _ring(cells=None, **options):
     """The ring; with ``cells``, the ring whose start is that named state."""
     if cells is None:
-
         return ring(**options)
-
     return ring_state(cells=cells, **options)
 
 
-def _column(**options):
-
-    return column(**options)
-
-
-def _hinged_arm(**options):
-
-    return hinged_arm(**options)
-
-
-def _network(**options):
-
-    return network_scene(**options)
-
-
-def _chain(**options):
-
-    return chain(**options)
-
-
-SCENES = {"bigon": _bigon, "chain": _chain, "column": _column, "ring": _ring, "hinged-arm": _hinged_arm,
-          "network": _network}
+SCENES = {"bigon": bigon, "chain": chain, "column": column, "ring": _ring, "hinged-arm": hinged_arm,
+          "network": network_scene}
 
 
 _BUILT: dict = {}
@@ -85,12 +57,6 @@ def build_scene(name: str, **options: Any):
     return _BUILT.setdefault(key, scene)
 
 
-_BUILDERS = {"bigon": "rodnet.scenes.bigon:bigon", "chain": "rodnet.scenes.chain:chain",
-             "column": "rodnet.scenes.column:column", "ring": "rodnet.scenes.ring:ring",
-             "hinged-arm": "rodnet.scenes.hinged_arm:hinged_arm", "network": "rodnet.scenes.from_file:network_scene"}
-"""The function behind each entry of :data:`SCENES`, whose signature says which options it takes."""
-
-
 def _check_options(name: str, options: Mapping[str, Any]) -> None:
     """:class:`SceneError` unless the builder of scene ``name`` takes these keyword options.
 
@@ -98,11 +64,7 @@ def _check_options(name: str, options: Mapping[str, Any]) -> None:
     inside a builder is shown as the bug it is. The ring's named state (``cells``,
     :func:`rodnet.scenes.ring_states.ring_state`) takes the ring's options and ``cells``.
     """
-    if name in _BUILDERS:
-        module, _, function = _BUILDERS[name].partition(":")
-        builder = getattr(importlib.import_module(module), function)
-    else:  # a scene added to SCENES at run time: its own signature
-        builder = SCENES[name]
+    builder = ring if name == "ring" else SCENES[name]  # the ring's entry dispatches on cells
     rest = {k: v for k, v in options.items() if not (name == "ring" and k == "cells")}
     try:
         inspect.signature(builder).bind(**rest)

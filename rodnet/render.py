@@ -8,6 +8,7 @@ when the scene provides a colouring); axes are equal so shapes are not distorted
 from __future__ import annotations
 
 import numpy as np
+
 from rodnet.stability import mode_shape
 
 __all__ = ["render_shape", "render_mode", "strip_surfaces"]

@@ -46,8 +46,7 @@ import numpy as np
 from continuation.problem import Problem
 from rodnet.integrate import Integrator
 from rodnet.network import Network, NetworkError
-from rodnet.strip import N_STATES, StripParams, energy_density, rhs, rhs_with_energy
-from rodnet.strip import STATE_NAMES
+from rodnet.strip import N_STATES, STATE_NAMES, StripParams, energy_density, rhs, rhs_with_energy
 
 __all__ = ["Shooting"]
 
@@ -110,7 +109,6 @@ class Shooting:
 
     def unknown_labels(self) -> list[str]:
         """A label per entry of ``u``, e.g. ``"strip 1 seg 0 k2"``, ``"mu 2"``, ``"B.psi"``."""
-
         out = [
             f"strip {s.name} seg {m} {STATE_NAMES[i]}"
             for s in self.network.strips

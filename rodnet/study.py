@@ -61,7 +61,6 @@ class Progress:
 def stability_hook(scene, elements: int):
     """The stability hook of ``rodnet trace --stability`` at ``elements`` elements per strip
     (two resolutions, ``elements // 2`` and ``elements``, extrapolated)."""
-
     return stability_index(scene, elements=(max(elements // 2, 2), elements))
 
 
@@ -162,7 +161,6 @@ def resume_file(path, branch: str | None = None, *, progress: bool | None = None
         ``"traced"`` (had not started) or ``"stored"`` (was already finished).
     """
 
-
     plans = tree.tree_plans(path)
     names = list_branches(path)
     if branch is not None:
@@ -215,7 +213,6 @@ def resume_file(path, branch: str | None = None, *, progress: bool | None = None
 
 def _tree_description(path, plan, names):
     """The scene description of a tree: its primary's, or (primary not begun) the plan's."""
-
     for n in names:
         if tree.belongs(n, plan.name):
             return load(path, n).description

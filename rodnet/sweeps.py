@@ -179,7 +179,6 @@ class Task:
 
 def validate(task: Task):
     """Build ``task``'s scene (cheap: nothing compiles) and check its names; returns the scene."""
-
     try:
         scene = scene_from_description(task.scene)
     except (RodnetError, C.ProblemError) as error:  # a description the scenes refuse
@@ -190,7 +189,6 @@ def validate(task: Task):
             raise SweepError(f"task {task.name!r}: {name!r} is not a parameter of scene "
                              f"{task.scene['scene']!r}; it has: {', '.join(problem.params)}")
     try:
-
         C.ContinuationOptions(**{**DEFAULT_OPTIONS, **task.options})
         if task.locus:
             C.ContinuationOptions(**{**DEFAULT_OPTIONS, **task.locus.get("options", {})})
@@ -238,7 +236,6 @@ def scene_for(description: Mapping[str, Any]):
     Returns:
         ``(scene, values, shared_problem_was_new)``.
     """
-
     own = scene_from_description(description)
     problem = own.problem
     values = {k: float(problem.params[k]) for k in problem.params if k in problem.description}
@@ -289,7 +286,6 @@ def run_task(task: Task | Mapping[str, Any], send: Callable[[dict], None] | None
         task: a :class:`Task` or its JSON.
         send: optional ``send(message)`` for progress messages (dicts of JSON types).
     """
-
     task = task if isinstance(task, Task) else Task.from_json(task)
     t0 = time.perf_counter()
     branches: list = []
@@ -365,7 +361,6 @@ class _LocalPool:
     """``n`` spawned worker processes, one task each at a time; a dead worker loses only its task."""
 
     def __init__(self, n: int):
-
         self.ctx = mp.get_context("spawn")
         self.n = n
         self.workers: list = []  # [process, conn, task or None]
@@ -378,7 +373,6 @@ class _LocalPool:
         self.workers.append([proc, parent, None])
 
     def run(self, tasks: Sequence[Task]) -> Iterator[tuple[str, Any]]:
-
         pending = collections.deque(tasks)
         try:
             for _ in range(min(self.n, len(pending))):
@@ -451,7 +445,6 @@ def _dask_run(task_json: dict, topic: str) -> TaskResult:
 
 
 def _dask(tasks: Sequence[Task], address: str, connect_timeout: float = 20.0) -> Iterator[tuple[str, Any]]:
-
     try:
         from distributed import Client  # Dask is optional: imported only for a Dask sweep
     except ImportError:
@@ -561,7 +554,6 @@ class SweepReport:
 
 def _placeholder(task: Task, status: str):
     """A point-less branch standing for a task that sent nothing back, with its failure."""
-
     scene = validate(task)
     p = scene.problem
     return C.Branch(task.param, tuple(p.params), tuple(p.measures), p.n_unknowns, name=task.name,
@@ -571,7 +563,6 @@ def _placeholder(task: Task, status: str):
 
 def stored_tasks(path) -> tuple[list[Task], dict]:
     """The tasks and results recorded in ``path`` by earlier sweeps: ``(tasks, results)``."""
-
     meta = read_file_attribute(path, META_KEY, None)
     if meta is None:
         raise SweepError(f"{path} holds no sweep (no /meta/{META_KEY}); it was not written by rodnet sweep")
@@ -616,7 +607,6 @@ def sweep(
     Returns:
         A :class:`SweepReport`.
     """
-
     path = os.fspath(path)
     tasks = [t if isinstance(t, Task) else Task.from_json(t) for t in tasks]
     names = [t.name for t in tasks]

@@ -104,9 +104,10 @@ LAZY_ALLOWED = ("matplotlib", "distributed", "dask")
 
 def test_rodnet_imports_inside_functions_only_matplotlib_and_dask_each_with_its_reason():
     _, inner = _graph(["rodnet"])
+    paths = _modules("rodnet")
     found = []
     for module, imports in inner.items():
-        path = _modules("rodnet")[module]
+        path = paths[module]
         lines = open(path, encoding="utf-8").read().splitlines()
         for line, node in imports:
             names = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module or ""]

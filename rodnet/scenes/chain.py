@@ -54,11 +54,20 @@ from continuation.problem import as_param_dict
 from rodnet.errors import SceneError
 from rodnet.integrate import Integrator
 from rodnet.material import scene_material
-from rodnet.network import Attach, Clamped, EndData, FreeRigid, Network, NetworkError, Node, NodeKind, Strip, \
-    register_node_kind
+from rodnet.network import (
+    Attach,
+    Clamped,
+    EndData,
+    FreeRigid,
+    Network,
+    NetworkError,
+    Node,
+    NodeKind,
+    Strip,
+    register_node_kind,
+)
 from rodnet.params import Expr, as_expr
-from rodnet.rotations import euler312_to_quat, quat_mul, quat_to_euler312, rotate_about_d2, rotation_matrix, \
-    about_d2
+from rodnet.rotations import about_d2, euler312_to_quat, quat_mul, quat_to_euler312, rotate_about_d2, rotation_matrix
 from rodnet.scenes.scene import Scene
 from rodnet.shooting import Shooting
 

@@ -55,21 +55,21 @@ import json
 import math
 import os
 import sys
+import tomllib
 from collections.abc import Mapping
 from typing import Any
 
 import jax.numpy as jnp
 import numpy as np
 
+import continuation as C
 from continuation.problem import Problem
 from rodnet.errors import MissingFileError, RodnetError
 from rodnet.integrate import Integrator
 from rodnet.network import Clamped, Network, NetworkError, SlidingClamp
-from rodnet.rotations import euler312_to_quat, quat_mul, quat_conj, rotate_about_d2, tangent
+from rodnet.rotations import euler312_to_quat, quat_conj, quat_mul, rotate_about_d2, tangent
 from rodnet.scenes.scene import Scene
 from rodnet.shooting import Shooting
-import tomllib
-import continuation as C
 
 __all__ = ["read_network_file", "network_scene", "guess_from_nodes", "check_description", "load_plugins"]
 
@@ -83,7 +83,6 @@ def read_network_file(path: str) -> dict:
     ext = os.path.splitext(path)[1].lower()
     try:
         if ext == ".toml":
-
             with open(path, "rb") as f:
                 obj = tomllib.load(f)
         elif ext == ".json":

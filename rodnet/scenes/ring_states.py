@@ -74,8 +74,7 @@ from rodnet.errors import RodnetError, SceneError
 from rodnet.material import scene_material
 from rodnet.network import PrescribedFrame
 from rodnet.scenes.ring import cell_pattern, check_cells, ring
-from rodnet.scenes.scene import Scene
-from rodnet.scenes.scene import DEFAULT_OPTIONS
+from rodnet.scenes.scene import DEFAULT_OPTIONS, Scene
 from rodnet.stability import stability
 
 __all__ = ["build_state", "ring_state", "NAMED_STATES", "RingStateError", "BUILD_TRIES", "STATE_NAMES",
@@ -108,7 +107,6 @@ class RingStateError(RodnetError, C.ContinuationError):
 
 
 def _opts():
-
     return {**DEFAULT_OPTIONS, "max_points": 400}
 
 
@@ -191,7 +189,6 @@ def s_cell_loads(cells: str, s_cell: int, o_cell: int) -> tuple:
 
 def one_s_cell(n: int, cells: str, rig: dict, *, segments: int = 2, steps: int = 8) -> np.ndarray:
     """The pattern ``cells`` (one ``S`` cell) at :data:`S_GAMMA`, stable, or :class:`RingStateError`."""
-
     s_cell = cells.index("S") + 1
     base = cells.replace("S", "O")
     scene = ring(n, segments=segments, steps=steps, **rig)
@@ -504,7 +501,6 @@ def grown_cell(n: int, cells: str, rig: dict, *, segments: int = 2, steps: int =
     index is 0 (:func:`rodnet.stability`; at w/t = 8, 120 deg, ``IIIOOO`` is met with
     index 1 and 0).
     """
-
     scene = ring(n, segments=segments, steps=steps, **rig)
     params = {**rig, "gamma": GROW_GAMMA}
     values = scene.problem.param_values(params)

@@ -34,6 +34,7 @@ from collections.abc import Iterable, Sequence
 import jax
 import jax.numpy as jnp
 import numpy as np
+from scipy.interpolate import CubicSpline
 
 import continuation as C
 from continuation.join import join_halves
@@ -42,7 +43,6 @@ from rodnet.errors import OptionError, SceneError
 from rodnet.material import rigidity_ratios
 from rodnet.scenes.scene import Scene
 from rodnet.study import DEFAULT_OPTIONS
-from scipy.interpolate import CubicSpline
 
 __all__ = [
     "buckled_cells",
@@ -320,7 +320,6 @@ def gamma_at(locus: C.Branch, w_over_t: float) -> float:
     """``gamma`` (degrees) of a locus at ``w/t`` (cubic interpolation in ``w/t`` between the
     stored points; the locus must be monotone in ``w/t``; exact at a stored point such as
     an end on a bound)."""
-
     w, g = locus.params["w_over_t"], np.degrees(locus.params["gamma"])
     order = np.argsort(w)
     w, g = w[order], g[order]
@@ -331,7 +330,6 @@ def gamma_at(locus: C.Branch, w_over_t: float) -> float:
 def w_at(locus: C.Branch, gamma_deg: float) -> float:
     """``w/t`` of a locus where it reaches ``gamma_deg`` (cubic interpolation in ``gamma``;
     the locus must be monotone in ``gamma`` there)."""
-
     g, w = np.degrees(locus.params["gamma"]), locus.params["w_over_t"]
     order = np.argsort(g)
     g, w = g[order], w[order]

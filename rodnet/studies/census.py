@@ -43,9 +43,9 @@ from continuation.problem import as_param_dict
 from continuation.store import save_branch
 from rodnet.material import scene_material
 from rodnet.scenes.ring import cell_pattern, ring
+from rodnet.scenes.ring_states import build_state
 from rodnet.scenes.ring_symmetry import canonical_cells, mirror, ring_symmetries, rotate_cells
 from rodnet.stability import stability as stability_of
-from rodnet.scenes.ring_states import build_state
 
 __all__ = ["RingState", "Census", "census", "read_state", "PAPER_STABLE_DEG", "PLANAR_TOL"]
 
@@ -119,7 +119,6 @@ def _rms(a, b) -> float:
 def read_state(scene, u, params: dict, *, stability: bool = True, elements: int = 64) -> RingState:
     """Name, planarity, symmetry, stability index and energy of the equilibrium ``u`` of the
     free ring ``scene`` at ``params`` (``{"gamma": rad, "w_over_t": ...}``)."""
-
     problem = scene.problem
     values = problem.param_values(params)
     p = as_param_dict(values)
@@ -244,7 +243,6 @@ def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians
             by a homotopy); solved first and perturbed in round 1 like them.
         log: ``log(message)`` for progress, or ``None``.
     """
-
     t0 = time.perf_counter()
     _, rig = scene_material(w_over_t, a=a, b=b)
     scene = ring(n, segments=segments, steps=steps, **rig)

@@ -36,10 +36,10 @@ from continuation.newton import newton
 from rodnet.design import Bounded, Design, minimize, squared_distance
 from rodnet.errors import OptionError
 from rodnet.registry import build_scene
-from rodnet.studies.bigon import buckled_cells, planar_branch
-from rodnet.scenes.ring import ring
-from rodnet.studies.ring import three_loop_pitchfork
 from rodnet.scenes.chain import chain, chain_start, gamma_names, node_positions
+from rodnet.scenes.ring import ring
+from rodnet.studies.bigon import buckled_cells, planar_branch
+from rodnet.studies.ring import three_loop_pitchfork
 
 __all__ = ["b1_at", "three_loop_at", "arch_setup", "arch_inverse", "arch_shape", "ellipse_radial_gap", "draw_arch_shape",
            "cell_clearance"]
@@ -85,7 +85,6 @@ def b1_at(target_deg: float = 30.0, *, w_start: float = 2.0, window_deg=(40.0, 5
     Returns a dict: ``w_over_t``, ``gamma_deg`` (of the designed special point),
     ``confirm_deg`` (the independent trace), ``history``, ``seconds`` (optimisation), ``iterations``.
     """
-
     scene = scene or build_scene("bigon")
     P = scene.problem
     planar = planar_branch(scene, w_start, from_deg=window_deg[0], to_deg=window_deg[1],
@@ -117,7 +116,6 @@ def three_loop_at(target_deg: float = 50.0, *, w_start: float = 8.0, w_bounds=(1
     Confirmation: the three-loop branch traced afresh at the found ``w/t``.
     Returns the same keys as :func:`b1_at`; ``derivatives`` as there.
     """
-
     scene = ring(6, w_start)
     branch, bp = three_loop_pitchfork(scene, w_over_t=w_start)
     pt = branch.point(bp.index)
@@ -136,7 +134,6 @@ def three_loop_at(target_deg: float = 50.0, *, w_start: float = 8.0, w_bounds=(1
 def arch_setup(gammas_deg: Sequence[float], *, w_over_t: float = 2.0, bigon_scene=None):
     """A 5-cell (``len(gammas_deg)``) arch held where the free chain of buckled bigon cells at
     ``gammas_deg`` ends: ``(arch scene, u, params, bigon scene)``, ``u`` exact."""
-
     bs = bigon_scene or build_scene("bigon")
     g = np.asarray(gammas_deg, dtype=np.float64) * DEG
     cells, cell_params = buckled_cells(bs, w_over_t, g, to_deg=float(np.max(gammas_deg)) + 10.0)
@@ -147,7 +144,6 @@ def arch_setup(gammas_deg: Sequence[float], *, w_over_t: float = 2.0, bigon_scen
 
 def _move_gammas(scene, u, params, gammas_rad, steps=20):
     """Natural continuation of the per-cell angles to ``gammas_rad`` (Newton at each step)."""
-
     names = gamma_names(len(gammas_rad))
     g0 = np.array([params[n] for n in names])
     cur = dict(params)
@@ -175,7 +171,6 @@ def arch_inverse(hidden_deg=(50.0, 55.0, 60.0, 55.0, 50.0), offset_deg: float = 
     Returns a dict: ``hidden_deg``, ``recovered_deg``, ``max_error_deg``, ``fit`` (max
     node distance), ``history``, ``seconds``, ``iterations``.
     """
-
     hidden = np.asarray(hidden_deg, dtype=np.float64)
     start = hidden + offset_deg
     arch, u_start, params, _ = arch_setup(start, w_over_t=w_over_t)
@@ -247,7 +242,6 @@ def arch_shape(rise_ratio: float = 0.9, start_deg=(52.0, 52.0, 52.0, 52.0, 52.0)
     ``start_clearance``, ``angles_deg``, ``history``, ``seconds``, ``iterations``, ``scene``, ``u``,
     ``params``, ``u_start``, ``params_start``.
     """
-
     arch, u0, params, _ = arch_setup(start_deg, w_over_t=w_over_t)
     names = gamma_names(len(start_deg))
     X0 = np.asarray(node_positions(arch, jnp.asarray(u0), arch.params(**params)))[:, :2]

@@ -48,22 +48,20 @@ import math
 import time
 from collections.abc import Callable
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 
 import continuation as C
+from continuation.join import join_halves
 from continuation.newton import newton
-from rodnet.scenes.ring import ring
-from rodnet.study import DEFAULT_OPTIONS
+from continuation.problem import as_param_dict
 from continuation.switch import branch_directions
 from rodnet.overcurvature import _bigon_b1
 from rodnet.scenes.closed_strip import closed_strip
-from continuation.join import join_halves
-import jax.numpy as jnp
-import jax
-from continuation.problem import as_param_dict
-from rodnet.scenes.ring_states import build_state
-from rodnet.scenes.ring import cell_pattern
-from rodnet.scenes.ring_states import zero_load_states
+from rodnet.scenes.ring import cell_pattern, ring
+from rodnet.scenes.ring_states import build_state, zero_load_states
+from rodnet.study import DEFAULT_OPTIONS
 
 __all__ = ["CascadeLeg", "Cascade", "GravityRoute", "planar_single_loop", "fold_cascade", "gravity_route", "switch_starts",
            "RefinedPoint", "REFINEMENT_RESOLUTIONS", "continue_to", "refine_point", "OCellLeg", "OCellCascade",
@@ -211,7 +209,6 @@ def switch_starts(branch: C.Branch, label: str, problem, offset: float = 0.0) ->
     along its direction (``on_branch=False``: :func:`continuation.trace` corrects it
     onto the new branch on the hyperplane normal to the direction).
     """
-
     sp = branch.find(label)
     i = sp.index
     pt = branch.point(i)
@@ -497,7 +494,6 @@ def overcurvature_curve(n: int = 15, w_over_t: float = 8.0, *, segments: int = 4
     one trace per ring point as :func:`rodnet.overcurvature.overcurvature` does.
     Returns a vectorised function.
     """
-
     scene, planar, b1 = _bigon_b1(float(w_over_t), segments, steps)
     if b1 is None:
         return lambda g: np.zeros_like(np.asarray(g, dtype=np.float64))
@@ -554,7 +550,6 @@ def closed_strip_circles(loops=(1, 3, 5), *, w_over_t: float = 8.0, c_range=(0.5
     (above), both double. ``segments_per_loop`` shooting segments per covering
     (the frame turns by ``2 pi m``). Returns ``{m: branch}``.
     """
-
     say = log or (lambda s: None)
     out = {}
     for m in loops:
@@ -592,7 +587,6 @@ def phase_fixed(problem) -> "C.Problem":
     compiled kernels). On an exact family ``sigma = 0`` (recorded as the measure
     ``phase_sigma``), so ``u`` solves the original problem.
     """
-
     n = problem.n_unknowns
 
     def residual(w, p):
@@ -617,7 +611,6 @@ def phase_fixed(problem) -> "C.Problem":
 
 def phase_data(problem, u, params) -> dict:
     """``{"phase_l", "phase_r", "phase_u0"}`` at the solution ``u`` of ``problem`` (see :func:`phase_fixed`)."""
-
 
     J = np.asarray(jax.jit(problem.jac_u)(np.asarray(u), as_param_dict(problem.param_values(params))))
     U, s, Vt = np.linalg.svd(J)
@@ -781,7 +774,6 @@ class OCellCascade:
 def _relative_smin(problem, u, values) -> float:
     """``s_min / s_max`` of ``F_u`` at ``u``: ~1e-9 or below on a continuous family of solutions."""
 
-
     J = np.asarray(jax.jit(problem.jac_u)(np.asarray(u), as_param_dict(problem.param_values(values))))
     s = np.linalg.svd(J, compute_uv=False)
     return float(s[-1] / s[0])
@@ -815,7 +807,6 @@ def o_cell_cascade(cells: str, *, n: int = 15, w_over_t: float = 8.0, legs: int 
     ring keeps only a mirror symmetry (through the ``O`` cell, for one cell) and the mirror
     in ``z``, so the all-``I`` ring's double points split into pairs of simple ones.
     """
-
     say = log or (lambda s: None)
     opts = _opts(options)
     t_all = time.perf_counter()
@@ -931,7 +922,6 @@ def seven_offset_loops(u_seven_loop, gamma_seven_loop: float, *, gamma: float = 
     Raises:
         ContinuationError: a step did not reach its target, or no crossing is the state.
     """
-
     say = log or (lambda s: None)
     n = 15
     pattern = "I" * cell + "O" + "I" * (n - cell - 1)
