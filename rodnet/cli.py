@@ -25,7 +25,15 @@ from continuation.problem import ProblemError
 from continuation.store import StoreError, list_branches, load, save_branch
 from continuation.trace import ContinuationError
 from continuation.tree import tree_plans
-from rodnet.cli_options import CliError, add_scene_options, finite, positive_int, scene_kwargs, value_list
+from rodnet.cli_options import (
+    CliError,
+    add_scene_options,
+    check_rigidity_options,
+    finite,
+    positive_int,
+    scene_kwargs,
+    value_list,
+)
 from rodnet.cli_sweep import add_sweep_parser
 from rodnet.errors import RodnetError
 from rodnet.plot import diagram
@@ -62,7 +70,6 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _version() -> str:
-
     try:
         return version("rodnet")
     except PackageNotFoundError:
@@ -96,7 +103,6 @@ def _refuse_clobber(path: str, force: bool, what: str = "output file"):
 
 # -- commands ---------------------------------------------------------------------------------
 def cmd_trace(args) -> int:
-
     kw = scene_kwargs(args)
     scene = build_scene(args.scene, **kw)
     problem = scene.problem
@@ -131,7 +137,6 @@ def cmd_trace(args) -> int:
 def _check_out(path: str, force: bool, branch: str):
     """An existing file may gain branches, but an existing branch is never replaced without --force."""
     if os.path.exists(path):
-
         names = list_branches(path)  # StoreError for a foreign or broken file
         if branch in names and not force:
             raise CliError(f"branch {branch!r} already exists in {path}; pass --force to replace it or use --branch")
@@ -158,16 +163,6 @@ def _print_specials(branches, stream=None):
         unit = "deg" if branches[0].units.get(param, "") == "rad" else ""
         print(f"{name:<18} {label:<6} {kind:<5} {mult:>4} {param + ('/' + unit if unit else ''):<10} {x:>14.8f} "
               + " ".join(f"{ms.get(m, float('nan')):>12.6f}" for m in mnames) + f"  {mode}", file=stream)
-
-
-def _load_all(path):
-
-    return load(path)
-
-
-def _load_one(path, name):
-
-    return load(path, name)
 
 
 def _unit_suffix(br) -> str:
@@ -232,7 +227,7 @@ def _runs_text(runs) -> str:
 
 
 def cmd_info(args) -> int:
-    branches = _load_all(args.file)
+    branches = load(args.file)
     out = {"branches": []}
     for name, br in branches.items():
         specials = []
@@ -286,7 +281,6 @@ def cmd_info(args) -> int:
 
 def _unfinished(path, branches) -> list[str]:
     """Branches still running and trees whose plan is not carried out to the end (names)."""
-
     names = [b["name"] for b in branches if b["status"] == "running"]
     for plan in tree_plans(path).values():
         if plan.name not in {b["name"] for b in branches}:
@@ -304,7 +298,7 @@ def cmd_plot(args) -> int:
 
 
     _refuse_clobber(args.out, args.force)
-    branches = _load_all(args.file)
+    branches = load(args.file)
     names = args.branch or list(branches)
     missing = [n for n in names if n not in branches]
     if missing:
@@ -343,7 +337,6 @@ def _point_at(branch, at: str):
     default the first) where ``NAME`` passes ``VALUE``; a value the branch never
     reaches is refused with its range, and a value passed several times is named.
     """
-
     if "=" not in at:
         return _find(branch, at).index, None
     name, _, value = at.partition("=")
@@ -393,7 +386,7 @@ def cmd_render(args) -> int:
 
 
     _refuse_clobber(args.out, args.force)
-    br = _load_one(args.file, args.branch)
+    br = load(args.file, args.branch)
     index, target = _point_at(br, args.at)
     scene = scene_from_description(br.description)
     pt = br.point(index)
@@ -409,7 +402,6 @@ def cmd_render(args) -> int:
     ax = fig.add_subplot(projection="3d")
     title = ", ".join(f"{k}={_to_display(br.units, k, v):.4g}" for k, v in params.items())
     if args.mode is not None:
-
         res = stab.stability(scene, (u, params), n_modes=max(args.mode, 1))
         render_mode(scene, (u, params), res, args.mode - 1, ax=ax,
                     title=f"{br.name}: {title}\nmode {args.mode}: eigenvalue {res.eigenvalues[args.mode - 1]:.4g}, "
@@ -422,8 +414,7 @@ def cmd_render(args) -> int:
 
 
 def cmd_locus(args) -> int:
-
-    br = _load_one(args.file, args.branch)
+    br = load(args.file, args.branch)
     scene = scene_from_description(br.description)
     problem = scene.problem
     br.problem = problem
@@ -455,7 +446,6 @@ def cmd_locus(args) -> int:
 
 
 def cmd_resume(args) -> int:
-
     done = resume_file(args.file, args.branch, log=lambda m: print(m, file=sys.stderr))
     if all(how == "stored" for _, how in done):
         print(f"{args.file}: nothing to resume (every branch is finished: "
@@ -519,13 +509,9 @@ def cmd_demo(args) -> int:
 
 # -- parser -----------------------------------------------------------------------------------
 def cmd_discover(args) -> int:
-
     if args.scene != "ring":
         raise CliError(f"discover knows the ring scene only, not {args.scene!r}")
-    if (args.a is None) != (args.b is None):
-        raise CliError("give both --a and --b, or neither")
-    if args.a is not None and args.w_over_t is not None:
-        raise CliError("give either --w-over-t or --a/--b, not both")
+    check_rigidity_options(args)
     if args.singular < 0:
         raise CliError(f"--singular {args.singular}: give 0 or more directions")
     n = args.n if args.n is not None else 6
@@ -535,7 +521,6 @@ def cmd_discover(args) -> int:
     if not 0.0 < args.at < 180.0:
         raise CliError(f"--at {args.at:g} deg: gamma must lie in (0, 180) deg")
     if os.path.exists(args.out):
-
         taken = [b for b in list_branches(args.out) if b.startswith(f"{args.prefix}-")]  # StoreError for a foreign file
         if taken and not args.force:
             raise CliError(f"{args.out} already holds {', '.join(taken)}; pass --force to replace them or use --prefix")

@@ -14,7 +14,8 @@ import math
 from rodnet.errors import RodnetError
 from rodnet.scenes.from_file import read_network_file
 
-__all__ = ["CliError", "finite", "positive", "value_list", "positive_int", "add_scene_options", "scene_kwargs"]
+__all__ = ["CliError", "finite", "positive", "value_list", "positive_int", "add_scene_options", "scene_kwargs",
+           "check_rigidity_options"]
 
 
 class CliError(RodnetError):
@@ -97,10 +98,15 @@ def scene_kwargs(args) -> dict:
             raise CliError("the network scene needs --file NET.json (or .toml): nodes, strips, ends, materials")
         if args.w_over_t is not None or args.a is not None:
             raise CliError("the network scene takes its materials from --file, not --w-over-t/--a/--b")
-
         kw = {"description": read_network_file(args.file), "segments": args.segments, "steps": args.steps}
+    check_rigidity_options(args)
+    return kw
+
+
+def check_rigidity_options(args) -> None:
+    """:class:`CliError` unless the rigidities are given as ``--w-over-t`` or as the pair
+    ``--a``/``--b`` (or not at all), never both ways."""
     if (args.a is None) != (args.b is None):
         raise CliError("give both --a and --b, or neither")
     if args.a is not None and args.w_over_t is not None:
         raise CliError("give either --w-over-t or --a/--b, not both")
-    return kw
