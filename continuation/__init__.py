@@ -10,16 +10,22 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
+from .errors import ContinuationError, EngineError, LabelError, ProblemError, StatusError, StoreError  # noqa: E402
 from .branch import Branch, Point, SpecialPoint  # noqa: E402
+from .status import BranchStatus  # noqa: E402
 from .newton import NewtonResult, newton  # noqa: E402
 from .options import ContinuationOptions  # noqa: E402
-from .problem import Problem, ProblemError  # noqa: E402
-from .trace import BranchStart, ContinuationError, continue_branch, trace  # noqa: E402
-from .switch import switch  # noqa: E402
+from .problem import Problem, as_param_dict  # noqa: E402
+from .stepper import Stepper  # noqa: E402
+from .trace import BranchStart, continue_branch, stepper, trace  # noqa: E402
+from .nullspace import kernel_at  # noqa: E402
+from .switch import branch_tangent, switch  # noqa: E402
 from .join import trace_both  # noqa: E402
-from .locus import locus, locus_values  # noqa: E402
+from .tree import TreePlan, resume_tree, trace_tree  # noqa: E402
+from .locus import augmented_problem, locus, locus_values  # noqa: E402
+from .implicit import Equilibrium, equilibrium, special_point, special_point_inputs  # noqa: E402
 from .batch import BatchResult, batch_newton  # noqa: E402
-from .store import load  # noqa: E402
+from .store import BranchWriter, list_branches, load, open_for_resume  # noqa: E402
 from .store import save_branch as save  # noqa: E402  (continuation.save(branch, path, name))
 from .deflation import (  # noqa: E402
     DeflatedContinuation,
@@ -34,26 +40,54 @@ from .deflation import (  # noqa: E402
 )
 
 __all__ = [
-    "BatchResult",
-    "Branch",
-    "BranchStart",
-    "ContinuationError",
-    "ContinuationOptions",
-    "NewtonResult",
-    "Point",
-    "Problem",
+    # errors of input
+    "EngineError",
     "ProblemError",
+    "StatusError",
+    "LabelError",
+    "StoreError",
+    "ContinuationError",
+    # problems and results
+    "Problem",
+    "as_param_dict",
+    "Branch",
+    "BranchStatus",
+    "Point",
     "SpecialPoint",
-    "continue_branch",
+    "ContinuationOptions",
+    # equilibria and special points
+    "NewtonResult",
     "newton",
+    "Equilibrium",
+    "equilibrium",
+    "special_point",
+    "special_point_inputs",
+    "kernel_at",
+    "BatchResult",
+    "batch_newton",
+    # continuation
+    "BranchStart",
+    "Stepper",
+    "stepper",
     "trace",
     "trace_both",
+    "continue_branch",
     "switch",
+    "branch_tangent",
+    "TreePlan",
+    "trace_tree",
+    "resume_tree",
+    # two-parameter loci
+    "augmented_problem",
     "locus",
     "locus_values",
+    # files
+    "BranchWriter",
+    "list_branches",
     "load",
+    "open_for_resume",
     "save",
-    "batch_newton",
+    # deflation
     "DeflatedContinuation",
     "DeflatedSolve",
     "DeflationOptions",

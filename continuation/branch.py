@@ -25,6 +25,9 @@ from typing import Any
 
 import numpy as np
 
+from .errors import LabelError
+from .status import BranchStatus
+
 __all__ = ["Point", "SpecialPoint", "Branch", "SPECIAL_KINDS"]
 
 SPECIAL_KINDS = ("fold", "bp", "event", "end", "user")
@@ -106,10 +109,19 @@ class Branch:
         self.options = dict(options or {})
         self.parent = parent
         self.parent_point = int(parent_point)
-        self.status = status
+        self.status = status  # coerced to a BranchStatus (checked)
         self.problem = problem
         self.special: list[SpecialPoint] = []
         self._points: list[Point] = []
+
+    @property
+    def status(self) -> BranchStatus:
+        """``running``, ``complete`` or ``failed: <reason>`` (a :class:`BranchStatus`)."""
+        return self._status
+
+    @status.setter
+    def status(self, value) -> None:
+        self._status = BranchStatus(value)
 
     # -- building ---------------------------------------------------------------------
     def append(self, point: Point) -> int:
@@ -184,7 +196,7 @@ class Branch:
             return self.params[name]
         if name in self.measure_names:
             return self.measures[name]
-        raise KeyError(
+        raise LabelError(
             f"{name!r} is neither a parameter nor a measure of branch {self.name!r}; "
             f"parameters: {', '.join(self.param_names)}; measures: {', '.join(self.measure_names)}"
         )
@@ -194,7 +206,7 @@ class Branch:
             if s.label == label:
                 return s
         labels = ", ".join(s.label for s in self.special) or "none"
-        raise KeyError(f"branch {self.name!r} has no special point {label!r}; it has: {labels}")
+        raise LabelError(f"branch {self.name!r} has no special point {label!r}; it has: {labels}")
 
     def specials(self, kind: str | None = None) -> list[SpecialPoint]:
         return [s for s in self.special if kind is None or s.kind == kind]

@@ -37,6 +37,7 @@ from .branch import Branch, Point, SpecialPoint
 from .host_special import HostSpecialPoint
 from .options import ContinuationOptions
 from .problem import Problem
+from .status import BranchStatus
 
 __all__ = ["HostLocus"]
 
@@ -148,16 +149,16 @@ class HostLocus:
             pt = branch.point(index)
             branch.add_special(SpecialPoint(kind="end", label="END", index=index, params=pt.params,
                                             measures=pt.measures, info={"reason": reason}))
-            branch.status = "complete"
+            branch.status = BranchStatus.COMPLETE
             return branch
 
         first = self.host.solve(np.asarray(w0, dtype=np.float64), self._at(mu0), self.data, tol=options.tol,
                                 max_iter=max(50, options.max_iterations))
         if not first.converged:
-            branch.status = f"failed: the start did not converge (max|R| = {first.residual_norm:.3e})"
+            branch.status = BranchStatus.failure(f"the start did not converge (max|R| = {first.residual_norm:.3e})")
             return branch
         if not (lo <= mu0 <= hi):
-            branch.status = f"failed: the start {self.param2}={mu0:.6g} lies outside the bounds [{lo:.6g}, {hi:.6g}]"
+            branch.status = BranchStatus.failure(f"the start {self.param2}={mu0:.6g} lies outside the bounds [{lo:.6g}, {hi:.6g}]")
             return branch
         xa = np.concatenate([first.w, [mu0]])
         e_mu = np.zeros(self.nw + 1)
@@ -177,8 +178,8 @@ class HostLocus:
                 if got is None or float(ta @ tb) < cos_max:
                     if ds <= options.ds_min * (1 + 1e-12):
                         why = "corrector did not converge" if got is None else "tangent turned too sharply"
-                        branch.status = (f"failed: {why} at the minimum step ds={options.ds_min:g} "
-                                         f"from {self.param2}={xa[-1]:.10g}")
+                        branch.status = BranchStatus.failure(f"{why} at the minimum step ds={options.ds_min:g} "
+                                                             f"from {self.param2}={xa[-1]:.10g}")
                         return branch
                     ds = max(ds * options.shrink, options.ds_min)
                     continue
@@ -189,7 +190,7 @@ class HostLocus:
                     if landed is None:
                         ds = max(ds * options.shrink, options.ds_min)
                         if ds <= options.ds_min * (1 + 1e-12):
-                            branch.status = f"failed: could not land on the bound {self.param2}={bound:g}"
+                            branch.status = BranchStatus.failure(f"could not land on the bound {self.param2}={bound:g}")
                             return branch
                         continue
                     xe, je = landed
@@ -206,5 +207,5 @@ def end_at_last(branch: Branch, reason: str) -> Branch:
     pt = branch.point(index)
     branch.add_special(SpecialPoint(kind="end", label="END", index=index, params=pt.params, measures=pt.measures,
                                     info={"reason": reason}))
-    branch.status = "complete"
+    branch.status = BranchStatus.COMPLETE
     return branch

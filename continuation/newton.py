@@ -17,6 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .errors import ProblemError
 from .problem import Problem
 
 __all__ = ["NewtonResult", "newton", "newton_kernel"]
@@ -79,5 +80,5 @@ def newton(problem: Problem, u0, params=None, *, tol: float = 1e-10, max_iter: i
     p = problem.inputs(problem.param_values(params))
     u0 = jnp.asarray(np.asarray(u0, dtype=np.float64))
     if u0.shape != (problem.n_unknowns,):
-        raise ValueError(f"u0 has shape {u0.shape}, the problem has {problem.n_unknowns} unknowns")
+        raise ProblemError(f"u0 has shape {u0.shape}, the problem has {problem.n_unknowns} unknowns")
     return newton_kernel(problem)(u0, p, jnp.asarray(np.float64(tol)), jnp.asarray(np.int32(max_iter)))

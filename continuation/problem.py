@@ -41,13 +41,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .errors import ProblemError
+
 jax.config.update("jax_enable_x64", True)
 
 __all__ = ["Problem", "ProblemError", "as_param_dict"]
-
-
-class ProblemError(ValueError):
-    """A problem, parameter or option that cannot be used, with the reason."""
 
 
 def as_param_dict(values: Mapping[str, Any]) -> dict[str, jax.Array]:

@@ -99,6 +99,8 @@ import h5py
 import numpy as np
 
 from .branch import SPECIAL_KINDS, Branch, Point, SpecialPoint
+from .errors import StoreError
+from .status import BranchStatus, StatusError
 
 __all__ = [
     "StoreError",
@@ -144,10 +146,6 @@ _REQUIRED_ATTRS = (
 )
 
 
-class StoreError(Exception):
-    """A branch file or branch that cannot be read or written, with the reason."""
-
-
 def _creator() -> str:
     try:
         return f"rodnet {version('rodnet')}"
@@ -183,12 +181,11 @@ def _check_name(name) -> str:
     return name
 
 
-def _check_status(status) -> str:
-    if not isinstance(status, str) or not (
-        status in ("running", "complete") or status.startswith("failed: ")
-    ):
-        raise StoreError(f"branch status must be 'running', 'complete' or 'failed: <why>', got {status!r}")
-    return status
+def _check_status(status) -> BranchStatus:
+    try:
+        return BranchStatus(status)
+    except StatusError:
+        raise StoreError(f"branch status must be 'running', 'complete' or 'failed: <why>', got {status!r}") from None
 
 
 def _check_names(names: Iterable[str], what: str) -> tuple[str, ...]:
@@ -400,7 +397,7 @@ class _Meta:
         a["param"] = self.param
         a["parent"] = self.parent
         a["parent_point"] = np.int64(self.parent_point)
-        a["status"] = self.status
+        a["status"] = str(self.status)
         a["options"] = self.options_json
         if created is not None:
             a["created"] = created
@@ -907,7 +904,7 @@ class BranchWriter:
         status = _check_status(status)
         with self._session() as f:
             try:
-                self._group(f).attrs["status"] = status
+                self._group(f).attrs["status"] = str(status)
             except StoreError:
                 raise
             except Exception as error:
@@ -1003,7 +1000,7 @@ def _read_branch(g: h5py.Group, path: str, name: str) -> Branch:
             options=m["options"],
             parent=m["parent"] or None,
             parent_point=m["parent_point"],
-            status=m["status"],
+            status=_check_status(m["status"]),
             problem=None,
         )
         u, tangent = data["u"], data["tangent"]

@@ -41,6 +41,7 @@ import numpy as np
 from .branch import Branch
 from .join import join_halves
 from .problem import Problem, ProblemError
+from .status import BranchStatus
 from .store import (
     StoreError,
     delete_branch,
@@ -174,7 +175,7 @@ def trace_tree(problem: Problem, start, plan: TreePlan, *, path=None, force: boo
                 os.remove(path)
             else:
                 delete_file_attribute(path, PLAN_PREFIX + plan.name)
-        elif load(path, plan.name).status.startswith("failed"):
+        elif load(path, plan.name).status.failed:
             # stored as failed with its reason: nothing is left to resume
             write_file_attribute(path, PLAN_PREFIX + plan.name, dataclasses.replace(plan, finished=True).to_json())
         raise
@@ -296,7 +297,7 @@ def _child(problem, st: BranchStart, cname: str, path, existing, force, stream, 
                 failed = Branch(start.param, tuple(problem.params), tuple(problem.measures), problem.n_unknowns,
                                 name=kw.get("name", cname), description=problem.description, units=problem.units,
                                 parent=start.parent, parent_point=start.parent_point,
-                                status=f"failed: {error}", problem=problem)
+                                status=BranchStatus.failure(str(error)), problem=problem)
                 return failed
         return begin
 

@@ -21,9 +21,8 @@ import numpy as np
 import continuation as C
 import rodnet.stability as stab
 from continuation.join import join_halves
-from continuation.problem import ProblemError
-from continuation.store import StoreError, list_branches, load, save_branch
-from continuation.trace import ContinuationError
+from continuation.errors import EngineError
+from continuation.store import list_branches, load, save_branch
 from continuation.tree import tree_plans
 from rodnet.cli_options import (
     CliError,
@@ -125,9 +124,9 @@ def cmd_trace(args) -> int:
                           stability_elements=args.stability_elements if args.stability else None,
                           stability_every=args.stability_every)
     _print_specials(branches)
-    failed = [br for br in branches if br.status.startswith("failed")]
+    failed = [br for br in branches if br.status.failed]
     for br in failed:
-        print(f"failed: {br.name} ({br.status[len('failed: '):]})", file=sys.stderr)
+        print(f"failed: {br.name} ({br.status.reason})", file=sys.stderr)
     if args.stability:
         for br in branches:
             print(f"{br.name}: unstable directions {_runs_text(stability_runs(br))} ({br.param}{_unit_suffix(br)})")
@@ -455,7 +454,7 @@ def cmd_resume(args) -> int:
     for br, how in done:
         print(f"{br.name}: {words[how]}; {len(br)} points, {br.status}")
     _print_specials([br for br, _ in done])
-    failed = [br.name for br, _ in done if br.status.startswith("failed")]
+    failed = [br.name for br, _ in done if br.status.failed]
     if failed:
         print(f"failed: {', '.join(failed)}", file=sys.stderr)
     return 0 if not failed else 1
@@ -644,7 +643,7 @@ def main(argv=None) -> int:
     # the engine's errors of input beside rodnet's (rodnet.errors); imported after parsing, so
     # that --help and --version do not load the engine
 
-    input_errors = (RodnetError, ProblemError, StoreError, ContinuationError)
+    input_errors = (RodnetError, EngineError)
     try:
         code = args.func(args)
         sys.stdout.flush()  # a closed pipe shows here, not at interpreter exit

@@ -9,9 +9,10 @@ every other exception is a bug in rodnet and is shown with its traceback.
 The subclasses that describe a bad value also subclass :class:`ValueError` (and
 :class:`MissingFileError` :class:`FileNotFoundError`), so code that catches the built-in
 exception keeps working. The engine (:mod:`continuation`, which knows nothing of rodnet)
-has its own errors of input, :class:`continuation.problem.ProblemError`,
-:class:`continuation.store.StoreError` and :class:`continuation.trace.ContinuationError`,
-which the command line reports in the same way. This module imports nothing, so that every
+has its own family of errors of input, :class:`continuation.errors.EngineError`
+(:class:`~continuation.errors.ProblemError`, :class:`~continuation.errors.StoreError`,
+:class:`~continuation.errors.ContinuationError`, ...), which the command line reports in the
+same way. This module imports nothing, so that every
 module of rodnet, the light ones included, can raise these.
 """
 
