@@ -59,68 +59,18 @@ class BranchStart:
         return dataclasses.replace(self, direction=-np.asarray(self.direction))
 
 
-def trace(
-    problem: Problem,
-    start,
-    param: str | None = None,
-    *,
-    params: dict | None = None,
-    bounds: tuple[float, float] | None = None,
-    direction: int = 1,
-    options: ContinuationOptions | None = None,
-    callback: Callable[[Branch, int], Any] | None = None,
-    writer=None,
-    path=None,
-    force: bool = False,
-    name: str | None = None,
-    stability: Callable[[np.ndarray, dict], int] | None = None,
-    data: dict | None = None,
-    stability_every: int = 1,
-    **option_changes,
-) -> Branch:
+def trace(problem: Problem, start, param: str | None = None, **kwargs) -> Branch:
     """Trace a branch of ``F(u, p) = 0`` in the parameter ``param``.
 
-    Args:
-        problem: the :class:`Problem`.
-        start: an initial guess ``u0`` of shape ``(n,)`` (first corrected by
-            Newton at ``lam = params[param]``), or a :class:`BranchStart`
-            (e.g. from :func:`continuation.switch`).
-        param: the continued parameter (taken from ``start`` when it is a BranchStart).
-        params: values of the parameters (defaults: ``problem.params``).
-        bounds: ``(lo, hi)`` for the continued parameter; the branch ends
-            exactly on a bound with an ``end`` point.
-        direction: ``+1`` or ``-1``, sign of the first step in ``lam``
-            (ignored for a BranchStart, which carries its direction).
-        options: :class:`ContinuationOptions`; keyword arguments override fields.
-        callback: ``callback(branch, index)`` after every accepted point. A
-            truthy return value ends the branch there (a string is kept as the
-            reason, else ``"callback"``): the points already accepted by then
-            (at most two more: a point is written once its successor is known)
-            are written, the last one becomes an ``end`` point with
-            ``info["reason"]``, and the status is ``"complete"`` -- a stopping
-            rule of the caller's, not a failure.
-        writer: an object with ``append(point)``, ``add_special(sp)``,
-            ``set_status(s)`` (e.g. :class:`continuation.store.BranchWriter`),
-            called as the branch grows so a killed run keeps what it had.
-        path: an HDF5 file to stream the branch into as ``/branches/<name>``
-            (with its options, so :func:`continue_branch` can resume it);
-            an existing branch of that name is refused unless ``force``.
-        name: branch name (required with ``path``).
-        stability: optional ``stability(u, params) -> int`` (number of unstable
-            directions, ``-1`` unknown) evaluated at every ``stability_every``-th
-            point, at every special point and at the points on both sides of
-            each one (so a change of stability is bracketed by its special
-            point); other points store ``-1``.
-        stability_every: ``k >= 1`` (see ``stability``).
-        data: values of the problem's ``data`` arrays for this branch (stored
-            with the branch options so a resume uses the same).
+    Takes the arguments of :func:`stepper` (the start, the continued parameter, the
+    other parameters, bounds, options, a callback, a file to stream into, a stability
+    hook; see there) and runs its loop to the end.
 
     Returns:
-        The :class:`Branch`, whose ``status`` is ``"complete"`` or ``"failed: <why>"``.
+        The :class:`Branch`, whose ``status`` is ``"complete"`` or ``"failed: <why>"``
+        (a :class:`BranchStatus`).
     """
-    st = stepper(problem, start, param, params=params, bounds=bounds, direction=direction, options=options,
-                 callback=callback, writer=writer, path=path, force=force, name=name, stability=stability,
-                 data=data, stability_every=stability_every, **option_changes)
+    st = stepper(problem, start, param, **kwargs)
     try:
         return st.run()
     except ContinuationError as error:
@@ -153,10 +103,9 @@ def stepper(
 ) -> Stepper:
     """The continuation loop of :func:`trace` as a :class:`Stepper`, to drive one step at a time.
 
-    Takes the arguments of :func:`trace`. The start is corrected and analysed (and
-    recorded as the first point) here; each ``stepper.step()`` then makes one
-    accepted step, ``stepper.done`` says when the branch has ended and
-    ``stepper.branch`` holds it. With ``path`` the stepper owns the file's writer:
+    The start is corrected and analysed (and recorded as the first point) here; each
+    ``stepper.step()`` then makes one accepted step, ``stepper.done`` says when the
+    branch has ended and ``stepper.branch`` holds it. With ``path`` the stepper owns the file's writer:
     close it with ``stepper.close()`` or use the stepper as a context manager.
     Raises :class:`ContinuationError` when the start does not converge (a streamed
     branch is then stored as failed, with no points).
