@@ -61,7 +61,11 @@ class Scene:
         ``s in [0, 1]`` of every strip: ``(X (K, n_samples, 3), d1 (K, n_samples, 3))``,
         NumPy float64 (strip order of the network)."""
         s = jnp.linspace(0.0, 1.0, int(n_samples))
-        ys = self.jitted("sample")(jnp.asarray(u, dtype=jnp.float64), as_param_dict(p), s)
+        # a picture needs no fast kernel: the integrator's "step" driver gives the same numbers to
+        # rounding and compiles in about half the time of the unrolled tableau
+        integrator = dataclasses.replace(self.shooting.integrator, method="step")
+        drawing = dataclasses.replace(self.shooting, integrator=integrator)
+        ys = self.jitted("draw_sample", drawing.sample)(jnp.asarray(u, dtype=jnp.float64), as_param_dict(p), s)
         X = ys[..., SLICE_X]
         d1 = directors(ys[..., SLICE_Q])[..., :, 0]
         return np.asarray(X), np.asarray(d1)
