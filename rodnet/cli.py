@@ -304,29 +304,13 @@ def cmd_plot(args) -> int:
         raise CliError(f"{args.file} has no branch {missing[0]!r}; it has: {', '.join(branches)}")
     sel = [branches[n] for n in names]
     for name in (args.x, args.y):
-        _values(sel[0], name)
+        sel[0].values(name)  # a LabelError (an error of input) for a name the branch lacks
     fig, ax = plt.subplots(figsize=(5.5, 4.2))
     diagram(sel, args.x, args.y, ax=ax)
     fig.tight_layout()
     fig.savefig(args.out, dpi=130)
     print(f"wrote {args.out}")
     return 0
-
-
-def _find(branch, label: str):
-    """``branch.find(label)``, a label the branch does not have reported as an error of input."""
-    try:
-        return branch.find(label)
-    except KeyError as error:
-        raise CliError(str(error.args[0])) from None
-
-
-def _values(branch, name: str):
-    """``branch.values(name)``, a name the branch does not have reported as an error of input."""
-    try:
-        return branch.values(name)
-    except KeyError as error:
-        raise CliError(str(error.args[0])) from None
 
 
 def _point_at(branch, at: str):
@@ -337,7 +321,7 @@ def _point_at(branch, at: str):
     reaches is refused with its range, and a value passed several times is named.
     """
     if "=" not in at:
-        return _find(branch, at).index, None
+        return branch.find(at).index, None
     name, _, value = at.partition("=")
     value, _, which = value.partition("#")
     try:
@@ -348,7 +332,7 @@ def _point_at(branch, at: str):
         k = int(which) if which else 1
     except ValueError:
         raise CliError(f"--at {at!r}: after '#' comes the number of the crossing (1, 2, ...)") from None
-    vals = _values(branch, name)
+    vals = branch.values(name)
     unit = _display_unit(branch.units, name)
     v_int = math.radians(v) if unit else v
     lo, hi = float(np.min(vals)), float(np.max(vals))
@@ -419,7 +403,7 @@ def cmd_locus(args) -> int:
     br.problem = problem
     if args.param2 not in problem.params:
         raise CliError(f"--param2 {args.param2!r} is not a parameter of this scene; it has: {', '.join(problem.params)}")
-    sp = _find(br, args.point)
+    sp = br.find(args.point)
     a = _to_internal(problem, args.param2, getattr(args, "from"))
     b = _to_internal(problem, args.param2, args.to)
     out = args.out or args.file
@@ -640,9 +624,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    # the engine's errors of input beside rodnet's (rodnet.errors); imported after parsing, so
-    # that --help and --version do not load the engine
-
+    # the engine's errors of input (continuation.errors) beside rodnet's (rodnet.errors)
     input_errors = (RodnetError, EngineError)
     try:
         code = args.func(args)
