@@ -51,6 +51,7 @@ nav:
       - Scenes: guide/scenes.md
       - Network files: guide/network-files.md
       - Adding a node kind: guide/node-kinds.md
+      - How the code is laid out: guide/architecture.md
   - The paper's numbers: paper-numbers.md
   - Findings:
       - findings/2026-12-22-deflation.md
