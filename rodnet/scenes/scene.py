@@ -61,9 +61,9 @@ class Scene:
         ``s in [0, 1]`` of every strip: ``(X (K, n_samples, 3), d1 (K, n_samples, 3))``,
         NumPy float64 (strip order of the network)."""
         s = jnp.linspace(0.0, 1.0, int(n_samples))
-        # a picture needs no fast kernel: the integrator's "step" driver gives the same numbers to
-        # rounding and compiles in about half the time of the unrolled tableau
-        integrator = dataclasses.replace(self.shooting.integrator, method="step")
+        # a picture needs no fast kernel: the tableau with its stages in a loop ("rolled") gives
+        # the same numbers and compiles in about half the time of the unrolled stages
+        integrator = dataclasses.replace(self.shooting.integrator, method="rolled")
         drawing = dataclasses.replace(self.shooting, integrator=integrator)
         ys = self.jitted("draw_sample", drawing.sample)(jnp.asarray(u, dtype=jnp.float64), as_param_dict(p), s)
         X = ys[..., SLICE_X]
