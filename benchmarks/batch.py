@@ -73,7 +73,7 @@ def part_grid(args, report):
     import continuation as C
     from continuation.batch import batch_newton, seeds_from_branches
     from rodnet.grid import solve_grid
-    from rodnet.registry import build_scene
+    from rodnet.scenes import build_scene
     from rodnet.studies.bigon import approx_lateral_buckling, bp_loci, buckled_from_b1
 
     scene = build_scene("bigon")

@@ -97,7 +97,7 @@ def measure(solver, M, steps, options, repeats=3):
     import numpy as np
 
     import continuation as C
-    from rodnet.registry import build_scene
+    from rodnet.scenes import build_scene
 
     scene = build_scene("bigon", w_over_t=W_OVER_T, segments=M, steps=steps, solver=solver)
     branch, first, _ = _trace_planar(C, scene, options)
@@ -195,7 +195,7 @@ def _child_table_b(repeats):
     """Run in a fresh process: the default setting; prints one JSON line."""
     t_import = time.perf_counter()
     import continuation as C
-    from rodnet.registry import build_scene
+    from rodnet.scenes import build_scene
     from rodnet.study import DEFAULT_OPTIONS
 
     import_s = time.perf_counter() - t_import

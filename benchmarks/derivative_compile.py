@@ -23,7 +23,7 @@ import numpy as np
 
 
 def _bigon():
-    from rodnet.registry import build_scene
+    from rodnet.scenes import build_scene
 
     scene = build_scene("bigon")
     gamma = 45 * math.pi / 180

@@ -21,7 +21,7 @@ import numpy as np  # noqa: E402
 
 import continuation as C  # noqa: E402
 from continuation.kernels import ContinuationKernels
-from rodnet.registry import scene_from_description
+from rodnet.scenes import scene_from_description
 from rodnet.study import DEFAULT_OPTIONS
 
 LEGS = ([3.0, 5.0, 10.0], [1.5, 1.0])

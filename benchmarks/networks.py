@@ -96,7 +96,7 @@ def part_gridshell(out, top, weight):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from rodnet.registry import build_scene
+    from rodnet.scenes import build_scene
     from rodnet.render import render_shape
     from rodnet.scenes.from_file import read_network_file
     from rodnet.study import DEFAULT_OPTIONS

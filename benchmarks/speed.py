@@ -41,7 +41,7 @@ _PRELUDE = """
 import json, math, statistics, sys, time
 import numpy as np
 from continuation.kernels import kernels_for
-from rodnet.registry import build_scene
+from rodnet.scenes import build_scene
 from rodnet.study import DEFAULT_OPTIONS, trace_tree
 
 STATS = {"calls": 0, "newton": 0}

@@ -39,7 +39,7 @@ os.environ.setdefault("RODNET_JAX_CACHE", "off")  # compile times are cold XLA c
 
 import numpy as np  # noqa: E402
 
-from rodnet.registry import build_scene  # noqa: E402
+from rodnet.scenes import build_scene  # noqa: E402
 from rodnet.stability import stability  # noqa: E402
 
 DEG = math.pi / 180

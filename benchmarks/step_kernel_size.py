@@ -27,7 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from continuation.kernels import kernels_for
-from rodnet.registry import build_scene
+from rodnet.scenes import build_scene
 
 SCENES = {"bigon": dict(w_over_t=2.0), "ring": dict(n=6, w_over_t=8.0)}
 

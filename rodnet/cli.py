@@ -36,8 +36,8 @@ from rodnet.cli_options import (
 from rodnet.cli_sweep import add_sweep_parser
 from rodnet.errors import RodnetError
 from rodnet.plot import diagram
-from rodnet.registry import build_scene, scene_from_description
 from rodnet.render import render_mode, render_shape
+from rodnet.scenes.registry import build_scene, scene_from_description
 from rodnet.studies.census import census
 from rodnet.study import DEFAULT_OPTIONS, Progress, resume_file, trace_tree
 

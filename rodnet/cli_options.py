@@ -76,7 +76,7 @@ def add_scene_options(p, *, cells: bool = True):
 
 
 def scene_kwargs(args) -> dict:
-    """The keyword options of :func:`rodnet.registry.build_scene` from parsed ``args``, checked
+    """The keyword options of :func:`rodnet.scenes.build_scene` from parsed ``args``, checked
     against the scene (``--ends`` only for the column, ``--n``/``--cells`` for the ring and the
     hinged arm, ``--file`` for the network); :class:`CliError` for a combination that cannot be used."""
     kw = {"w_over_t": args.w_over_t, "a": args.a, "b": args.b, "segments": args.segments, "steps": args.steps}

@@ -22,7 +22,7 @@ import sys
 from continuation.store import load
 from rodnet.cli_options import add_scene_options, finite, scene_kwargs
 from rodnet.errors import RodnetError
-from rodnet.registry import SCENES, build_scene
+from rodnet.scenes.registry import SCENES, build_scene
 from rodnet.sweeps import SweepError, Task, stored_tasks, sweep, validate
 
 __all__ = ["add_sweep_parser", "cmd_sweep", "tasks_from_cli_json"]

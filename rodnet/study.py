@@ -21,7 +21,7 @@ import numpy as np
 import continuation as C
 from continuation import tree
 from continuation.store import list_branches, load, open_for_resume
-from rodnet.registry import scene_from_description
+from rodnet.scenes.registry import scene_from_description
 from rodnet.scenes.scene import DEFAULT_OPTIONS  # the strip scenes' continuation settings, re-exported
 from rodnet.stability import stability_index
 

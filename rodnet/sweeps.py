@@ -1,7 +1,7 @@
 """Sweeps: many independent traces run in parallel, gathered into one HDF5 file by one writer.
 
 A :class:`Task` is plain data -- a scene description (as
-:func:`rodnet.registry.scene_from_description` accepts and every branch
+:func:`rodnet.scenes.scene_from_description` accepts and every branch
 stores), the continued parameter and its range, other parameter values,
 continuation options, optional branch switching and an optional locus of
 one of the branch's special points. :func:`sweep` runs a list of tasks
@@ -68,7 +68,7 @@ import continuation as C
 from continuation.join import join_halves
 from continuation.store import list_branches, read_file_attribute, save_branch, write_file_attribute
 from rodnet.errors import RodnetError
-from rodnet.registry import scene_from_description
+from rodnet.scenes.registry import scene_from_description
 from rodnet.study import DEFAULT_OPTIONS, trace_tree
 
 __all__ = [

@@ -77,7 +77,7 @@ def test_seeds_interpolate_along_and_between_branches():
 def test_bigon_grid_seeded_from_traced_branches_equals_single_solves():
     """A small (gamma, w/t) grid of the buckled bigon, seeded from branches traced at two w/t."""
     from rodnet.grid import solve_grid
-    from rodnet.registry import build_scene
+    from rodnet.scenes import build_scene
     from rodnet.studies.bigon import buckled_from_b1
 
     scene = build_scene("bigon", segments=2, steps=4)

@@ -23,7 +23,7 @@ import pytest
 import continuation as C
 from continuation.problem import as_param_dict
 from rodnet.material import rigidity_ratios
-from rodnet.registry import build_scene
+from rodnet.scenes import build_scene
 
 DEG = math.pi / 180
 S = np.linspace(0.0, 1.0, 41)  # arc lengths sampled on each strip

@@ -28,7 +28,7 @@ import pytest
 import continuation as C
 from continuation.implicit import equilibrium, special_point, special_point_inputs
 from continuation.newton import newton
-from rodnet.registry import build_scene
+from rodnet.scenes import build_scene
 
 DEG = math.pi / 180
 H = 1e-3  # finite-difference step (rad for angles, and for w/t), Richardson-extrapolated

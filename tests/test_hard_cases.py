@@ -17,7 +17,7 @@ import pytest
 
 import continuation as C
 from rodnet.cli import main
-from rodnet.registry import build_scene
+from rodnet.scenes import build_scene
 from rodnet.study import DEFAULT_OPTIONS, trace_tree
 
 from symmetry_blocks import MirrorBlocks, block_evidence, jacobian_at, mirror_evidence, mirror_matrix, shooting_position_cols

@@ -333,7 +333,7 @@ def test_gridshell_from_data(tmp_path):
     import matplotlib
 
     matplotlib.use("Agg")
-    from rodnet.registry import build_scene
+    from rodnet.scenes import build_scene
     from rodnet.render import render_shape
     from rodnet.scenes.from_file import read_network_file
 

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from continuation.store import StoreError, list_branches, load
-from rodnet.registry import build_scene
+from rodnet.scenes import build_scene
 from rodnet.study import trace_tree
 
 HERE = os.path.dirname(__file__)

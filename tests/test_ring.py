@@ -164,7 +164,7 @@ def test_named_state_scene_shares_the_ring_problem_and_starts_on_the_state(ring6
     (so its compiled kernels), whose ``start(gamma)`` is the named state -- here the exact
     three-loop state, so the reference is ``ring6.start(gamma, "three-loop")`` -- and whose
     ``start(gamma, state)`` is the plain ring's."""
-    from rodnet.registry import build_scene
+    from rodnet.scenes import build_scene
     from rodnet.scenes.ring_states import ring_state
 
     gamma = math.radians(40.0)

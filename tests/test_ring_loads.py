@@ -37,7 +37,7 @@ def test_a_node_force_enters_only_its_force_balance():
 
 
 def test_node_loads_are_checked():
-    from rodnet.registry import scene_from_description
+    from rodnet.scenes import scene_from_description
 
     loaded = ring(6, 8.0, node_loads=((2, (0, 0, 1), (0.5, 0, 0)),))
     # a stored branch's description rebuilds the same (cached) problem, loads included

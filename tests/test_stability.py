@@ -30,7 +30,7 @@ from rodnet.cli import main
 from rodnet.modes import planar_mode_class
 from rodnet.network import Attach, Clamped, FreeRigid, Network, Node, NetworkError, SlidingClamp, Strip
 from rodnet.material import Rigidities
-from rodnet.registry import build_scene
+from rodnet.scenes import build_scene
 from rodnet.stability import StabilityError, mode_shape, stability
 
 DEG = math.pi / 180

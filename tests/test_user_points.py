@@ -8,7 +8,7 @@ import pytest
 
 import continuation as C
 from rodnet.cli import _point_at, main
-from rodnet.registry import build_scene
+from rodnet.scenes import build_scene
 from rodnet.study import trace_tree
 
 VALUES_DEG = (60.0, 90.0)

@@ -14,7 +14,7 @@ import signal
 import sys
 
 import rodnet.study as study
-from rodnet.registry import build_scene
+from rodnet.scenes import build_scene
 
 TREE = dict(w_over_t=2.0, start_deg=1.0, end_deg=100.0, switch="all")
 

@@ -1,27 +1,18 @@
-"""Scene builders: each returns a :class:`rodnet.scenes.scene.Scene`.
+"""Scene builders, each returning a :class:`rodnet.scenes.scene.Scene`, and the one registry of them.
 
-``SCENES`` maps a scene name to its builder; :func:`from_description` rebuilds a
-scene from ``Problem.description`` (the JSON stored with each branch).
+``SCENES`` maps a scene name to its builder; :func:`build_scene` builds one by name from
+keyword options (cached per process), :func:`scene_from_description` (also
+``from_description``) rebuilds one from ``Problem.description``, the JSON stored with each
+branch (:mod:`rodnet.scenes.registry`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-
 from rodnet.errors import SceneError
 from rodnet.scenes.bigon import bigon
 from rodnet.scenes.column import column
+from rodnet.scenes.registry import SCENES, build_scene, from_description, scene_from_description
 from rodnet.scenes.scene import Scene
 
-__all__ = ["Scene", "bigon", "column", "SCENES", "from_description"]
-
-SCENES = {"bigon": bigon, "column": column}
-
-
-def from_description(description: Mapping) -> Scene:
-    """The scene described by ``description`` (``{"scene": name, **builder settings}``)."""
-    settings = dict(description)
-    name = settings.pop("scene", None)
-    if name not in SCENES:
-        raise SceneError(f"unknown scene {name!r}; known: {', '.join(sorted(SCENES))}")
-    return SCENES[name](**settings)
+__all__ = ["Scene", "bigon", "column", "SCENES", "build_scene", "scene_from_description", "from_description",
+           "SceneError"]

@@ -1,7 +1,7 @@
 r"""The single bigon (paper section 5, Figure BigonAnisotropy; appendix "Inside-out flip").
 
 Small functions that compute what ``notebooks/01_bigon.ipynb`` draws. They take
-a bigon scene (``rodnet.registry.build_scene("bigon")``): one scene serves every
+a bigon scene (``rodnet.scenes.build_scene("bigon")``): one scene serves every
 ``w/t``, which is a parameter of its problem (no recompilation). Angles are in
 degrees at this module's interface (``to_deg``, ``from_deg``) and in radians on
 the branches (``branch.params["gamma"]``), as everywhere in rodnet.

@@ -35,8 +35,8 @@ from continuation.implicit import special_point_inputs
 from continuation.newton import newton
 from rodnet.design import Bounded, Design, minimize, squared_distance
 from rodnet.errors import OptionError
-from rodnet.registry import build_scene
 from rodnet.scenes.chain import chain, chain_start, gamma_names, node_positions
+from rodnet.scenes.registry import build_scene
 from rodnet.scenes.ring import ring
 from rodnet.studies.bigon import buckled_cells, planar_branch
 from rodnet.studies.ring import three_loop_pitchfork
