@@ -37,7 +37,7 @@ Parameters stay in ``p`` (traced); nothing continuous is static.
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+from typing import Any, ClassVar
 
 import jax
 import jax.numpy as jnp
@@ -48,13 +48,68 @@ from rodnet.integrate import Integrator
 from rodnet.network import Network, NetworkError
 from rodnet.strip import N_STATES, STATE_NAMES, StripParams, energy_density, rhs, rhs_with_energy
 
-__all__ = ["Shooting"]
+__all__ = ["Shooting", "ShootingOptions"]
 
 NS = N_STATES
 
 
 def _repeat(sp: StripParams, M: int) -> StripParams:
     return jax.tree_util.tree_map(lambda v: jnp.repeat(v, M, axis=0), sp)
+
+
+def _checked_segments(segments) -> int:
+    """``segments`` as an ``int``, or :class:`NetworkError` unless it is a positive integer."""
+    if not isinstance(segments, (int, np.integer)) or isinstance(segments, bool) or segments < 1:
+        raise NetworkError(f"segments per strip must be a positive integer, got {segments!r}")
+    return int(segments)
+
+
+@dataclasses.dataclass(frozen=True)
+class ShootingOptions:
+    """How a scene discretises its strips: the settings of its :class:`Shooting` system.
+
+    One value that a scene builder takes and passes on (to the scenes and states it is
+    built from), and whose fields a scene's description stores flat
+    (``{"segments": 4, "steps": 8, "solver": "dopri8", "method": "tableau", ...}``).
+    Checked when made: the same errors as :class:`Shooting` and
+    :class:`rodnet.integrate.Integrator` give.
+
+    Attributes:
+        segments: ``M`` shooting segments per strip (a positive integer).
+        steps: equal Runge--Kutta steps per segment (a positive integer).
+        solver: ``"dopri8"`` | ``"tsit5"`` | ``"dopri5"`` (stored lower case).
+        method: ``"tableau"`` | ``"rolled"`` | ``"step"`` (:mod:`rodnet.integrate`).
+    """
+
+    segments: int = 4
+    steps: int = 8
+    solver: str = "dopri8"
+    method: str = "tableau"
+
+    FIELDS: ClassVar[tuple[str, ...]] = ("segments", "steps", "solver", "method")
+
+    def __post_init__(self):
+        integrator = Integrator(self.solver, self.steps, self.method)  # checks steps, solver, method
+        object.__setattr__(self, "segments", _checked_segments(self.segments))
+        object.__setattr__(self, "steps", integrator.steps)
+        object.__setattr__(self, "solver", integrator.solver)
+
+    @property
+    def integrator(self) -> Integrator:
+        """The fixed-step integration settings (``solver``, ``steps``, ``method``)."""
+        return Integrator(self.solver, self.steps, self.method)
+
+    def shooting(self, network: Network) -> "Shooting":
+        """The :class:`Shooting` system of ``network`` with these settings."""
+        return Shooting(network, self.segments, self.integrator)
+
+    def replace(self, **fields) -> "ShootingOptions":
+        """These options with ``fields`` (a subset of :attr:`FIELDS`) changed."""
+        return dataclasses.replace(self, **fields)
+
+    def to_json(self) -> dict[str, Any]:
+        """``{"segments", "steps", "solver", "method"}``: the entries of a scene description."""
+        return {"segments": self.segments, "steps": self.steps, "solver": self.solver, "method": self.method}
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -72,9 +127,7 @@ class Shooting:
     integrator: Integrator = Integrator()
 
     def __post_init__(self):
-        if not isinstance(self.segments, (int, np.integer)) or isinstance(self.segments, bool) or self.segments < 1:
-            raise NetworkError(f"segments per strip must be a positive integer, got {self.segments!r}")
-        object.__setattr__(self, "segments", int(self.segments))
+        object.__setattr__(self, "segments", _checked_segments(self.segments))
         K, M = self.network.n_strips, self.segments
         n = NS * K * M + K + self.network.n_node_unknowns
         n_eq = NS * K * (M - 1) + self.network.n_conditions
@@ -91,6 +144,11 @@ class Shooting:
     @property
     def M(self) -> int:
         return self.segments
+
+    @property
+    def options(self) -> ShootingOptions:
+        """The settings of this system (``segments`` and the integrator's)."""
+        return ShootingOptions(self.segments, self.integrator.steps, self.integrator.solver, self.integrator.method)
 
     @property
     def n_states(self) -> int:

@@ -56,14 +56,13 @@ import jax.numpy as jnp
 import numpy as np
 
 from rodnet.errors import SceneError
-from rodnet.integrate import Integrator
 from rodnet.material import scene_material
 from rodnet.modes import planar_mode_class
 from rodnet.network import Attach, Clamped, FreeRigid, Network, Node, Strip
 from rodnet.params import Expr
 from rodnet.rotations import about_d2
-from rodnet.scenes.scene import Scene
-from rodnet.shooting import Shooting
+from rodnet.scenes.scene import Scene, takes_shooting_options
+from rodnet.shooting import ShootingOptions
 
 __all__ = ["bigon", "bigon_network", "planar_bigon_states"]
 
@@ -105,15 +104,13 @@ def planar_bigon_states(gamma, s, length: float = 1.0):
     return jnp.stack(out)
 
 
+@takes_shooting_options(ShootingOptions(segments=4))
 def bigon(
     w_over_t: float = 2.0,
     *,
     a: float | None = None,
     b: float | None = None,
-    segments: int = 4,
-    steps: int = 8,
-    solver: str = "dopri8",
-    method: str = "tableau",
+    shooting_options: ShootingOptions,
     length: float = 1.0,
     gamma: float = math.radians(1.0),
 ) -> Scene:
@@ -123,10 +120,9 @@ def bigon(
         w_over_t: aspect ratio; the rigidities come from it (parameter ``w_over_t``)
             unless ``a`` and ``b`` are both given (then parameters ``a``, ``b``).
         a, b: rigidity ratios given directly (both or neither).
-        segments: shooting segments per strip ``M``.
-        steps: Runge--Kutta steps per segment.
-        solver: ``"dopri8"`` | ``"tsit5"`` | ``"dopri5"``.
-        method: ``"tableau"`` (default) | ``"rolled"`` | ``"step"`` (:mod:`rodnet.integrate`).
+        shooting_options: segments per strip ``M`` (default 4), Runge--Kutta steps per
+            segment, solver and method (:class:`rodnet.shooting.ShootingOptions`; its
+            fields may be given as keywords instead, ``segments=8``).
         length: strip length ``l`` (both strips).
         gamma: default value of the parameter ``gamma`` (rad); 1 degree, since
             ``F_u`` is singular at ``gamma = 0`` (see the module docstring).
@@ -149,7 +145,7 @@ def bigon(
     params = {"gamma": float(gamma), **rig}
     network = bigon_network(material, float(length))
     network.check_params(params)
-    shooting = Shooting(network, segments, Integrator(solver, steps, method))
+    shooting = shooting_options.shooting(network)
     K, M = shooting.K, shooting.M
     iB = network.node_unknown_offset[network.node_index("B")]
     s_starts = jnp.arange(M, dtype=jnp.float64) / M
@@ -195,10 +191,7 @@ def bigon(
     description = {
         "scene": "bigon",
         **rig,
-        "segments": shooting.segments,
-        "steps": shooting.integrator.steps,
-        "solver": shooting.integrator.solver,
-        "method": shooting.integrator.method,
+        **shooting_options.to_json(),
         "length": float(length),
     }
     # Mode classification at branch points: the planar bigon lies in the x-z plane

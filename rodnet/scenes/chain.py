@@ -52,7 +52,6 @@ import numpy as np
 
 from continuation.problem import as_param_dict
 from rodnet.errors import SceneError
-from rodnet.integrate import Integrator
 from rodnet.material import scene_material
 from rodnet.network import (
     Attach,
@@ -68,8 +67,8 @@ from rodnet.network import (
 )
 from rodnet.params import Expr, as_expr
 from rodnet.rotations import about_d2, euler312_to_quat, quat_mul, quat_to_euler312, rotate_about_d2, rotation_matrix
-from rodnet.scenes.scene import Scene
-from rodnet.shooting import Shooting
+from rodnet.scenes.scene import Scene, takes_shooting_options
+from rodnet.shooting import Shooting, ShootingOptions
 
 __all__ = ["chain", "chain_network", "ClampedPose", "gamma_names", "node_positions", "compose_cells",
            "CHAIN_ENDS"]
@@ -217,6 +216,7 @@ def compose_cells(shooting: Shooting, cells: Sequence, gammas: Sequence[float], 
     return u, poses
 
 
+@takes_shooting_options(lambda arguments: ShootingOptions(segments=2 if arguments["ends"] == "ring" else 4))
 def chain(
     n: int = 5,
     w_over_t: float = 8.0,
@@ -224,10 +224,7 @@ def chain(
     ends: str = "free",
     a: float | None = None,
     b: float | None = None,
-    segments: int | None = None,
-    steps: int = 8,
-    solver: str = "dopri8",
-    method: str = "tableau",
+    shooting_options: ShootingOptions,
     gamma: float = math.radians(30.0),
 ) -> Scene:
     """Build the ``n``-cell bigon chain held as ``ends`` (``"free"``, ``"arch"``, ``"ring"``).
@@ -236,10 +233,11 @@ def chain(
         n: number of cells (>= 1; >= 2 for the ring).
         w_over_t: aspect ratio (parameter ``w_over_t``) unless ``a`` and ``b`` are given.
         ends: how the chain is held (module docstring).
-        segments: shooting segments per strip; default 4 for the free chain and the arch
-            (as the single bigon, whose solutions build their starts) and 2 for the
-            ring (as :func:`rodnet.scenes.ring.ring`, whose states start it).
-        steps, solver, method: integrator settings (:class:`rodnet.integrate.Integrator`).
+        shooting_options: shooting segments per strip, default 4 for the free chain and
+            the arch (as the single bigon, whose solutions build their starts) and 2 for the
+            ring (as :func:`rodnet.scenes.ring.ring`, whose states start it), and integrator
+            settings (:class:`rodnet.shooting.ShootingOptions`; its fields may be given as
+            keywords).
         gamma: default value of every ``gamma_i`` (rad).
 
     Returns:
@@ -248,15 +246,12 @@ def chain(
         ``end_angle``. Its ``start`` is scene specific: see :func:`chain_start` (free,
         arch) or ``ring(n, ...).start`` (ring). Built once per structure (cached).
     """
-    if segments is None:
-        segments = 2 if ends == "ring" else 4
     return _chain_core(int(n) if isinstance(n, (int, np.integer)) and not isinstance(n, bool) else n,
-                       None if a is not None else float(w_over_t), a, b, ends, int(segments), int(steps), solver,
-                       method, float(gamma))
+                       None if a is not None else float(w_over_t), a, b, ends, shooting_options, float(gamma))
 
 
 @functools.lru_cache(maxsize=16)
-def _chain_core(n, w_over_t, a, b, ends, segments, steps, solver, method, gamma) -> Scene:
+def _chain_core(n, w_over_t, a, b, ends, shooting_options, gamma) -> Scene:
     if not math.isfinite(gamma):
         raise SceneError(f"gamma must be finite, got {gamma!r}")
     material, rig = scene_material(w_over_t, a=a, b=b)
@@ -266,7 +261,7 @@ def _chain_core(n, w_over_t, a, b, ends, segments, steps, solver, method, gamma)
     if ends == "arch":
         params.update({"end_x": float(n), "end_y": 0.0, "end_angle": 0.0})
     network.check_params(params)
-    shooting = Shooting(network, segments, Integrator(solver, steps, method))
+    shooting = shooting_options.shooting(network)
 
     def epsilon(u, p):
         return jnp.sum(shooting.strip_energies(u, p))
@@ -281,9 +276,7 @@ def _chain_core(n, w_over_t, a, b, ends, segments, steps, solver, method, gamma)
     units = {name: "rad" for name in gamma_names(n)}
     if ends == "arch":
         units["end_angle"] = "rad"
-    description = {"scene": "chain", "n": n, "ends": ends, **rig, "segments": shooting.segments,
-                   "steps": shooting.integrator.steps, "solver": shooting.integrator.solver,
-                   "method": shooting.integrator.method}
+    description = {"scene": "chain", "n": n, "ends": ends, **rig, **shooting_options.to_json()}
     problem = shooting.problem(params, measures=measures, units=units, description=description)
 
     def start(*args, **kwargs):

@@ -39,13 +39,12 @@ import math
 import jax.numpy as jnp
 
 from rodnet.errors import SceneError
-from rodnet.integrate import Integrator
 from rodnet.material import scene_material
 from rodnet.network import Attach, Clamped, Network, NetworkError, Node, Strip
 from rodnet.params import Expr
 from rodnet.scenes.ring import arc_states
-from rodnet.scenes.scene import Scene
-from rodnet.shooting import Shooting
+from rodnet.scenes.scene import Scene, takes_shooting_options
+from rodnet.shooting import ShootingOptions
 
 __all__ = ["closed_strip", "closed_strip_network", "circle_energy"]
 
@@ -63,37 +62,36 @@ def circle_energy(a: float, overcurvature: float, loops: int) -> float:
     return 2.0 * math.pi**2 * a * (loops - overcurvature) ** 2
 
 
-def closed_strip(w_over_t: float = 8.0, *, a: float | None = None, b: float | None = None, segments: int = 4,
-                 steps: int = 8, solver: str = "dopri8", method: str = "tableau",
-                 overcurvature: float = 1.0) -> Scene:
+@takes_shooting_options(ShootingOptions(segments=4))
+def closed_strip(w_over_t: float = 8.0, *, a: float | None = None, b: float | None = None,
+                 shooting_options: ShootingOptions, overcurvature: float = 1.0) -> Scene:
     """Build the closed curved strip scene.
 
     Args:
         w_over_t: aspect ratio (parameter ``w_over_t``) unless ``a`` and ``b`` are given.
         a, b: rigidity ratios given directly (both or neither).
-        segments: shooting segments of the strip (default 4: a 1-loop circle turns
-            by ``2 pi``, a 7-loop one by ``14 pi``; see :func:`closed_strip` in the
-            tests for the refinement).
-        steps, solver, method: see :class:`rodnet.integrate.Integrator`.
+        shooting_options: segments of the strip (default 4: a 1-loop circle turns by
+            ``2 pi``, a 7-loop one by ``14 pi``; see :func:`closed_strip` in the tests for
+            the refinement) and integrator settings (:class:`rodnet.shooting.ShootingOptions`;
+            its fields may be given as keywords).
         overcurvature: default value of ``c = k_n / (2 pi)``.
 
     Returns:
         A :class:`Scene` with parameters ``overcurvature`` and ``w_over_t`` (or ``a``,
         ``b``); ``start(c, loops=1)`` is the exact ``loops``-covered circle (odd ``loops``).
     """
-    return _closed_core(None if a is not None else float(w_over_t), a, b, int(segments), int(steps), solver, method,
-                        float(overcurvature))
+    return _closed_core(None if a is not None else float(w_over_t), a, b, shooting_options, float(overcurvature))
 
 
 @functools.lru_cache(maxsize=16)
-def _closed_core(w_over_t, a, b, segments, steps, solver, method, overcurvature) -> Scene:
+def _closed_core(w_over_t, a, b, shooting_options, overcurvature) -> Scene:
     if not math.isfinite(overcurvature):
         raise SceneError(f"overcurvature must be finite, got {overcurvature!r}")
     material, rig = scene_material(w_over_t, a=a, b=b)
     network = closed_strip_network(material)
     params = {"overcurvature": overcurvature, **rig}
     network.check_params(params)
-    shooting = Shooting(network, segments, Integrator(solver, steps, method))
+    shooting = shooting_options.shooting(network)
     s_starts = jnp.arange(shooting.M, dtype=jnp.float64) / shooting.M
 
     def start(c=None, loops: int = 1):
@@ -120,8 +118,6 @@ def _closed_core(w_over_t, a, b, segments, steps, solver, method, overcurvature)
         params,
         measures={"epsilon": epsilon, "z_max": z_max, "tau_0": tau_0, "mu_max": mu_max},
         units={},
-        description={"scene": "closed-strip", **rig, "segments": shooting.segments,
-                     "steps": shooting.integrator.steps, "solver": shooting.integrator.solver,
-                     "method": shooting.integrator.method},
+        description={"scene": "closed-strip", **rig, **shooting_options.to_json()},
     )
     return Scene("closed-strip", problem, shooting, start)

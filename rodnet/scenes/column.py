@@ -31,12 +31,11 @@ import math
 import jax.numpy as jnp
 
 from rodnet.errors import SceneError
-from rodnet.integrate import Integrator
 from rodnet.material import Rigidities, rigidity_ratios
 from rodnet.network import Attach, Clamped, FreeRigid, Network, Node, SlidingClamp, Strip
 from rodnet.params import Expr
-from rodnet.scenes.scene import Scene
-from rodnet.shooting import Shooting
+from rodnet.scenes.scene import Scene, takes_shooting_options
+from rodnet.shooting import ShootingOptions
 
 __all__ = ["column", "column_network", "ENDS"]
 
@@ -58,14 +57,12 @@ def column_network(ends: str, a: float, b: float, length: float = 1.0, gravity: 
     return Network(nodes, (strip,), gravity)
 
 
+@takes_shooting_options(ShootingOptions(segments=4))
 def column(
     ends: str = "clamped-free",
     w_over_t: float = 2.0,
     *,
-    segments: int = 4,
-    steps: int = 8,
-    solver: str = "dopri8",
-    method: str = "tableau",
+    shooting_options: ShootingOptions,
     length: float = 1.0,
     P: float = 0.5,
     gravity: float | None = None,
@@ -75,7 +72,8 @@ def column(
     Args:
         ends: ``"clamped-free"`` or ``"clamped-sliding"``.
         w_over_t: aspect ratio of the cross section (sets the constant ``a, b``).
-        segments, steps, solver, method: shooting settings (as for the bigon).
+        shooting_options: shooting settings, default 4 segments (as for the bigon; its
+            fields may be given as keywords).
         length: strip length ``l``.
         P: default load.
         gravity: optional constant nondimensional gravity ``g`` (then the straight
@@ -88,7 +86,7 @@ def column(
         raise SceneError(f"length must be positive and finite, got {length!r}")
     a, b = rigidity_ratios(w_over_t)
     network = column_network(ends, a, b, float(length), None if gravity is None else float(gravity))
-    shooting = Shooting(network, segments, Integrator(solver, steps, method))
+    shooting = shooting_options.shooting(network)
     M = shooting.M
     weak = min(a, b)
     s_starts = jnp.arange(M, dtype=jnp.float64) / M
@@ -115,10 +113,7 @@ def column(
         "scene": "column",
         "ends": ends,
         "w_over_t": float(w_over_t),
-        "segments": shooting.segments,
-        "steps": shooting.integrator.steps,
-        "solver": shooting.integrator.solver,
-        "method": shooting.integrator.method,
+        **shooting_options.to_json(),
         "length": float(length),
         **({} if gravity is None else {"gravity": float(gravity)}),
     }

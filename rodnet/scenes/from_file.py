@@ -65,11 +65,10 @@ import numpy as np
 import continuation as C
 from continuation.problem import Problem
 from rodnet.errors import MissingFileError, RodnetError
-from rodnet.integrate import Integrator
 from rodnet.network import Clamped, Network, NetworkError, SlidingClamp
 from rodnet.rotations import euler312_to_quat, quat_conj, quat_mul, rotate_about_d2, tangent
-from rodnet.scenes.scene import Scene
-from rodnet.shooting import Shooting
+from rodnet.scenes.scene import Scene, takes_shooting_options
+from rodnet.shooting import ShootingOptions
 
 __all__ = ["read_network_file", "network_scene", "guess_from_nodes", "check_description", "load_plugins"]
 
@@ -338,9 +337,10 @@ def homotopy_solve(problem: Problem, u0, values: Mapping[str, float], *, tol: fl
     return np.asarray(res.u)
 
 
-def network_scene(description: Mapping, *, segments: int = 2, steps: int = 8, solver: str = "dopri8",
-                  method: str = "tableau") -> Scene:
-    """The scene of a network description (a dict as read by :func:`read_network_file`).
+@takes_shooting_options(ShootingOptions(segments=2))
+def network_scene(description: Mapping, *, shooting_options: ShootingOptions) -> Scene:
+    """The scene of a network description (a dict as read by :func:`read_network_file`),
+    discretised by ``shooting_options`` (default 2 segments; its fields may be given as keywords).
 
     Its problem's parameters are the description's ``params``; ``start(value)`` is the
     node-geometry guess (:func:`guess_from_nodes`) for the continued parameter at
@@ -349,7 +349,7 @@ def network_scene(description: Mapping, *, segments: int = 2, steps: int = 8, so
     description = json.loads(json.dumps(description))  # a plain, JSON-able copy (stored with branches)
     network = check_description(description)
     params = {k: float(v) for k, v in description.get("params", {}).items()}
-    shooting = Shooting(network, segments, Integrator(solver, steps, method))
+    shooting = shooting_options.shooting(network)
     M = shooting.M
     s_starts = np.arange(M, dtype=np.float64) / M
     motion_params = sorted({e.param for n in network.nodes if isinstance(n.kind, Clamped) and n.kind.motion
@@ -405,8 +405,6 @@ def network_scene(description: Mapping, *, segments: int = 2, steps: int = 8, so
         params,
         measures=measures,
         units=units,
-        description={"scene": "network", "description": description, "segments": shooting.segments,
-                     "steps": shooting.integrator.steps, "solver": shooting.integrator.solver,
-                     "method": shooting.integrator.method},
+        description={"scene": "network", "description": description, **shooting_options.to_json()},
     )
     return Scene("network", problem, shooting, start)

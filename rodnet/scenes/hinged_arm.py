@@ -45,13 +45,12 @@ import numpy as np
 
 from rodnet.beam_model import angle_sequence
 from rodnet.errors import SceneError
-from rodnet.integrate import Integrator
 from rodnet.material import scene_material
 from rodnet.network import Attach, Clamped, Network, NetworkError, Node, Pin, Strip
 from rodnet.params import Expr
 from rodnet.rotations import about_d2
-from rodnet.scenes.scene import Scene
-from rodnet.shooting import Shooting
+from rodnet.scenes.scene import Scene, takes_shooting_options
+from rodnet.shooting import ShootingOptions
 
 __all__ = ["hinged_arm", "hinged_arm_network", "linear_arm_states"]
 
@@ -98,16 +97,14 @@ def linear_arm_states(n: int, gamma_1, b, s):
     return jnp.stack(out), node_u
 
 
+@takes_shooting_options(ShootingOptions(segments=2))
 def hinged_arm(
     n: int = 3,
     w_over_t: float = 1.2,
     *,
     a: float | None = None,
     b: float | None = None,
-    segments: int = 2,
-    steps: int = 8,
-    solver: str = "dopri8",
-    method: str = "tableau",
+    shooting_options: ShootingOptions,
     gamma_1: float = math.radians(5.0),
 ) -> Scene:
     """Build the hinged bigon arm of ``n`` cells.
@@ -116,7 +113,8 @@ def hinged_arm(
         n: number of cells ``N_b`` (>= 1); ``2 n`` strips of unit length.
         w_over_t: aspect ratio (parameter ``w_over_t``) unless ``a`` and ``b`` are given.
         a, b: rigidity ratios given directly (both or neither).
-        segments, steps, solver, method: shooting and integration settings.
+        shooting_options: shooting and integration settings, default 2 segments
+            (:class:`rodnet.shooting.ShootingOptions`; its fields may be given as keywords).
         gamma_1: default of the parameter ``gamma_1`` (rad), the clamped joint's angle.
 
     Returns:
@@ -131,7 +129,7 @@ def hinged_arm(
     params = {"gamma_1": float(gamma_1), **rig}
     network = hinged_arm_network(n, material)
     network.check_params(params)
-    shooting = Shooting(network, segments, Integrator(solver, steps, method))
+    shooting = shooting_options.shooting(network)
     K, M = shooting.K, shooting.M
     s_starts = jnp.arange(M, dtype=jnp.float64) / M
     b_default = float(network.strips[0].material(params)[1])
@@ -155,10 +153,7 @@ def hinged_arm(
         "scene": "hinged-arm",
         "n": n,
         **rig,
-        "segments": shooting.segments,
-        "steps": shooting.integrator.steps,
-        "solver": shooting.integrator.solver,
-        "method": shooting.integrator.method,
+        **shooting_options.to_json(),
     }
     problem = shooting.problem(
         params,

@@ -65,17 +65,16 @@ import jax.numpy as jnp
 import numpy as np
 
 from rodnet.errors import SceneError
-from rodnet.integrate import Integrator
 from rodnet.material import scene_material
 from rodnet.network import Attach, Clamped, FrameSpring, FreeRigid, Network, NetworkError, Node, PrescribedFrame, \
     RotationControl, Strip
 from rodnet.params import Expr
 from rodnet.rotations import about_d2, axis_angle, quat_mul, quat_to_euler312, rotation_matrix
 from rodnet.scenes.ring_symmetry import BROKEN_BY, mirror_arrays, mirror_mode
-from rodnet.scenes.scene import Scene
-from rodnet.shooting import Shooting
+from rodnet.scenes.scene import Scene, takes_shooting_options
+from rodnet.shooting import ShootingOptions
 
-__all__ = ["ring", "ring_network", "arc_states", "cell_signs", "CELL_KINDS"]
+__all__ = ["ring", "ring_network", "arc_states", "cell_signs", "CELL_KINDS", "RING_SHOOTING"]
 
 CELL_KINDS = {"I": 0, "O": 1, "S": 2}
 """Cell letters of a ring pattern: inward, outward, S (bigon second mode)."""
@@ -102,6 +101,9 @@ def check_cells(cells: str, n: int | None = None) -> str:
         raise SceneError(f"cell pattern {cells!r} has {len(cells)} cells but the ring has n = {n}")
     return cells
 
+
+RING_SHOOTING = ShootingOptions(segments=2, steps=8)
+"""The ring's shooting settings unless told otherwise: 2 segments per strip, 8 Dopri8 steps each."""
 
 TWIST_PARAM = "twist"
 """The parameter of the prescribed twist of rotation-controlled nodes (``twist_nodes``), rad."""
@@ -392,16 +394,14 @@ def arc_states(q0, x0, curvature, s):
     return jnp.concatenate([jnp.stack([zeros, zeros, zeros], axis=1), curv, q, x], axis=1)
 
 
+@takes_shooting_options(RING_SHOOTING)
 def ring(
     n: int = 6,
     w_over_t: float = 8.0,
     *,
     a: float | None = None,
     b: float | None = None,
-    segments: int = 2,
-    steps: int = 8,
-    solver: str = "dopri8",
-    method: str = "tableau",
+    shooting_options: ShootingOptions,
     gamma: float = math.radians(2.0),
     load_cells: str | None = None,
     gravity: bool = False,
@@ -417,9 +417,9 @@ def ring(
         n: number of cells ``N_b`` (>= 2); ``2 n`` strips of length 1.
         w_over_t: aspect ratio (parameter ``w_over_t``) unless ``a`` and ``b`` are given.
         a, b: rigidity ratios given directly (both or neither; parameters ``a``, ``b``).
-        segments: shooting segments per strip (default 2).
-        steps: Runge--Kutta steps per segment (default 8).
-        solver, method: see :class:`rodnet.integrate.Integrator`.
+        shooting_options: shooting segments per strip (default 2), Runge--Kutta steps
+            per segment (default 8), solver and method (:data:`RING_SHOOTING`,
+            :class:`rodnet.shooting.ShootingOptions`; its fields may be given as keywords).
         gamma: default value of ``gamma`` (rad).
         load_cells: a cell pattern whose ``O`` cells get the applied moment pairs
             of parameter ``load`` (see the module docstring); ``None``: no loads are
@@ -451,8 +451,8 @@ def ring(
     """
     # normalised cache key: w/t is unused when a, b are given
     return _ring_core(int(n) if isinstance(n, (int, np.integer)) and not isinstance(n, bool) else n,
-                        None if w_over_t is None or a is not None else float(w_over_t), a, b, segments, steps,
-                        solver, method, float(gamma), load_cells, bool(gravity),
+                        None if w_over_t is None or a is not None else float(w_over_t), a, b, shooting_options,
+                        float(gamma), load_cells, bool(gravity),
                         check_node_loads(node_loads, int(n)) if isinstance(n, (int, np.integer)) else node_loads,
                         check_twist_nodes(twist_nodes, int(n)) if isinstance(n, (int, np.integer)) else twist_nodes,
                         check_frame_nodes(frame_nodes, int(n)) if isinstance(n, (int, np.integer)) else frame_nodes,
@@ -461,7 +461,7 @@ def ring(
 
 
 @functools.lru_cache(maxsize=64)
-def _ring_core(n, w_over_t, a, b, segments, steps, solver, method, gamma, load_cells, gravity, node_loads=(),
+def _ring_core(n, w_over_t, a, b, shooting_options, gamma, load_cells, gravity, node_loads=(),
                twist_nodes=(), frame_nodes=(), spring_nodes=(), charts=()) -> Scene:
     """The ring scene of :func:`ring` without a named state, cached by its structure
     (``start(gamma, state="circle" | "three-loop")``)."""
@@ -486,7 +486,7 @@ def _ring_core(n, w_over_t, a, b, segments, steps, solver, method, gamma, load_c
                            twist_nodes=twist_nodes or None, frame_nodes=frame_nodes or None,
                            spring_nodes=spring_nodes or None, charts=charts or None)
     network.check_params(params)
-    shooting = Shooting(network, segments, Integrator(solver, steps, method))
+    shooting = shooting_options.shooting(network)
     K, M = shooting.K, shooting.M
     s_starts = jnp.arange(M, dtype=jnp.float64) / M
     last = network.node_unknown_offset[network.node_index(str(n - 1))]
@@ -578,10 +578,7 @@ def _ring_core(n, w_over_t, a, b, segments, steps, solver, method, gamma, load_c
         "scene": "ring",
         "n": int(n),
         **rig,
-        "segments": shooting.segments,
-        "steps": shooting.integrator.steps,
-        "solver": shooting.integrator.solver,
-        "method": shooting.integrator.method,
+        **shooting_options.to_json(),
     }
     if load_cells is not None:
         description["load_cells"] = check_cells(load_cells, n)

@@ -73,8 +73,9 @@ from continuation.problem import as_param_dict
 from rodnet.errors import RodnetError, SceneError
 from rodnet.material import scene_material
 from rodnet.network import PrescribedFrame
-from rodnet.scenes.ring import cell_pattern, check_cells, ring
-from rodnet.scenes.scene import DEFAULT_OPTIONS, Scene
+from rodnet.scenes.ring import RING_SHOOTING, cell_pattern, check_cells, ring
+from rodnet.scenes.scene import DEFAULT_OPTIONS, Scene, takes_shooting_options
+from rodnet.shooting import ShootingOptions
 from rodnet.stability import stability
 
 __all__ = ["build_state", "ring_state", "NAMED_STATES", "RingStateError", "BUILD_TRIES", "STATE_NAMES",
@@ -187,21 +188,21 @@ def s_cell_loads(cells: str, s_cell: int, o_cell: int) -> tuple:
     return tuple((j, (0.0, 0.0, m), (0.0, 0.0, 0.0)) for j, m in sorted(moments.items()) if j != n and m != 0.0)
 
 
-def one_s_cell(n: int, cells: str, rig: dict, *, segments: int = 2, steps: int = 8) -> np.ndarray:
+def one_s_cell(n: int, cells: str, rig: dict, *, shooting_options: ShootingOptions = RING_SHOOTING) -> np.ndarray:
     """The pattern ``cells`` (one ``S`` cell) at :data:`S_GAMMA`, stable, or :class:`RingStateError`."""
     s_cell = cells.index("S") + 1
     base = cells.replace("S", "O")
-    scene = ring(n, segments=segments, steps=steps, **rig)
+    scene = ring(n, shooting_options=shooting_options, **rig)
     params = {**rig, "gamma": S_GAMMA}
     values = scene.problem.param_values(params)
-    u_base = build_state(n, base, S_GAMMA, segments=segments, steps=steps, **rig)
+    u_base = build_state(n, base, S_GAMMA, shooting_options=shooting_options, **rig)
     o_cells = sorted((i + 1 for i, c in enumerate(base) if c == "O" and i + 1 != s_cell),
                      key=lambda j: min((j - s_cell) % n, (s_cell - j) % n))
     if not o_cells:
         raise RingStateError(f"pattern {cells!r}: an S cell is made by loading another O cell, and there is none")
     reached = []
     for o_cell in o_cells:
-        loaded = ring(n, segments=segments, steps=steps, node_loads=s_cell_loads(cells, s_cell, o_cell), **rig)
+        loaded = ring(n, shooting_options=shooting_options, node_loads=s_cell_loads(cells, s_cell, o_cell), **rig)
         b = C.trace(loaded.problem, u_base, "load", params={**params, "load": 0.0},
                     bounds=(-S_LOAD_BOUND, S_LOAD_BOUND), direction=1, detect_bps=False,
                     name=f"S load on cell {o_cell}", **{**_opts(), "max_points": 700})
@@ -220,12 +221,12 @@ def one_s_cell(n: int, cells: str, rig: dict, *, segments: int = 2, steps: int =
                          f"reached only {', '.join(reached) or 'nothing'} at zero load")
 
 
-def _switched_half(scene, base: str, window_deg: tuple, rig: dict, half: int, *, segments: int, steps: int):
+def _switched_half(scene, base: str, window_deg: tuple, rig: dict, half: int, *, shooting_options: ShootingOptions):
     """The start of half ``half`` (1: :func:`continuation.switch`'s direction, 2: its reverse) of the
     branch bifurcating from the first branch point of the planar pattern ``base`` of the 6-ring in
     ``window_deg`` (traced upwards), and that branch point's ``gamma`` (rad)."""
     lo, hi = (math.radians(v) for v in window_deg)
-    u = build_state(6, base, lo, segments=segments, steps=steps, **rig)
+    u = build_state(6, base, lo, shooting_options=shooting_options, **rig)
     b = C.trace(scene.problem, u, "gamma", params={**rig, "gamma": lo}, bounds=(lo, hi), name=base,
                 **{**_opts(), "locate_tol": 1e-10})
     bps = b.specials("bp")
@@ -244,14 +245,14 @@ def _planar_check(scene, u, gamma: float, rig: dict, name: str, g_bp: float):
     return u
 
 
-def bifurcated_pair(scene, gamma: float, rig: dict, half: int, *, segments: int = 2, steps: int = 8):
+def bifurcated_pair(scene, gamma: float, rig: dict, half: int, *, shooting_options: ShootingOptions = RING_SHOOTING):
     """``IIIIIO_1`` (``half = 1``) or ``IIIIIO_2`` (``half = 2``) of a 6-ring at ``gamma`` (rad).
 
     See the module docstring. Raises :class:`RingStateError` when ``IIIIIO`` has no
     branch point in :data:`PAIR_WINDOW_DEG` or ``gamma`` is outside the stable part
     of the bifurcated branch (between its fold and the branch point where it ends).
     """
-    start, g_bp = _switched_half(scene, "IIIIIO", PAIR_WINDOW_DEG, rig, half, segments=segments, steps=steps)
+    start, g_bp = _switched_half(scene, "IIIIIO", PAIR_WINDOW_DEG, rig, half, shooting_options=shooting_options)
     # the bifurcated half runs down to its fold and back up; it ends just above the
     # branch point, on the stable part (small steps: the fold is 0.6 deg away)
     pair = C.trace(scene.problem, start, bounds=(math.radians(60.0), g_bp + math.radians(0.05)),
@@ -276,7 +277,8 @@ T2_WINDOW_DEG = (75.0, 81.0)
 """Where planar ``IIIIOO`` is traced to find T2's supercritical branch point 5 (w/t = 8: 77.8871 deg)."""
 
 
-def twisted_two(scene, gamma: float, rig: dict, *, half: int = 1, segments: int = 2, steps: int = 8):
+def twisted_two(scene, gamma: float, rig: dict, *, half: int = 1,
+                shooting_options: ShootingOptions = RING_SHOOTING):
     """``T2`` of a 6-ring at ``gamma`` (rad): two consecutive cells turned over.
 
     Turning a cell over by half a turn about its chain direction makes an ``I`` cell an
@@ -289,10 +291,10 @@ def twisted_two(scene, gamma: float, rig: dict, *, half: int = 1, segments: int 
     """
     lo, hi = (math.radians(v) for v in T2_WINDOW_DEG)
     if gamma >= hi:
-        return build_state(6, "IIIIOO", gamma, segments=segments, steps=steps, **rig)
-    start, g_bp = _switched_half(scene, "IIIIOO", T2_WINDOW_DEG, rig, half, segments=segments, steps=steps)
+        return build_state(6, "IIIIOO", gamma, shooting_options=shooting_options, **rig)
+    start, g_bp = _switched_half(scene, "IIIIOO", T2_WINDOW_DEG, rig, half, shooting_options=shooting_options)
     if gamma >= g_bp:
-        return build_state(6, "IIIIOO", gamma, segments=segments, steps=steps, **rig)
+        return build_state(6, "IIIIOO", gamma, shooting_options=shooting_options, **rig)
     pair = C.trace(scene.problem, start, bounds=(float(gamma), g_bp + math.radians(0.05)), name="T2",
                    detect_bps=False, **{**_opts(), "max_points": 1000})
     last = pair.point(len(pair) - 1)
@@ -319,7 +321,8 @@ def _falling_half(branch, label: str):
     return min(halves, key=lambda h: h.direction[-1])
 
 
-def twisted_three(scene, gamma: float, rig: dict, *, half: int = 1, segments: int = 2, steps: int = 8):
+def twisted_three(scene, gamma: float, rig: dict, *, half: int = 1,
+                  shooting_options: ShootingOptions = RING_SHOOTING):
     """``T3`` of a 6-ring at ``gamma`` (rad): three consecutive cells turned over.
 
     As for :func:`twisted_two`, a cell turned over is an ``O`` cell: above its supercritical
@@ -332,10 +335,10 @@ def twisted_three(scene, gamma: float, rig: dict, *, half: int = 1, segments: in
     """
     lo, hi = (math.radians(v) for v in T3_WINDOW_DEG)
     if gamma >= hi:
-        return build_state(6, "IIIOOO", gamma, segments=segments, steps=steps, **rig)
-    start, g7 = _switched_half(scene, "IIIOOO", T3_WINDOW_DEG, rig, half, segments=segments, steps=steps)
+        return build_state(6, "IIIOOO", gamma, shooting_options=shooting_options, **rig)
+    start, g7 = _switched_half(scene, "IIIOOO", T3_WINDOW_DEG, rig, half, shooting_options=shooting_options)
     if gamma >= g7:
-        return build_state(6, "IIIOOO", gamma, segments=segments, steps=steps, **rig)
+        return build_state(6, "IIIOOO", gamma, shooting_options=shooting_options, **rig)
     floor = math.radians(T3_SPLIT_FLOOR_DEG)
     pair = C.trace(scene.problem, start, bounds=(max(float(gamma), floor), g7 + math.radians(0.05)), name="T3 pair",
                    **{**_opts(), "max_points": 1000, "max_bps": 1})
@@ -394,9 +397,12 @@ def convert_nodes(src, dst, u, params) -> np.ndarray:
     return np.asarray(dst.shooting.pack(Y, mu, jnp.asarray(np.concatenate(out))))
 
 
+@takes_shooting_options(RING_SHOOTING)
 def build_state(n: int, cells: str, gamma: float, *, w_over_t: float | None = 8.0, a=None, b=None,
-                segments: int = 2, steps: int = 8, tries=BUILD_TRIES, grow: bool = True) -> np.ndarray:
-    """The ring state named ``cells`` at ``gamma`` (rad), ``u`` float64 for ``ring(n, ...)``.
+                shooting_options: ShootingOptions, tries=BUILD_TRIES, grow: bool = True) -> np.ndarray:
+    """The ring state named ``cells`` at ``gamma`` (rad), ``u`` float64 for ``ring(n, ...)``
+    with the same ``shooting_options`` (default :data:`rodnet.scenes.ring.RING_SHOOTING`; its
+    fields may be given as keywords).
 
     An I/O pattern is built by the load homotopy from the circle (``tries``); if none reads
     the pattern and ``grow``, by :func:`grown_cell` from a pattern with one ``O`` cell fewer.
@@ -406,27 +412,27 @@ def build_state(n: int, cells: str, gamma: float, *, w_over_t: float | None = 8.
         RingStateError: no homotopy reached the pattern, or it does not extend to ``gamma``.
     """
     _, rig = scene_material(w_over_t, a=a, b=b)  # the parameter values: {"w_over_t"} or {"a", "b"}
-    kw = dict(segments=segments, steps=steps, **rig)
+    kw = dict(shooting_options=shooting_options, **rig)
     scene = ring(n, **kw)
     if cells == "three-loop":
         return np.asarray(scene.start(gamma, "three-loop"))
     if cells in ("IIIIIO_1", "IIIIIO_2"):
         if n != 6:
             raise SceneError(f"{cells} is a state of the 6-bigon ring, not of n = {n}")
-        return bifurcated_pair(scene, float(gamma), rig, int(cells[-1]), segments=segments, steps=steps)
+        return bifurcated_pair(scene, float(gamma), rig, int(cells[-1]), shooting_options=shooting_options)
     if cells == "T2":
         if n != 6:
             raise SceneError(f"T2 is a state of the 6-bigon ring, not of n = {n}")
-        return twisted_two(scene, float(gamma), rig, segments=segments, steps=steps)
+        return twisted_two(scene, float(gamma), rig, shooting_options=shooting_options)
     if cells == "T3":
         if n != 6:
             raise SceneError(f"T3 is a state of the 6-bigon ring, not of n = {n}")
-        return twisted_three(scene, float(gamma), rig, segments=segments, steps=steps)
+        return twisted_three(scene, float(gamma), rig, shooting_options=shooting_options)
     cells = check_cells(cells, n)
     if cells.count("S") > 1:
         raise SceneError(f"pattern {cells!r}: one S cell is built automatically, not {cells.count('S')}")
     if "S" in cells:
-        u = one_s_cell(n, cells, rig, segments=segments, steps=steps)
+        u = one_s_cell(n, cells, rig, shooting_options=shooting_options)
         return _continue(scene, u, {**rig, "gamma": S_GAMMA}, "gamma", float(gamma), f"state {cells}")
     if set(cells) == {"I"}:
         return all_inward(scene, gamma, rig)
@@ -449,18 +455,19 @@ def build_state(n: int, cells: str, gamma: float, *, w_over_t: float | None = 8.
     if not grow:
         raise RingStateError(f"could not build the ring state {cells}: " + "; ".join(reached))
     try:
-        u = grown_cell(n, cells, rig, segments=segments, steps=steps, tries=tries)
+        u = grown_cell(n, cells, rig, shooting_options=shooting_options, tries=tries)
     except RingStateError as error:
         raise RingStateError(f"could not build the ring state {cells}: " + "; ".join(reached) + f"; {error}") from None
     return _continue(scene, u, {**rig, "gamma": GROW_GAMMA}, "gamma", float(gamma), f"state {cells}")
 
 
-def ring_state(n: int = 6, w_over_t: float | None = 8.0, *, cells: str, a=None, b=None, segments: int = 2,
-               steps: int = 8, **options) -> Scene:
+@takes_shooting_options(RING_SHOOTING)
+def ring_state(n: int = 6, w_over_t: float | None = 8.0, *, cells: str, a=None, b=None,
+               shooting_options: ShootingOptions, **options) -> Scene:
     """The ring scene of :func:`rodnet.scenes.ring.ring` whose ``start(gamma)`` is the state ``cells``.
 
     Args:
-        n, w_over_t, a, b, segments, steps, options: as for :func:`rodnet.scenes.ring.ring`.
+        n, w_over_t, a, b, shooting_options, options: as for :func:`rodnet.scenes.ring.ring`.
         cells: a cell pattern (``"IIIIIO"``, ...) or a name of :data:`NAMED_STATES`.
 
     Returns:
@@ -468,7 +475,7 @@ def ring_state(n: int = 6, w_over_t: float | None = 8.0, *, cells: str, a=None, 
         shares its compiled kernels): ``start(gamma)`` returns ``cells`` at ``gamma`` (rad),
         built by :func:`build_state`; ``start(gamma, state)`` is the plain ring's start.
     """
-    core = ring(n, w_over_t, a=a, b=b, segments=segments, steps=steps, **options)
+    core = ring(n, w_over_t, a=a, b=b, shooting_options=shooting_options, **options)
     if cells not in NAMED_STATES:
         cells = check_cells(cells, core.shooting.K // 2)
 
@@ -477,7 +484,7 @@ def ring_state(n: int = 6, w_over_t: float | None = 8.0, *, cells: str, a=None, 
         if state is not None:
             return core.start(gamma_value, state)
         return jnp.asarray(build_state(core.shooting.K // 2, cells, float(gamma_value), w_over_t=w_over_t, a=a,
-                                       b=b, segments=segments, steps=steps))
+                                       b=b, shooting_options=shooting_options))
 
     return Scene("ring", core.problem, core.shooting, start)
 
@@ -486,7 +493,8 @@ GROW_GAMMA = math.radians(120.0)
 """``gamma`` at which :func:`grown_cell` turns one cell of a neighbouring pattern outward."""
 
 
-def grown_cell(n: int, cells: str, rig: dict, *, segments: int = 2, steps: int = 8, tries=BUILD_TRIES) -> np.ndarray:
+def grown_cell(n: int, cells: str, rig: dict, *, shooting_options: ShootingOptions = RING_SHOOTING,
+               tries=BUILD_TRIES) -> np.ndarray:
     """The I/O pattern ``cells`` at :data:`GROW_GAMMA`, stable, grown from a pattern with one
     ``O`` cell fewer; or :class:`RingStateError`.
 
@@ -501,18 +509,18 @@ def grown_cell(n: int, cells: str, rig: dict, *, segments: int = 2, steps: int =
     index is 0 (:func:`rodnet.stability`; at w/t = 8, 120 deg, ``IIIOOO`` is met with
     index 1 and 0).
     """
-    scene = ring(n, segments=segments, steps=steps, **rig)
+    scene = ring(n, shooting_options=shooting_options, **rig)
     params = {**rig, "gamma": GROW_GAMMA}
     values = scene.problem.param_values(params)
     reached = []
     for c in (i for i, k in enumerate(cells) if k == "O"):
         base = cells[:c] + "I" + cells[c + 1:]
         try:
-            u_base = build_state(n, base, GROW_GAMMA, segments=segments, steps=steps, tries=tries, grow=False, **rig)
+            u_base = build_state(n, base, GROW_GAMMA, shooting_options=shooting_options, tries=tries, grow=False, **rig)
         except RingStateError:
             reached.append(f"{base} not built")
             continue
-        loaded = ring(n, segments=segments, steps=steps, load_cells="I" * c + "O" + "I" * (n - c - 1), **rig)
+        loaded = ring(n, shooting_options=shooting_options, load_cells="I" * c + "O" + "I" * (n - c - 1), **rig)
         for direction in (1, -1):
             b = C.trace(loaded.problem, u_base, "load", params={**params, "load": 0.0},
                         bounds=(-S_LOAD_BOUND, S_LOAD_BOUND), direction=direction, detect_bps=False,

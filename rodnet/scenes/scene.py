@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
+import inspect
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -12,13 +14,59 @@ import numpy as np
 
 from continuation.problem import Problem, as_param_dict
 from rodnet.rotations import directors
-from rodnet.shooting import Shooting
+from rodnet.shooting import Shooting, ShootingOptions
 from rodnet.strip import SLICE_Q, SLICE_X
 
-__all__ = ["Scene", "DEFAULT_OPTIONS"]
+__all__ = ["Scene", "DEFAULT_OPTIONS", "takes_shooting_options"]
 
 # Continuation settings that work for the strip scenes (steps in the norm of (u, gamma)).
 DEFAULT_OPTIONS = dict(ds=0.05, ds_min=1e-6, ds_max=0.5, tol=1e-12, max_points=1500, locate_tol=1e-8)
+
+
+def takes_shooting_options(default: ShootingOptions | Callable[[dict[str, Any]], ShootingOptions]):
+    """Let a builder with the keyword-only parameter ``shooting_options: ShootingOptions`` also
+    take that value's fields (``segments``, ``steps``, ``solver``, ``method``) as keywords.
+
+    Those keywords are how the command line and a stored scene description spell the
+    settings, so ``bigon(2.0, segments=8)`` is ``bigon(2.0, shooting_options=
+    ShootingOptions(segments=8))``. A field given (not ``None``) replaces that field of
+    ``shooting_options``; without ``shooting_options`` the builder's own ``default`` is used,
+    either a :class:`ShootingOptions` or ``default(arguments)`` where the scene's default
+    depends on its other arguments (``arguments``: the builder's parameters as bound, with
+    their defaults). The built function's signature lists the fields, so that
+    :func:`inspect.signature` (which the scene registry checks options against) sees them.
+    """
+
+    def decorate(builder: Callable) -> Callable:
+        signature = inspect.signature(builder)
+        if "shooting_options" not in signature.parameters:
+            raise TypeError(f"{builder.__qualname__} has no keyword parameter shooting_options")
+        fields = [inspect.Parameter(f, inspect.Parameter.KEYWORD_ONLY, default=None) for f in ShootingOptions.FIELDS]
+        params = [p.replace(default=None) if p.name == "shooting_options" else p
+                  for p in signature.parameters.values()]
+        var_keyword = [p for p in params if p.kind is inspect.Parameter.VAR_KEYWORD]
+        params = [p for p in params if p.kind is not inspect.Parameter.VAR_KEYWORD] + fields + var_keyword
+
+        @functools.wraps(builder)
+        def build(*args, **kwargs):
+            given = {f: kwargs.pop(f) for f in ShootingOptions.FIELDS if f in kwargs}
+            options = kwargs.pop("shooting_options", None)
+            if options is None:
+                if isinstance(default, ShootingOptions):
+                    options = default
+                else:
+                    bound = signature.bind_partial(*args, **kwargs)
+                    bound.apply_defaults()
+                    options = default(dict(bound.arguments))
+            if not isinstance(options, ShootingOptions):
+                raise TypeError(f"shooting_options must be a ShootingOptions, got {type(options).__name__}")
+            given = {f: v for f, v in given.items() if v is not None}
+            return builder(*args, shooting_options=options.replace(**given) if given else options, **kwargs)
+
+        build.__signature__ = signature.replace(parameters=params)
+        return build
+
+    return decorate
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
