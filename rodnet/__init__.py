@@ -13,6 +13,7 @@ Modules, one concept each:
 * :mod:`rodnet.stability`  -- the index of the second variation of the energy at an equilibrium;
   the module is callable: ``rodnet.stability(scene, point) -> StabilityResult``.
 * :mod:`rodnet.sweeps`     -- ``sweep``: independent traces in parallel (processes, Dask) into one file.
+* :mod:`rodnet.progress`   -- the one-line progress displays of a branch's points and a sweep's tasks.
 * :mod:`rodnet.grid`       -- batched Newton solves of a scene over a grid of two parameters.
 * :mod:`rodnet.design`     -- gradient-based design (optax) of equilibria and special points.
 

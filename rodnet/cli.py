@@ -36,10 +36,11 @@ from rodnet.cli_options import (
 from rodnet.cli_sweep import add_sweep_parser
 from rodnet.errors import RodnetError
 from rodnet.plot import diagram
+from rodnet.progress import BranchProgress
 from rodnet.render import render_mode, render_shape
 from rodnet.scenes.registry import build_scene, scene_from_description
 from rodnet.studies.census import census
-from rodnet.study import DEFAULT_OPTIONS, Progress, resume_file, trace_tree
+from rodnet.study import DEFAULT_OPTIONS, resume_file, trace_tree
 
 __all__ = ["main"]
 
@@ -415,7 +416,7 @@ def cmd_locus(args) -> int:
     for direction in (1, -1):
         opts = {k: v for k, v in DEFAULT_OPTIONS.items()}
         part = C.locus(br, args.point, args.param2, bounds=(lo, hi), direction=direction,
-                       callback=Progress(args.param2, problem.units.get(args.param2, "")),
+                       callback=BranchProgress(args.param2, problem.units.get(args.param2, "")),
                        second_derivatives=args.method, **opts)
         branches.append(part)
 

@@ -11,9 +11,6 @@ resume``) continues a killed run to the end an uninterrupted one reaches.
 
 from __future__ import annotations
 
-import math
-import sys
-import time
 from collections.abc import Callable
 
 import numpy as np
@@ -21,41 +18,15 @@ import numpy as np
 import continuation as C
 from continuation import tree
 from continuation.store import list_branches, load, open_for_resume
+from rodnet.progress import BranchProgress
 from rodnet.scenes.registry import scene_from_description
 from rodnet.scenes.scene import DEFAULT_OPTIONS  # the strip scenes' continuation settings, re-exported
 from rodnet.stability import stability_index
 
 __all__ = ["DEFAULT_OPTIONS", "Progress", "trace_tree", "resume_file", "stability_hook"]
 
-
-class Progress:
-    """A one-line progress display on a terminal (points, parameter, step); silent in pipes."""
-
-    def __init__(self, param: str, units: str, stream=None, enabled: bool | None = None):
-        self.stream = stream or sys.stderr
-        self.enabled = self.stream.isatty() if enabled is None else enabled
-        self.param = param
-        self.units = units
-        self.last = 0.0
-
-    def __call__(self, branch, index):
-        if not self.enabled:
-            return
-        now = time.monotonic()
-        if now - self.last < 0.1:
-            return
-        self.last = now
-        p = branch.point(index)
-        v = p.params[branch.param]
-        if self.units == "rad":
-            v = math.degrees(v)
-        self.stream.write(f"\r{branch.name or 'branch'}: {index + 1:5d} points  {self.param}={v:10.4f}  ds={p.step:.2e}   ")
-        self.stream.flush()
-
-    def done(self, branch):
-        if self.enabled:
-            self.stream.write(f"\r{branch.name}: {len(branch)} points, {branch.status}".ljust(70) + "\n")
-            self.stream.flush()
+Progress = BranchProgress
+"""The branch progress display (:class:`rodnet.progress.BranchProgress`) under the name this module has exported."""
 
 
 def stability_hook(scene, elements: int):
@@ -136,7 +107,7 @@ def trace_tree(
 
 def _displays(problem, param, progress, callback):
     """The per-point callback (progress bar and ``callback``) and the per-branch report."""
-    display = Progress(param, problem.units.get(param, ""), enabled=progress)
+    display = BranchProgress(param, problem.units.get(param, ""), enabled=progress)
 
     def bar(branch, index):
         display(branch, index)

@@ -57,7 +57,6 @@ import multiprocessing as mp
 import os
 import queue
 import socket
-import sys
 import time
 import uuid
 from collections.abc import Callable, Iterator, Mapping, Sequence
@@ -68,6 +67,7 @@ import continuation as C
 from continuation.join import join_halves
 from continuation.store import list_branches, read_file_attribute, save_branch, write_file_attribute
 from rodnet.errors import RodnetError
+from rodnet.progress import SweepProgress
 from rodnet.scenes.registry import scene_from_description
 from rodnet.study import DEFAULT_OPTIONS, trace_tree
 
@@ -485,51 +485,6 @@ def _dask(tasks: Sequence[Task], address: str, connect_timeout: float = 20.0) ->
         client.close()
 
 
-# -- progress across tasks ---------------------------------------------------------------------------
-class SweepProgress:
-    """One status line for the whole sweep on a terminal (done / failed / running tasks); silent in pipes."""
-
-    def __init__(self, total: int, stream=None, enabled: bool | None = None, width: int = 150):
-        self.stream = stream or sys.stderr
-        self.enabled = self.stream.isatty() if enabled is None else enabled
-        self.total, self.done, self.failed, self.width = total, 0, 0, width
-        self.running: dict[str, str] = {}
-        self.last = 0.0
-
-    def __call__(self, event: Mapping[str, Any]):
-        kind = event.get("event")
-        if kind == "started":
-            self.running[event["task"]] = "starting"
-        elif kind == "progress":
-            unit = " deg" if event.get("unit") == "deg" else ""
-            self.running[event["task"]] = f"{event['points']} pts, {event['param']}={event['value']:.4g}{unit}"
-        elif kind == "done":
-            self.running.pop(event["task"], None)
-            self.done += 1
-            self.failed += 0 if event["status"] == "complete" else 1
-            if self.enabled:
-                self.stream.write("\r" + " " * self.width + "\r")
-                self.stream.write(f"{event['task']}: {event['status']} ({event['seconds']:.1f} s, {event['worker']})\n")
-        self.draw(force=kind != "progress")
-
-    def draw(self, force: bool = False):
-        if not self.enabled:
-            return
-        now = time.monotonic()
-        if not force and now - self.last < 0.1:
-            return
-        self.last = now
-        running = "; ".join(f"{k} [{v}]" for k, v in self.running.items())
-        line = f"sweep {self.done}/{self.total} done, {self.failed} failed" + (f" | {running}" if running else "")
-        self.stream.write("\r" + line[: self.width].ljust(self.width))
-        self.stream.flush()
-
-    def close(self):
-        if self.enabled:
-            self.stream.write("\n")
-            self.stream.flush()
-
-
 # -- the sweep -------------------------------------------------------------------------------------------
 @dataclasses.dataclass
 class SweepReport:
@@ -597,7 +552,7 @@ def sweep(
         force: rerun tasks that are already complete in the file too.
         progress: show the sweep's status line (default: when stderr is a terminal).
         on_event: ``on_event(event)`` for every event (``started``, ``progress``,
-            ``done``; see :class:`SweepProgress`), e.g. a log.
+            ``done``; see :class:`rodnet.progress.SweepProgress`), e.g. a log.
         connect_timeout: seconds to wait for the Dask scheduler.
 
     A task already complete in ``path`` is skipped unless ``force``; a failed
