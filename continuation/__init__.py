@@ -3,7 +3,8 @@
 Solve and follow ``F(u, p) = 0`` for any smooth residual written in JAX:
 Newton's method, pseudo-arclength continuation with fold / branch-point
 detection (determinant and eigenvalue test functions), branch switching,
-two-parameter continuation of folds and pitchforks, and an HDF5 store.
+a phase condition for branches of non-isolated solutions, two-parameter
+continuation of folds and pitchforks, and an HDF5 store.
 """
 
 import jax
@@ -20,6 +21,7 @@ from .stepper import Stepper  # noqa: E402
 from .trace import BranchStart, continue_branch, stepper, trace  # noqa: E402
 from .nullspace import kernel_at  # noqa: E402
 from .switch import branch_tangent, switch  # noqa: E402
+from .phase import phase_data, phase_fixed  # noqa: E402
 from .join import trace_both  # noqa: E402
 from .tree import TreePlan, resume_tree, trace_tree  # noqa: E402
 from .locus import augmented_problem, locus, locus_values  # noqa: E402
@@ -74,6 +76,8 @@ __all__ = [
     "continue_branch",
     "switch",
     "branch_tangent",
+    "phase_fixed",
+    "phase_data",
     "TreePlan",
     "trace_tree",
     "resume_tree",

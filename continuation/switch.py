@@ -42,6 +42,7 @@ import numpy as np
 
 from .branch import Branch
 from .kernels import kernels_for
+from .newton import newton
 from .nullspace import kernel_at
 from .problem import ProblemError
 from .trace import BranchStart
@@ -54,7 +55,14 @@ returned after at most this many of the rounding's roots."""
 #: relative step of the central differences that give F_zz at a simple branch point
 SECOND_DERIVATIVE_STEP = 1e-5
 
-__all__ = ["switch", "branch_directions", "kernel", "kernel_at"]
+#: relative step in the parameter of the two solutions whose secant is :func:`secant_tangent`
+SECANT_STEP = 1e-5
+
+TANGENTS = ("neighbours", "secant")
+"""How :func:`switch` recovers the branch's own tangent at a branch point."""
+
+__all__ = ["switch", "branch_directions", "branch_tangent", "secant_tangent", "interpolated_tangent", "kernel",
+           "kernel_at", "TANGENTS"]
 
 
 def _derivatives(kernels, pfixed):
@@ -243,31 +251,59 @@ def branch_directions(problem, param: str, z0, t0, params: dict, multiplicity: i
     return out
 
 
-def switch(branch: Branch, label: str, *, problem=None) -> list[BranchStart]:
+def switch(branch: Branch, label: str, *, problem=None, tangent: str = "neighbours",
+           offset: float = 0.0) -> list[BranchStart]:
     """Start points of the branches that cross ``branch`` at its branch point ``label``.
+
+    At a located branch point the kernel of ``F_z`` has dimension ``m + 1`` and the
+    tangent stored with the point is *some* vector of it, not necessarily the branch's; the
+    switch first recovers the branch's own tangent ``t0`` (``tangent``), then
+    :func:`branch_directions` solves the reduced equations on the kernel around it.
 
     Args:
         branch: a traced branch (with ``branch.problem`` set, or pass ``problem``).
         label: label of a ``bp`` special point, e.g. ``"B1"``.
+        tangent: how ``t0`` is recovered (:data:`TANGENTS`): ``"neighbours"``,
+            :func:`branch_tangent` (the stored tangent where it agrees with the nearest
+            regular rows, else their mean; nothing is solved), or ``"secant"``,
+            :func:`secant_tangent` (the central secant of two solutions a relative
+            ``1e-5`` either side in the parameter, ``O(delta^2)``; where a solve fails
+            or the branch folds there, :func:`interpolated_tangent`).
+        offset: with ``offset > 0`` each start lies that far along its direction,
+            ``z = z0 + offset d`` (``on_branch=False``: :func:`continuation.trace` corrects
+            it onto the new branch on the hyperplane normal to ``d``). On a pitchfork the new
+            branch has ``lam - lam0 = O(s^2)``: its first steps from ``z0`` itself can see the
+            parameter component of the tangent change sign at noise level and locate
+            spurious folds at the junction.
 
     Returns:
-        One :class:`BranchStart` per new branch direction; ``start.reversed()``
-        leaves along the other half. Trace each with :func:`continuation.trace`
-        (or both halves at once with :func:`continuation.trace_both`).
+        One :class:`BranchStart` per new branch direction (``info``: the reduced-equation
+        solution, ``"tangent"``: the way ``t0`` was found, ``"offset"``);
+        ``start.reversed()`` leaves along the other half. Trace each with
+        :func:`continuation.trace` (or both halves at once with :func:`continuation.trace_both`).
     """
     problem = problem or branch.problem
     if problem is None:
         raise ProblemError("switch needs the problem of the branch (pass problem=...)")
+    if tangent not in TANGENTS:
+        raise ProblemError(f"unknown tangent {tangent!r}; choose one of {', '.join(TANGENTS)}")
     sp = branch.find(label)
     if sp.kind != "bp":
         raise ProblemError(f"{label} is a {sp.kind} point, not a branch point; switching needs kind 'bp'")
     pt = branch.point(sp.index)
     z0 = np.concatenate([pt.u, [pt.params[branch.param]]])
-    dirs = branch_directions(problem, branch.param, z0, branch_tangent(branch, sp.index), dict(pt.params),
-                             sp.multiplicity)
+    how = tangent
+    if tangent == "secant":
+        t0 = secant_tangent(problem, branch, sp.index)
+        if t0 is None:
+            t0, how = interpolated_tangent(branch, sp.index), "interpolated"
+    else:
+        t0 = branch_tangent(branch, sp.index)
+    dirs = branch_directions(problem, branch.param, z0, t0, dict(pt.params), sp.multiplicity)
     return [
-        BranchStart(z=z0, direction=d, param=branch.param, params=dict(pt.params), parent=branch.name,
-                    parent_point=sp.index, label=label, on_branch=True, info=info)
+        BranchStart(z=z0 if offset == 0.0 else z0 + offset * d, direction=d, param=branch.param,
+                    params=dict(pt.params), parent=branch.name, parent_point=sp.index, label=label,
+                    on_branch=offset == 0.0, info={**info, "tangent": how, "offset": offset})
         for d, info in dirs
     ]
 
@@ -303,6 +339,53 @@ def branch_tangent(branch: Branch, index: int, agree: float = 0.99) -> np.ndarra
     if own_norm > 0 and abs(float(own @ t)) / own_norm >= agree:
         return own
     return t
+
+
+def interpolated_tangent(branch: Branch, index: int) -> np.ndarray:
+    """The branch's unit tangent ``(n+1,)`` at row ``index`` interpolated from the rows beside it.
+
+    ``t_i ~ (d_+ t_- + d_- t_+) / (d_- + d_+)`` with ``d_-+`` the distances in
+    ``(u, lam)`` from row ``index`` to its neighbours: second order in the step also
+    when row ``index`` (a located special point) is not half-way between them. The
+    stored tangent when row ``index`` has no neighbour on one side.
+    """
+    def z(j):
+        pt = branch.point(j)
+        return np.concatenate([pt.u, [pt.params[branch.param]]])
+
+    i = index
+    if i - 1 < 0 or i + 1 >= len(branch):
+        t = np.asarray(branch.point(i).tangent)
+    else:
+        dm, dp = np.linalg.norm(z(i) - z(i - 1)), np.linalg.norm(z(i + 1) - z(i))
+        t = (dp * np.asarray(branch.point(i - 1).tangent) + dm * np.asarray(branch.point(i + 1).tangent)) / (dm + dp)
+    return t / np.linalg.norm(t)
+
+
+def secant_tangent(problem, branch: Branch, index: int, delta: float = SECANT_STEP) -> np.ndarray | None:
+    """The branch's unit tangent ``(n+1,)`` at row ``index`` from two solutions at
+    ``lam -+ delta * max(1, |lam|)``.
+
+    Newton at fixed ``lam`` from row ``index`` lands on the same branch (``F_u`` is regular a
+    distance ``delta`` from the branch point); the central secant is the tangent to
+    ``O(delta^2)``, oriented like :func:`interpolated_tangent`. ``None`` if a solve fails or
+    the branch turns in ``lam`` there (a fold).
+    """
+    pt = branch.point(index)
+    lam = float(pt.params[branch.param])
+    h = delta * max(1.0, abs(lam))
+    zs = []
+    for v in (lam - h, lam + h):
+        r = newton(problem, np.asarray(pt.u), problem.param_values({**pt.params, branch.param: v}), tol=1e-13,
+                   max_iter=20)
+        if not bool(r.converged):
+            return None
+        zs.append(np.concatenate([np.asarray(r.u), [v]]))
+    t = zs[1] - zs[0]
+    if not np.all(np.isfinite(t)) or np.linalg.norm(t[:-1]) > 1e3 * abs(t[-1]):
+        return None
+    t /= np.linalg.norm(t)
+    return t if t @ interpolated_tangent(branch, index) >= 0 else -t
 
 
 def kernel(branch: Branch, label: str, *, problem=None) -> np.ndarray:

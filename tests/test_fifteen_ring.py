@@ -9,7 +9,7 @@ so a gravity-based location of 1+ depends on g. The closed strip's 1+ is at k_n 
 the paper's 4.84.
 
 The gravity-free folded states form a continuous family at fixed gamma (F_u singular along the
-branch); they are traced with a phase condition (rodnet.studies.fifteen.phase_fixed).
+branch); they are traced with a phase condition (continuation.phase.phase_fixed).
 """
 
 import math
@@ -20,12 +20,12 @@ import pytest
 import continuation as C
 from continuation.newton import newton
 from continuation.problem import as_param_dict
-from continuation.switch import ISOTROPIC_FAN
+from continuation.phase import phase_data, phase_fixed
+from continuation.switch import ISOTROPIC_FAN, secant_tangent
 from rodnet.material import rigidity_ratios
 from rodnet.network import NetworkError
 from rodnet.scenes.closed_strip import circle_energy, closed_strip
 from rodnet.scenes.ring import ring
-from rodnet.studies.fifteen import switch_starts
 from rodnet.study import DEFAULT_OPTIONS
 
 ONE_PLUS_DEG = 43.5521  # M = 2, 8 steps; 43.5521199 at M = 4 (benchmarks/fifteen_refinement.py)
@@ -90,8 +90,6 @@ def test_phase_condition_traces_a_family_of_solutions():
     u = (sqrt(lam), 0) exactly, with multiplier sigma = 0."""
     import jax.numpy as jnp
 
-    from rodnet.studies.fifteen import phase_data, phase_fixed
-
     P = C.Problem(residual=lambda u, p: (u @ u - p["lam"]) * u, n_unknowns=2, params={"lam": 1.0},
                   measures={"u1": lambda u, p: u[0]})
     u0 = np.array([1.0, 0.0])
@@ -124,12 +122,11 @@ def test_switch_uses_the_branch_tangent_at_1plus(single_loop, ring15):
     import jax.numpy as jnp
 
     from continuation.kernels import kernels_for
-    from rodnet.studies.fifteen import _secant_tangent
 
     b, P = single_loop, ring15.problem
     bp = b.specials("bp")[0]
     pt = b.point(bp.index)
-    t = _secant_tangent(P, b, bp.index)
+    t = secant_tangent(P, b, bp.index)
     assert t is not None
     z0 = np.concatenate([pt.u, [pt.params["gamma"]]])
     fz = np.asarray(kernels_for(P, "gamma").jac_z(jnp.asarray(z0), P.inputs({"w_over_t": 8.0})))
@@ -140,7 +137,8 @@ def test_switch_uses_the_branch_tangent_at_1plus(single_loop, ring15):
 
 @pytest.mark.slow
 def test_switching_at_1plus_leaves_the_plane(single_loop, ring15):
-    starts = switch_starts(single_loop, single_loop.specials("bp")[0].label, ring15.problem, offset=0.1)
+    starts = C.switch(single_loop, single_loop.specials("bp")[0].label, problem=ring15.problem, tangent="secant",
+                      offset=0.1)
     # a double point of the dihedral group D15: the quadratic part of the reduced equations
     # vanishes on the kernel, so the switch solves the cubic ones. D15's cubic terms are isotropic
     # (its 2-dimensional representation is broken only at order 14): every direction of the kernel

@@ -10,8 +10,9 @@ so on (paper Figure bigonRinglooping).
 The out-of-plane pitchforks of the planar loops are *double* (a 2-dimensional
 kernel), so ``det B`` does not change sign there: AUTO-07P missed ``1+`` and the
 paper broke the symmetry with a small gravity. Here the eigenvalue test of
-:func:`continuation.trace` finds the points directly and :func:`switch_starts`
-leaves them along the reduced (cubic) bifurcation equations.
+:func:`continuation.trace` finds the points directly and :func:`continuation.switch`
+(with the branch tangent from a secant, ``tangent="secant"``) leaves them along the reduced
+(cubic) bifurcation equations.
 
 Off the plane the gravity-free solutions are not isolated: at fixed ``gamma``
 they form a one-parameter family of equal energy (measured: switching gravity
@@ -19,7 +20,7 @@ off slides the state along it with ``epsilon`` constant to 1e-10, and ``F_u``
 has an eigenvalue ~1e-8 all along the folded branch), like the shifted copies
 of a folded closed strip. Plain continuation stalls there (steps of 1e-6 from
 the junction); the folded branches are traced with a phase condition
-(:func:`phase_fixed`), whose multiplier ``sigma`` stays below 1e-13, so every
+(:func:`continuation.phase.phase_fixed`), whose multiplier ``sigma`` stays below 1e-13, so every
 point solves the original equations. :func:`gravity_route` repeats the
 paper's route (gravity on, past ``1+``, off) for comparison.
 
@@ -49,21 +50,20 @@ import time
 from collections.abc import Callable
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 import continuation as C
 from continuation.join import join_halves
 from continuation.newton import newton
+from continuation.phase import phase_data, phase_fixed
 from continuation.problem import as_param_dict
-from continuation.switch import branch_directions
 from rodnet.overcurvature import _bigon_b1
 from rodnet.scenes.closed_strip import closed_strip
 from rodnet.scenes.ring import cell_pattern, ring
 from rodnet.scenes.ring_states import build_state, zero_load_states
 from rodnet.study import DEFAULT_OPTIONS
 
-__all__ = ["CascadeLeg", "Cascade", "GravityRoute", "planar_single_loop", "fold_cascade", "gravity_route", "switch_starts",
+__all__ = ["CascadeLeg", "Cascade", "GravityRoute", "planar_single_loop", "fold_cascade", "gravity_route",
            "RefinedPoint", "REFINEMENT_RESOLUTIONS", "continue_to", "refine_point", "OCellLeg", "OCellCascade",
            "o_cell_cascade", "one_o_cell", "two_o_cells", "ONE_O_CELL", "TWO_O_CELLS", "PAPER_ONE_O", "PAPER_TWO_O",
            "PAPER_ALL_I", "SEVEN_OFFSET_GAMMA", "seven_offset_loops"]
@@ -149,97 +149,20 @@ def _first_bp(branch: C.Branch, *, after_index: int = 0, planar_tol: float | Non
     return None
 
 
-def _neighbour_tangent(branch: C.Branch, i: int) -> np.ndarray:
-    """The branch tangent at row ``i`` interpolated from the rows beside it.
-
-    ``t_i ~ (d_+ t_- + d_- t_+) / (d_- + d_+)`` with ``d_-+`` the distances in
-    ``(u, lam)`` from row ``i`` to its neighbours: second order in the step also
-    when row ``i`` (a located special point) is not half-way between them. The
-    stored tangent when row ``i`` has no neighbour on one side.
-    """
-    def z(j):
-        pt = branch.point(j)
-        return np.concatenate([pt.u, [pt.params[branch.param]]])
-
-    if i - 1 < 0 or i + 1 >= len(branch):
-        t = np.asarray(branch.point(i).tangent)
-    else:
-        dm, dp = np.linalg.norm(z(i) - z(i - 1)), np.linalg.norm(z(i + 1) - z(i))
-        t = (dp * np.asarray(branch.point(i - 1).tangent) + dm * np.asarray(branch.point(i + 1).tangent)) / (dm + dp)
-    return t / np.linalg.norm(t)
-
-
-def _secant_tangent(problem, branch: C.Branch, i: int, delta: float = 1e-5) -> np.ndarray | None:
-    """The branch tangent at row ``i`` from two solutions at ``lam -+ delta * max(1, |lam|)``.
-
-    Newton at fixed ``lam`` from row ``i`` lands on the same branch (``F_u`` is
-    regular a distance ``delta`` from the branch point); the central secant is the
-    tangent to ``O(delta^2)``, oriented like the stored neighbours. ``None`` if a
-    solve fails or the branch turns in ``lam`` there (a fold).
-    """
-    pt = branch.point(i)
-    lam = float(pt.params[branch.param])
-    h = delta * max(1.0, abs(lam))
-    zs = []
-    for v in (lam - h, lam + h):
-        r = newton(problem, np.asarray(pt.u), problem.param_values({**pt.params, branch.param: v}), tol=1e-13,
-                   max_iter=20)
-        if not bool(r.converged):
-            return None
-        zs.append(np.concatenate([np.asarray(r.u), [v]]))
-    t = zs[1] - zs[0]
-    if not np.all(np.isfinite(t)) or np.linalg.norm(t[:-1]) > 1e3 * abs(t[-1]):
-        return None
-    t /= np.linalg.norm(t)
-    return t if t @ _neighbour_tangent(branch, i) >= 0 else -t
-
-
-def switch_starts(branch: C.Branch, label: str, problem, offset: float = 0.0) -> list[C.BranchStart]:
-    """:func:`continuation.switch` at ``label`` with the branch tangent taken from the neighbours.
-
-    At a located branch point ``B`` is singular, so the tangent stored with the
-    point is not the branch's (on the 15-ring's ``1+`` it made an angle of 69 deg
-    with both neighbours' tangents, and the double-point switch then mixed the
-    planar tangent into the kernel and returned a direction back along the planar
-    branch). The tangent is taken from a central secant of two solutions
-    ``1e-5 lam`` either side (:func:`_secant_tangent`), or, where that fails, from
-    the neighbours' tangents interpolated to the point (:func:`_neighbour_tangent`,
-    second order in the step); :func:`branch_directions` projects it on the kernel
-    of ``F_z``. With ``offset``, each start lies that far
-    along its direction (``on_branch=False``: :func:`continuation.trace` corrects it
-    onto the new branch on the hyperplane normal to the direction).
-    """
-    sp = branch.find(label)
-    i = sp.index
-    pt = branch.point(i)
-    t0 = _secant_tangent(problem, branch, i)
-    if t0 is None:
-        t0 = _neighbour_tangent(branch, i)
-    z0 = np.concatenate([pt.u, [pt.params[branch.param]]])
-    dirs = branch_directions(problem, branch.param, z0, t0, dict(pt.params), sp.multiplicity)
-    # offset > 0: start at z0 + offset d, corrected on the hyperplane normal to d through it
-    # (on a pitchfork the new branch has lam - lam0 = O(s^2): its first steps from z0 itself
-    # see t_lam change sign at noise level and locate spurious folds at the junction)
-    return [C.BranchStart(z=z0 + offset * d, direction=d, param=branch.param, params=dict(pt.params),
-                          parent=branch.name, parent_point=i, label=label, on_branch=offset == 0.0,
-                          info={**info, "tangent": "neighbours", "offset": offset})
-            for d, info in dirs]
-
-
 def switched_lead(branch: C.Branch, label: str, problem, offset: float, bounds, options: dict, points: int,
                   name: str) -> C.Branch:
     """A short trace (``points`` points, no detection) onto the branch born at ``label``.
 
-    The directions of :func:`switch_starts` are tried in turn; the first whose lead takes all
-    ``points`` points without failing is returned (else the longest; ``ContinuationError`` if
-    none starts). Why: at a double point of D15 (the 15-ring's ``m+``) the cubic terms of the
-    reduced equations are isotropic, every kernel direction solves them (the switch returns
+    The directions of :func:`continuation.switch` (``tangent="secant"``, ``offset``) are tried
+    in turn; the first whose lead takes all ``points`` points without failing is returned
+    (else the longest; ``ContinuationError`` if none starts). Why: at a double point of D15
+    (the 15-ring's ``m+``) the cubic terms of the reduced equations are isotropic, every kernel direction solves them (the switch returns
     rounding's roots and a fixed fan, ``info["isotropic"]``), and next to the continuous family
     of folded states a start may not converge or may stall (at 1+: the first root's corrector
     failed after two points, 0.1 from the point; the fan's first two do not start).
     """
     best, why = None, []
-    starts = switch_starts(branch, label, problem, offset)
+    starts = C.switch(branch, label, problem=problem, tangent="secant", offset=offset)
     for start in starts:
         try:
             lead = C.trace(problem, start, bounds=bounds, name=name,
@@ -304,12 +227,12 @@ def fold_cascade(scene=None, *, n: int = 15, w_over_t: float = 8.0, max_loops: i
     Legs ``m = 1, 3, ..., max_loops``:
 
     1. the planar ``m``-loop is traced up to ``gamma_hi``; ``m+`` is its first branch point;
-    2. :func:`switch_starts` gives the folded directions there; ``lead_points``
-       points are traced from ``offset`` along the first one with the plain problem
-       (whose ``F_u`` is singular along the folded branch: its solutions form a
-       continuous family), then :func:`phase_data` at the last one fixes the phase
-       and the branch is traced with :func:`phase_fixed` until its first branch
-       point at which the ring is nearly planar (``z_max < planar_tol``), its arrival
+    2. :func:`continuation.switch` (``tangent="secant"``) gives the folded directions there;
+       ``lead_points`` points are traced from ``offset`` along the first one with the plain
+       problem (whose ``F_u`` is singular along the folded branch: its solutions form a
+       continuous family), then :func:`continuation.phase.phase_data` at the last one fixes
+       the phase and the branch is traced with :func:`continuation.phase.phase_fixed` until
+       its first branch point at which the ring is nearly planar (``z_max < planar_tol``), its arrival
        (``CascadeLeg.minus``, ~1e-4 deg off the junction: see the module docstring);
     3. the planar ``(m+2)``-loop is solved at ``gamma(minus) - delta`` from that
        point (below the junction, where the folded branch does not exist) and
@@ -571,52 +494,6 @@ def closed_strip_circles(loops=(1, 3, 5), *, w_over_t: float = 8.0, c_range=(0.5
     return out
 
 
-def phase_fixed(problem) -> "C.Problem":
-    r"""``problem`` with a phase condition for a one-parameter family of solutions.
-
-    Where the solutions form a continuous family at fixed parameters (a group
-    orbit: ``F_u`` has a kernel ``r`` along the whole branch, as on the folded
-    branches of the 15-ring and of the closed strip), the extended system
-
-        F(u, p) + sigma l = 0,    r . (u - u_ref) = 0,
-
-    in ``w = (u, sigma)`` picks one member of the family and is regular: ``l``
-    and ``r`` are the left and right singular vectors of the smallest singular
-    value of ``F_u`` at a reference solution ``u_ref`` (data ``phase_l``,
-    ``phase_r``, ``phase_u0``, from :func:`phase_data`; new values reuse the
-    compiled kernels). On an exact family ``sigma = 0`` (recorded as the measure
-    ``phase_sigma``), so ``u`` solves the original problem.
-    """
-    n = problem.n_unknowns
-
-    def residual(w, p):
-        u, s = w[:n], w[n]
-        F = problem.residual(u, p)
-        return jnp.concatenate([F + s * p["phase_l"], jnp.reshape(p["phase_r"] @ (u - p["phase_u0"]), (1,))])
-
-    def jacobian(w, p):
-        J = problem.jac_u(w[:n], p)
-        top = jnp.concatenate([J, p["phase_l"][:, None]], axis=1)
-        bottom = jnp.concatenate([p["phase_r"], jnp.zeros(1)])[None, :]
-        return jnp.concatenate([top, bottom], axis=0)
-
-    measures = {k: (lambda m: lambda w, p: m(w[:n], p))(m) for k, m in problem.measures.items()}
-    measures["phase_sigma"] = lambda w, p: w[n]
-    zero = np.zeros(n)
-    return C.Problem(residual=residual, n_unknowns=n + 1, params=dict(problem.params), measures=measures,
-                     units=dict(problem.units), jacobian=jacobian,
-                     description={**dict(problem.description), "phase_condition": True},
-                     data={"phase_l": zero, "phase_r": zero, "phase_u0": zero})
-
-
-def phase_data(problem, u, params) -> dict:
-    """``{"phase_l", "phase_r", "phase_u0"}`` at the solution ``u`` of ``problem`` (see :func:`phase_fixed`)."""
-
-    J = np.asarray(jax.jit(problem.jac_u)(np.asarray(u), as_param_dict(problem.param_values(params))))
-    U, s, Vt = np.linalg.svd(J)
-    return {"phase_l": U[:, -1], "phase_r": Vt[-1], "phase_u0": np.asarray(u, dtype=np.float64)}
-
-
 # -- refinement of located points ------------------------------------------------------------------
 
 REFINEMENT_RESOLUTIONS = ((2, 8), (4, 8), (4, 16))
@@ -735,8 +612,8 @@ class OCellLeg:
         folded: the out-of-plane branch from ``plus``.
         minus: the first branch point of ``folded`` at which the ring is planar again.
         junction: that point located on the next planar branch (traced from ``minus``), or ``None``.
-        phase: whether ``folded`` was traced with :func:`phase_fixed` (its states a
-            continuous family, ``F_u`` singular) or with the plain problem.
+        phase: whether ``folded`` was traced with :func:`continuation.phase.phase_fixed` (its
+            states a continuous family, ``F_u`` singular) or with the plain problem.
         smin: ``s_min / s_max`` of ``F_u`` on the folded branch where that was decided.
         seconds: wall time of the leg.
     """
@@ -794,9 +671,10 @@ def o_cell_cascade(cells: str, *, n: int = 15, w_over_t: float = 8.0, legs: int 
        point above the branch's start (``skip[k]`` default 0: the first), or, where
        ``near[k]`` (rad) is given, the one nearest to it (with ``O`` cells a planar branch has
        several simple branch points, and the paper numbers one of them);
-    2. :func:`switch_starts` there (``offset`` along the first direction), ``lead_points``
-       points with the plain problem, then on (with :func:`phase_fixed` if ``phase``, for a
-       continuous family of solutions as on the all-``I`` ring; else the plain problem)
+    2. :func:`continuation.switch` there (``tangent="secant"``, ``offset`` along the first
+       direction), ``lead_points`` points with the plain problem, then on (with
+       :func:`continuation.phase.phase_fixed` if ``phase``, for a continuous family of
+       solutions as on the all-``I`` ring; else the plain problem)
        until its first branch point where the ring is planar (``z_max < planar_tol``), at
        most ``folded_points`` points. ``s_min / s_max`` of ``F_u`` at the last lead point is
        recorded (``OCellLeg.smin``): with one ``O`` cell it is 2e-9 from point 1, yet the
