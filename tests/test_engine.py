@@ -101,6 +101,31 @@ def test_switch_uses_the_branch_tangent_not_the_one_stored_at_the_branch_point()
     np.testing.assert_allclose(both.measures["x"] ** 2, both.params["lam"], atol=1e-10)
 
 
+def test_secant_tangent_switch_with_an_offset_start_leaves_along_the_new_branch():
+    # the stored tangent at the pitchfork made the bifurcating direction (x), as above; the
+    # secant of two solutions at lam -+ 1e-5 recovers the trivial branch's tangent (along lam)
+    # to O(1e-10), and each start lies `offset` along x, off both branches, for trace to correct
+    import dataclasses
+
+    from continuation.switch import secant_tangent
+
+    prob = scalar_problem(lambda x, p: p["lam"] * x - x**3, {"lam": -1.0})
+    b = C.trace(prob, np.array([0.0]), "lam", bounds=(-1.0, 1.0), locate_tol=1e-12, tol=1e-12, name="trivial")
+    (bp,) = b.specials("bp")
+    b._points[bp.index] = dataclasses.replace(b.point(bp.index), tangent=np.array([1.0, 0.0]))
+    np.testing.assert_allclose(np.abs(secant_tangent(prob, b, bp.index)), [0.0, 1.0], atol=1e-10)
+    (start,) = C.switch(b, "B1", tangent="secant", offset=0.1)
+    assert start.info["tangent"] == "secant" and not start.on_branch
+    np.testing.assert_allclose(start.z, b.point(bp.index).u.tolist() + [bp.params["lam"]] + 0.1 * start.direction,
+                               atol=1e-15)
+    assert abs(start.direction[0]) > 0.999
+    up = C.trace(prob, start, bounds=(-1.0, 1.0), tol=1e-12)
+    assert up.status == "complete" and up.params["lam"][-1] == pytest.approx(1.0, abs=1e-12)
+    np.testing.assert_allclose(up.measures["x"] ** 2, up.params["lam"], atol=1e-10)
+    with pytest.raises(ProblemError, match="unknown tangent 'exact'"):
+        C.switch(b, "B1", tangent="exact")
+
+
 def test_transcritical_switch_follows_other_branch():
     prob = scalar_problem(lambda x, p: p["lam"] * x - x**2, {"lam": -1.0})
     b = C.trace(prob, np.array([0.0]), "lam", bounds=(-1.0, 1.0), locate_tol=1e-12, tol=1e-12)
