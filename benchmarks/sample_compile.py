@@ -18,7 +18,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from rodnet.registry import build_scene
+from rodnet.scenes import build_scene
 from rodnet.shooting import Shooting
 
 scene = build_scene("bigon", w_over_t=2.0)
