@@ -77,6 +77,36 @@ def test_counts_and_parameters():
         bigon(2.0, solver="euler")
 
 
+def test_shooting_options_value_or_its_fields_as_keywords_build_the_same_scene():
+    from rodnet.errors import SceneError
+    from rodnet.network import NetworkError
+    from rodnet.scenes import build_scene
+    from rodnet.scenes.chain import chain
+    from rodnet.shooting import ShootingOptions
+
+    opts = ShootingOptions(segments=3, steps=4, solver="TSIT5", method="rolled")
+    assert opts.solver == "tsit5" and opts.to_json() == {"segments": 3, "steps": 4, "solver": "tsit5", "method": "rolled"}
+    by_value = bigon(2.0, shooting_options=opts)
+    by_keywords = bigon(2.0, segments=3, steps=4, solver="tsit5", method="rolled")
+    assert by_value.problem.description == by_keywords.problem.description
+    assert by_value.shooting.options == opts and by_value.problem.n_unknowns == 2 * (13 * 3 + 1) + 3
+    # a keyword replaces that field of the value; None is "not given"
+    assert bigon(2.0, shooting_options=opts, steps=6, segments=None).shooting.options == opts.replace(steps=6)
+    # a default that depends on the builder's arguments: the ring chain keeps 2 segments with other steps
+    assert chain(3, ends="ring", steps=4).shooting.options == ShootingOptions(segments=2, steps=4)
+    assert chain(3, steps=4).shooting.segments == 4
+    # the registry checks options against the signature that lists the fields
+    assert build_scene("bigon", segments=3).shooting.segments == 3
+    with pytest.raises(SceneError, match="does not take these options"):
+        build_scene("bigon", segment=3)
+    with pytest.raises(NetworkError, match="segments per strip must be a positive integer"):
+        ShootingOptions(segments=0)
+    with pytest.raises(ValueError, match="steps per segment must be a positive integer"):
+        bigon(2.0, steps=0)
+    with pytest.raises(TypeError, match="must be a ShootingOptions"):
+        bigon(2.0, shooting_options={"segments": 3})
+
+
 def test_structured_jacobian_equals_jacfwd(scene_r, kernels):
     _, jac, _, _ = kernels
     g = 60 * DEG
