@@ -170,7 +170,7 @@ def switched_lead(branch: C.Branch, label: str, problem, offset: float, bounds, 
         except C.ContinuationError as error:  # e.g. the start did not converge onto a branch
             why.append(str(error))
             continue
-        if len(lead) >= points and not lead.status.startswith("failed"):
+        if len(lead) >= points and not lead.status.failed:
             return lead
         if best is None or len(lead) > len(best):
             best = lead
