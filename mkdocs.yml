@@ -59,6 +59,7 @@ nav:
       - findings/2026-12-22-derivative-kernels.md
       - findings/2026-12-22-killed-runs-flat-strips-compile.md
       - findings/2026-12-22-location-accuracy.md
+      - findings/2026-12-22-overcurvature.md
       - findings/2026-12-22-ring-census.md
       - findings/2026-12-22-step-kernel-compile.md
       - findings/batch.md
