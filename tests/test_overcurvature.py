@@ -18,7 +18,7 @@ from rodnet.studies.ring import TABLE1_PAPER, three_loop_pitchfork
 TOL = 1e-8
 
 # w/t: converged overcurvature at the three-loop double branch point "0" of the 6-ring
-TABLE1_CONVERGED = {2.0: 1.139858799, 1.75: 0.883551332, 8.0: 1.542743748}
+TABLE1_CONVERGED = {2.0: 1.139858799, 1.75: 0.883551332, 8.0: 1.542743748, 4.0: 1.512316560}
 
 
 @pytest.mark.slow
@@ -43,8 +43,8 @@ def test_fifteen_ring_overcurvature_at_1plus():
 def test_table1_overcurvature_at_the_three_loop_branch_point(w_over_t):
     """Table 1: the branch point located on the three-loop branch at w/t, then alpha there.
 
-    The converged values differ from the printed ones (1.1397, 0.8834, 1.5425) by 1.5e-4 ..
-    2.4e-4, more than one unit of the printed last digit."""
+    The converged values differ from the printed ones (1.1397, 0.8834, 1.5425, 1.5122) by
+    1.2e-4 .. 2.4e-4, more than one unit of the printed last digit."""
     g_paper, oc_paper = TABLE1_PAPER[w_over_t]
     scene = ring(6, w_over_t, segments=2, steps=8)
     _, bp = three_loop_pitchfork(scene, w_over_t=w_over_t, window_deg=(g_paper - 3.0, g_paper + 3.0),
