@@ -51,6 +51,7 @@ import math
 from collections.abc import Callable
 from typing import Any
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -150,32 +151,38 @@ class Tracer:
 
     # -- evaluations ------------------------------------------------------------------
     def evaluate(self, z_pred, t_row, t_orient, *, max_iter=None, polish=0, warm=None, sigma=0.0) -> State | None:
-        """Correct ``z_pred`` on the hyperplane normal to ``t_row`` and analyse it (``None`` if it fails)."""
-        c, a = self.k.step(
-            jnp.asarray(z_pred, dtype=jnp.float64), jnp.asarray(t_row, dtype=jnp.float64),
-            jnp.asarray(t_orient, dtype=jnp.float64), self.pfixed, self.tol,
-            self.max_iter if max_iter is None else jnp.asarray(np.int32(max_iter)),
-            jnp.asarray(np.int32(polish)), self.eig_start if warm is None else warm[0],
+        """Correct ``z_pred`` on the hyperplane normal to ``t_row`` and analyse it (``None`` if it fails).
+
+        One call of the step kernel and one transfer of all its results to the host (the
+        arguments go in as NumPy arrays of the kernel's dtypes, so that no conversion runs in
+        Python between calls).
+        """
+        out = self.k.step(
+            np.asarray(z_pred, dtype=np.float64), np.asarray(t_row, dtype=np.float64),
+            np.asarray(t_orient, dtype=np.float64), self.pfixed, self.tol,
+            self.max_iter if max_iter is None else np.int32(max_iter),
+            np.int32(polish), self.eig_start if warm is None else warm[0],
             self.eig_start if warm is None else warm[1], self.eig_iters,
             with_eigs=self.with_eigs,
         )
-        if not bool(c.converged):
+        c, a = jax.device_get(out)
+        if not c.converged:
             return None
-        t = np.asarray(a.tangent)
+        t = a.tangent
         if not np.all(np.isfinite(t)):
             # B is exactly singular (the point sits on a branch point): keep the orientation direction
             t = np.asarray(t_orient, dtype=np.float64) / np.linalg.norm(t_orient)
         return State(
-            z=np.asarray(c.z),
+            z=c.z,
             t=t,
             det_sign=float(a.det_sign),
             log_abs_det=float(a.log_abs_det),
-            eigs=np.asarray(a.eigenvalues),
-            eigvecs=np.asarray(a.eigenvectors),
-            eig_resid=np.asarray(a.eig_residual),
-            sing=np.asarray(a.singular_values),
+            eigs=a.eigenvalues,
+            eigvecs=a.eigenvectors,
+            eig_resid=a.eig_residual,
+            sing=a.singular_values,
             sing_u=a.left_singular,
-            sing_v=np.asarray(a.right_singular),
+            sing_v=a.right_singular,
             ritz=a.ritz_basis,
             measures={k: float(v) for k, v in a.measures.items()},
             iterations=int(c.iterations),
@@ -187,18 +194,68 @@ class Tracer:
         return float(np.max(np.abs(np.asarray(self.k.residual(jnp.asarray(z), self.pfixed)))))
 
     def point_at(self, a: State, sigma: float, polish: int = 0, near: tuple = ()) -> State | None:
-        """Correction from ``z_a + sigma t_a`` on the hyperplane through it normal to ``t_a``.
+        """The point of the family ``z(sigma)``: the correction on the hyperplane
+        ``t_a . (z - z_a) = sigma`` (normal to ``t_a``).
 
-        If that fails and points ``near`` of the same family are given, the correction is tried
-        again from the nearest of them, ``z_near + (sigma - sigma_near) t_a``, which lies on the
-        same hyperplane.
+        Without points ``near`` the correction starts from ``z_a + sigma t_a``. With points
+        ``near`` of the same family it starts from the family's interpolant through the points
+        nearest ``sigma`` (:meth:`family_guess`), which lies on the same hyperplane and, inside a
+        narrow bracket, within rounding of the point (one Newton update instead of three); the
+        eigen- and singular blocks are warm-started from the nearest point. If that correction
+        fails, it is tried from ``z_a + sigma t_a`` and then from the nearest point,
+        ``z_near + (sigma - sigma_near) t_a``.
         """
+        if near:
+            guess = self.family_guess(a, sigma, near)
+            w = min(near, key=lambda s_: abs(s_.sigma - sigma))
+            out = self.evaluate(guess, a.t, a.t, polish=polish, warm=(w.ritz, w.sing_u), sigma=sigma)
+            if out is not None:
+                return out
         out = self.evaluate(a.z + sigma * a.t, a.t, a.t, polish=polish, warm=(a.ritz, a.sing_u), sigma=sigma)
         if out is not None or not near:
             return out
         b = min(near, key=lambda s_: abs(s_.sigma - sigma))
         return self.evaluate(b.z + (sigma - b.sigma) * a.t, a.t, a.t, polish=polish, warm=(b.ritz, b.sing_u),
                              sigma=sigma)
+
+    @staticmethod
+    def family_guess(a: State, sigma: float, near: tuple) -> np.ndarray:
+        """A prediction of ``z(sigma)`` from known points of the family (``a`` and ``near``).
+
+        Along the family ``t_a . (z(sigma) - z_a) = sigma``, so ``dz/dsigma = t / (t_a . t)`` at
+        a point with branch tangent ``t``. Between the nearest known points on either side the
+        prediction is the cubic Hermite interpolant with these slopes (error ``O(h^4)`` in the
+        bracket width ``h``; linear interpolation where a slope is unusable, ``|t_a . t| < 1/2``),
+        beyond them the first-order Taylor step from the nearest. Both keep ``t_a . (z - z_a)``
+        linear in ``sigma``; the result is put back on the hyperplane against rounding.
+        """
+        known = [a, *near]
+        left = [s_ for s_ in known if s_.sigma <= sigma]
+        right = [s_ for s_ in known if s_.sigma >= sigma]
+
+        def slope(s_):
+            c = float(a.t @ s_.t)
+            return s_.t / c if abs(c) >= 0.5 else None
+
+        if left and right:
+            lo = max(left, key=lambda s_: s_.sigma)
+            hi = min(right, key=lambda s_: s_.sigma)
+            h = hi.sigma - lo.sigma
+            if h <= 0.0:
+                z = np.array(lo.z, dtype=np.float64)
+            else:
+                x = (sigma - lo.sigma) / h
+                d_lo, d_hi = slope(lo), slope(hi)
+                if d_lo is None or d_hi is None:
+                    z = (1.0 - x) * lo.z + x * hi.z
+                else:
+                    z = ((2 * x**3 - 3 * x**2 + 1) * lo.z + (x**3 - 2 * x**2 + x) * h * d_lo
+                         + (3 * x**2 - 2 * x**3) * hi.z + (x**3 - x**2) * h * d_hi)
+        else:
+            b = min(known, key=lambda s_: abs(s_.sigma - sigma))
+            d = slope(b)
+            z = b.z + (sigma - b.sigma) * (a.t if d is None else d)
+        return z + (sigma - float(a.t @ (z - a.z))) * a.t
 
     def point_at_param(self, a: State, b: State, value: float) -> State | None:
         """The point with ``lam = value`` between ``a`` and ``b`` (natural-parameter correction)."""
@@ -488,7 +545,7 @@ class Tracer:
             return self.locate_bps(a, lo, hi, c)
         if depth <= 0 or not self.with_eigs or self.singular_match(lo, hi)[1]:
             return []
-        m = self.point_at(a, 0.5 * (lo.sigma + hi.sigma))
+        m = self.point_at(a, 0.5 * (lo.sigma + hi.sigma), near=(lo, hi))
         if m is None:
             return []
         return self.scan_bps(a, lo, m, depth - 1) + self.scan_bps(a, m, hi, depth - 1)
@@ -590,7 +647,7 @@ class Tracer:
         m = self.options.det_refine_points
         pieces = [lo]
         for sigma in np.linspace(lo.sigma, hi.sigma, m + 2)[1:-1]:
-            s = self.point_at(a, float(sigma), polish=1)
+            s = self.point_at(a, float(sigma), polish=1, near=(lo, hi))
             if s is not None:
                 pieces.append(s)
         pieces.append(hi)
@@ -681,7 +738,7 @@ class Tracer:
             s = lo.sigma - f_lo * (hi.sigma - lo.sigma) / (f_hi - f_lo) if f_hi != f_lo else 0.5 * (lo.sigma + hi.sigma)
         else:
             s = 0.5 * (lo.sigma + hi.sigma)
-        m = self.point_at(a, s, polish=1)
+        m = self.point_at(a, s, polish=1, near=(lo, hi))
         return m if m is not None else hi
 
     def locate_event(self, a: State, b: State, name: str) -> State:
