@@ -340,13 +340,20 @@ class Tracer:
         trusted smallest triplets of ``a`` found no partner at ``b`` (the step is
         too long for the test to follow them, see :meth:`scan_bps`).
         """
+        pairs, resolved = self.matched_triplets(a, b)
+        return sum(1 for _, _, flip in pairs if flip), resolved
+
+    def matched_triplets(self, a: State, b: State) -> tuple[list[tuple[int, int, bool]], bool]:
+        """The matching of :meth:`singular_match`: ``([(i, j, crossed)], resolved)``, triplet
+        ``i`` of ``a`` followed to triplet ``j`` of ``b``, ``crossed`` when its singular value
+        passed through zero."""
         if a.sing.size == 0 or not (np.all(np.isfinite(a.sing)) and np.all(np.isfinite(b.sing))):
-            return 0, True
+            return [], True
         k = max(1, a.sing.size // 2 + 1)  # the better converged half of the block
         ua, va = np.asarray(a.sing_u)[:, :k], a.sing_v[:, :k]
         ub, vb = np.asarray(b.sing_u)[:, :k], b.sing_v[:, :k]
         ov, ou = va.T @ vb, ua.T @ ub
-        used_a, used_b, c = set(), set(), 0
+        used_a, used_b, pairs = set(), set(), []
         for flat in np.argsort(-np.abs(ov), axis=None):
             i, j = np.unravel_index(flat, ov.shape)
             if abs(ov[i, j]) < 0.6:
@@ -355,10 +362,70 @@ class Tracer:
                 continue
             used_a.add(i)
             used_b.add(j)
-            if ov[i, j] * ou[i, j] < 0:
-                c += 1
+            pairs.append((int(i), int(j), bool(ov[i, j] * ou[i, j] < 0)))
         resolved = all(i in used_a for i in range(k))
-        return c, resolved
+        return pairs, resolved
+
+    def follow_triplet(self, ref: State, i: int, s: State) -> tuple[int, float] | None:
+        """The triplet of ``s`` that continues triplet ``i`` of ``ref``: ``(index, sign)``.
+
+        Matched as in :meth:`singular_match` (``|v_ref . v| >= 0.6`` and ``|u_ref . u| >= 0.6``,
+        the largest ``|v_ref . v|`` among the better converged half of the block); ``sign`` is
+        ``sign(u_ref . u) sign(v_ref . v)``, so that ``sign * sigma`` continues the analytic
+        singular value of ``ref`` (``-1``: it passed through zero). ``None`` if none matches.
+        """
+        if s.sing.size == 0 or not np.all(np.isfinite(s.sing)):
+            return None
+        k = max(1, s.sing.size // 2 + 1)
+        ov = s.sing_v[:, :k].T @ ref.sing_v[:, i]
+        ou = np.asarray(s.sing_u)[:, :k].T @ np.asarray(ref.sing_u)[:, i]
+        j = int(np.argmax(np.abs(ov)))
+        if abs(ov[j]) < 0.6 or abs(ou[j]) < 0.6:
+            return None
+        return j, (1.0 if ov[j] * ou[j] > 0 else -1.0)
+
+    def tracked_singular(self, lo: State, hi: State) -> Callable[[State], float | None] | None:
+        """The analytic singular value of ``B`` that crosses zero between ``lo`` and ``hi``, as a
+        test function for a bracket holding one crossing (``None`` if no single triplet crossed).
+
+        At the bracket's ends the crossing triplet is the one :meth:`matched_triplets` finds
+        flipped; at a point of the family it is followed from the nearer end
+        (:meth:`follow_triplet`). Its magnitude is that triplet's singular value and its sign
+        that of ``det B / det B_lo`` (with one crossing in the bracket the two change sign
+        together, and the determinant's sign is what defines the bracket). Analytic in
+        ``sigma`` with a simple zero at the branch point, it is nearly linear across the whole
+        bracket, where ``det B`` carries the other eigenvalues near zero (a second crossing close
+        by bends it) and ``sigma_min`` belongs to another direction away from the point. Where
+        the triplet cannot be followed it returns ``None``.
+        """
+        if not self.with_eigs:
+            return None
+        pairs, _ = self.matched_triplets(lo, hi)
+        crossed = [(i, j) for i, j, flip in pairs if flip]
+        if len(crossed) != 1:
+            return None
+        i_lo, i_hi = crossed[0]
+
+        def value(s_: State) -> float | None:
+            if s_ is lo:
+                return float(lo.sing[i_lo])
+            if s_ is hi:
+                return float(hi.det_sign * lo.det_sign * hi.sing[i_hi])
+            ref, i = (lo, i_lo) if abs(s_.sigma - lo.sigma) <= abs(s_.sigma - hi.sigma) else (hi, i_hi)
+            got = self.follow_triplet(ref, i, s_)
+            if got is None:
+                return None
+            return float(s_.det_sign * lo.det_sign * s_.sing[got[0]])
+
+        return value
+
+    def signed_smallest(self, s: State, ref: State) -> float:
+        """``sign(det B_s / det B_ref) sigma_min(B_s)``: continuous along the family (``det B``
+        changes sign only where ``sigma_min = 0``) and linear near a simple zero; without the
+        singular block (``eigen_test`` off), :meth:`det_ratio`."""
+        if not self.with_eigs or s.sing.size == 0 or not np.isfinite(s.sing[0]):
+            return self.det_ratio(s, ref)
+        return float(s.det_sign * ref.det_sign * s.sing[0])
 
     def singular_flips(self, a: State, b: State) -> int:
         return self.singular_match(a, b)[0]
@@ -400,7 +467,19 @@ class Tracer:
         ``located_within`` is the final bracket's width in ``lam``, a bound on
         its error.
         """
+        best, lo, hi, _ = self._bracket_zero(a, lo, hi, f)
+        return dataclasses.replace(best, located_within=float(abs(hi.lam - lo.lam)))
+
+    def _bracket_zero(self, a: State, lo: State, hi: State, f: Callable[[State], float | None]):
+        """The iteration of :meth:`illinois`: ``(best, lo, hi, complete)``.
+
+        ``f`` may return ``None`` at a point where it is not defined (a tracked singular
+        triplet that could not be followed): the iteration then stops with ``complete``
+        false and the bracket it had, whose ends keep the signs ``f`` gave them.
+        """
         f_lo, f_hi = f(lo), f(hi)
+        if f_lo is None or f_hi is None:
+            return (lo, lo, hi, False)
         best, f_best = (lo, f_lo) if abs(f_lo) < abs(f_hi) else (hi, f_hi)
         side = 0
         s_prev = probe = None
@@ -418,6 +497,8 @@ class Tracer:
             if m is None:
                 break
             f_m = f(m)
+            if f_m is None:
+                return best, lo, hi, False
             if abs(f_m) <= abs(f_best):
                 best, f_best = m, f_m
             if f_m == 0.0:
@@ -439,7 +520,15 @@ class Tracer:
                 if side == -1:
                     f_hi *= 0.5
                 side = -1
-        return dataclasses.replace(best, located_within=float(abs(hi.lam - lo.lam)))
+            if probe is None and f_hi != f_lo:
+                # the next estimate is within a twentieth of the tolerance of m: m is the zero to
+                # that accuracy, so the probe that closes the bracket goes out now, not a step later
+                s_next = hi.sigma - f_hi * (hi.sigma - lo.sigma) / (f_hi - f_lo)
+                if abs(s_next - m.sigma) <= 0.05 * tol:
+                    other = hi if m is lo else lo
+                    slope = abs(other.lam - m.lam) / max(abs(other.sigma - m.sigma), 1e-300)
+                    probe = m.sigma + math.copysign(0.9 * tol / max(1.0, slope), other.sigma - m.sigma)
+        return best, lo, hi, True
 
     @staticmethod
     def closed(lo: State, hi: State, tol: float) -> bool:
@@ -500,8 +589,7 @@ class Tracer:
                     located = self.polish_multiple(a, located, c, span)
                 return [(dataclasses.replace(located, located_within=abs(hi.lam - lo.lam)), c)]
             if odd and c == 1:
-                s = self.illinois(a, lo, hi, lambda s_: self.det_ratio(s_, a))
-                return [(s, 1)]
+                return [(self._locate_simple(a, lo, hi), 1)]
             m = None
             # Next to a multiple point the corrector from z_a (a step away) may fail: B is singular
             # there and nearly so around. Any interior point splits the bracket, so points off the
@@ -731,6 +819,21 @@ class Tracer:
                 p2 = self.point_at(a, x2, polish=1, near=(best,))
                 f2 = None if p2 is None else self.kernel_gap(p2, m)
         return best
+
+    def _locate_simple(self, a: State, lo: State, hi: State) -> State:
+        """A simple branch point between ``lo`` and ``hi`` (``det B`` changes sign once).
+
+        Illinois on the tracked singular value (:meth:`tracked_singular`); where that triplet
+        cannot be followed, Illinois goes on from the bracket reached on the signed smallest
+        singular value (:meth:`signed_smallest`). Both change sign with ``det B``.
+        """
+        g = self.tracked_singular(lo, hi)
+        if g is not None:
+            best, lo2, hi2, complete = self._bracket_zero(a, lo, hi, g)
+            if complete:
+                return dataclasses.replace(best, located_within=float(abs(hi2.lam - lo2.lam)))
+            lo, hi = lo2, hi2
+        return self.illinois(a, lo, hi, lambda s_: self.signed_smallest(s_, lo))
 
     def _finish_bp(self, a: State, lo: State, hi: State, odd: bool) -> State:
         if odd:
