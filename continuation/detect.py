@@ -419,6 +419,53 @@ class Tracer:
 
         return value
 
+    def crossing_estimates(self, lo: State, hi: State) -> tuple[list[tuple[int, int]], list[float]]:
+        """The triplets that cross zero between ``lo`` and ``hi`` and where, to first order.
+
+        Returns the flipped pairs ``(i, j)`` of :meth:`matched_triplets` and, for each, the zero
+        of the straight line through its analytic singular value (``+sigma_i`` at ``lo``,
+        ``-sigma_j`` at ``hi``), sorted.
+        """
+        if not self.with_eigs:
+            return [], []
+        pairs, _ = self.matched_triplets(lo, hi)
+        crossed = [(i, j) for i, j, flip in pairs if flip]
+        zs = []
+        for i, j in crossed:
+            s_lo, s_hi = float(lo.sing[i]), float(hi.sing[j])
+            if s_lo + s_hi > 0.0:
+                zs.append(lo.sigma + (hi.sigma - lo.sigma) * s_lo / (s_lo + s_hi))
+        return crossed, sorted(zs)
+
+    def tracked_multiple(self, lo: State, hi: State, crossed: list[tuple[int, int]]) -> Callable[[State], float | None]:
+        """A test function for ``m >= 2`` crossings at one point between ``lo`` and ``hi``.
+
+        The sum of the singular values of the crossing triplets ``crossed`` (followed from the
+        nearer end, :meth:`follow_triplet`), positive on ``lo``'s side of the crossings and
+        negative on ``hi``'s (the side from the eigenvalue counts, :meth:`crossings`). Each of
+        those singular values vanishes like ``|sigma - sigma*|`` at a multiple point, so the sum is
+        nearly linear through its zero. ``None`` where a triplet cannot be followed or a point
+        splits the crossings (they are not at one point).
+        """
+        def value(s_: State) -> float | None:
+            if s_ is lo:
+                return float(sum(lo.sing[i] for i, _ in crossed))
+            if s_ is hi:
+                return -float(sum(hi.sing[j] for _, j in crossed))
+            cl, cr = self.crossings(lo, s_), self.crossings(s_, hi)
+            if (cl == 0) == (cr == 0):
+                return None
+            near_lo = abs(s_.sigma - lo.sigma) <= abs(s_.sigma - hi.sigma)
+            total = 0.0
+            for i, j in crossed:
+                got = self.follow_triplet(lo, i, s_) if near_lo else self.follow_triplet(hi, j, s_)
+                if got is None:
+                    return None
+                total += float(s_.sing[got[0]])
+            return total if cl == 0 else -total
+
+        return value
+
     def signed_smallest(self, s: State, ref: State) -> float:
         """``sign(det B_s / det B_ref) sigma_min(B_s)``: continuous along the family (``det B``
         changes sign only where ``sigma_min = 0``) and linear near a simple zero; without the
@@ -581,6 +628,7 @@ class Tracer:
             return []
         if span is None:
             span = (min(lo.sigma, hi.sigma), max(lo.sigma, hi.sigma))
+        multiple_tried = False
         for _ in range(200):
             odd = lo.det_sign * hi.det_sign < 0
             if self.closed(lo, hi, self.tolerance(hi)):
@@ -590,7 +638,25 @@ class Tracer:
                 return [(dataclasses.replace(located, located_within=abs(hi.lam - lo.lam)), c)]
             if odd and c == 1:
                 return [(self._locate_simple(a, lo, hi), 1)]
+            crossed, zs = self.crossing_estimates(lo, hi)
+            split = None
+            if len(zs) >= 2:
+                gaps = np.diff(zs)
+                k = int(np.argmax(gaps))
+                if gaps[k] > 0.01 * abs(hi.sigma - lo.sigma):
+                    split = 0.5 * (zs[k] + zs[k + 1])  # between two separate crossings
+                elif not odd and len(crossed) == c and not multiple_tried:
+                    # the crossings at one point (a multiple point): Illinois on the sum of their
+                    # singular values; the bracket it reaches keeps the sides of the counts
+                    multiple_tried = True
+                    best, lo, hi, complete = self._bracket_zero(a, lo, hi, self.tracked_multiple(lo, hi, crossed))
+                    if complete and self.closed(lo, hi, self.tolerance(hi)):
+                        located = self.polish_multiple(a, best, c, span)
+                        return [(dataclasses.replace(located, located_within=abs(hi.lam - lo.lam)), c)]
+                    continue
             m = None
+            if split is not None and min(lo.sigma, hi.sigma) < split < max(lo.sigma, hi.sigma):
+                m = self.point_at(a, split, polish=1, near=(lo, hi))
             # Next to a multiple point the corrector from z_a (a step away) may fail: B is singular
             # there and nearly so around. Any interior point splits the bracket, so points off the
             # middle are tried, each also from the nearer bracket end (an excellent guess). Before,
@@ -598,9 +664,9 @@ class Tracer:
             # the 6-bigon ring (w/t = 8) came out at 33.81596 deg from a bracket 4.7e-4 wide,
             # where the pair's singular values of F_u vanish together at 33.8165.
             for frac in (0.5, 0.3, 0.7, 0.15, 0.85):
-                m = self.point_at(a, lo.sigma + frac * (hi.sigma - lo.sigma), polish=1, near=(lo, hi))
                 if m is not None:
                     break
+                m = self.point_at(a, lo.sigma + frac * (hi.sigma - lo.sigma), polish=1, near=(lo, hi))
             if m is None:
                 return [(dataclasses.replace(hi, located_within=abs(hi.lam - lo.lam)), c)]
             if m.det_sign == 0.0:
