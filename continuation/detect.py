@@ -227,35 +227,37 @@ class Tracer:
         prediction is the cubic Hermite interpolant with these slopes (error ``O(h^4)`` in the
         bracket width ``h``; linear interpolation where a slope is unusable, ``|t_a . t| < 1/2``),
         beyond them the first-order Taylor step from the nearest. Both keep ``t_a . (z - z_a)``
-        linear in ``sigma``; the result is put back on the hyperplane against rounding.
+        linear in ``sigma``. They interpolate the deviation from the straight predictor
+        ``z_a + sigma t_a`` (values ``z_k - z_a - sigma_k t_a``, slopes ``dz/dsigma - t_a``), so
+        that along a straight family the prediction is that predictor to the last bit.
         """
         known = [a, *near]
         left = [s_ for s_ in known if s_.sigma <= sigma]
         right = [s_ for s_ in known if s_.sigma >= sigma]
+        base = a.z + sigma * a.t
 
-        def slope(s_):
+        def dev(s_):
+            return s_.z - (a.z + s_.sigma * a.t)
+
+        def slope_dev(s_):
             c = float(a.t @ s_.t)
-            return s_.t / c if abs(c) >= 0.5 else None
+            return s_.t / c - a.t if abs(c) >= 0.5 else None
 
         if left and right:
             lo = max(left, key=lambda s_: s_.sigma)
             hi = min(right, key=lambda s_: s_.sigma)
             h = hi.sigma - lo.sigma
             if h <= 0.0:
-                z = np.array(lo.z, dtype=np.float64)
-            else:
-                x = (sigma - lo.sigma) / h
-                d_lo, d_hi = slope(lo), slope(hi)
-                if d_lo is None or d_hi is None:
-                    z = (1.0 - x) * lo.z + x * hi.z
-                else:
-                    z = ((2 * x**3 - 3 * x**2 + 1) * lo.z + (x**3 - 2 * x**2 + x) * h * d_lo
-                         + (3 * x**2 - 2 * x**3) * hi.z + (x**3 - x**2) * h * d_hi)
-        else:
-            b = min(known, key=lambda s_: abs(s_.sigma - sigma))
-            d = slope(b)
-            z = b.z + (sigma - b.sigma) * (a.t if d is None else d)
-        return z + (sigma - float(a.t @ (z - a.z))) * a.t
+                return base + dev(lo)
+            x = (sigma - lo.sigma) / h
+            d_lo, d_hi = slope_dev(lo), slope_dev(hi)
+            if d_lo is None or d_hi is None:
+                return base + (1.0 - x) * dev(lo) + x * dev(hi)
+            return base + ((2 * x**3 - 3 * x**2 + 1) * dev(lo) + (x**3 - 2 * x**2 + x) * h * d_lo
+                           + (3 * x**2 - 2 * x**3) * dev(hi) + (x**3 - x**2) * h * d_hi)
+        b = min(known, key=lambda s_: abs(s_.sigma - sigma))
+        d = slope_dev(b)
+        return base + dev(b) + (0.0 if d is None else (sigma - b.sigma) * d)
 
     def point_at_param(self, a: State, b: State, value: float) -> State | None:
         """The point with ``lam = value`` between ``a`` and ``b`` (natural-parameter correction)."""
