@@ -118,14 +118,18 @@ def _widest_gap(sing) -> tuple[int, float, float] | None:
     """The widest gap (in ratio) between consecutive sorted singular values in their smaller half.
 
     Returns ``(k, ratio, tau)``: the gap lies after the ``k+1`` smallest, ``ratio`` is
-    ``s_{k+1} / s_k`` and ``tau`` their geometric mean; ``None`` for fewer than two values
+    ``s_{k+1} / s_k`` (``s_k`` taken at least ``eps`` times the largest) and ``tau`` their
+    geometric mean; ``None`` for fewer than two values
     or a non-finite one.
     """
     sv = np.sort(np.asarray(sing, dtype=np.float64))
     if sv.size < 2 or not np.all(np.isfinite(sv)):
         return None
     half = max(1, sv.size // 2)
-    ratios = sv[1 : half + 1] / np.maximum(sv[:half], 1e-300)
+    # values below rounding of the largest are zeros to working accuracy: a ratio against an
+    # exact zero (B singular to the last bit) says nothing about the gap
+    floor = max(np.finfo(np.float64).eps * float(sv[-1]), 1e-300)
+    ratios = sv[1 : half + 1] / np.maximum(sv[:half], floor)
     k = int(np.argmax(ratios))
     return k, float(ratios[k]), math.sqrt(sv[k] * sv[k + 1])
 
@@ -168,6 +172,11 @@ class Tracer:
         c, a = jax.device_get(out)
         if not c.converged:
             return None
+        sing, sing_u, sing_v = a.singular_values, a.left_singular, a.right_singular
+        if self.with_eigs and not np.all(np.isfinite(sing)):
+            # B singular to the last bit (a zero pivot): the block iteration through its LU is
+            # not defined, the p smallest triplets come from a dense SVD of B = [F_z; t_row^T]
+            sing, sing_u, sing_v = self._dense_triplets(np.vstack([a.jacobian_z, np.asarray(t_row, np.float64)]))
         t = a.tangent
         if not np.all(np.isfinite(t)):
             # B is exactly singular (the point sits on a branch point): keep the orientation direction
@@ -180,15 +189,20 @@ class Tracer:
             eigs=a.eigenvalues,
             eigvecs=a.eigenvectors,
             eig_resid=a.eig_residual,
-            sing=a.singular_values,
-            sing_u=a.left_singular,
-            sing_v=a.right_singular,
+            sing=sing,
+            sing_u=sing_u,
+            sing_v=sing_v,
             ritz=a.ritz_basis,
             measures={k: float(v) for k, v in a.measures.items()},
             iterations=int(c.iterations),
             sigma=sigma,
             fz=a.jacobian_z,
         )
+
+    def _dense_triplets(self, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The ``p`` smallest singular triplets of ``b`` (dense SVD): ``(sigma (p,) ascending, u, v)``."""
+        u, sv, vt = np.linalg.svd(b)
+        return sv[::-1][: self.p].copy(), u[:, ::-1][:, : self.p].copy(), vt[::-1][: self.p].T.copy()
 
     def residual_norm(self, z) -> float:
         return float(np.max(np.abs(np.asarray(self.k.residual(jnp.asarray(z), self.pfixed)))))
@@ -833,15 +847,19 @@ class Tracer:
     def polish_multiple(self, a: State, s: State, m: int, span: tuple[float, float]) -> State:
         """The point near ``s`` where ``F_u`` comes closest to a kernel of dimension ``m``.
 
-        Why: an even crossing is located by bisection on eigenvalue counts of ``B``, but the
-        eigenvalues of the non-normal ``B`` that leave together may form a complex pair whose
+        Why: an even crossing is located on eigenvalue counts and singular values of ``B``, but
+        the eigenvalues of the non-normal ``B`` that leave together may form a complex pair whose
         real part changes sign a little away from where ``F_u`` is singular: on the 6-bigon ring
         IOOIOO (w/t = 8) the double point came out 1e-4..6e-4 deg short, depending on the step.
         The kernel, not the eigenvalues, defines the point: the ``m`` smallest singular values of
         ``F_u`` vanish there, each like ``|sigma - sigma*|``. So ``f = s_m(F_u)`` (dense SVD) is
         minimised along ``z(sigma)``: steps out both ways, doubling from ten location tolerances,
-        until ``f`` rises (inside ``span``), then golden-section search to the location
-        tolerance. Returns ``s`` when no such bracket is found or nothing is smaller.
+        until ``f`` rises (inside ``span``); then, in the bracket ``L < M < R`` around the lowest
+        point ``M``, the vertex of the V ``f ~ c |sigma - sigma*|`` through the three points (``c``
+        the steeper of the two secants, the one that does not straddle the vertex) is evaluated
+        and replaces the bracket point on its side, until the next vertex is within the location
+        tolerance of a point already evaluated (at most 30 points). Returns ``s`` when no such
+        bracket is found or nothing is smaller.
         """
         f_s = self.kernel_gap(s, m)
         best, f_best = s, f_s
@@ -857,36 +875,46 @@ class Tracer:
                 if fx < f_best:
                     best, f_best = pt, fx
                 if fx > run_min:  # rising: the minimum is bracketed on this side
-                    end = pt
+                    end = (pt, fx)
                     break
                 run_min = fx
                 h *= 2.0
             ends.append(end)
         if None in ends:
             return best
-        lo_x, hi_x = ends[0].sigma, ends[1].sigma
-        ratio = 0.5 * (math.sqrt(5.0) - 1.0)
-        x1, x2 = hi_x - ratio * (hi_x - lo_x), lo_x + ratio * (hi_x - lo_x)
-        p1, p2 = self.point_at(a, x1, polish=1, near=(best,)), self.point_at(a, x2, polish=1, near=(best,))
-        f1 = None if p1 is None else self.kernel_gap(p1, m)
-        f2 = None if p2 is None else self.kernel_gap(p2, m)
-        for _ in range(200):
-            if p1 is None or p2 is None or hi_x - lo_x <= tol:
+        (left, f_l), (right, f_r) = ends
+        mid, f_m = best, f_best
+        if not left.sigma < mid.sigma < right.sigma:
+            return best
+        seen = [left.sigma, mid.sigma, right.sigma]
+        for _ in range(30):
+            c_l = (f_l - f_m) / (mid.sigma - left.sigma)
+            c_r = (f_r - f_m) / (right.sigma - mid.sigma)
+            c = max(c_l, c_r)
+            if not c > 0.0:
                 break
-            for p_, fp in ((p1, f1), (p2, f2)):
-                if fp < f_best:
-                    best, f_best = p_, fp
-            if f1 < f2:  # the minimum lies in [lo, x2]
-                hi_x, x2, p2, f2 = x2, x1, p1, f1
-                x1 = hi_x - ratio * (hi_x - lo_x)
-                p1 = self.point_at(a, x1, polish=1, near=(best,))
-                f1 = None if p1 is None else self.kernel_gap(p1, m)
-            else:  # in [x1, hi]
-                lo_x, x1, p1, f1 = x1, x2, p2, f2
-                x2 = lo_x + ratio * (hi_x - lo_x)
-                p2 = self.point_at(a, x2, polish=1, near=(best,))
-                f2 = None if p2 is None else self.kernel_gap(p2, m)
-        return best
+            if c_l >= c_r:  # the vertex lies right of mid: left line through mid, right line through R
+                x = (f_m - f_r + c * (mid.sigma + right.sigma)) / (2.0 * c)
+            else:
+                x = (f_l - f_m + c * (left.sigma + mid.sigma)) / (2.0 * c)
+            if not left.sigma < x < right.sigma or min(abs(x - y) for y in seen) <= tol:
+                break
+            pt = self.point_at(a, x, polish=1, near=(left, mid, right))
+            if pt is None:
+                break
+            seen.append(x)
+            fx = self.kernel_gap(pt, m)
+            if fx < f_m:  # the new lowest point; the old one bounds its side
+                if x > mid.sigma:
+                    left, f_l = mid, f_m
+                else:
+                    right, f_r = mid, f_m
+                mid, f_m = pt, fx
+            elif x > mid.sigma:
+                right, f_r = pt, fx
+            else:
+                left, f_l = pt, fx
+        return mid if f_m < f_best else best
 
     def _locate_simple(self, a: State, lo: State, hi: State) -> State:
         """A simple branch point between ``lo`` and ``hi`` (``det B`` changes sign once).
