@@ -6,7 +6,8 @@ to compile, then once with the continuation step kernel counted: every call and 
 iterations are charged to the innermost stage of the tracer on the call stack (``advance``: a
 continuation step; ``_locate_simple`` / ``illinois``: a simple branch point or fold;
 ``locate_bps``: samples that split a bracket holding several crossings; ``polish_multiple``:
-the kernel search of a multiple point; ...). Then ``--repeat`` warm runs are timed (wall and
+the kernel search of a multiple point; ...), and the calls of location to the step (by its
+start) whose special points they locate. Then ``--repeat`` warm runs are timed (wall and
 process CPU, median). The special points are printed with 13 digits (radians), so that two
 versions of the code can be compared point by point.
 
@@ -51,7 +52,18 @@ def main(argv=None) -> int:
     k = kernels_for(scene.problem, "gamma")
     step = k.step
     calls, newton = collections.Counter(), collections.Counter()
+    step_calls, step_newton = collections.Counter(), collections.Counter()
     counting = [False]
+
+    def step_start():
+        """The parameter (deg) at the start of the step whose special points are being located."""
+        f = sys._getframe(2)
+        while f is not None:
+            if f.f_code.co_name in ("detect", "dip_extras") and ("a0" in f.f_locals or "left" in f.f_locals):
+                s0 = f.f_locals.get("a0", f.f_locals.get("left"))
+                return round(math.degrees(s0.lam), 4)
+            f = f.f_back
+        return None
 
     def counted(*a, **kw):
         c, an = step(*a, **kw)
@@ -60,6 +72,10 @@ def main(argv=None) -> int:
             stage = next((n for n in reversed(names) if n in STAGES), "other")
             calls[stage] += 1
             newton[stage] += int(c.iterations)
+            start = step_start()
+            if start is not None:
+                step_calls[start] += 1
+                step_newton[start] += int(c.iterations)
         return c, an
 
     k.step = counted
@@ -83,11 +99,14 @@ def main(argv=None) -> int:
                 for b in branches for sp in b.special]
     out = {"row": args.row, "points": sum(len(b) for b in branches), "calls": sum(calls.values()),
            "newton": sum(newton.values()), "by_stage": {s: [calls[s], newton[s]] for s in calls},
+           "location_by_step": {str(k): [step_calls[k], step_newton[k]] for k in sorted(step_calls)},
            "warm_s": statistics.median(walls), "warm_cpu_s": statistics.median(cpus), "walls": walls,
            "load_after": load, "specials": specials}
     print(f"{args.row}: {out['points']} points, {out['calls']} step-kernel calls, {out['newton']} Newton iterations")
     for s in sorted(calls, key=lambda s: -calls[s]):
         print(f"  {s:16s} {calls[s]:4d} calls {newton[s]:5d} Newton")
+    for k in sorted(step_calls):
+        print(f"  location in the step from {k:9.4f} deg: {step_calls[k]:3d} calls {step_newton[k]:4d} Newton")
     for sp in specials:
         lw = sp["located_within"]
         print(f"  {sp['label']:4s} {sp['param']:.13f} rad  {math.degrees(sp['param']):.10f} deg  m={sp['multiplicity']}"
