@@ -482,14 +482,6 @@ class Tracer:
 
         return value
 
-    def signed_smallest(self, s: State, ref: State) -> float:
-        """``sign(det B_s / det B_ref) sigma_min(B_s)``: continuous along the family (``det B``
-        changes sign only where ``sigma_min = 0``) and linear near a simple zero; without the
-        singular block (``eigen_test`` off), :meth:`det_ratio`."""
-        if not self.with_eigs or s.sing.size == 0 or not np.isfinite(s.sing[0]):
-            return self.det_ratio(s, ref)
-        return float(s.det_sign * ref.det_sign * s.sing[0])
-
     def singular_flips(self, a: State, b: State) -> int:
         return self.singular_match(a, b)[0]
 
@@ -533,16 +525,28 @@ class Tracer:
         best, lo, hi, _ = self._bracket_zero(a, lo, hi, f)
         return dataclasses.replace(best, located_within=float(abs(hi.lam - lo.lam)))
 
-    def _bracket_zero(self, a: State, lo: State, hi: State, f: Callable[[State], float | None]):
+    def _bracket_zero(self, a: State, lo: State, hi: State, f: Callable[[State], float | None],
+                      ends_only: bool = False):
         """The iteration of :meth:`illinois`: ``(best, lo, hi, complete)``.
 
         ``f`` may return ``None`` at a point where it is not defined (a tracked singular
         triplet that could not be followed): the iteration then stops with ``complete``
         false and the bracket it had, whose ends keep the signs ``f`` gave them.
+        ``best`` is the evaluated point with the smallest ``|f|``, or with ``ends_only`` the
+        end of the final bracket with the smaller ``|f|``: for a test function whose sign is
+        exact but whose magnitude may not vanish at the zero (a triplet followed to the wrong
+        partner), only the bracket says where the zero is.
         """
         f_lo, f_hi = f(lo), f(hi)
         if f_lo is None or f_hi is None:
             return (lo, lo, hi, False)
+        raw = {id(lo): f_lo, id(hi): f_hi}  # f at the bracket ends, before Illinois halves them
+
+        def result(best, lo, hi, complete):
+            if ends_only:
+                best = lo if abs(raw[id(lo)]) <= abs(raw[id(hi)]) else hi
+            return best, lo, hi, complete
+
         best, f_best = (lo, f_lo) if abs(f_lo) < abs(f_hi) else (hi, f_hi)
         side = 0
         s_prev = probe = None
@@ -561,7 +565,8 @@ class Tracer:
                 break
             f_m = f(m)
             if f_m is None:
-                return best, lo, hi, False
+                return result(best, lo, hi, False)
+            raw[id(m)] = f_m
             if abs(f_m) <= abs(f_best):
                 best, f_best = m, f_m
             if f_m == 0.0:
@@ -591,7 +596,7 @@ class Tracer:
                     other = hi if m is lo else lo
                     slope = abs(other.lam - m.lam) / max(abs(other.sigma - m.sigma), 1e-300)
                     probe = m.sigma + math.copysign(0.9 * tol / max(1.0, slope), other.sigma - m.sigma)
-        return best, lo, hi, True
+        return result(best, lo, hi, True)
 
     @staticmethod
     def closed(lo: State, hi: State, tol: float) -> bool:
@@ -665,7 +670,8 @@ class Tracer:
                     # the crossings at one point (a multiple point): Illinois on the sum of their
                     # singular values; the bracket it reaches keeps the sides of the counts
                     multiple_tried = True
-                    best, lo, hi, complete = self._bracket_zero(a, lo, hi, self.tracked_multiple(lo, hi, crossed))
+                    best, lo, hi, complete = self._bracket_zero(a, lo, hi, self.tracked_multiple(lo, hi, crossed),
+                                                                  ends_only=True)
                     if complete and self.closed(lo, hi, self.tolerance(hi)):
                         located = self.polish_multiple(a, best, c, span)
                         return [(dataclasses.replace(located, located_within=abs(hi.lam - lo.lam)), c)]
@@ -920,16 +926,16 @@ class Tracer:
         """A simple branch point between ``lo`` and ``hi`` (``det B`` changes sign once).
 
         Illinois on the tracked singular value (:meth:`tracked_singular`); where that triplet
-        cannot be followed, Illinois goes on from the bracket reached on the signed smallest
-        singular value (:meth:`signed_smallest`). Both change sign with ``det B``.
+        cannot be followed, Illinois goes on from the bracket reached on
+        ``det B / det B_a``.
         """
         g = self.tracked_singular(lo, hi)
         if g is not None:
-            best, lo2, hi2, complete = self._bracket_zero(a, lo, hi, g)
+            best, lo2, hi2, complete = self._bracket_zero(a, lo, hi, g, ends_only=True)
             if complete:
                 return dataclasses.replace(best, located_within=float(abs(hi2.lam - lo2.lam)))
             lo, hi = lo2, hi2
-        return self.illinois(a, lo, hi, lambda s_: self.signed_smallest(s_, lo))
+        return self.illinois(a, lo, hi, lambda s_: self.det_ratio(s_, a))
 
     def _finish_bp(self, a: State, lo: State, hi: State, odd: bool) -> State:
         if odd:
