@@ -35,13 +35,18 @@ smallest singular value below a tenth of those at the step's ends, or, beside a
 direction nearly singular along the whole step, one small singular value more
 than the ends have).
 
-Location works on the family ``z(sigma)`` of corrections from ``z_a + sigma t_a``,
-``sigma in [0, sigma_b]``: Illinois (regula falsi) on ``t_lam`` for folds, on
-``sign(det B) exp(log|det B| - log|det B_a|)`` for an odd crossing, and
-bisection on the eigenvalue counts that splits an interval holding several
-crossings (two branch points closer than one step) until each piece holds one
-location, located to ``locate_tol * max(1, |lam|)``. An even crossing that never
-splits is a multiple branch point (``multiplicity`` = number of eigenvalues).
+Location works on the family ``z(sigma)`` of corrections on the hyperplanes
+``t_a . (z - z_a) = sigma``, ``sigma in [0, sigma_b]``, each started from the Hermite
+interpolant of the family through the points already known (:meth:`Tracer.family_guess`):
+Illinois (regula falsi) on ``t_lam`` for folds; for an odd crossing on the singular value
+of ``B`` whose triplet crosses zero, followed from the bracket's ends and signed by
+``det B`` (:meth:`Tracer.tracked_singular`), else on
+``sign(det B) exp(log|det B| - log|det B_a|)``. An interval holding several crossings
+(two branch points closer than one step) is split between the estimated zeros of the
+crossing triplets, else by bisection on the eigenvalue counts, until each piece holds
+one location, located to ``locate_tol * max(1, |lam|)``. Crossings that stay together
+are a multiple branch point (``multiplicity`` = number of eigenvalues), located on the
+sum of their singular values and polished to the minimum of ``s_m(F_u)``.
 """
 
 from __future__ import annotations
