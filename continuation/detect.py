@@ -35,13 +35,18 @@ smallest singular value below a tenth of those at the step's ends, or, beside a
 direction nearly singular along the whole step, one small singular value more
 than the ends have).
 
-Location works on the family ``z(sigma)`` of corrections from ``z_a + sigma t_a``,
-``sigma in [0, sigma_b]``: Illinois (regula falsi) on ``t_lam`` for folds, on
-``sign(det B) exp(log|det B| - log|det B_a|)`` for an odd crossing, and
-bisection on the eigenvalue counts that splits an interval holding several
-crossings (two branch points closer than one step) until each piece holds one
-location, located to ``locate_tol * max(1, |lam|)``. An even crossing that never
-splits is a multiple branch point (``multiplicity`` = number of eigenvalues).
+Location works on the family ``z(sigma)`` of corrections on the hyperplanes
+``t_a . (z - z_a) = sigma``, ``sigma in [0, sigma_b]``, each started from the Hermite
+interpolant of the family through the points already known (:meth:`Tracer.family_guess`):
+Illinois (regula falsi) on ``t_lam`` for folds; for an odd crossing on the singular value
+of ``B`` whose triplet crosses zero, followed from the bracket's ends and signed by
+``det B`` (:meth:`Tracer.tracked_singular`), else on
+``sign(det B) exp(log|det B| - log|det B_a|)``. An interval holding several crossings
+(two branch points closer than one step) is split between the estimated zeros of the
+crossing triplets, else by bisection on the eigenvalue counts, until each piece holds
+one location, located to ``locate_tol * max(1, |lam|)``. Crossings that stay together
+are a multiple branch point (``multiplicity`` = number of eigenvalues), located on the
+sum of their singular values and polished to the minimum of ``s_m(F_u)``.
 """
 
 from __future__ import annotations
@@ -51,6 +56,7 @@ import math
 from collections.abc import Callable
 from typing import Any
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -117,14 +123,18 @@ def _widest_gap(sing) -> tuple[int, float, float] | None:
     """The widest gap (in ratio) between consecutive sorted singular values in their smaller half.
 
     Returns ``(k, ratio, tau)``: the gap lies after the ``k+1`` smallest, ``ratio`` is
-    ``s_{k+1} / s_k`` and ``tau`` their geometric mean; ``None`` for fewer than two values
+    ``s_{k+1} / s_k`` (``s_k`` taken at least ``eps`` times the largest) and ``tau`` their
+    geometric mean; ``None`` for fewer than two values
     or a non-finite one.
     """
     sv = np.sort(np.asarray(sing, dtype=np.float64))
     if sv.size < 2 or not np.all(np.isfinite(sv)):
         return None
     half = max(1, sv.size // 2)
-    ratios = sv[1 : half + 1] / np.maximum(sv[:half], 1e-300)
+    # values below rounding of the largest are zeros to working accuracy: a ratio against an
+    # exact zero (B singular to the last bit) says nothing about the gap
+    floor = max(np.finfo(np.float64).eps * float(sv[-1]), 1e-300)
+    ratios = sv[1 : half + 1] / np.maximum(sv[:half], floor)
     k = int(np.argmax(ratios))
     return k, float(ratios[k]), math.sqrt(sv[k] * sv[k + 1])
 
@@ -150,32 +160,43 @@ class Tracer:
 
     # -- evaluations ------------------------------------------------------------------
     def evaluate(self, z_pred, t_row, t_orient, *, max_iter=None, polish=0, warm=None, sigma=0.0) -> State | None:
-        """Correct ``z_pred`` on the hyperplane normal to ``t_row`` and analyse it (``None`` if it fails)."""
-        c, a = self.k.step(
-            jnp.asarray(z_pred, dtype=jnp.float64), jnp.asarray(t_row, dtype=jnp.float64),
-            jnp.asarray(t_orient, dtype=jnp.float64), self.pfixed, self.tol,
-            self.max_iter if max_iter is None else jnp.asarray(np.int32(max_iter)),
-            jnp.asarray(np.int32(polish)), self.eig_start if warm is None else warm[0],
+        """Correct ``z_pred`` on the hyperplane normal to ``t_row`` and analyse it (``None`` if it fails).
+
+        One call of the step kernel and one transfer of all its results to the host (the
+        arguments go in as NumPy arrays of the kernel's dtypes, so that no conversion runs in
+        Python between calls).
+        """
+        out = self.k.step(
+            np.asarray(z_pred, dtype=np.float64), np.asarray(t_row, dtype=np.float64),
+            np.asarray(t_orient, dtype=np.float64), self.pfixed, self.tol,
+            self.max_iter if max_iter is None else np.int32(max_iter),
+            np.int32(polish), self.eig_start if warm is None else warm[0],
             self.eig_start if warm is None else warm[1], self.eig_iters,
             with_eigs=self.with_eigs,
         )
-        if not bool(c.converged):
+        c, a = jax.device_get(out)
+        if not c.converged:
             return None
-        t = np.asarray(a.tangent)
+        sing, sing_u, sing_v = a.singular_values, a.left_singular, a.right_singular
+        if self.with_eigs and not np.all(np.isfinite(sing)):
+            # B singular to the last bit (a zero pivot): the block iteration through its LU is
+            # not defined, the p smallest triplets come from a dense SVD of B = [F_z; t_row^T]
+            sing, sing_u, sing_v = self._dense_triplets(np.vstack([a.jacobian_z, np.asarray(t_row, np.float64)]))
+        t = a.tangent
         if not np.all(np.isfinite(t)):
             # B is exactly singular (the point sits on a branch point): keep the orientation direction
             t = np.asarray(t_orient, dtype=np.float64) / np.linalg.norm(t_orient)
         return State(
-            z=np.asarray(c.z),
+            z=c.z,
             t=t,
             det_sign=float(a.det_sign),
             log_abs_det=float(a.log_abs_det),
-            eigs=np.asarray(a.eigenvalues),
-            eigvecs=np.asarray(a.eigenvectors),
-            eig_resid=np.asarray(a.eig_residual),
-            sing=np.asarray(a.singular_values),
-            sing_u=a.left_singular,
-            sing_v=np.asarray(a.right_singular),
+            eigs=a.eigenvalues,
+            eigvecs=a.eigenvectors,
+            eig_resid=a.eig_residual,
+            sing=sing,
+            sing_u=sing_u,
+            sing_v=sing_v,
             ritz=a.ritz_basis,
             measures={k: float(v) for k, v in a.measures.items()},
             iterations=int(c.iterations),
@@ -183,22 +204,79 @@ class Tracer:
             fz=a.jacobian_z,
         )
 
+    def _dense_triplets(self, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The ``p`` smallest singular triplets of ``b`` (dense SVD): ``(sigma (p,) ascending, u, v)``."""
+        u, sv, vt = np.linalg.svd(b)
+        return sv[::-1][: self.p].copy(), u[:, ::-1][:, : self.p].copy(), vt[::-1][: self.p].T.copy()
+
     def residual_norm(self, z) -> float:
         return float(np.max(np.abs(np.asarray(self.k.residual(jnp.asarray(z), self.pfixed)))))
 
     def point_at(self, a: State, sigma: float, polish: int = 0, near: tuple = ()) -> State | None:
-        """Correction from ``z_a + sigma t_a`` on the hyperplane through it normal to ``t_a``.
+        """The point of the family ``z(sigma)``: the correction on the hyperplane
+        ``t_a . (z - z_a) = sigma`` (normal to ``t_a``).
 
-        If that fails and points ``near`` of the same family are given, the correction is tried
-        again from the nearest of them, ``z_near + (sigma - sigma_near) t_a``, which lies on the
-        same hyperplane.
+        Without points ``near`` the correction starts from ``z_a + sigma t_a``. With points
+        ``near`` of the same family it starts from the family's interpolant through the points
+        nearest ``sigma`` (:meth:`family_guess`), which lies on the same hyperplane and, inside a
+        narrow bracket, within rounding of the point (one Newton update instead of three); the
+        eigen- and singular blocks are warm-started from the nearest point. If that correction
+        fails, it is tried from ``z_a + sigma t_a`` and then from the nearest point,
+        ``z_near + (sigma - sigma_near) t_a``.
         """
+        if near:
+            guess = self.family_guess(a, sigma, near)
+            w = min(near, key=lambda s_: abs(s_.sigma - sigma))
+            out = self.evaluate(guess, a.t, a.t, polish=polish, warm=(w.ritz, w.sing_u), sigma=sigma)
+            if out is not None:
+                return out
         out = self.evaluate(a.z + sigma * a.t, a.t, a.t, polish=polish, warm=(a.ritz, a.sing_u), sigma=sigma)
         if out is not None or not near:
             return out
         b = min(near, key=lambda s_: abs(s_.sigma - sigma))
         return self.evaluate(b.z + (sigma - b.sigma) * a.t, a.t, a.t, polish=polish, warm=(b.ritz, b.sing_u),
                              sigma=sigma)
+
+    @staticmethod
+    def family_guess(a: State, sigma: float, near: tuple) -> np.ndarray:
+        """A prediction of ``z(sigma)`` from known points of the family (``a`` and ``near``).
+
+        Along the family ``t_a . (z(sigma) - z_a) = sigma``, so ``dz/dsigma = t / (t_a . t)`` at
+        a point with branch tangent ``t``. Between the nearest known points on either side the
+        prediction is the cubic Hermite interpolant with these slopes (error ``O(h^4)`` in the
+        bracket width ``h``; linear interpolation where a slope is unusable, ``|t_a . t| < 1/2``),
+        beyond them the first-order Taylor step from the nearest. Both keep ``t_a . (z - z_a)``
+        linear in ``sigma``. They interpolate the deviation from the straight predictor
+        ``z_a + sigma t_a`` (values ``z_k - z_a - sigma_k t_a``, slopes ``dz/dsigma - t_a``), so
+        that along a straight family the prediction is that predictor to the last bit.
+        """
+        known = [a, *near]
+        left = [s_ for s_ in known if s_.sigma <= sigma]
+        right = [s_ for s_ in known if s_.sigma >= sigma]
+        base = a.z + sigma * a.t
+
+        def dev(s_):
+            return s_.z - (a.z + s_.sigma * a.t)
+
+        def slope_dev(s_):
+            c = float(a.t @ s_.t)
+            return s_.t / c - a.t if abs(c) >= 0.5 else None
+
+        if left and right:
+            lo = max(left, key=lambda s_: s_.sigma)
+            hi = min(right, key=lambda s_: s_.sigma)
+            h = hi.sigma - lo.sigma
+            if h <= 0.0:
+                return base + dev(lo)
+            x = (sigma - lo.sigma) / h
+            d_lo, d_hi = slope_dev(lo), slope_dev(hi)
+            if d_lo is None or d_hi is None:
+                return base + (1.0 - x) * dev(lo) + x * dev(hi)
+            return base + ((2 * x**3 - 3 * x**2 + 1) * dev(lo) + (x**3 - 2 * x**2 + x) * h * d_lo
+                           + (3 * x**2 - 2 * x**3) * dev(hi) + (x**3 - x**2) * h * d_hi)
+        b = min(known, key=lambda s_: abs(s_.sigma - sigma))
+        d = slope_dev(b)
+        return base + dev(b) + (0.0 if d is None else (sigma - b.sigma) * d)
 
     def point_at_param(self, a: State, b: State, value: float) -> State | None:
         """The point with ``lam = value`` between ``a`` and ``b`` (natural-parameter correction)."""
@@ -283,13 +361,20 @@ class Tracer:
         trusted smallest triplets of ``a`` found no partner at ``b`` (the step is
         too long for the test to follow them, see :meth:`scan_bps`).
         """
+        pairs, resolved = self.matched_triplets(a, b)
+        return sum(1 for _, _, flip in pairs if flip), resolved
+
+    def matched_triplets(self, a: State, b: State) -> tuple[list[tuple[int, int, bool]], bool]:
+        """The matching of :meth:`singular_match`: ``([(i, j, crossed)], resolved)``, triplet
+        ``i`` of ``a`` followed to triplet ``j`` of ``b``, ``crossed`` when its singular value
+        passed through zero."""
         if a.sing.size == 0 or not (np.all(np.isfinite(a.sing)) and np.all(np.isfinite(b.sing))):
-            return 0, True
+            return [], True
         k = max(1, a.sing.size // 2 + 1)  # the better converged half of the block
         ua, va = np.asarray(a.sing_u)[:, :k], a.sing_v[:, :k]
         ub, vb = np.asarray(b.sing_u)[:, :k], b.sing_v[:, :k]
         ov, ou = va.T @ vb, ua.T @ ub
-        used_a, used_b, c = set(), set(), 0
+        used_a, used_b, pairs = set(), set(), []
         for flat in np.argsort(-np.abs(ov), axis=None):
             i, j = np.unravel_index(flat, ov.shape)
             if abs(ov[i, j]) < 0.6:
@@ -298,10 +383,109 @@ class Tracer:
                 continue
             used_a.add(i)
             used_b.add(j)
-            if ov[i, j] * ou[i, j] < 0:
-                c += 1
+            pairs.append((int(i), int(j), bool(ov[i, j] * ou[i, j] < 0)))
         resolved = all(i in used_a for i in range(k))
-        return c, resolved
+        return pairs, resolved
+
+    def follow_triplet(self, ref: State, i: int, s: State) -> tuple[int, float] | None:
+        """The triplet of ``s`` that continues triplet ``i`` of ``ref``: ``(index, sign)``.
+
+        Matched as in :meth:`singular_match` (``|v_ref . v| >= 0.6`` and ``|u_ref . u| >= 0.6``,
+        the largest ``|v_ref . v|`` among the better converged half of the block); ``sign`` is
+        ``sign(u_ref . u) sign(v_ref . v)``, so that ``sign * sigma`` continues the analytic
+        singular value of ``ref`` (``-1``: it passed through zero). ``None`` if none matches.
+        """
+        if s.sing.size == 0 or not np.all(np.isfinite(s.sing)):
+            return None
+        k = max(1, s.sing.size // 2 + 1)
+        ov = s.sing_v[:, :k].T @ ref.sing_v[:, i]
+        ou = np.asarray(s.sing_u)[:, :k].T @ np.asarray(ref.sing_u)[:, i]
+        j = int(np.argmax(np.abs(ov)))
+        if abs(ov[j]) < 0.6 or abs(ou[j]) < 0.6:
+            return None
+        return j, (1.0 if ov[j] * ou[j] > 0 else -1.0)
+
+    def tracked_singular(self, lo: State, hi: State) -> Callable[[State], float | None] | None:
+        """The analytic singular value of ``B`` that crosses zero between ``lo`` and ``hi``, as a
+        test function for a bracket holding one crossing (``None`` if no single triplet crossed).
+
+        At the bracket's ends the crossing triplet is the one :meth:`matched_triplets` finds
+        flipped; at a point of the family it is followed from the nearer end
+        (:meth:`follow_triplet`). Its magnitude is that triplet's singular value and its sign
+        that of ``det B / det B_lo`` (with one crossing in the bracket the two change sign
+        together, and the determinant's sign is what defines the bracket). Analytic in
+        ``sigma`` with a simple zero at the branch point, it is nearly linear across the whole
+        bracket, where ``det B`` carries the other eigenvalues near zero (a second crossing close
+        by bends it) and ``sigma_min`` belongs to another direction away from the point. Where
+        the triplet cannot be followed it returns ``None``.
+        """
+        if not self.with_eigs:
+            return None
+        pairs, _ = self.matched_triplets(lo, hi)
+        crossed = [(i, j) for i, j, flip in pairs if flip]
+        if len(crossed) != 1:
+            return None
+        i_lo, i_hi = crossed[0]
+
+        def value(s_: State) -> float | None:
+            if s_ is lo:
+                return float(lo.sing[i_lo])
+            if s_ is hi:
+                return float(hi.det_sign * lo.det_sign * hi.sing[i_hi])
+            ref, i = (lo, i_lo) if abs(s_.sigma - lo.sigma) <= abs(s_.sigma - hi.sigma) else (hi, i_hi)
+            got = self.follow_triplet(ref, i, s_)
+            if got is None:
+                return None
+            return float(s_.det_sign * lo.det_sign * s_.sing[got[0]])
+
+        return value
+
+    def crossing_estimates(self, lo: State, hi: State) -> tuple[list[tuple[int, int]], list[float]]:
+        """The triplets that cross zero between ``lo`` and ``hi`` and where, to first order.
+
+        Returns the flipped pairs ``(i, j)`` of :meth:`matched_triplets` and, for each, the zero
+        of the straight line through its analytic singular value (``+sigma_i`` at ``lo``,
+        ``-sigma_j`` at ``hi``), sorted.
+        """
+        if not self.with_eigs:
+            return [], []
+        pairs, _ = self.matched_triplets(lo, hi)
+        crossed = [(i, j) for i, j, flip in pairs if flip]
+        zs = []
+        for i, j in crossed:
+            s_lo, s_hi = float(lo.sing[i]), float(hi.sing[j])
+            if s_lo + s_hi > 0.0:
+                zs.append(lo.sigma + (hi.sigma - lo.sigma) * s_lo / (s_lo + s_hi))
+        return crossed, sorted(zs)
+
+    def tracked_multiple(self, lo: State, hi: State, crossed: list[tuple[int, int]]) -> Callable[[State], float | None]:
+        """A test function for ``m >= 2`` crossings at one point between ``lo`` and ``hi``.
+
+        The sum of the singular values of the crossing triplets ``crossed`` (followed from the
+        nearer end, :meth:`follow_triplet`), positive on ``lo``'s side of the crossings and
+        negative on ``hi``'s (the side from the eigenvalue counts, :meth:`crossings`). Each of
+        those singular values vanishes like ``|sigma - sigma*|`` at a multiple point, so the sum is
+        nearly linear through its zero. ``None`` where a triplet cannot be followed or a point
+        splits the crossings (they are not at one point).
+        """
+        def value(s_: State) -> float | None:
+            if s_ is lo:
+                return float(sum(lo.sing[i] for i, _ in crossed))
+            if s_ is hi:
+                return -float(sum(hi.sing[j] for _, j in crossed))
+            cl, cr = self.crossings(lo, s_), self.crossings(s_, hi)
+            if (cl == 0) == (cr == 0):
+                return None
+            near_lo = abs(s_.sigma - lo.sigma) <= abs(s_.sigma - hi.sigma)
+            total = 0.0
+            for i, j in crossed:
+                got = self.follow_triplet(lo, i, s_) if near_lo else self.follow_triplet(hi, j, s_)
+                if got is None:
+                    return None
+                total += float(s_.sing[got[0]])
+            return total if cl == 0 else -total
+
+        return value
 
     def singular_flips(self, a: State, b: State) -> int:
         return self.singular_match(a, b)[0]
@@ -343,7 +527,31 @@ class Tracer:
         ``located_within`` is the final bracket's width in ``lam``, a bound on
         its error.
         """
+        best, lo, hi, _ = self._bracket_zero(a, lo, hi, f)
+        return dataclasses.replace(best, located_within=float(abs(hi.lam - lo.lam)))
+
+    def _bracket_zero(self, a: State, lo: State, hi: State, f: Callable[[State], float | None],
+                      ends_only: bool = False):
+        """The iteration of :meth:`illinois`: ``(best, lo, hi, complete)``.
+
+        ``f`` may return ``None`` at a point where it is not defined (a tracked singular
+        triplet that could not be followed): the iteration then stops with ``complete``
+        false and the bracket it had, whose ends keep the signs ``f`` gave them.
+        ``best`` is the evaluated point with the smallest ``|f|``, or with ``ends_only`` the
+        end of the final bracket with the smaller ``|f|``: for a test function whose sign is
+        exact but whose magnitude may not vanish at the zero (a triplet followed to the wrong
+        partner), only the bracket says where the zero is.
+        """
         f_lo, f_hi = f(lo), f(hi)
+        if f_lo is None or f_hi is None:
+            return (lo, lo, hi, False)
+        raw = {id(lo): f_lo, id(hi): f_hi}  # f at the bracket ends, before Illinois halves them
+
+        def result(best, lo, hi, complete):
+            if ends_only:
+                best = lo if abs(raw[id(lo)]) <= abs(raw[id(hi)]) else hi
+            return best, lo, hi, complete
+
         best, f_best = (lo, f_lo) if abs(f_lo) < abs(f_hi) else (hi, f_hi)
         side = 0
         s_prev = probe = None
@@ -361,6 +569,9 @@ class Tracer:
             if m is None:
                 break
             f_m = f(m)
+            if f_m is None:
+                return result(best, lo, hi, False)
+            raw[id(m)] = f_m
             if abs(f_m) <= abs(f_best):
                 best, f_best = m, f_m
             if f_m == 0.0:
@@ -382,7 +593,15 @@ class Tracer:
                 if side == -1:
                     f_hi *= 0.5
                 side = -1
-        return dataclasses.replace(best, located_within=float(abs(hi.lam - lo.lam)))
+            if probe is None and f_hi != f_lo:
+                # the next estimate is within a twentieth of the tolerance of m: m is the zero to
+                # that accuracy, so the probe that closes the bracket goes out now, not a step later
+                s_next = hi.sigma - f_hi * (hi.sigma - lo.sigma) / (f_hi - f_lo)
+                if abs(s_next - m.sigma) <= 0.05 * tol:
+                    other = hi if m is lo else lo
+                    slope = abs(other.lam - m.lam) / max(abs(other.sigma - m.sigma), 1e-300)
+                    probe = m.sigma + math.copysign(0.9 * tol / max(1.0, slope), other.sigma - m.sigma)
+        return result(best, lo, hi, True)
 
     @staticmethod
     def closed(lo: State, hi: State, tol: float) -> bool:
@@ -435,6 +654,7 @@ class Tracer:
             return []
         if span is None:
             span = (min(lo.sigma, hi.sigma), max(lo.sigma, hi.sigma))
+        multiple_tried = False
         for _ in range(200):
             odd = lo.det_sign * hi.det_sign < 0
             if self.closed(lo, hi, self.tolerance(hi)):
@@ -443,9 +663,27 @@ class Tracer:
                     located = self.polish_multiple(a, located, c, span)
                 return [(dataclasses.replace(located, located_within=abs(hi.lam - lo.lam)), c)]
             if odd and c == 1:
-                s = self.illinois(a, lo, hi, lambda s_: self.det_ratio(s_, a))
-                return [(s, 1)]
+                return [(self._locate_simple(a, lo, hi), 1)]
+            crossed, zs = self.crossing_estimates(lo, hi)
+            split = None
+            if len(zs) >= 2:
+                gaps = np.diff(zs)
+                k = int(np.argmax(gaps))
+                if gaps[k] > 0.01 * abs(hi.sigma - lo.sigma):
+                    split = 0.5 * (zs[k] + zs[k + 1])  # between two separate crossings
+                elif not odd and len(crossed) == c and not multiple_tried:
+                    # the crossings at one point (a multiple point): Illinois on the sum of their
+                    # singular values; the bracket it reaches keeps the sides of the counts
+                    multiple_tried = True
+                    best, lo, hi, complete = self._bracket_zero(a, lo, hi, self.tracked_multiple(lo, hi, crossed),
+                                                                  ends_only=True)
+                    if complete and self.closed(lo, hi, self.tolerance(hi)):
+                        located = self.polish_multiple(a, best, c, span)
+                        return [(dataclasses.replace(located, located_within=abs(hi.lam - lo.lam)), c)]
+                    continue
             m = None
+            if split is not None and min(lo.sigma, hi.sigma) < split < max(lo.sigma, hi.sigma):
+                m = self.point_at(a, split, polish=1, near=(lo, hi))
             # Next to a multiple point the corrector from z_a (a step away) may fail: B is singular
             # there and nearly so around. Any interior point splits the bracket, so points off the
             # middle are tried, each also from the nearer bracket end (an excellent guess). Before,
@@ -453,9 +691,9 @@ class Tracer:
             # the 6-bigon ring (w/t = 8) came out at 33.81596 deg from a bracket 4.7e-4 wide,
             # where the pair's singular values of F_u vanish together at 33.8165.
             for frac in (0.5, 0.3, 0.7, 0.15, 0.85):
-                m = self.point_at(a, lo.sigma + frac * (hi.sigma - lo.sigma), polish=1, near=(lo, hi))
                 if m is not None:
                     break
+                m = self.point_at(a, lo.sigma + frac * (hi.sigma - lo.sigma), polish=1, near=(lo, hi))
             if m is None:
                 return [(dataclasses.replace(hi, located_within=abs(hi.lam - lo.lam)), c)]
             if m.det_sign == 0.0:
@@ -488,7 +726,7 @@ class Tracer:
             return self.locate_bps(a, lo, hi, c)
         if depth <= 0 or not self.with_eigs or self.singular_match(lo, hi)[1]:
             return []
-        m = self.point_at(a, 0.5 * (lo.sigma + hi.sigma))
+        m = self.point_at(a, 0.5 * (lo.sigma + hi.sigma), near=(lo, hi))
         if m is None:
             return []
         return self.scan_bps(a, lo, m, depth - 1) + self.scan_bps(a, m, hi, depth - 1)
@@ -590,7 +828,7 @@ class Tracer:
         m = self.options.det_refine_points
         pieces = [lo]
         for sigma in np.linspace(lo.sigma, hi.sigma, m + 2)[1:-1]:
-            s = self.point_at(a, float(sigma), polish=1)
+            s = self.point_at(a, float(sigma), polish=1, near=(lo, hi))
             if s is not None:
                 pieces.append(s)
         pieces.append(hi)
@@ -620,15 +858,19 @@ class Tracer:
     def polish_multiple(self, a: State, s: State, m: int, span: tuple[float, float]) -> State:
         """The point near ``s`` where ``F_u`` comes closest to a kernel of dimension ``m``.
 
-        Why: an even crossing is located by bisection on eigenvalue counts of ``B``, but the
-        eigenvalues of the non-normal ``B`` that leave together may form a complex pair whose
+        Why: an even crossing is located on eigenvalue counts and singular values of ``B``, but
+        the eigenvalues of the non-normal ``B`` that leave together may form a complex pair whose
         real part changes sign a little away from where ``F_u`` is singular: on the 6-bigon ring
         IOOIOO (w/t = 8) the double point came out 1e-4..6e-4 deg short, depending on the step.
         The kernel, not the eigenvalues, defines the point: the ``m`` smallest singular values of
         ``F_u`` vanish there, each like ``|sigma - sigma*|``. So ``f = s_m(F_u)`` (dense SVD) is
         minimised along ``z(sigma)``: steps out both ways, doubling from ten location tolerances,
-        until ``f`` rises (inside ``span``), then golden-section search to the location
-        tolerance. Returns ``s`` when no such bracket is found or nothing is smaller.
+        until ``f`` rises (inside ``span``); then, in the bracket ``L < M < R`` around the lowest
+        point ``M``, the vertex of the V ``f ~ c |sigma - sigma*|`` through the three points (``c``
+        the steeper of the two secants, the one that does not straddle the vertex) is evaluated
+        and replaces the bracket point on its side, until the next vertex is within the location
+        tolerance of a point already evaluated (at most 30 points). Returns ``s`` when no such
+        bracket is found or nothing is smaller.
         """
         f_s = self.kernel_gap(s, m)
         best, f_best = s, f_s
@@ -644,36 +886,61 @@ class Tracer:
                 if fx < f_best:
                     best, f_best = pt, fx
                 if fx > run_min:  # rising: the minimum is bracketed on this side
-                    end = pt
+                    end = (pt, fx)
                     break
                 run_min = fx
                 h *= 2.0
             ends.append(end)
         if None in ends:
             return best
-        lo_x, hi_x = ends[0].sigma, ends[1].sigma
-        ratio = 0.5 * (math.sqrt(5.0) - 1.0)
-        x1, x2 = hi_x - ratio * (hi_x - lo_x), lo_x + ratio * (hi_x - lo_x)
-        p1, p2 = self.point_at(a, x1, polish=1, near=(best,)), self.point_at(a, x2, polish=1, near=(best,))
-        f1 = None if p1 is None else self.kernel_gap(p1, m)
-        f2 = None if p2 is None else self.kernel_gap(p2, m)
-        for _ in range(200):
-            if p1 is None or p2 is None or hi_x - lo_x <= tol:
+        (left, f_l), (right, f_r) = ends
+        mid, f_m = best, f_best
+        if not left.sigma < mid.sigma < right.sigma:
+            return best
+        seen = [left.sigma, mid.sigma, right.sigma]
+        for _ in range(30):
+            c_l = (f_l - f_m) / (mid.sigma - left.sigma)
+            c_r = (f_r - f_m) / (right.sigma - mid.sigma)
+            c = max(c_l, c_r)
+            if not c > 0.0:
                 break
-            for p_, fp in ((p1, f1), (p2, f2)):
-                if fp < f_best:
-                    best, f_best = p_, fp
-            if f1 < f2:  # the minimum lies in [lo, x2]
-                hi_x, x2, p2, f2 = x2, x1, p1, f1
-                x1 = hi_x - ratio * (hi_x - lo_x)
-                p1 = self.point_at(a, x1, polish=1, near=(best,))
-                f1 = None if p1 is None else self.kernel_gap(p1, m)
-            else:  # in [x1, hi]
-                lo_x, x1, p1, f1 = x1, x2, p2, f2
-                x2 = lo_x + ratio * (hi_x - lo_x)
-                p2 = self.point_at(a, x2, polish=1, near=(best,))
-                f2 = None if p2 is None else self.kernel_gap(p2, m)
-        return best
+            if c_l >= c_r:  # the vertex lies right of mid: left line through mid, right line through R
+                x = (f_m - f_r + c * (mid.sigma + right.sigma)) / (2.0 * c)
+            else:
+                x = (f_l - f_m + c * (left.sigma + mid.sigma)) / (2.0 * c)
+            if not left.sigma < x < right.sigma or min(abs(x - y) for y in seen) <= tol:
+                break
+            pt = self.point_at(a, x, polish=1, near=(left, mid, right))
+            if pt is None:
+                break
+            seen.append(x)
+            fx = self.kernel_gap(pt, m)
+            if fx < f_m:  # the new lowest point; the old one bounds its side
+                if x > mid.sigma:
+                    left, f_l = mid, f_m
+                else:
+                    right, f_r = mid, f_m
+                mid, f_m = pt, fx
+            elif x > mid.sigma:
+                right, f_r = pt, fx
+            else:
+                left, f_l = pt, fx
+        return mid if f_m < f_best else best
+
+    def _locate_simple(self, a: State, lo: State, hi: State) -> State:
+        """A simple branch point between ``lo`` and ``hi`` (``det B`` changes sign once).
+
+        Illinois on the tracked singular value (:meth:`tracked_singular`); where that triplet
+        cannot be followed, Illinois goes on from the bracket reached on
+        ``det B / det B_a``.
+        """
+        g = self.tracked_singular(lo, hi)
+        if g is not None:
+            best, lo2, hi2, complete = self._bracket_zero(a, lo, hi, g, ends_only=True)
+            if complete:
+                return dataclasses.replace(best, located_within=float(abs(hi2.lam - lo2.lam)))
+            lo, hi = lo2, hi2
+        return self.illinois(a, lo, hi, lambda s_: self.det_ratio(s_, a))
 
     def _finish_bp(self, a: State, lo: State, hi: State, odd: bool) -> State:
         if odd:
@@ -681,7 +948,7 @@ class Tracer:
             s = lo.sigma - f_lo * (hi.sigma - lo.sigma) / (f_hi - f_lo) if f_hi != f_lo else 0.5 * (lo.sigma + hi.sigma)
         else:
             s = 0.5 * (lo.sigma + hi.sigma)
-        m = self.point_at(a, s, polish=1)
+        m = self.point_at(a, s, polish=1, near=(lo, hi))
         return m if m is not None else hi
 
     def locate_event(self, a: State, b: State, name: str) -> State:
