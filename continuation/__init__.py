@@ -11,6 +11,10 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
+from .blas_threads import limit_blas_threads  # noqa: E402
+
+limit_blas_threads()  # small host linear algebra: one BLAS thread unless RODNET_BLAS_THREADS says
+
 from .errors import ContinuationError, EngineError, LabelError, ProblemError, StatusError, StoreError  # noqa: E402
 from .branch import Branch, Point, SpecialPoint  # noqa: E402
 from .status import BranchStatus  # noqa: E402
@@ -49,6 +53,8 @@ __all__ = [
     "LabelError",
     "StoreError",
     "ContinuationError",
+    # host threads
+    "limit_blas_threads",
     # problems and results
     "Problem",
     "as_param_dict",

@@ -25,9 +25,9 @@ import os
 # One BLAS/LAPACK thread per process (a user's setting is kept). XLA's CPU linear algebra calls
 # LAPACK, whose OpenBLAS threads spin while waiting: two rodnet processes on two cores (a sweep
 # with 2 workers, or any two jobs) then ran each task 10-15x slower than one process alone;
-# with one thread each they run side by side at full speed. It must be set before NumPy/JAX
-# load OpenBLAS, so it acts on the command line and in sweep workers (spawned processes
-# inherit it), and in a notebook only if rodnet is imported before NumPy.
+# with one thread each they run side by side at full speed. The variables act only before NumPy/JAX
+# load OpenBLAS (the command line, sweep workers, which inherit them); importing continuation caps
+# the pools of a process that loaded them first (continuation.blas_threads, RODNET_BLAS_THREADS).
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
