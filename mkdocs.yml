@@ -58,7 +58,9 @@ nav:
       - findings/2026-12-22-fifteen-census.md
       - findings/2026-12-22-derivative-kernels.md
       - findings/2026-12-22-killed-runs-flat-strips-compile.md
+      - findings/2026-12-22-blas-threads.md
       - findings/2026-12-22-location-accuracy.md
+      - findings/2026-12-22-location-cost.md
       - findings/2026-12-22-overcurvature.md
       - findings/2026-12-22-ring-census.md
       - findings/2026-12-22-step-kernel-compile.md
