@@ -23,6 +23,11 @@ def two_pitchforks():
     return C.Problem(residual, 2, {"lam": 2.0})
 
 
+@pytest.fixture(scope="module")
+def problem():
+    return two_pitchforks()  # one problem for the module: its kernels compile once
+
+
 ALL_AT_2 = np.array(list(itertools.product((0.0, math.sqrt(2.0), -math.sqrt(2.0)), (0.0, 1.0, -1.0))))
 TRACE = dict(ds=0.05, ds_max=0.1, max_points=400)
 
@@ -46,8 +51,7 @@ def flip2(u):
 
 
 @pytest.mark.parametrize("depth, expected", [(0, 0), (1, 4), (2, 8)])
-def test_every_solution_reached_through_branch_points_of_the_trivial_branch(depth, expected):
-    problem = two_pitchforks()
+def test_every_solution_reached_through_branch_points_of_the_trivial_branch(problem, depth, expected):
     r = connected_solutions(problem, "lam", 2.0, [np.zeros(2)], bounds=(-0.5, 2.0), depth=depth, **TRACE)
     hits = _matches([s.u for s in r.solutions], ALL_AT_2)
     assert len(r.solutions) == expected and len(set(hits)) == expected and 0 not in hits
@@ -56,10 +60,9 @@ def test_every_solution_reached_through_branch_points_of_the_trivial_branch(dept
             assert len(s.path) == (3 if np.all(np.abs(s.u) > 0.5) else 2), (s.u, s.path)
 
 
-def test_symmetric_halves_are_traced_once_and_images_are_one_solution():
+def test_symmetric_halves_are_traced_once_and_images_are_one_solution(problem):
     """With the two sign flips as the group the nine solutions are four orbits; every pitchfork
     here breaks a flip, so one half of each is traced."""
-    problem = two_pitchforks()
     r = connected_solutions(problem, "lam", 2.0, [np.zeros(2)], bounds=(-0.5, 2.0), depth=2,
                             symmetries=(flip1, flip2), **TRACE)
     got = sorted(tuple(np.round(np.abs(s.u), 9)) for s in r.solutions)
@@ -67,8 +70,7 @@ def test_symmetric_halves_are_traced_once_and_images_are_one_solution():
     assert r.skipped_halves >= 3
 
 
-def test_known_seed_on_a_traced_branch_is_not_traced_again_and_budget_is_kept():
-    problem = two_pitchforks()
+def test_known_seed_on_a_traced_branch_is_not_traced_again_and_budget_is_kept(problem):
     seeds = [np.zeros(2), np.array([math.sqrt(2.0), 0.0])]
     r = connected_solutions(problem, "lam", 2.0, seeds, bounds=(-0.5, 2.0), depth=1, **TRACE)
     # the second seed is met on the branch switched from the first seed's lam = 0 pitchfork
