@@ -122,7 +122,8 @@ def run_census(args, bases, out: dict) -> list[dict]:
     for g in args.census_at:
         t = time.perf_counter()
         c = census(15, W_OVER_T, math.radians(g), n_singular=args.n_singular, rounds=args.rounds, stability=False,
-                   options=options(args, args.n_singular), bases=[(f"{k}@{g:g}", bases[k][float(g)]) for k in bases], log=log)
+                   options=options(args, args.n_singular), bases=[(f"{k}@{g:g}", bases[k][float(g)]) for k in bases], connect_depth=None,
+                   log=log)
         problem = c.scene.problem
         values = problem.param_values(c.params)
         t_search = time.perf_counter() - t

@@ -56,14 +56,16 @@ class ConnectedSolution:
     Attributes:
         u: ``(n,)`` the solution, Newton-corrected at ``lam*``.
         branch: name of the traced branch on which it was met.
-        path: how that branch was reached: the seed's index, then the labels of the
-            branch points switched at (``("seed 2", "B1@16.3908")``: the branch that
-            crosses seed 2's branch at its point ``B1``, ``lam`` there).
+        seed: index (from 0) of the seed whose branch tree holds it.
+        switches: ``((label, lam), ...)`` the branch points switched at on the way from
+            the seed's branch, in order (``(("B1", 0.286),)``: the branch crossing the
+            seed's branch at its point ``B1``, at ``lam = 0.286``); ``()``: the seed's own branch.
     """
 
     u: np.ndarray
     branch: str
-    path: tuple[str, ...]
+    seed: int
+    switches: tuple[tuple[str, float], ...]
 
 
 @dataclasses.dataclass
@@ -110,7 +112,8 @@ def _images_of_each_other(u0, du, symmetries, tol: float) -> bool:
 def connected_solutions(problem: Problem, param: str, value: float, seeds: Sequence, *, bounds: tuple[float, float],
                         params: dict | None = None, known: Sequence = (), symmetries: Sequence[Callable] = (),
                         depth: int = 1, max_branches: int = 50, tol: float = 1e-10, distinct_tol: float = 1e-6,
-                        log: Callable[[str], None] | None = None, **trace_kwargs) -> ConnectedSearch:
+                        log: Callable[[str], None] | None = None,
+                        on_new: Callable[[ConnectedSolution], None] | None = None, **trace_kwargs) -> ConnectedSearch:
     """Solutions of ``F(u, param = value) = 0`` on the branches through ``seeds`` and their branch points.
 
     See the module docstring for the method.
@@ -129,6 +132,7 @@ def connected_solutions(problem: Problem, param: str, value: float, seeds: Seque
         tol: Newton tolerance ``max|F|`` of a crossing's correction at ``value``.
         distinct_tol: RMS distance beyond which a crossing differs from a known solution.
         log: ``log(message)`` after every trace, or ``None``.
+        on_new: ``on_new(solution)`` for every new :class:`ConnectedSolution` as it is met, or ``None``.
         trace_kwargs: options of :func:`continuation.trace` (``ds``, ``max_points``, ...).
     """
     lo, hi = (float(b) for b in bounds)
@@ -164,8 +168,9 @@ def connected_solutions(problem: Problem, param: str, value: float, seeds: Seque
 
     queue: list[tuple] = [("seed", i) for i in range(len(seeds))]
 
-    def process(branch: Branch, path: tuple[str, ...], level: int):
-        """Crossings of ``value`` on ``branch`` and its branch points for the queue."""
+    def process(branch: Branch, path: tuple, level: int):
+        """Crossings of ``value`` on ``branch`` and its branch points for the queue; ``path`` is
+        ``(seed index, switches)``."""
         result.branches.append(branch)
         rows = sorted({s.index for s in branch.special if s.kind in ("user", "end")} | {0})
         for row in rows:
@@ -179,7 +184,9 @@ def connected_solutions(problem: Problem, param: str, value: float, seeds: Seque
             where, dist = nearest_known(u)
             if dist > distinct_tol:
                 known_orbits.append(orbit(u, symmetries, tol=distinct_tol))
-                result.solutions.append(ConnectedSolution(u, branch.name, path))
+                result.solutions.append(ConnectedSolution(u, branch.name, path[0], path[1]))
+                if on_new:
+                    on_new(result.solutions[-1])
             elif seed_offset <= where < seed_offset + len(seeds):
                 covered[where - seed_offset] = True
         if level >= depth:
@@ -191,7 +198,7 @@ def connected_solutions(problem: Problem, param: str, value: float, seeds: Seque
                    for l0, images in bps_done):
                 continue
             bps_done.append((lam, orbit(np.asarray(pt.u), symmetries, tol=distinct_tol)))
-            queue.append(("bp", branch, sp.label, path + (f"{sp.label}@{lam:.6g}",), level + 1))
+            queue.append(("bp", branch, sp.label, (path[0], path[1] + ((sp.label, lam),)), level + 1))
 
     def budget_left() -> bool:
         if len(result.branches) >= max_branches:
@@ -213,7 +220,7 @@ def connected_solutions(problem: Problem, param: str, value: float, seeds: Seque
                 name = f"seed{i + 1}{'-' if d < 0 else '+'}"
                 b = trace(problem, seeds[i], param, params=values, bounds=(lo, hi), direction=d, name=name,
                           user_values=user, **trace_kwargs)
-                process(b, (f"seed {i + 1}",), 0)
+                process(b, (i, ()), 0)
                 if log:
                     log(f"{name}: {len(b)} points, {b.status}; {len(result.solutions)} new so far")
         else:

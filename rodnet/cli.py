@@ -524,9 +524,15 @@ def cmd_discover(args) -> int:
         taken = [b for b in list_branches(args.out) if b.startswith(f"{args.prefix}-")]  # StoreError for a foreign file
         if taken and not args.force:
             raise CliError(f"{args.out} already holds {', '.join(taken)}; pass --force to replace them or use --prefix")
+    if args.connect_depth < 0:
+        raise CliError(f"--connect-depth {args.connect_depth}: give 0 or more levels of branch-point switching")
+    if not 0.0 < args.connect_from < args.at:
+        raise CliError(f"--connect-from {args.connect_from:g} deg: it must lie in (0, --at = {args.at:g}) deg")
     result = census(n, w, math.radians(args.at), a=args.a, b=args.b, segments=args.segments or 2,
                     steps=args.steps or 8, n_singular=args.singular, rounds=args.rounds,
                     stability=not args.no_stability,
+                    connect_depth=None if args.no_continuation else args.connect_depth,
+                    connect_from=math.radians(args.connect_from), max_branches=args.max_branches,
                     log=lambda m: print(m, file=sys.stderr))
     names = result.save(args.out, force=args.force, prefix=args.prefix)
     print(result.table())
@@ -623,6 +629,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rounds", type=positive_int, default=2,
                    help="search rounds (each after the first starts from the states the last one found)")
     p.add_argument("--no-stability", action="store_true", help="skip the stability index of each state")
+    p.add_argument("--connect-depth", type=int, default=1,
+                   help="continuation stage: trace every state found in gamma, switching at its branch points "
+                        "this many levels deep, and keep every crossing of --at (default 1)")
+    p.add_argument("--connect-from", type=finite, default=5.0,
+                   help="lowest gamma (degrees) of the continuation stage's traces (default 5)")
+    p.add_argument("--max-branches", type=positive_int, default=60,
+                   help="most half-branch traces of the continuation stage (default 60)")
+    p.add_argument("--no-continuation", action="store_true", help="deflation only: skip the continuation stage")
     p.add_argument("--out", required=True, help="HDF5 file (created or extended)")
     p.add_argument("--prefix", default="state", help="branch names <prefix>-1, <prefix>-2, ...")
     p.add_argument("--force", action="store_true", help="replace branches of the same names")

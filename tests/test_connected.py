@@ -57,7 +57,7 @@ def test_every_solution_reached_through_branch_points_of_the_trivial_branch(prob
     assert len(r.solutions) == expected and len(set(hits)) == expected and 0 not in hits
     if depth == 2:  # the solutions with both u1, u2 nonzero come from the second level
         for s in r.solutions:
-            assert len(s.path) == (3 if np.all(np.abs(s.u) > 0.5) else 2), (s.u, s.path)
+            assert s.seed == 0 and len(s.switches) == (2 if np.all(np.abs(s.u) > 0.5) else 1), (s.u, s.switches)
 
 
 def test_symmetric_halves_are_traced_once_and_images_are_one_solution(problem):

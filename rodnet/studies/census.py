@@ -13,8 +13,13 @@ r"""A census of the free bigon ring's equilibria at one ``gamma`` by deflation.
   moved the same way,
 
 deflating every found state's orbit under the ring's mirror and cell rotation
-(:func:`rodnet.scenes.ring_symmetry.ring_symmetries`). No load or moment homotopy
-is used. Each found state is read by :func:`read_state`: its cells
+(:func:`rodnet.scenes.ring_symmetry.ring_symmetries`). Then every state found is
+traced in ``gamma`` down to ``connect_from`` (folds followed, branch points
+detected), the branches crossing it at its branch points are traced too
+(``connect_depth`` levels of switching), and every crossing of ``gamma`` by a traced
+branch is a state there (:func:`continuation.connected.connected_solutions`): the
+states on other branches of the connected components of the found ones. No load
+or moment homotopy is used. Each found state is read by :func:`read_state`: its cells
 (:func:`rodnet.scenes.ring.cell_pattern`, named up to rotation and reversal by
 :func:`rodnet.scenes.ring_symmetry.canonical_cells`), whether its nodes lie in
 the ring's plane (``z_max``), its symmetry (mirror-invariant or not, and the
@@ -38,6 +43,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from continuation.branch import Branch, Point
+from continuation.connected import connected_solutions
 from continuation.deflation import DeflationOptions, SearchResult, _analysis_kernel, _vector, deflated_search
 from continuation.problem import as_param_dict
 from continuation.store import save_branch
@@ -45,6 +51,7 @@ from rodnet.material import scene_material
 from rodnet.scenes.ring import cell_pattern, ring
 from rodnet.scenes.ring_states import build_state
 from rodnet.scenes.ring_symmetry import canonical_cells, mirror, ring_symmetries, rotate_cells
+from rodnet.scenes.scene import DEFAULT_OPTIONS
 from rodnet.stability import stability as stability_of
 
 __all__ = ["RingState", "Census", "census", "read_state", "PAPER_STABLE_DEG", "PLANAR_TOL"]
@@ -159,7 +166,13 @@ class Census:
         search: the :class:`continuation.deflation.SearchResult`.
         guesses: names of the guesses, in order.
         wall_time: seconds for the whole census (the all-I state's build, the
-            search and the readings).
+            search, the continuation stage and the readings).
+        found_by: for each state, how it was found: ``"guess"`` (a base),
+            ``"deflation"`` or ``"continuation from state-k B1@16.3908 ..."`` (the state
+            whose branch tree holds it and the branch points switched at on the way, label
+            and ``gamma`` in degrees, :class:`continuation.connected.ConnectedSolution`).
+        connected: the :class:`continuation.connected.ConnectedSearch` of the
+            continuation stage, or ``None`` when it was not run.
     """
 
     scene: object
@@ -168,21 +181,29 @@ class Census:
     search: object
     guesses: list
     wall_time: float
+    found_by: list = dataclasses.field(default_factory=list)
+    connected: object = None
 
     def table(self) -> str:
         """A text table: name, energy, unstable directions, planar, symmetry, in the paper."""
         head = f"{'state':<8} {'name':<18} {'cells':<7} {'energy':>10} {'unstable':>8} {'planar':>6} " \
-               f"{'z_max':>8} {'symmetry':<12} paper"
+               f"{'z_max':>8} {'symmetry':<12} {'paper':<5} found by"
         rows = [head]
-        for k, (_, s) in enumerate(self.states, start=1):
+        found_by = self.found_by or [""] * len(self.states)
+        for k, ((_, s), how) in enumerate(zip(self.states, found_by), start=1):
             rows.append(f"{'state-' + str(k):<8} {s.name:<18} {s.cells:<7} {s.energy:>10.6f} {s.index:>8d} "
                         f"{'yes' if s.planar else 'no':>6} {s.z_max:>8.4f} {s.symmetry:<12} "
-                        f"{'yes' if s.in_paper else 'no'}" + (f" (reversal image of state-{s.image_of})" if s.image_of else ""))
+                        f"{'yes' if s.in_paper else 'no':<5} {how}" +
+                        (f" (reversal image of state-{s.image_of})" if s.image_of else ""))
         return "\n".join(rows)
 
     def summary(self) -> dict:
-        return {**self.search.summary(), "census_wall_time_s": self.wall_time, "states": len(self.states),
-                "gamma_deg": math.degrees(self.params["gamma"]), "guesses": self.guesses}
+        """The search's counts and costs, with the continuation stage's under ``"continuation"``."""
+        out = {**self.search.summary(), "census_wall_time_s": self.wall_time, "states": len(self.states),
+               "gamma_deg": math.degrees(self.params["gamma"]), "guesses": self.guesses}
+        if self.connected is not None:
+            out["continuation"] = self.connected.summary()
+        return out
 
     def save(self, path, *, force: bool = False, prefix: str = "state") -> list[str]:
         """Write every state as a one-point branch ``<prefix>-<k>``; returns the names."""
@@ -198,7 +219,8 @@ class Census:
             name = f"{prefix}-{k}"
             br = Branch("gamma", tuple(problem.params), tuple(problem.measures), problem.n_unknowns, name=name,
                         description=problem.description, units=problem.units,
-                        options={"census": s.to_json(), "census_search": self.summary()}, status="complete")
+                        options={"census": {**s.to_json(), "found_by": (self.found_by or [""] * len(self.states))[k - 1]},
+                                 "census_search": self.summary()}, status="complete")
             br.append(Point(np.asarray(u), dict(values), measures, t, 0.0, {}, s.index))
             names.append(save_branch(br, path, name, force=force))
         return names
@@ -219,7 +241,8 @@ def _perturbed(problem, u, values, n_singular: int, perturbation: float):
 def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians(60.0), *, a=None, b=None,
            segments: int = 2, steps: int = 8, n_singular: int = 10, perturbation: float = 0.5,
            rounds: int = 2, rotation: bool = True, stability: bool = True, options: DeflationOptions | None = None,
-           bases=None, log=None) -> Census:
+           bases=None, connect_depth: int | None = 1, connect_from: float = math.radians(5.0),
+           max_branches: int = 60, log=None) -> Census:
     """Deflated search for the free ``n``-cell ring's equilibria at ``gamma`` (rad); see the module docstring.
 
     The all-``I`` and three-loop states are solved first (from themselves); round 1
@@ -241,8 +264,17 @@ def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians
         bases: ``[(label, u)]``, equilibria of ``ring(n, ...)`` at ``gamma`` to use
             instead of the all-``I`` and three-loop states (e.g. a ring with ``O`` cells built
             by a homotopy); solved first and perturbed in round 1 like them.
+        connect_depth: levels of branch-point switching of the continuation stage
+            (:func:`continuation.connected.connected_solutions`; 0: the found states'
+            own branches only), or ``None`` to skip the stage.
+        connect_from: the lowest ``gamma`` (rad) of the continuation stage's traces;
+            they run between it and ``gamma``.
+        max_branches: the most half-branch traces of the continuation stage.
         log: ``log(message)`` for progress, or ``None``.
     """
+    if connect_depth is not None and not 0.0 < connect_from < gamma:
+        raise ValueError(f"census: connect_from = {math.degrees(connect_from):g} deg must lie in (0, gamma = "
+                         f"{math.degrees(gamma):g} deg)")
     t0 = time.perf_counter()
     _, rig = scene_material(w_over_t, a=a, b=b)
     scene = ring(n, segments=segments, steps=steps, **rig)
@@ -290,8 +322,20 @@ def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians
         if not seeds:
             break
     search = SearchResult(tuple(found), (), tuple(solves), time.perf_counter() - t_search)
+    found_by = ["guess" if k < len(bases) else "deflation" for k in range(len(found))]
+    connected = None
+    if connect_depth is not None:
+        connected = connected_solutions(problem, "gamma", float(gamma), found, bounds=(float(connect_from), float(gamma)),
+                                        params=params, symmetries=symmetries, depth=int(connect_depth),
+                                        max_branches=max_branches, tol=options.tol, distinct_tol=options.distinct_tol,
+                                        log=log, **{**DEFAULT_OPTIONS, "max_points": 600})
+        for s in connected.solutions:
+            found_by.append(f"continuation from state-{s.seed + 1}" +
+                            "".join(f" {label}@{math.degrees(lam):.4f}" for label, lam in s.switches))
+        if log:
+            log(f"continuation: {connected.summary()}")
     states = []
-    for u in search.solutions:
+    for u in list(search.solutions) + ([s.u for s in connected.solutions] if connected else []):
         s = read_state(scene, u, params, stability=stability)
         for k, (_, t) in enumerate(states, start=1):
             if (t.name, t.index) == (s.name, s.index) and abs(t.energy - s.energy) <= 1e-9 * abs(t.energy) \
@@ -299,5 +343,5 @@ def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians
                 s = dataclasses.replace(s, image_of=k)
                 break
         states.append((u, s))
-    return Census(scene, params, states, search, names, time.perf_counter() - t0)
+    return Census(scene, params, states, search, names, time.perf_counter() - t0, found_by, connected)
 
