@@ -68,6 +68,9 @@ are not named by cells."""
 PLANAR_TOL = 1e-6
 """A state is planar when ``z_max`` (largest ``|z|`` of a node) is below this."""
 
+CONNECT_MAX_POINTS = 300
+"""Points per half-branch trace of the continuation stage (a branch that winds between its bounds is cut there)."""
+
 _SAME_TOL = 1e-6  # RMS distance below which two states (or a state and its image) are one
 
 
@@ -328,7 +331,7 @@ def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians
         connected = connected_solutions(problem, "gamma", float(gamma), found, bounds=(float(connect_from), float(gamma)),
                                         params=params, symmetries=symmetries, depth=int(connect_depth),
                                         max_branches=max_branches, tol=options.tol, distinct_tol=options.distinct_tol,
-                                        log=log, **{**DEFAULT_OPTIONS, "max_points": 600})
+                                        log=log, **{**DEFAULT_OPTIONS, "max_points": CONNECT_MAX_POINTS})
         for s in connected.solutions:
             found_by.append(f"continuation from state-{s.seed + 1}" +
                             "".join(f" {label}@{math.degrees(lam):.4f}" for label, lam in s.switches))
