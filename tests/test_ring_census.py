@@ -1,4 +1,4 @@
-"""Census of the 6-bigon ring at w/t = 8, gamma = 60 deg by deflation alone (rodnet.studies.census)."""
+"""Census of the 6-bigon ring at w/t = 8, gamma = 60 deg by deflation and continuation (rodnet.studies.census)."""
 
 import math
 
@@ -27,21 +27,27 @@ def _polish(problem, u, values):
     return np.asarray(r.u)
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("name", ["IIIIII", "three-loop"])
-def test_deflation_finds_the_paper_state_built_by_build_state(result, name):
-    scene = result.scene
+def matching_states(scene, params, states, reference, tol=1e-8):
+    """Indices of the ``states`` (``[(u, ...)]``) equal to ``reference`` up to the deflated symmetries:
+    max abs difference below ``tol`` between the Newton-polished (1e-13) state and an image of the
+    polished reference."""
     problem = scene.problem
-    values = problem.param_values(result.params)
-    reference = _polish(problem, build_state(6, name, GAMMA), values)
-    images = orbit(reference, ring_symmetries(scene))
-    matches = []
-    for u, state in result.states:
-        gap = min(float(np.max(np.abs(_polish(problem, u, values) - w))) for w in images)
-        if gap < 1e-8:
-            matches.append(state)
+    values = problem.param_values(params)
+    images = orbit(_polish(problem, reference, values), ring_symmetries(scene))
+    return [k for k, (u, _) in enumerate(states)
+            if min(float(np.max(np.abs(_polish(problem, u, values) - w))) for w in images) < tol]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name, how", [("IIIIII", "guess"), ("three-loop", "guess"), ("IIIIIO", "continuation")])
+def test_census_finds_the_paper_state_built_by_build_state(result, name, how):
+    """IIIIII and the three-loop are the guesses; IIIIIO is reached by the continuation stage (the
+    index-1 IIIIII state found by deflation has a pitchfork at 16.39 deg on IIIIIO's branch)."""
+    matches = matching_states(result.scene, result.params, result.states, build_state(6, name, GAMMA))
     assert len(matches) == 1, [s.name for _, s in result.states]
-    assert matches[0].name == name and matches[0].in_paper and matches[0].index == 0
+    state = result.states[matches[0]][1]
+    assert state.name == name and state.in_paper and state.index == 0
+    assert result.found_by[matches[0]].startswith(how)
 
 
 @pytest.mark.slow
