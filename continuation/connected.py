@@ -111,7 +111,7 @@ def _images_of_each_other(u0, du, symmetries, tol: float) -> bool:
 
 def connected_solutions(problem: Problem, param: str, value: float, seeds: Sequence, *, bounds: tuple[float, float],
                         params: dict | None = None, known: Sequence = (), symmetries: Sequence[Callable] = (),
-                        depth: int = 1, max_branches: int = 50, tol: float = 1e-10, distinct_tol: float = 1e-6,
+                        depth: int = 1, max_branches: int = 50, newton_tol: float = 1e-10, distinct_tol: float = 1e-6,
                         log: Callable[[str], None] | None = None,
                         on_new: Callable[[ConnectedSolution], None] | None = None, **trace_kwargs) -> ConnectedSearch:
     """Solutions of ``F(u, param = value) = 0`` on the branches through ``seeds`` and their branch points.
@@ -129,7 +129,7 @@ def connected_solutions(problem: Problem, param: str, value: float, seeds: Seque
         symmetries: generators ``g(u) -> u`` of the problem's symmetry group.
         depth: levels of branch-point switching (0: the seeds' branches only).
         max_branches: the largest number of half-branch traces.
-        tol: Newton tolerance ``max|F|`` of a crossing's correction at ``value``.
+        newton_tol: Newton tolerance ``max|F|`` of a crossing's correction at ``value``.
         distinct_tol: RMS distance beyond which a crossing differs from a known solution.
         log: ``log(message)`` after every trace, or ``None``.
         on_new: ``on_new(solution)`` for every new :class:`ConnectedSolution` as it is met, or ``None``.
@@ -177,7 +177,7 @@ def connected_solutions(problem: Problem, param: str, value: float, seeds: Seque
             pt = branch.point(row)
             if abs(pt.params[param] - value) > at_value:
                 continue
-            r = newton(problem, pt.u, values, tol=tol, max_iter=20)
+            r = newton(problem, pt.u, values, tol=newton_tol, max_iter=20)
             if not bool(r.converged):
                 continue
             u = np.asarray(r.u)

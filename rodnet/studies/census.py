@@ -330,7 +330,7 @@ def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians
     if connect_depth is not None:
         connected = connected_solutions(problem, "gamma", float(gamma), found, bounds=(float(connect_from), float(gamma)),
                                         params=params, symmetries=symmetries, depth=int(connect_depth),
-                                        max_branches=max_branches, tol=options.tol, distinct_tol=options.distinct_tol,
+                                        max_branches=max_branches, newton_tol=options.tol, distinct_tol=options.distinct_tol,
                                         log=log, **{**DEFAULT_OPTIONS, "max_points": CONNECT_MAX_POINTS})
         for s in connected.solutions:
             found_by.append(f"continuation from state-{s.seed + 1}" +
