@@ -44,7 +44,7 @@ from .deflation import orbit
 from .newton import newton
 from .problem import Problem, ProblemError
 from .switch import switch
-from .trace import trace
+from .trace import ContinuationError, trace
 
 __all__ = ["ConnectedSolution", "ConnectedSearch", "connected_solutions"]
 
@@ -218,8 +218,13 @@ def connected_solutions(problem: Problem, param: str, value: float, seeds: Seque
                 if not budget_left():
                     break
                 name = f"seed{i + 1}{'-' if d < 0 else '+'}"
-                b = trace(problem, seeds[i], param, params=values, bounds=(lo, hi), direction=d, name=name,
-                          user_values=user, **trace_kwargs)
+                try:
+                    b = trace(problem, seeds[i], param, params=values, bounds=(lo, hi), direction=d, name=name,
+                              user_values=user, **trace_kwargs)
+                except ContinuationError as error:  # a trace that cannot start ends that branch, not the search
+                    if log:
+                        log(f"{name}: not traced ({error})")
+                    continue
                 process(b, (i, ()), 0)
                 if log:
                     log(f"{name}: {len(b)} points, {b.status}; {len(result.solutions)} new so far")
@@ -243,7 +248,12 @@ def connected_solutions(problem: Problem, param: str, value: float, seeds: Seque
                     if not budget_left():
                         break
                     name = f"{parent.name}-{label}.{k + 1}{'ab'[h]}"
-                    b = trace(problem, half, bounds=(lo, hi), name=name, user_values=user, **trace_kwargs)
+                    try:
+                        b = trace(problem, half, bounds=(lo, hi), name=name, user_values=user, **trace_kwargs)
+                    except ContinuationError as error:
+                        if log:
+                            log(f"{name}: not traced ({error})")
+                        continue
                     process(b, path, level)
                     if log:
                         log(f"{name}: {len(b)} points, {b.status}; {len(result.solutions)} new so far")
