@@ -71,6 +71,10 @@ PLANAR_TOL = 1e-6
 CONNECT_MAX_POINTS = 300
 """Points per half-branch trace of the continuation stage (a branch that winds between its bounds is cut there)."""
 
+CONNECT_MIN_STEP = 1e-4
+"""Smallest step of the continuation stage's traces (a trace whose corrector fails next to a
+degenerate branch point ends there sooner than at the engine's default 1e-6)."""
+
 _SAME_TOL = 1e-6  # RMS distance below which two states (or a state and its image) are one
 
 
@@ -331,7 +335,8 @@ def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians
         connected = connected_solutions(problem, "gamma", float(gamma), found, bounds=(float(connect_from), float(gamma)),
                                         params=params, symmetries=symmetries, depth=int(connect_depth),
                                         max_branches=max_branches, newton_tol=options.tol, distinct_tol=options.distinct_tol,
-                                        log=log, **{**DEFAULT_OPTIONS, "max_points": CONNECT_MAX_POINTS})
+                                        log=log, **{**DEFAULT_OPTIONS, "max_points": CONNECT_MAX_POINTS,
+                                                    "ds_min": CONNECT_MIN_STEP})
         for s in connected.solutions:
             found_by.append(f"continuation from state-{s.seed + 1}" +
                             "".join(f" {label}@{math.degrees(lam):.4f}" for label, lam in s.switches))
