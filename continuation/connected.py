@@ -22,7 +22,8 @@ on the branches that cross those at branch points, by continuation alone:
    for an element ``g`` of the group, and ``d_lam = 0``): only one is traced.
 
 The branches are traced breadth first (every seed, then the branch points they
-carry, and so on) until ``max_branches`` traces have been made. A solution at
+carry, simple ones before those with a kernel of dimension 2 or more, and so on)
+until ``max_branches`` traces have been made. A solution at
 ``lam*`` on a component of the solution set that no seed's branch tree meets is
 not found; the method complements deflation, which finds such components from
 guesses but misses solutions far from every guess.
@@ -198,7 +199,8 @@ def connected_solutions(problem: Problem, param: str, value: float, seeds: Seque
                    for l0, images in bps_done):
                 continue
             bps_done.append((lam, orbit(np.asarray(pt.u), symmetries, tol=distinct_tol)))
-            queue.append(("bp", branch, sp.label, (path[0], path[1] + ((sp.label, lam),)), level + 1))
+            queue.append(("bp", branch, sp.label, (path[0], path[1] + ((sp.label, lam),)), level + 1,
+                          int(getattr(sp, "multiplicity", 1) or 1)))
 
     def budget_left() -> bool:
         if len(result.branches) >= max_branches:
@@ -206,8 +208,17 @@ def connected_solutions(problem: Problem, param: str, value: float, seeds: Seque
             return False
         return True
 
+    def next_item():
+        # seeds first, then branch points by level and, within a level, simple ones (kernel
+        # of dimension 1) before multiple ones, whose switches are costlier and less certain
+        seeds_left = [k for k, q in enumerate(queue) if q[0] == "seed"]
+        if seeds_left:
+            return queue.pop(seeds_left[0])
+        k = min(range(len(queue)), key=lambda j: (queue[j][4], queue[j][5], j))
+        return queue.pop(k)
+
     while queue:
-        item = queue.pop(0)
+        item = next_item()
         if item[0] == "seed":
             i = item[1]
             if covered[i]:
@@ -229,7 +240,7 @@ def connected_solutions(problem: Problem, param: str, value: float, seeds: Seque
                 if log:
                     log(f"{name}: {len(b)} points, {b.status}; {len(result.solutions)} new so far")
         else:
-            _, parent, label, path, level = item
+            _, parent, label, path, level, _ = item
             try:
                 starts = switch(parent, label, problem=problem)
             except (ProblemError, np.linalg.LinAlgError) as error:
