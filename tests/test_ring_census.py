@@ -18,7 +18,9 @@ GAMMA = math.radians(60.0)
 
 @pytest.fixture(scope="module")
 def result():
-    return census(6, 8.0, GAMMA)
+    # 13 traces in the continuation stage: the 9 found states and the two pitchforks of
+    # simple kernel they meet first (IIIIIO is reached at the first); about 7 min at load 3
+    return census(6, 8.0, GAMMA, max_branches=13)
 
 
 def _polish(problem, u, values):
