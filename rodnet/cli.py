@@ -618,8 +618,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "this many levels deep, and keep every crossing of --at (default 1)")
     p.add_argument("--connect-from", type=finite, default=5.0,
                    help="lowest gamma (degrees) of the continuation stage's traces (default 5)")
-    p.add_argument("--max-branches", type=positive_int, default=60,
-                   help="most half-branch traces of the continuation stage (default 60)")
+    p.add_argument("--max-branches", type=positive_int, default=13,
+                   help="most half-branch traces of the continuation stage (default 13: the 6-ring at "
+                        "60 deg then finishes in minutes; more traces reach further from the found states)")
     p.add_argument("--no-continuation", action="store_true", help="deflation only: skip the continuation stage")
     p.add_argument("--out", required=True, help="HDF5 file (created or extended)")
     p.add_argument("--prefix", default="state", help="branch names <prefix>-1, <prefix>-2, ...")

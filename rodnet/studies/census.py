@@ -249,7 +249,7 @@ def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians
            segments: int = 2, steps: int = 8, n_singular: int = 10, perturbation: float = 0.5,
            rounds: int = 2, rotation: bool = True, stability: bool = True, options: DeflationOptions | None = None,
            bases=None, connect_depth: int | None = 1, connect_from: float = math.radians(5.0),
-           max_branches: int = 60, log=None) -> Census:
+           max_branches: int = 13, log=None) -> Census:
     """Deflated search for the free ``n``-cell ring's equilibria at ``gamma`` (rad); see the module docstring.
 
     The all-``I`` and three-loop states are solved first (from themselves); round 1
