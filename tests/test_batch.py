@@ -59,7 +59,6 @@ def test_bad_inputs_have_clear_errors():
 
 
 def test_seeds_interpolate_along_and_between_branches():
-    prob = _cubic_system()
     branches = []
     for c in (1.0, 3.0):
         br = C.Branch("lam", ("lam", "c"), ("x",), 2, name=f"c={c}")

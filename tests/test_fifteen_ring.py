@@ -88,8 +88,6 @@ def test_phase_condition_traces_a_family_of_solutions():
     """F(u) = (|u|^2 - lam) u has the circle |u|^2 = lam as solutions at fixed lam (F_u = 2 u u^T,
     singular along it); with the phase condition fixed at u = (1, 0) the continuation in lam follows
     u = (sqrt(lam), 0) exactly, with multiplier sigma = 0."""
-    import jax.numpy as jnp
-
     P = C.Problem(residual=lambda u, p: (u @ u - p["lam"]) * u, n_unknowns=2, params={"lam": 1.0},
                   measures={"u1": lambda u, p: u[0]})
     u0 = np.array([1.0, 0.0])

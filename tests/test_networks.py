@@ -26,7 +26,6 @@ from rodnet.network import (  # noqa: E402
     Attach,
     Clamped,
     Flexible,
-    FreeRigid,
     Network,
     NetworkError,
     Node,
