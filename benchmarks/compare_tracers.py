@@ -7,10 +7,11 @@ the same load, which on a shared machine swings too much between processes to co
 Per version: step-kernel calls, the kernel's share (dispatch to ready), the rest, the warm wall
 and CPU medians, and the branch points (deg).
 
-Set ``OPENBLAS_NUM_THREADS=1`` on a loaded machine: NumPy's threaded LAPACK makes each dense SVD
-of a located point (``kernel_ratio``, ``kernel_at``) cost ~0.36 s instead of ~1 ms there.
+Both versions run with the host BLAS at one thread (importing :mod:`continuation` caps it; on a
+loaded machine threaded LAPACK slows each dense SVD of a located point by orders of magnitude,
+docs/findings/2026-12-22-blas-threads.md).
 
-Run:  OPENBLAS_NUM_THREADS=1 python benchmarks/compare_tracers.py OTHER/continuation/detect.py
+Run:  python benchmarks/compare_tracers.py OTHER/continuation/detect.py
           [bigon|ring_IIIIII|ring_three_loop] [--rounds 7]
 """
 
