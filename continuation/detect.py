@@ -555,9 +555,13 @@ class Tracer:
         best, f_best = (lo, f_lo) if abs(f_lo) < abs(f_hi) else (hi, f_hi)
         side = 0
         s_prev = probe = None
+        widths = []  # (sigma width, lam width) of the bracket before each evaluation
         for _ in range(80):
             tol = self.tolerance(best)
             if self.closed(lo, hi, tol):
+                break
+            widths.append((abs(hi.sigma - lo.sigma), abs(hi.lam - lo.lam)))
+            if self.stalled(widths):
                 break
             if probe is not None:
                 s, probe = probe, None
@@ -602,6 +606,28 @@ class Tracer:
                     slope = abs(other.lam - m.lam) / max(abs(other.sigma - m.sigma), 1e-300)
                     probe = m.sigma + math.copysign(0.9 * tol / max(1.0, slope), other.sigma - m.sigma)
         return result(best, lo, hi, True)
+
+    #: evaluations over which :meth:`stalled` compares the bracket's widths
+    STALL_WINDOW = 6
+
+    @classmethod
+    def stalled(cls, widths: list[tuple[float, float]]) -> bool:
+        """Whether a bracket shrinks in ``sigma`` but no longer in ``lam``.
+
+        Along one family ``z(sigma)`` the two widths shrink together (``dlam = t_lam / (t_a . t)
+        dsigma``). Beside a crossing of two branches that meet the step's hyperplane at a grazing
+        angle (the bigon's branches near gamma = 180 deg), the corrections land on either sheet:
+        the sign of the test function follows the sheet, the ``sigma`` bracket still halves, and
+        the ``lam`` bracket stays as wide as the sheets are apart. ``widths`` holds the bracket's
+        ``(sigma, lam)`` widths before each evaluation; stalled when over the last
+        :data:`STALL_WINDOW` evaluations ``sigma`` shrank eightfold and ``lam`` not twofold. The
+        location then ends with the bracket it has (its ``lam`` width is the reported bound).
+        """
+        k = cls.STALL_WINDOW
+        if len(widths) <= k:
+            return False
+        (s0, l0), (s1, l1) = widths[-1 - k], widths[-1]
+        return s1 <= s0 / 8.0 and l1 > l0 / 2.0
 
     @staticmethod
     def closed(lo: State, hi: State, tol: float) -> bool:
