@@ -574,18 +574,23 @@ def _write_checkpoint_slot(g: h5py.Group, slot: int, checkpoint: dict) -> None:
     """Fill ``checkpoint/<slot>`` of branch group ``g`` (in place where shapes allow)."""
     cg = g.require_group(_CHECKPOINT_GROUP).require_group(str(slot))
     arrays = checkpoint["arrays"]
-    for key in list(cg.keys()):
-        if key not in arrays:
-            del cg[key]
+    present = set(cg.keys())
+    for key in present - set(arrays):
+        del cg[key]
     for key, value in arrays.items():
-        arr = np.asarray(value)
-        ds = cg.get(key)
-        if ds is not None and ds.shape == arr.shape and ds.dtype == arr.dtype:
-            ds[()] = arr
-        else:
-            if ds is not None:
-                del cg[key]
-            cg.create_dataset(key, data=arr)
+        arr = np.array(value, order="C", copy=None)  # not ascontiguousarray: it makes a scalar 1-D
+        if key in present:
+            # h5py's low-level API: a third of the high-level ``ds[()] = arr``, and a slot is
+            # rewritten with every point (the same shapes each time)
+            dsid = h5py.h5d.open(cg.id, key.encode("utf-8"))
+            try:
+                if dsid.shape == arr.shape and dsid.dtype == arr.dtype:
+                    dsid.write(h5py.h5s.ALL, h5py.h5s.ALL, arr)
+                    continue
+            finally:
+                dsid.close()
+            del cg[key]
+        cg.create_dataset(key, data=arr)
     cg.attrs["values"] = json.dumps(checkpoint["values"], default=_json_default)
 
 
