@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import continuation as C
+from continuation.detect import Tracer
 from continuation.locus import locus_data
 from continuation.problem import ProblemError
 from continuation.switch import ISOTROPIC_FAN
@@ -432,3 +433,21 @@ def test_max_folds_ends_the_branch_just_past_the_fold():
     assert once.status == "complete" and once.special[-1].info["reason"] == "max_folds"
     assert fold.index + 2 <= len(once) <= fold.index + 3  # the fold's row and a point or two past it
     assert once.measures["x"][-1] < 0 and len(full) > len(once) + 5  # the full trace goes on past it
+
+
+def test_a_bracket_that_stops_shrinking_in_the_parameter_is_stalled():
+    """``Tracer.stalled``: along one family the bracket's ``sigma`` and ``lam`` widths shrink
+    together (any slope, any rate), beside two sheets the ``lam`` width stays while ``sigma``
+    halves; only the second is stalled, and only after ``STALL_WINDOW`` evaluations."""
+    k = Tracer.STALL_WINDOW
+    for slope in (1e-3, 1.0, 30.0):
+        for rate in (0.5, 0.1, 0.9):
+            widths = [(0.3 * rate**i, slope * 0.3 * rate**i) for i in range(40)]
+            assert not any(Tracer.stalled(widths[: j + 1]) for j in range(len(widths))), (slope, rate)
+    # the lam width stuck at 7e-5 while sigma halves (the bigon's children beside 180 deg)
+    widths = [(0.3 * 0.5**i, 7.3e-5) for i in range(40)]
+    first = next(j for j in range(len(widths)) if Tracer.stalled(widths[: j + 1]))
+    assert first == k  # sigma shrank 2**k >= 8 fold over the window, lam not at all
+    # a lam width that still halves every other evaluation is progress, not a stall
+    widths = [(0.3 * 0.5**i, 1e-4 * 0.5 ** (i // 2)) for i in range(40)]
+    assert not any(Tracer.stalled(widths[: j + 1]) for j in range(len(widths)))
