@@ -123,7 +123,8 @@ def test_iiiiio_branch_point_is_located_to_its_tolerance(ring6):
     """IIIIIO's branch point near 98.787 deg (w/t = 8) met its location tolerance only on some paths:
     tracing 97 -> 100 deg it came out 1.35e-5 deg low (60 -> 130: 6e-6), where ``locate_tol`` asks
     for 1e-8 rad (5.7e-7 deg). The reference is independent of the tracer: Newton solves at fixed
-    gamma and bisection on the sign of numpy's det F_u, to 1e-9 deg."""
+    gamma and bisection on the sign of numpy's det F_u, to 1e-9 deg or until Newton at a fixed angle
+    stops converging beside the point (there a bracket of ~2e-8 deg)."""
     from rodnet.scenes.ring_states import build_state
 
     P = ring6.problem
@@ -139,19 +140,26 @@ def test_iiiiio_branch_point_is_located_to_its_tolerance(ring6):
     assert bp.info["plane"] == "out-of-plane" and bp.info["parity_residual"] < 1e-4, bp.info
 
     def det_sign(u, g_deg):
+        """``(u, sign det F_u)`` at ``g_deg`` by Newton to 1e-12 from ``u``; ``(None, None)`` if it fails."""
         g = math.radians(g_deg)
         p = P.inputs(P.param_values({"gamma": g, "w_over_t": 8.0}))
         res = newton(P, u, {"gamma": g, "w_over_t": 8.0}, tol=1e-12)
-        assert bool(res.converged)
+        if not bool(res.converged):
+            return None, None
         return np.asarray(res.u), np.linalg.slogdet(np.asarray(P.jac_u(np.asarray(res.u), p)))[0]
 
     lo, hi = math.degrees(g_bp) - 1e-4, math.degrees(g_bp) + 1e-4
     u_lo, s_lo = det_sign(branch.point(bp.index).u, lo)
     _, s_hi = det_sign(u_lo, hi)
-    assert s_lo * s_hi < 0  # the bracket holds the sign change
+    assert s_lo is not None and s_hi is not None and s_lo * s_hi < 0  # the bracket holds the sign change
     while hi - lo > 1e-9:
         mid = 0.5 * (lo + hi)
         u_mid, s_mid = det_sign(u_lo, mid)
+        if s_mid is None:
+            # within ~2e-8 deg of the pitchfork F_u is too near singular for Newton at a fixed angle
+            # to reach 1e-12 (it stalls at ~1e-9): the reference ends there, far inside the tolerance
+            assert hi - lo < 0.1 * math.degrees(tol), (lo, hi)
+            break
         if s_mid == s_lo:
             lo, u_lo = mid, u_mid
         else:
