@@ -20,6 +20,13 @@ on the branches that cross those at branch points, by continuation alone:
    a symmetry image of one already switched) is switched once. The two halves of a
    symmetry-breaking pitchfork are images of each other (``g(u0 + h d) = u0 - h d``
    for an element ``g`` of the group, and ``d_lam = 0``): only one is traced.
+4. a trace ends where it comes back to a located point it has left (its start, or a
+   fold, branch point or crossing of ``lam*`` met at least :data:`CLOSURE_GAP` points
+   earlier), or to a symmetry image of one: the branch is closed there (an isola
+   through two branch points of its parent, say), or what follows is the image of
+   a part already traced, so the rest holds no new solution or branch point. (A branch
+   that crosses itself at a branch point is cut at its second passage; the other
+   passage is the branch crossing it there, switched at the next level.)
 
 The branches are traced breadth first (every seed, then the branch points they
 carry, simple ones before those with a kernel of dimension 2 or more, and so on)
@@ -47,7 +54,12 @@ from .problem import Problem, ProblemError
 from .switch import switch
 from .trace import ContinuationError, trace
 
-__all__ = ["ConnectedSolution", "ConnectedSearch", "connected_solutions"]
+__all__ = ["ConnectedSolution", "ConnectedSearch", "connected_solutions", "CLOSURE_GAP"]
+
+CLOSURE_GAP = 3
+"""Points a trace must have made since a located point before coming back to it (or to an
+image of it) ends the trace: a fold and a branch point located at one place (a pitchfork
+seen from its bifurcating side) are not a return."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -100,6 +112,51 @@ def _rms(a, b) -> float:
     return float(np.sqrt(np.mean((np.asarray(a) - np.asarray(b)) ** 2)))
 
 
+def _specials(branch: Branch, param: str) -> str:
+    """``"fold 0.9699, bp 0.2861 (m=2)"``: the folds and branch points of ``branch`` at their ``param`` values."""
+    parts = [f"{sp.kind} {float(branch.point(sp.index).params[param]):.6g}"
+             + (f" (m={sp.multiplicity})" if sp.kind == "bp" and (sp.multiplicity or 1) > 1 else "")
+             for sp in branch.special if sp.kind in ("fold", "bp")]
+    ends = [str((sp.info or {}).get("reason")) for sp in branch.special if sp.kind == "end" and
+            str((sp.info or {}).get("reason", "")).startswith("closed")]
+    return ", ".join(parts + ends) or "no fold or branch point"
+
+
+def _closure_stop(param: str, symmetries, tol: float, then: Callable | None = None) -> Callable:
+    """A :func:`continuation.trace` callback that ends the trace (returns the reason) when a newly
+    located point (fold, branch point or user point) lies, in ``param`` to ``1e-5`` (relative)
+    and in the RMS norm to ``1e-4`` (relative), on the start point or a located point at least
+    :data:`CLOSURE_GAP` rows earlier, or on an image of one under the group; ``then(branch,
+    index)`` is called as well (a caller's callback)."""
+    marks: list[tuple[int, float, list[np.ndarray], str]] = []  # (row, lam, orbit of u, label)
+    seen = [0]
+
+    def mark(branch, row: int, label: str) -> str | None:
+        pt = branch.point(row)
+        lam, u = float(pt.params[param]), np.asarray(pt.u)
+        scale = max(1.0, float(np.sqrt(np.mean(u * u))))
+        for row0, lam0, images, label0 in marks:
+            if row - row0 >= CLOSURE_GAP and abs(lam - lam0) <= 1e-5 * max(1.0, abs(lam)) and \
+                    min(_rms(u, w) for w in images) <= 1e-4 * scale:
+                return f"closed: {label} at {param} = {lam:.10g} is {label0} again or an image of it"
+        marks.append((row, lam, orbit(u, symmetries, tol=tol), label))
+        return None
+
+    def callback(branch, index):
+        if not marks:
+            mark(branch, 0, "the start")
+        located = [sp for sp in branch.special if sp.kind in ("fold", "bp", "user")]
+        verdict = None
+        while seen[0] < len(located) and verdict is None:
+            sp = located[seen[0]]
+            seen[0] += 1
+            verdict = mark(branch, sp.index, sp.label)
+        other = then(branch, index) if then is not None else None
+        return verdict or other
+
+    return callback
+
+
 def _images_of_each_other(u0, du, symmetries, tol: float) -> bool:
     """Whether ``u0 - h du`` is an image of ``u0 + h du`` (``h`` small) under the group."""
     if not symmetries:
@@ -150,6 +207,7 @@ def connected_solutions(problem: Problem, param: str, value: float, seeds: Seque
     values = dict(problem.param_values(params))
     values[param] = value
     user = tuple(trace_kwargs.pop("user_values", ())) + (value,)
+    callback = trace_kwargs.pop("callback", None)
     at_value = 1e-9 * max(1.0, abs(value))
 
     seeds = [np.asarray(u, dtype=np.float64) for u in seeds]
@@ -231,14 +289,15 @@ def connected_solutions(problem: Problem, param: str, value: float, seeds: Seque
                 name = f"seed{i + 1}{'-' if d < 0 else '+'}"
                 try:
                     b = trace(problem, seeds[i], param, params=values, bounds=(lo, hi), direction=d, name=name,
-                              user_values=user, **trace_kwargs)
+                              user_values=user, callback=_closure_stop(param, symmetries, distinct_tol, callback),
+                              **trace_kwargs)
                 except ContinuationError as error:  # a trace that cannot start ends that branch, not the search
                     if log:
                         log(f"{name}: not traced ({error})")
                     continue
                 process(b, (i, ()), 0)
                 if log:
-                    log(f"{name}: {len(b)} points, {b.status}; {len(result.solutions)} new so far")
+                    log(f"{name}: {len(b)} points, {b.status}; {_specials(b, param)}; {len(result.solutions)} new so far")
         else:
             _, parent, label, path, level, _ = item
             try:
@@ -260,14 +319,15 @@ def connected_solutions(problem: Problem, param: str, value: float, seeds: Seque
                         break
                     name = f"{parent.name}-{label}.{k + 1}{'ab'[h]}"
                     try:
-                        b = trace(problem, half, bounds=(lo, hi), name=name, user_values=user, **trace_kwargs)
+                        b = trace(problem, half, bounds=(lo, hi), name=name, user_values=user,
+                                  callback=_closure_stop(param, symmetries, distinct_tol, callback), **trace_kwargs)
                     except ContinuationError as error:
                         if log:
                             log(f"{name}: not traced ({error})")
                         continue
                     process(b, path, level)
                     if log:
-                        log(f"{name}: {len(b)} points, {b.status}; {len(result.solutions)} new so far")
+                        log(f"{name}: {len(b)} points, {b.status}; {_specials(b, param)}; {len(result.solutions)} new so far")
         if result.truncated:
             break
     result.wall_time = time.perf_counter() - t0

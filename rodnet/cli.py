@@ -512,11 +512,15 @@ def cmd_discover(args) -> int:
         raise CliError(f"--connect-depth {args.connect_depth}: give 0 or more levels of branch-point switching")
     if not 0.0 < args.connect_from < args.at:
         raise CliError(f"--connect-from {args.connect_from:g} deg: it must lie in (0, --at = {args.at:g}) deg")
+    connect_to = args.at if args.connect_to is None else args.connect_to
+    if not args.at <= connect_to < 180.0:
+        raise CliError(f"--connect-to {connect_to:g} deg: it must lie in [--at = {args.at:g}, 180) deg")
     result = census(n, w, math.radians(args.at), a=args.a, b=args.b, segments=args.segments or 2,
                     steps=args.steps or 8, n_singular=args.singular, rounds=args.rounds,
                     stability=not args.no_stability,
                     connect_depth=None if args.no_continuation else args.connect_depth,
-                    connect_from=math.radians(args.connect_from), max_branches=args.max_branches,
+                    connect_from=math.radians(args.connect_from), connect_to=math.radians(connect_to),
+                    max_branches=args.max_branches,
                     log=lambda m: print(m, file=sys.stderr))
     names = result.save(args.out, force=args.force, prefix=args.prefix)
     print(result.table())
@@ -618,6 +622,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "this many levels deep, and keep every crossing of --at (default 1)")
     p.add_argument("--connect-from", type=finite, default=5.0,
                    help="lowest gamma (degrees) of the continuation stage's traces (default 5)")
+    p.add_argument("--connect-to", type=finite, default=None,
+                   help="highest gamma (degrees) of those traces (default --at: they run below it only; "
+                        "above it every state is traced both ways)")
     p.add_argument("--max-branches", type=positive_int, default=13,
                    help="most half-branch traces of the continuation stage (default 13: the 6-ring at "
                         "60 deg then finishes in minutes; more traces reach further from the found states)")

@@ -174,6 +174,7 @@ def test_render_at_a_value_passed_several_times_says_which(tmp_path, good_file):
     (["--at", "60", "--w-over-t", "8", "--a", "2", "--b", "1"], "either --w-over-t or --a/--b"),
     (["--at", "60", "--connect-depth", "-1"], "--connect-depth -1"),
     (["--at", "60", "--connect-from", "70"], "--connect-from 70 deg"),
+    (["--at", "60", "--connect-to", "50"], "--connect-to 50 deg"),
 ])
 def test_discover_refuses_bad_input_before_computing(tmp_path, args, needle):
     code, _, err = run("discover", "ring", *args, "--out", str(tmp_path / "s.h5"))

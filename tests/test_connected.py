@@ -80,3 +80,21 @@ def test_known_seed_on_a_traced_branch_is_not_traced_again_and_budget_is_kept(pr
     assert small.truncated and len(small.branches) == 2
     with pytest.raises(C.ProblemError, match="bounds"):
         connected_solutions(problem, "lam", 3.0, [np.zeros(2)], bounds=(-0.5, 2.0))
+
+
+def test_a_closed_branch_ends_where_it_comes_back():
+    """``F = u^2 + (lam - 1)^2 - 1``: the branch is the circle through ``u = +-1`` at ``lam* = 1``
+    with folds at ``lam = 0`` and ``2``. Traced from ``u = 1`` it meets the other solution ``u = -1``
+    and ends where it comes back to its start (its end reason says so), far below ``max_points``;
+    with the flip ``u -> -u`` as the group it ends already at ``u = -1``, the image of its start."""
+    problem = C.Problem(lambda u, p: jnp.array([u[0] ** 2 + (p["lam"] - 1.0) ** 2 - 1.0]), 1, {"lam": 1.0})
+    for symmetries, crossings in (((), 1), ((lambda u: -np.asarray(u),), 0)):
+        r = connected_solutions(problem, "lam", 1.0, [np.array([1.0])], bounds=(-1.0, 3.0), depth=0,
+                                symmetries=symmetries, ds=0.05, ds_max=0.1, max_points=2000)
+        assert len(r.solutions) == crossings
+        if crossings:
+            assert abs(float(r.solutions[0].u[0]) + 1.0) < 1e-9
+        for b in r.branches:
+            end = b.special[-1]
+            assert end.kind == "end" and str(end.info.get("reason", "")).startswith("closed"), b.special
+            assert len(b) < 200

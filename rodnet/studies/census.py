@@ -14,7 +14,8 @@ r"""A census of the free bigon ring's equilibria at one ``gamma`` by deflation.
 
 deflating every found state's orbit under the ring's mirror and cell rotation
 (:func:`rodnet.scenes.ring_symmetry.ring_symmetries`). Then every state found is
-traced in ``gamma`` down to ``connect_from`` (folds followed, branch points
+traced in ``gamma`` over ``[connect_from, connect_to]`` (down to ``connect_from``,
+and up to ``connect_to`` when it lies above ``gamma``; folds followed, branch points
 detected), the branches crossing it at its branch points are traced too
 (``connect_depth`` levels of switching), and every crossing of ``gamma`` by a traced
 branch is a state there (:func:`continuation.connected.connected_solutions`): the
@@ -249,7 +250,7 @@ def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians
            segments: int = 2, steps: int = 8, n_singular: int = 10, perturbation: float = 0.5,
            rounds: int = 2, rotation: bool = True, stability: bool = True, options: DeflationOptions | None = None,
            bases=None, connect_depth: int | None = 1, connect_from: float = math.radians(5.0),
-           max_branches: int = 13, log=None) -> Census:
+           connect_to: float | None = None, max_branches: int = 13, log=None) -> Census:
     """Deflated search for the free ``n``-cell ring's equilibria at ``gamma`` (rad); see the module docstring.
 
     The all-``I`` and three-loop states are solved first (from themselves); round 1
@@ -274,14 +275,19 @@ def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians
         connect_depth: levels of branch-point switching of the continuation stage
             (:func:`continuation.connected.connected_solutions`; 0: the found states'
             own branches only), or ``None`` to skip the stage.
-        connect_from: the lowest ``gamma`` (rad) of the continuation stage's traces;
-            they run between it and ``gamma``.
+        connect_from: the lowest ``gamma`` (rad) of the continuation stage's traces.
+        connect_to: the highest ``gamma`` (rad) of those traces (``None``: ``gamma``, so they
+            run below ``gamma`` only); above ``gamma``, every state is traced both ways.
         max_branches: the most half-branch traces of the continuation stage.
         log: ``log(message)`` for progress, or ``None``.
     """
     if connect_depth is not None and not 0.0 < connect_from < gamma:
         raise ValueError(f"census: connect_from = {math.degrees(connect_from):g} deg must lie in (0, gamma = "
                          f"{math.degrees(gamma):g} deg)")
+    connect_to = float(gamma) if connect_to is None else float(connect_to)
+    if connect_depth is not None and not gamma <= connect_to < math.pi:
+        raise ValueError(f"census: connect_to = {math.degrees(connect_to):g} deg must lie in [gamma = "
+                         f"{math.degrees(gamma):g}, 180) deg")
     t0 = time.perf_counter()
     _, rig = scene_material(w_over_t, a=a, b=b)
     scene = ring(n, segments=segments, steps=steps, **rig)
@@ -332,11 +338,17 @@ def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians
     found_by = ["guess" if k < len(bases) else "deflation" for k in range(len(found))]
     connected = None
     if connect_depth is not None:
-        connected = connected_solutions(problem, "gamma", float(gamma), found, bounds=(float(connect_from), float(gamma)),
+        def on_new(s):
+            if log:
+                m = problem.eval_measures(jnp.asarray(s.u), problem.inputs(values))
+                log(f"new at {math.degrees(gamma):g} deg on {s.branch}: {cell_pattern(scene, s.u, as_param_dict(values))} "
+                    f"epsilon {float(m['epsilon']):.6f} z_max {float(m['z_max']):.4f}")
+
+        connected = connected_solutions(problem, "gamma", float(gamma), found, bounds=(float(connect_from), connect_to),
                                         params=params, symmetries=symmetries, depth=int(connect_depth),
                                         max_branches=max_branches, newton_tol=options.tol, distinct_tol=options.distinct_tol,
-                                        log=log, **{**DEFAULT_OPTIONS, "max_points": CONNECT_MAX_POINTS,
-                                                    "ds_min": CONNECT_MIN_STEP})
+                                        log=log, on_new=on_new, **{**DEFAULT_OPTIONS, "max_points": CONNECT_MAX_POINTS,
+                                                                   "ds_min": CONNECT_MIN_STEP})
         for s in connected.solutions:
             found_by.append(f"continuation from state-{s.seed + 1}" +
                             "".join(f" {label}@{math.degrees(lam):.4f}" for label, lam in s.switches))
