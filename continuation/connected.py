@@ -17,7 +17,10 @@ on the branches that cross those at branch points, by continuation alone:
 3. at every branch point of a traced branch, up to ``depth`` levels of switching,
    the branches crossing it (:func:`continuation.switch`) are traced in both
    directions the same way. A branch point met again (on the crossing branch, or as
-   a symmetry image of one already switched) is switched once. The two halves of a
+   a symmetry image of one already switched) is switched once; one within
+   :data:`BP_SAME_LAM` (relative) in ``lam`` and ``1e-3`` (relative, RMS) in ``u`` of one
+   already queued counts as met again (beside a multiple branch point the branches leaving
+   it locate the same singular point several times over, a few ``1e-5`` apart). The two halves of a
    symmetry-breaking pitchfork are images of each other (``g(u0 + h d) = u0 - h d``
    for an element ``g`` of the group, and ``d_lam = 0``): only one is traced.
 4. a trace ends where it comes back to a located point it has left (its start, or a
@@ -54,7 +57,11 @@ from .problem import Problem, ProblemError
 from .switch import switch
 from .trace import ContinuationError, trace
 
-__all__ = ["ConnectedSolution", "ConnectedSearch", "connected_solutions", "CLOSURE_GAP"]
+__all__ = ["ConnectedSolution", "ConnectedSearch", "connected_solutions", "CLOSURE_GAP", "BP_SAME_LAM"]
+
+BP_SAME_LAM = 1e-4
+"""Relative distance in the parameter within which a branch point (also within ``1e-3`` RMS in
+``u``) is one already queued for switching."""
 
 CLOSURE_GAP = 3
 """Points a trace must have made since a located point before coming back to it (or to an
@@ -253,7 +260,8 @@ def connected_solutions(problem: Problem, param: str, value: float, seeds: Seque
         for sp in branch.specials("bp"):
             pt = branch.point(sp.index)
             lam = float(pt.params[param])
-            if any(abs(lam - l0) < 1e-7 * max(1.0, abs(lam)) and min(_rms(pt.u, w) for w in images) < 1e-5
+            near = 1e-3 * max(1.0, float(np.sqrt(np.mean(np.asarray(pt.u) ** 2))))
+            if any(abs(lam - l0) < BP_SAME_LAM * max(1.0, abs(lam)) and min(_rms(pt.u, w) for w in images) < near
                    for l0, images in bps_done):
                 continue
             bps_done.append((lam, orbit(np.asarray(pt.u), symmetries, tol=distinct_tol)))
