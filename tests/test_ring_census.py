@@ -18,9 +18,9 @@ GAMMA = math.radians(60.0)
 
 @pytest.fixture(scope="module")
 def result():
-    # 13 traces in the continuation stage: the 9 found states and the two pitchforks of
-    # simple kernel they meet first (IIIIIO is reached at the first); about 7 min at load 3
-    return census(6, 8.0, GAMMA, max_branches=13)
+    # the defaults: 13 traces in the continuation stage (the 9 found states and the two pitchforks
+    # of simple kernel they meet first; IIIIIO is reached at the first); about 7 min at load 3
+    return census(6, 8.0, GAMMA)
 
 
 def _polish(problem, u, values):
@@ -50,6 +50,16 @@ def test_census_finds_the_paper_state_built_by_build_state(result, name, how):
     state = result.states[matches[0]][1]
     assert state.name == name and state.in_paper and state.index == 0
     assert result.found_by[matches[0]].startswith(how)
+
+
+@pytest.mark.slow
+def test_the_continuation_stage_switches_at_the_pitchfork_that_leads_to_IIIIIO(result):
+    """IIIIIO is met through the index-1 IIIIII state's pitchfork, located at 16.3908 deg in the
+    exploration of docs/findings/2026-12-22-ring-census.md (600-point traces, 300 here); every trace
+    of the stage ended inside its bounds, at a bound, or where it closed, none failed."""
+    stage = result.connected
+    assert any(abs(math.degrees(lam) - 16.3908) < 1e-3 for _, _, lam in stage.switched), stage.switched
+    assert not any(b.status.failed for b in stage.branches), [(b.name, b.status) for b in stage.branches]
 
 
 @pytest.mark.slow
