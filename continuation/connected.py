@@ -20,7 +20,7 @@ on the branches that cross those at branch points, by continuation alone:
    a symmetry image of one already switched) is switched once; one within
    :data:`BP_SAME_LAM` (relative) in ``lam`` and ``1e-3`` (relative, RMS) in ``u`` of one
    already queued counts as met again (beside a multiple branch point the branches leaving
-   it locate the same singular point several times over, a few ``1e-5`` apart). The two halves of a
+   it locate the same singular point several times over, ``1e-5`` apart). The two halves of a
    symmetry-breaking pitchfork are images of each other (``g(u0 + h d) = u0 - h d``
    for an element ``g`` of the group, and ``d_lam = 0``): only one is traced.
 4. a trace ends where it comes back to a located point it has left (its start, or a
@@ -59,9 +59,11 @@ from .trace import ContinuationError, trace
 
 __all__ = ["ConnectedSolution", "ConnectedSearch", "connected_solutions", "CLOSURE_GAP", "BP_SAME_LAM"]
 
-BP_SAME_LAM = 1e-4
+BP_SAME_LAM = 3e-5
 """Relative distance in the parameter within which a branch point (also within ``1e-3`` RMS in
-``u``) is one already queued for switching."""
+``u``) is one already queued for switching (the repeated locations beside a double branch point
+of the 6-bigon ring lie within ``2.4e-5`` of it; two distinct branch points of a ring branch were
+seen ``6.2e-5`` apart)."""
 
 CLOSURE_GAP = 3
 """Points a trace must have made since a located point before coming back to it (or to an
