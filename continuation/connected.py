@@ -138,7 +138,7 @@ def _closure_stop(param: str, symmetries, tol: float, then: Callable | None = No
     :data:`CLOSURE_GAP` rows earlier, or on an image of one under the group; ``then(branch,
     index)`` is called as well (a caller's callback)."""
     marks: list[tuple[int, float, list[np.ndarray], str]] = []  # (row, lam, orbit of u, label)
-    seen = [0]
+    seen = 0  # located points of the branch already marked
 
     def mark(branch, row: int, label: str) -> str | None:
         pt = branch.point(row)
@@ -152,13 +152,14 @@ def _closure_stop(param: str, symmetries, tol: float, then: Callable | None = No
         return None
 
     def callback(branch, index):
+        nonlocal seen
         if not marks:
             mark(branch, 0, "the start")
         located = [sp for sp in branch.special if sp.kind in ("fold", "bp", "user")]
         verdict = None
-        while seen[0] < len(located) and verdict is None:
-            sp = located[seen[0]]
-            seen[0] += 1
+        while seen < len(located) and verdict is None:
+            sp = located[seen]
+            seen += 1
             verdict = mark(branch, sp.index, sp.label)
         other = then(branch, index) if then is not None else None
         return verdict or other
