@@ -578,7 +578,7 @@ def _write_checkpoint_slot(g: h5py.Group, slot: int, checkpoint: dict) -> None:
     for key in present - set(arrays):
         del cg[key]
     for key, value in arrays.items():
-        arr = np.array(value, order="C", copy=None)  # not ascontiguousarray: it makes a scalar 1-D
+        arr = np.asarray(value, order="C")  # C-contiguous, a scalar kept 0-D (ascontiguousarray makes it 1-D)
         if key in present:
             # h5py's low-level API: a third of the high-level ``ds[()] = arr``, and a slot is
             # rewritten with every point (the same shapes each time)
