@@ -19,7 +19,7 @@ GAMMA = math.radians(60.0)
 @pytest.fixture(scope="module")
 def result():
     # the defaults: 13 traces in the continuation stage (the 9 found states and the two pitchforks
-    # of simple kernel they meet first; IIIIIO is reached at the first); about 7 min at load 3
+    # of simple kernel they meet first; IIIIIO is reached at the first); its time is in docs/findings/2026-12-22-ring-census.md
     return census(6, 8.0, GAMMA)
 
 

@@ -611,7 +611,7 @@ def _ring_core(n, w_over_t, a, b, shooting_options, gamma, load_cells, gravity, 
             return mirror_mode(shooting, kernel)  # not a symmetric state: the vectors as they are
         if "jac_u" not in jitted:
             # compiled once per scene: called eagerly, the integrator's scan was traced and its
-            # executable fetched again at every branch point (about 1.4 s per warm three-loop run)
+            # executable fetched again at every branch point
             jitted["jac_u"] = jax.jit(problem.jac_u)
         fu = np.asarray(jitted["jac_u"](0.5 * (u + image), problem.inputs(problem.param_values(dict(p_values)))))
         m = np.asarray(kernel).shape[1]
