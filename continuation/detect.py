@@ -83,11 +83,14 @@ class State:
     sing_v: np.ndarray  # (n+1, p) right singular vectors
     ritz: Any  # device array (n+1, p), warm start for the next point
     measures: dict
-    iterations: int
+    iterations: int  # Newton iterations of the correction (each a Jacobian and its LU)
     sigma: float = 0.0  # position along the location family
     fz: Any = None  # device (n, n+1): F_z from the corrector's last bordered matrix (None: not kept)
+    lu: Any = None  # (n+1, n+1) LU factors of that bordered matrix: chord factors of a later call
+    pivots: Any = None  # (n+1,) int32 its row pivots (None with lu: corrections from here take no chord)
     located_within: float | None = None  # a located point: width in lam of the bracket it was found in
     note: str | None = None  # a located point: how it was located, when not by its own test function
+    chord_iterations: int = 0  # chord updates of the correction before its Newton iterations
 
     @property
     def lam(self) -> float:
@@ -95,13 +98,17 @@ class State:
 
 
 _STATE_ARRAYS = ("z", "t", "eigs", "eigvecs", "eig_resid", "sing", "sing_u", "sing_v", "ritz")
+#: arrays a state may lack (a checkpoint written before they existed): the chord factors
+_STATE_OPTIONAL = ("lu", "pivots")
 _STATE_SCALARS = ("det_sign", "log_abs_det", "iterations", "sigma")
 
 
 def state_to_arrays(s: State, measure_names) -> dict[str, np.ndarray]:
     """The arrays that rebuild ``s`` exactly (host copies; measures in ``measure_names`` order)."""
     out = {k: np.asarray(getattr(s, k)) for k in _STATE_ARRAYS}
+    out.update({k: np.asarray(getattr(s, k)) for k in _STATE_OPTIONAL if getattr(s, k) is not None})
     out.update({k: np.asarray(getattr(s, k), dtype=np.float64) for k in _STATE_SCALARS})
+    out["chord_iterations"] = np.asarray(s.chord_iterations, dtype=np.float64)
     out["measures"] = np.array([s.measures[m] for m in measure_names], dtype=np.float64).reshape(-1)
     return out
 
@@ -109,12 +116,14 @@ def state_to_arrays(s: State, measure_names) -> dict[str, np.ndarray]:
 def state_from_arrays(d, measure_names) -> State:
     """The inverse of :func:`state_to_arrays` (warm-start blocks back on the device)."""
     kw = {k: np.asarray(d[k]) for k in _STATE_ARRAYS}
+    kw.update({k: np.asarray(d[k]) for k in _STATE_OPTIONAL if k in d})
     kw["ritz"] = jnp.asarray(kw["ritz"])
     kw["sing_u"] = jnp.asarray(kw["sing_u"])
     kw["det_sign"] = float(d["det_sign"])
     kw["log_abs_det"] = float(d["log_abs_det"])
     kw["iterations"] = int(d["iterations"])
     kw["sigma"] = float(d["sigma"])
+    kw["chord_iterations"] = int(d["chord_iterations"]) if "chord_iterations" in d else 0
     kw["measures"] = {m: float(v) for m, v in zip(measure_names, np.asarray(d["measures"]).reshape(-1))}
     return State(**kw)
 
@@ -157,21 +166,31 @@ class Tracer:
         self.eig_iters = jnp.asarray(np.int32(options.eig_iters))
         self.with_eigs = bool(options.detect_bps and options.eigen_test)
         self.k.step_shape = (self.p, self.with_eigs)
+        self.chord_max = np.int32(options.chord_max)
+        self.no_chord_max = np.int32(0)
 
     # -- evaluations ------------------------------------------------------------------
-    def evaluate(self, z_pred, t_row, t_orient, *, max_iter=None, polish=0, warm=None, sigma=0.0) -> State | None:
+    def evaluate(self, z_pred, t_row, t_orient, *, max_iter=None, polish=0, warm: State | None = None,
+                 sigma=0.0, chord: bool = False) -> State | None:
         """Correct ``z_pred`` on the hyperplane normal to ``t_row`` and analyse it (``None`` if it fails).
 
+        ``warm``: a nearby analysed point; its Ritz and singular blocks start the block
+        iterations, and with ``chord`` its LU the chord updates before Newton
+        (``options.chord_max`` of them at most; see :mod:`continuation.kernels`).
         One call of the step kernel and one transfer of all its results to the host (the
         arguments go in as NumPy arrays of the kernel's dtypes, so that no conversion runs in
         Python between calls).
         """
+        if chord and warm is not None and warm.lu is not None and self.options.chord_max > 0:
+            factors, chord_max = (warm.lu, warm.pivots), self.chord_max
+        else:
+            factors, chord_max = self.k.no_chord(), self.no_chord_max
         out = self.k.step(
             np.asarray(z_pred, dtype=np.float64), np.asarray(t_row, dtype=np.float64),
             np.asarray(t_orient, dtype=np.float64), self.pfixed, self.tol,
             self.max_iter if max_iter is None else np.int32(max_iter),
-            np.int32(polish), self.eig_start if warm is None else warm[0],
-            self.eig_start if warm is None else warm[1], self.eig_iters,
+            np.int32(polish), self.eig_start if warm is None else warm.ritz,
+            self.eig_start if warm is None else warm.sing_u, self.eig_iters, *factors, chord_max,
             with_eigs=self.with_eigs,
         )
         c, a = jax.device_get(out)
@@ -202,6 +221,9 @@ class Tracer:
             iterations=int(c.iterations),
             sigma=sigma,
             fz=a.jacobian_z,
+            lu=a.lu,
+            pivots=a.pivots,
+            chord_iterations=int(c.chord_iterations),
         )
 
     def _dense_triplets(self, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -212,9 +234,13 @@ class Tracer:
     def residual_norm(self, z) -> float:
         return float(np.max(np.abs(np.asarray(self.k.residual(jnp.asarray(z), self.pfixed)))))
 
-    def point_at(self, a: State, sigma: float, polish: int = 0, near: tuple = ()) -> State | None:
+    def point_at(self, a: State, sigma: float, polish: int = 0, near: tuple = (), chord: bool = False) -> State | None:
         """The point of the family ``z(sigma)``: the correction on the hyperplane
         ``t_a . (z - z_a) = sigma`` (normal to ``t_a``).
+
+        ``chord``: the correction from ``z_a + sigma t_a`` starts with chord updates on
+        ``a``'s LU (a continuation step; a location's corrections start within rounding of
+        their point from the family's interpolant, or beside a singular ``B``, and take none).
 
         Without points ``near`` the correction starts from ``z_a + sigma t_a``. With points
         ``near`` of the same family it starts from the family's interpolant through the points
@@ -227,14 +253,14 @@ class Tracer:
         if near:
             guess = self.family_guess(a, sigma, near)
             w = min(near, key=lambda s_: abs(s_.sigma - sigma))
-            out = self.evaluate(guess, a.t, a.t, polish=polish, warm=(w.ritz, w.sing_u), sigma=sigma)
+            out = self.evaluate(guess, a.t, a.t, polish=polish, warm=w, sigma=sigma)
             if out is not None:
                 return out
-        out = self.evaluate(a.z + sigma * a.t, a.t, a.t, polish=polish, warm=(a.ritz, a.sing_u), sigma=sigma)
+        out = self.evaluate(a.z + sigma * a.t, a.t, a.t, polish=polish, warm=a, sigma=sigma, chord=chord and not near)
         if out is not None or not near:
             return out
         b = min(near, key=lambda s_: abs(s_.sigma - sigma))
-        return self.evaluate(b.z + (sigma - b.sigma) * a.t, a.t, a.t, polish=polish, warm=(b.ritz, b.sing_u),
+        return self.evaluate(b.z + (sigma - b.sigma) * a.t, a.t, a.t, polish=polish, warm=b,
                              sigma=sigma)
 
     @staticmethod
@@ -285,11 +311,11 @@ class Tracer:
         z_pred[-1] = value
         e = np.zeros(self.n + 1)
         e[-1] = 1.0
-        landed = self.evaluate(z_pred, e, a.t, max_iter=2 * self.options.max_iterations, polish=1, warm=(a.ritz, a.sing_u))
+        landed = self.evaluate(z_pred, e, a.t, max_iter=2 * self.options.max_iterations, polish=1, warm=a)
         if landed is None:
             return None
         # analyse with the same bordering row as the other points of this step
-        return self.evaluate(landed.z, a.t, a.t, warm=(a.ritz, a.sing_u), sigma=float(a.t @ (landed.z - a.z)))
+        return self.evaluate(landed.z, a.t, a.t, warm=a, sigma=float(a.t @ (landed.z - a.z)))
 
     # -- test functions ---------------------------------------------------------------
     def trusted(self, s: State) -> int:

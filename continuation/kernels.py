@@ -8,7 +8,12 @@ tangent ``t`` the corrector solves the bordered system
 
 by Newton's method on the ``(n+1) x (n+1)`` bordered Jacobian
 
-    B(z; t) = [[F_u, F_lam], [t^T]].
+    B(z; t) = [[F_u, F_lam], [t^T]],
+
+preceded by chord updates with the LU of a nearby point's bordered matrix (the
+previous point's, passed in): each costs one residual and two triangular solves
+instead of an integration with tangents and a factorisation, and the Newton
+iterations that follow usually reduce to the one whose LU the analysis needs.
 
 The LU of the last bordered matrix of the corrector then gives the new tangent
 ``t_new = B^{-1} e_{n+1} / |B^{-1} e_{n+1}|`` (oriented so that ``t . t_new > 0``),
@@ -32,14 +37,19 @@ import numpy as np
 from .linalg import det_sign_logabs, eigs_nearest_zero, lu_factor, lu_solve, smallest_singular_triplets
 from .problem import Problem
 
-__all__ = ["Analysis", "Correction", "ContinuationKernels", "kernels_for"]
+__all__ = ["Analysis", "Correction", "ContinuationKernels", "kernels_for", "CHORD_CONTRACTION"]
+
+#: a chord update is kept only if it reduces ``max|F|`` at least this many times; a slower
+#: contraction is left to Newton (one Jacobian gains more than a few slow chord updates)
+CHORD_CONTRACTION = 4.0
 
 
 class Correction(NamedTuple):
     z: jax.Array  # (n+1,)
     converged: jax.Array  # bool
-    iterations: jax.Array  # int
+    iterations: jax.Array  # int: Newton iterations (each a Jacobian and its LU)
     residual_norm: jax.Array  # max|F|
+    chord_iterations: jax.Array  # int: chord updates before them (residuals only)
 
 
 class Analysis(NamedTuple):
@@ -55,6 +65,8 @@ class Analysis(NamedTuple):
     right_singular: jax.Array  # (n+1, p)
     measures: dict
     jacobian_z: jax.Array  # (n, n+1) F_z at the iterate of the last bordered matrix
+    lu: jax.Array  # (n+1, n+1) LU factors of that bordered matrix (lu_factor), the next chord's
+    pivots: jax.Array  # (n+1,) int32 its row pivots
 
 
 class ContinuationKernels:
@@ -70,6 +82,7 @@ class ContinuationKernels:
         self.jac_z = jax.jit(self._jac_z)
         # (p, with_eigs) of the step kernel a tracer compiled; jacobian() calls that variant
         self.step_shape: tuple[int, bool] | None = None
+        self._no_chord = None
 
     def jacobian(self, z, pfixed) -> jax.Array:
         """``F_z(z)``, ``(n, n+1)``, from the step kernel, so that it compiles nothing new
@@ -94,9 +107,18 @@ class ContinuationKernels:
         e = jnp.asarray(e)
         block = jnp.asarray(np.zeros((self.n + 1, p)))
         one = jnp.asarray(np.int32(1))
+        lu, piv = self.no_chord()
         _, analysis = self.step(jnp.asarray(z, dtype=jnp.float64), e, e, pfixed, jnp.asarray(np.float64(1.0)), one,
-                                jnp.asarray(np.int32(0)), block, block, one, with_eigs=with_eigs)
+                                jnp.asarray(np.int32(0)), block, block, one, lu, piv, jnp.asarray(np.int32(0)),
+                                with_eigs=with_eigs)
         return analysis
+
+    def no_chord(self) -> tuple[jax.Array, jax.Array]:
+        """Chord factors for a step call without chord updates (``chord_max = 0``): the
+        identity's LU, ``((n+1, n+1), (n+1,) int32)``, made once."""
+        if self._no_chord is None:
+            self._no_chord = (jnp.eye(self.n + 1), jnp.arange(self.n + 1, dtype=jnp.int32))
+        return self._no_chord
 
     # -- pieces -----------------------------------------------------------------------
     def params_at(self, z, pfixed):
@@ -132,18 +154,25 @@ class ContinuationKernels:
 
     # -- corrector and analysis in one kernel -----------------------------------------------
     def _step(self, z_pred, t_row, t_orient, pfixed, tol, max_iter, polish, eig_start, sing_start, eig_iters,
-              with_eigs: bool = True):
+              chord_lu, chord_piv, chord_max, with_eigs: bool = True):
         """Correct ``z_pred`` on the hyperplane ``t_row . (z - z_pred) = 0``, then analyse the point.
 
-        Newton iterates ``z <- z - B(z)^{-1} [F(z); t_row . (z - z_pred)]`` until
-        ``max|F| <= tol`` and ``polish`` further updates (at least one update). Each
-        iteration takes ``F`` and ``F_z`` at its iterate from one integration
-        (:meth:`_linearize_z`), updates, and evaluates the residual alone at the new
-        iterate for the convergence test: two copies of the integrator in the program, and
-        no Jacobian evaluated at the converged point (for a large system the Jacobian and
-        its LU cost many residuals). The LU of the *last* bordered matrix (at the iterate
-        before the final update, within the last Newton step of the result) gives, without
-        a further Jacobian:
+        **Chord updates** first: with ``C = (chord_lu, chord_piv)`` the LU of a nearby
+        bordered matrix (the previous point's), ``z <- z - C^{-1} [F(z); t_row . (z - z_pred)]``
+        while ``max|F| > sqrt(tol)``, at most ``chord_max`` times, each kept only if it reduces
+        ``max|F|`` at least ``CHORD_CONTRACTION``-fold (a chord converges linearly, at a rate
+        that grows with the distance to the point where ``C`` was factored; a slower one is
+        left to Newton). ``chord_max = 0`` skips them.
+
+        **Newton** then iterates ``z <- z - B(z)^{-1} [F(z); t_row . (z - z_pred)]`` until
+        ``max|F| <= tol`` and ``polish`` further updates (at least one update: when the chord
+        has converged, that one update, from a point within ``tol``, leaves an error of
+        order ``tol^2``). Each iteration takes ``F`` and ``F_z`` at its iterate from one
+        integration (:meth:`_linearize_z`), updates, and evaluates the residual alone at the
+        new iterate for the convergence test; no Jacobian is evaluated at the converged point
+        (for a large system the Jacobian and its LU cost many residuals). The LU of the *last*
+        bordered matrix (at the iterate before the final update, within the last Newton step
+        of the result) gives, without a further Jacobian:
 
         * the tangent ``t = s B^{-1} e_{n+1} / |B^{-1} e_{n+1}|`` with ``s = +-1``
           chosen so that ``t . t_orient > 0``;
@@ -153,11 +182,39 @@ class ContinuationKernels:
         * its smallest singular triplets (followed from point to point, their
           sign flips mark crossings that eigenvalue pairs hide);
         * ``F_z`` itself (the first ``n`` rows of that matrix), so that a located
-          point's kernel needs no separately compiled Jacobian.
+          point's kernel needs no separately compiled Jacobian;
+        * the LU itself, the chord factors of the next call.
 
         Returns ``(Correction, Analysis)``.
         """
         n1 = self.n + 1
+
+        def hyperplane(z):
+            return (t_row @ (z - z_pred))[None]
+
+        # the chord stops within sqrt(tol): from there the one Newton update the analysis needs
+        # anyway reaches tol (its error is of order |z - z*|^2), and further chord updates
+        # would buy nothing
+        chord_goal = jnp.sqrt(tol)
+
+        def chord_cond(state):
+            _, _, r, j, go = state
+            return go & (j < chord_max) & (r > chord_goal)
+
+        def chord_body(state):
+            z, f, r, j, _ = state
+            dz = lu_solve((chord_lu, chord_piv), jnp.concatenate([f, hyperplane(z)]))
+            z_new = z - dz
+            f_new = self._residual(z_new, pfixed)
+            r_new = jnp.max(jnp.abs(f_new))
+            ok = jnp.isfinite(r_new) & (r_new <= r / CHORD_CONTRACTION)
+            return (jnp.where(ok, z_new, z), jnp.where(ok, f_new, f), jnp.where(ok, r_new, r),
+                    j + ok.astype(j.dtype), ok)
+
+        f0 = jax.lax.cond(chord_max > 0, lambda z: self._residual(z, pfixed),
+                          lambda z: jnp.full((self.n,), jnp.inf), z_pred)
+        z_chord, _, _, chord_its, _ = jax.lax.while_loop(
+            chord_cond, chord_body, (z_pred, f0, jnp.max(jnp.abs(f0)), jnp.asarray(0), jnp.asarray(True)))
 
         # The state carries F at the current iterate (NaN before the first iteration,
         # which always runs: its F comes with F_z).
@@ -172,7 +229,7 @@ class ContinuationKernels:
             converged_before = jnp.max(jnp.abs(f)) <= tol
             b = jnp.concatenate([fz, t_row[None, :]], axis=0)
             lu, piv = lu_factor(b)
-            dz = lu_solve((lu, piv), jnp.concatenate([f, (t_row @ (z - z_pred))[None]]))
+            dz = lu_solve((lu, piv), jnp.concatenate([f, hyperplane(z)]))
             # A singular B (exactly at a branch point) gives a non-finite update:
             # keep the iterate, which then already satisfies the equations.
             z = jnp.where(jnp.all(jnp.isfinite(dz)), z - dz, z)
@@ -180,11 +237,11 @@ class ContinuationKernels:
             return z, self._residual(z, pfixed), k + 1, extra, b, lu, piv
 
         eye = jnp.eye(n1)
-        init = (z_pred, jnp.full((self.n,), jnp.nan), jnp.asarray(0), jnp.asarray(0), eye, eye,
+        init = (z_chord, jnp.full((self.n,), jnp.nan), jnp.asarray(0), jnp.asarray(0), eye, eye,
                 jnp.arange(n1, dtype=jnp.int32))
         z, f, k, _, b, lu, piv = jax.lax.while_loop(cond, body, init)
         r = jnp.max(jnp.abs(f))
-        correction = Correction(z, (r <= tol) & jnp.all(jnp.isfinite(z)), k, r)
+        correction = Correction(z, (r <= tol) & jnp.all(jnp.isfinite(z)), k, r, chord_its)
 
         x = lu_solve((lu, piv), jnp.zeros(n1).at[-1].set(1.0))
         t = x / jnp.linalg.norm(x)
@@ -203,7 +260,7 @@ class ContinuationKernels:
         else:
             sv, su, svv = jnp.full((eig_start.shape[1],), jnp.nan), sing_start, sing_start
         measures = self.problem.eval_measures(z[:-1], self.params_at(z, pfixed))
-        return correction, Analysis(t, s * sign, logabs, lam, q, y, res, sv, su, svv, measures, b[:-1])
+        return correction, Analysis(t, s * sign, logabs, lam, q, y, res, sv, su, svv, measures, b[:-1], lu, piv)
 
 
 def kernels_for(problem: Problem, param: str) -> ContinuationKernels:

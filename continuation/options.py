@@ -32,6 +32,8 @@ class ContinuationOptions:
             (there a symmetric pitchfork is also a turning point in the parameter).
     Corrector:
         tol: convergence threshold on ``max|F|``; max_iterations per correction.
+        chord_max: chord updates (the LU of a nearby point's bordered matrix, one
+            residual each) tried before the Newton iterations of a correction; ``0``: none.
     Detection:
         detect_folds: sign of the parameter component of the tangent.
         detect_bps: sign of ``det B`` and the eigenvalue count of ``B``.
@@ -63,6 +65,7 @@ class ContinuationOptions:
     max_bps: int = 0
     tol: float = 1e-10
     max_iterations: int = 10
+    chord_max: int = 8
     detect_folds: bool = True
     detect_bps: bool = True
     eigen_test: bool = True
@@ -91,7 +94,7 @@ class ContinuationOptions:
             v = getattr(self, name)
             if not isinstance(v, int) or v < 1:
                 raise ProblemError(f"option {name} must be a positive integer, got {v!r}")
-        for name in ("max_folds", "max_bps"):
+        for name in ("max_folds", "max_bps", "chord_max"):
             v = getattr(self, name)
             if not isinstance(v, int) or v < 0:
                 raise ProblemError(f"option {name} must be a non-negative integer (0: no limit), got {v!r}")

@@ -304,7 +304,7 @@ class Stepper:
         lo, hi, param = self.lo, self.hi, tr.param
         while True:
             # next to a branch point the Jacobian is nearly singular: polish the first step off it
-            b = tr.point_at(a, ds, polish=1 if skip else 0)
+            b = tr.point_at(a, ds, polish=1 if skip else 0, chord=True)
             # A step is accepted only if the tangent turned less than max_turn and the test
             # functions are resolved: the smallest singular triplets of B can be followed.
             turn_ok = (b is not None and float(a.t @ b.t) >= self.cos_max
