@@ -394,6 +394,51 @@ def arc_states(q0, x0, curvature, s):
     return jnp.concatenate([jnp.stack([zeros, zeros, zeros], axis=1), curv, q, x], axis=1)
 
 
+def _arcs(q0, x0, curvature, s_starts):
+    """:func:`arc_states` of every strip at once: ``q0 (K, 4)``, ``x0 (K, 3)``, ``curvature``
+    three ``(K,)`` arrays, ``s_starts (M,)`` -> ``(K, M, 13)``. One batched evaluation: run
+    strip by strip, the few hundred small eager operations of a ring's start cost more than
+    a warm trace's kernel calls."""
+    return jax.vmap(arc_states, in_axes=(0, 0, 0, None))(q0, x0, jnp.stack(curvature, axis=1), s_starts)
+
+
+def _circle_guess(n: int, M: int, g) -> jax.Array:
+    """Arcs of the doubly covered circle with the bigon's in-plane curvature ``-+gamma``:
+    ``u0`` float64 in :class:`rodnet.shooting.Shooting`'s layout (``2 n`` strips, ``M``
+    segments, the ``3 (n - 1)`` Euler angles of nodes ``1 .. n-1``)."""
+    g = jnp.asarray(g, dtype=jnp.float64)
+    c = 2.0 * np.pi / n
+    R = n / (2.0 * np.pi)
+    # strips in order (cell 1 strip +, cell 1 strip -, cell 2 strip +, ...); node i-1 of cell
+    # i on the circle of centre (0, R, 0)
+    phi0 = np.repeat(c * np.arange(n), 2)
+    sign = np.tile([1.0, -1.0], n)
+    x0 = np.stack([R * np.sin(phi0), R * (1.0 - np.cos(phi0)), np.zeros_like(phi0)], axis=1)
+    q0 = quat_mul(axis_angle(jnp.array([0.0, 0.0, 1.0]), phi0), about_d2(sign * 0.5 * g))
+    Y = _arcs(q0, x0, (jnp.full(2 * n, c), -sign * g, jnp.zeros(2 * n)), jnp.arange(M, dtype=jnp.float64) / M)
+    # node j's frame: turned by c j about z, i.e. Euler angles (c j, 0, 0), the angle kept
+    # unwrapped so the quaternions follow the strips continuously
+    node_u = np.stack([c * np.arange(1, n), np.zeros(n - 1), np.zeros(n - 1)], axis=1)
+    return jnp.concatenate([Y.reshape(-1), jnp.zeros(2 * n), jnp.asarray(node_u).reshape(-1)])
+
+
+def _three_loop_guess(n: int, M: int, g) -> jax.Array:
+    """The exact spherical three-loop state (``n`` even), any ``gamma``; layout as
+    :func:`_circle_guess`."""
+    g = jnp.asarray(g, dtype=jnp.float64)
+    # node i-1 of cell i turned by pi (i-1) about z (the quaternion sign kept continuous),
+    # even nodes at the origin, odd ones opposite
+    turn = np.repeat(np.pi * np.arange(n), 2)
+    sign = np.tile([1.0, -1.0], n)
+    odd = np.repeat(np.arange(n) % 2, 2).astype(np.float64)
+    x0 = np.stack([np.zeros(2 * n), odd * 2.0 / np.pi, np.zeros(2 * n)], axis=1)
+    q0 = quat_mul(axis_angle(jnp.array([0.0, 0.0, 1.0]), turn), about_d2(sign * 0.5 * g))
+    Y = _arcs(q0, x0, (jnp.full(2 * n, np.pi), jnp.zeros(2 * n), jnp.zeros(2 * n)),
+              jnp.arange(M, dtype=jnp.float64) / M)
+    node_u = np.stack([np.pi * np.arange(1, n), np.zeros(n - 1), np.zeros(n - 1)], axis=1)
+    return jnp.concatenate([Y.reshape(-1), jnp.zeros(2 * n), jnp.asarray(node_u).reshape(-1)])
+
+
 @takes_shooting_options(RING_SHOOTING)
 def ring(
     n: int = 6,
@@ -487,45 +532,17 @@ def _ring_core(n, w_over_t, a, b, shooting_options, gamma, load_cells, gravity, 
                            spring_nodes=spring_nodes or None, charts=charts or None)
     network.check_params(params)
     shooting = shooting_options.shooting(network)
-    K, M = shooting.K, shooting.M
-    s_starts = jnp.arange(M, dtype=jnp.float64) / M
+    M = shooting.M
     last = network.node_unknown_offset[network.node_index(str(n - 1))]
 
     def circle_guess(g):
-        """Arcs of the doubly covered circle with the bigon's in-plane curvature ``-+gamma``."""
-        g = jnp.asarray(g, dtype=jnp.float64)
-        c = 2.0 * jnp.pi / n
-        R = n / (2.0 * jnp.pi)
-        Y = []
-        for i in range(1, n + 1):
-            phi0 = c * (i - 1)  # node i-1 on the circle, centre (0, R, 0)
-            x0 = jnp.array([R * jnp.sin(phi0), R * (1.0 - jnp.cos(phi0)), 0.0])
-            qn = axis_angle(jnp.array([0.0, 0.0, 1.0]), phi0)
-            for sign in (1.0, -1.0):
-                q0 = quat_mul(qn, about_d2(sign * 0.5 * g))
-                Y.append(arc_states(q0, x0, (c, -sign * g, 0.0), s_starts))
-        # node j's frame: turned by c j about z, i.e. Euler angles (c j, 0, 0), the
-        # angle kept unwrapped so the quaternions follow the strips continuously
-        node_u = jnp.stack([jnp.array([c * j, 0.0, 0.0]) for j in range(1, n)]).reshape(-1)
-        return shooting.pack(jnp.stack(Y), jnp.zeros(K), node_u)
+        return _circle_guess(n, M, g)
 
     def three_loop(g):
         """The exact spherical three-loop state (``n`` even), any ``gamma``."""
         if n % 2:
             raise SceneError(f"the three-loop (spherical) state needs an even number of cells, got n = {n}")
-        g = jnp.asarray(g, dtype=jnp.float64)
-        far = jnp.array([0.0, 2.0 / jnp.pi, 0.0])
-        Y = []
-        for i in range(1, n + 1):
-            # node i-1 turned by pi (i-1) about z (the quaternion sign kept continuous)
-            qn = axis_angle(jnp.array([0.0, 0.0, 1.0]), jnp.pi * (i - 1))
-            x0 = far if (i - 1) % 2 else jnp.zeros(3)
-            for sign in (1.0, -1.0):
-                q0 = quat_mul(qn, about_d2(sign * 0.5 * g))
-                Y.append(arc_states(q0, x0, (jnp.pi, 0.0, 0.0), s_starts))
-        # node j: turned by pi j about z (even nodes at the origin, odd ones opposite)
-        node_u = jnp.stack([jnp.array([jnp.pi * j, 0.0, 0.0]) for j in range(1, n)]).reshape(-1)
-        return shooting.pack(jnp.stack(Y), jnp.zeros(K), node_u)
+        return _three_loop_guess(n, M, g)
 
     def start(gamma_value, state: str = "circle"):
         """``u0`` float64 ``(n_unknowns,)``: ``state="circle"`` (a guess near the doubly
