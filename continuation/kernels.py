@@ -169,7 +169,9 @@ class ContinuationKernels:
         has converged, that one update, from a point within ``tol``, leaves an error of
         order ``tol^2``). Each iteration takes ``F`` and ``F_z`` at its iterate from one
         integration (:meth:`_linearize_z`), updates, and evaluates the residual alone at the
-        new iterate for the convergence test; no Jacobian is evaluated at the converged point
+        new iterate for the convergence test (an update from an iterate already within ``tol``
+        that leaves it is undone: beside a branch point ``B`` is nearly singular and such
+        updates would bounce until ``max_iter``); no Jacobian is evaluated at the converged point
         (for a large system the Jacobian and its LU cost many residuals). The LU of the *last*
         bordered matrix (at the iterate before the final update, within the last Newton step
         of the result) gives, without a further Jacobian:
@@ -232,9 +234,17 @@ class ContinuationKernels:
             dz = lu_solve((lu, piv), jnp.concatenate([f, hyperplane(z)]))
             # A singular B (exactly at a branch point) gives a non-finite update:
             # keep the iterate, which then already satisfies the equations.
-            z = jnp.where(jnp.all(jnp.isfinite(dz)), z - dz, z)
-            extra = jnp.where(converged_before, extra + 1, extra)
-            return z, self._residual(z, pfixed), k + 1, extra, b, lu, piv
+            z_new = jnp.where(jnp.all(jnp.isfinite(dz)), z - dz, z)
+            f_new = self._residual(z_new, pfixed)
+            # Beside a (multiple) branch point B is nearly singular and an update from a
+            # converged iterate can raise max|F| above tol again (the update along B's
+            # near-kernel is inaccurate); iterating on would bounce there until max_iter.
+            # Such an update is undone and the converged iterate is the result.
+            undo = converged_before & ~(jnp.max(jnp.abs(f_new)) <= tol)
+            z_new = jnp.where(undo, z, z_new)
+            f_new = jnp.where(undo, f, f_new)
+            extra = jnp.where(undo, jnp.maximum(polish, extra + 1), jnp.where(converged_before, extra + 1, extra))
+            return z_new, f_new, k + 1, extra, b, lu, piv
 
         eye = jnp.eye(n1)
         init = (z_chord, jnp.full((self.n,), jnp.nan), jnp.asarray(0), jnp.asarray(0), eye, eye,
