@@ -451,3 +451,58 @@ def test_a_bracket_that_stops_shrinking_in_the_parameter_is_stalled():
     # a lam width that still halves every other evaluation is progress, not a stall
     widths = [(0.3 * 0.5**i, 1e-4 * 0.5 ** (i // 2)) for i in range(40)]
     assert not any(Tracer.stalled(widths[: j + 1]) for j in range(len(widths)))
+
+
+def test_chord_corrections_trace_the_branch_newton_traces_with_fewer_jacobians():
+    # The Bratu branch through its fold, with chord updates on the previous point's LU
+    # (default) and with Newton alone (chord_max = 0): the same fold to the location
+    # tolerance, every point converged, and fewer Jacobians with the chord.
+    from continuation.kernels import kernels_for
+
+    prob = chebyshev_bratu(15)
+    k = kernels_for(prob, "lam")
+    step, counts = k.step, {}
+
+    def run(chord_max):
+        counts.update(jacobians=0, chord=0)
+
+        def counting(*args, **kwargs):
+            c, a = step(*args, **kwargs)
+            counts["jacobians"] += int(c.iterations)
+            counts["chord"] += int(c.chord_iterations)
+            return c, a
+
+        k.step = counting
+        try:
+            return C.trace(prob, np.zeros(15), "lam", params={"lam": 0.0}, bounds=(0.0, 3.6), ds=0.1, ds_max=0.3,
+                           max_points=200, tol=1e-11, chord_max=chord_max), dict(counts)
+        finally:
+            k.step = step
+
+    newton_only, n_counts = run(0)
+    chord, c_counts = run(8)
+    assert n_counts["chord"] == 0 and c_counts["chord"] > 0
+    assert c_counts["jacobians"] < n_counts["jacobians"]
+    (f_n,), (f_c,) = newton_only.specials("fold"), chord.specials("fold")
+    assert abs(f_c.params["lam"] - f_n.params["lam"]) <= 1e-8 * f_n.params["lam"]
+    for i in range(len(chord)):
+        pt = chord.point(i)
+        assert np.max(np.abs(np.asarray(prob.residual(jnp.asarray(pt.u), pt.params)))) <= 1e-11
+
+
+def test_an_update_that_leaves_the_tolerance_beside_a_singular_jacobian_is_undone():
+    # F(x) = x^2 - lam at lam = 5e-13 from x0 = 1e-8: |F(x0)| = 5e-13 - 1e-16 is within
+    # tol = 1e-12 but F_x = 2e-8, so the Newton update (2.5e-5) lands where |F| = 6e-10.
+    # The correction keeps x0 (one iteration, converged) instead of iterating on.
+    from continuation.detect import Tracer
+    from continuation.options import ContinuationOptions
+
+    lam = 5e-13
+    prob = scalar_problem(lambda x, p: x**2 - p["lam"], {"lam": lam})
+    tr = Tracer(prob, "lam", {"lam": lam}, ContinuationOptions(tol=1e-12), None)
+    e = np.array([0.0, 1.0])
+    s = tr.evaluate(np.array([1e-8, lam]), e, e)
+    assert s is not None
+    assert s.iterations == 1
+    assert s.z[0] == 1e-8
+    assert abs(s.z[0] ** 2 - lam) <= 1e-12
