@@ -40,8 +40,9 @@ def step_arguments(k, scene, gamma):
     z = jnp.concatenate([scene.start(gamma), jnp.asarray([gamma])])
     e = jnp.zeros(n + 1).at[-1].set(1.0)
     block = jnp.asarray(np.random.default_rng(0).standard_normal((n + 1, min(8, n + 1))))
+    lu, piv = k.no_chord()
     return (z, e, e, pfixed, jnp.asarray(1e-10), jnp.asarray(np.int32(8)), jnp.asarray(np.int32(0)), block, block,
-            jnp.asarray(np.int32(12)))
+            jnp.asarray(np.int32(12)), lu, piv, jnp.asarray(np.int32(8)))
 
 
 def profile_compile(lowered, top: int = 25) -> None:

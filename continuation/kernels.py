@@ -190,66 +190,79 @@ class ContinuationKernels:
         Returns ``(Correction, Analysis)``.
         """
         n1 = self.n + 1
-
-        def hyperplane(z):
-            return (t_row @ (z - z_pred))[None]
-
         # the chord stops within sqrt(tol): from there the one Newton update the analysis needs
         # anyway reaches tol (its error is of order |z - z*|^2), and further chord updates
         # would buy nothing
         chord_goal = jnp.sqrt(tol)
+        EVALUATE, CHORD, NEWTON = 0, 1, 2
 
-        def chord_cond(state):
-            _, _, r, j, go = state
-            return go & (j < chord_max) & (r > chord_goal)
+        def hyperplane(z):
+            return (t_row @ (z - z_pred))[None]
 
-        def chord_body(state):
-            z, f, r, j, _ = state
-            dz = lu_solve((chord_lu, chord_piv), jnp.concatenate([f, hyperplane(z)]))
-            z_new = z - dz
-            f_new = self._residual(z_new, pfixed)
-            r_new = jnp.max(jnp.abs(f_new))
-            ok = jnp.isfinite(r_new) & (r_new <= r / CHORD_CONTRACTION)
-            return (jnp.where(ok, z_new, z), jnp.where(ok, f_new, f), jnp.where(ok, r_new, r),
-                    j + ok.astype(j.dtype), ok)
-
-        f0 = jax.lax.cond(chord_max > 0, lambda z: self._residual(z, pfixed),
-                          lambda z: jnp.full((self.n,), jnp.inf), z_pred)
-        z_chord, _, _, chord_its, _ = jax.lax.while_loop(
-            chord_cond, chord_body, (z_pred, f0, jnp.max(jnp.abs(f0)), jnp.asarray(0), jnp.asarray(True)))
-
-        # The state carries F at the current iterate (NaN before the first iteration,
-        # which always runs: its F comes with F_z).
-        def cond(state):
-            z, f, k, extra, _, _, _ = state
+        # One loop of three kinds of iteration, so that the program holds one copy of the
+        # residual's integration (after every update) and one of the integration with
+        # tangents (in the Newton branch): EVALUATE computes F at z_pred (the chord's first
+        # update needs it), CHORD updates on (chord_lu, chord_piv), NEWTON on a fresh B(z).
+        # State: z, F(z) (NaN while unknown), Newton iterations, chord updates, polish count,
+        # whether the chord goes on, and the last bordered matrix with its LU.
+        def mode_of(state):
+            _, f, _, j, _, chording, *_ = state
             r = jnp.max(jnp.abs(f))
-            return (k < max_iter) & ((k == 0) | (((r > tol) | (extra < polish)) & jnp.isfinite(r)))
+            chord_next = chording & (j < chord_max) & (r > chord_goal)
+            return jnp.where(chording & ~jnp.isfinite(r), EVALUATE, jnp.where(chord_next, CHORD, NEWTON))
+
+        def cond(state):
+            _, f, k, _, extra, *_ = state
+            r = jnp.max(jnp.abs(f))
+            newton_left = (k < max_iter) & ((k == 0) | (((r > tol) | (extra < polish)) & jnp.isfinite(r)))
+            return (mode_of(state) != NEWTON) | newton_left
 
         def body(state):
-            z, _, k, extra, _, _, _ = state
-            f, fz = self._linearize_z(z, pfixed)
-            converged_before = jnp.max(jnp.abs(f)) <= tol
-            b = jnp.concatenate([fz, t_row[None, :]], axis=0)
-            lu, piv = lu_factor(b)
-            dz = lu_solve((lu, piv), jnp.concatenate([f, hyperplane(z)]))
-            # A singular B (exactly at a branch point) gives a non-finite update:
-            # keep the iterate, which then already satisfies the equations.
-            z_new = jnp.where(jnp.all(jnp.isfinite(dz)), z - dz, z)
+            z, f, k, j, extra, chording, b, lu, piv = state
+            mode = mode_of(state)
+
+            def evaluate(_):
+                return jnp.zeros_like(z), f, b, lu, piv
+
+            def chord(_):
+                return lu_solve((chord_lu, chord_piv), jnp.concatenate([f, hyperplane(z)])), f, b, lu, piv
+
+            def newton(_):
+                f_z, fz = self._linearize_z(z, pfixed)
+                b_z = jnp.concatenate([fz, t_row[None, :]], axis=0)
+                lu_z, piv_z = lu_factor(b_z)
+                dz = lu_solve((lu_z, piv_z), jnp.concatenate([f_z, hyperplane(z)]))
+                # A singular B (exactly at a branch point) gives a non-finite update:
+                # keep the iterate, which then already satisfies the equations.
+                return jnp.where(jnp.all(jnp.isfinite(dz)), dz, 0.0), f_z, b_z, lu_z, piv_z
+
+            dz, f_at_z, b, lu, piv = jax.lax.switch(mode, (evaluate, chord, newton), None)
+            z_new = z - dz
             f_new = self._residual(z_new, pfixed)
+            r, r_new = jnp.max(jnp.abs(f_at_z)), jnp.max(jnp.abs(f_new))
+            # a chord update is kept only if it contracts max|F| CHORD_CONTRACTION-fold; the
+            # first that does not ends the chord
+            chord_ok = jnp.isfinite(r_new) & (r_new <= r / CHORD_CONTRACTION)
             # Beside a (multiple) branch point B is nearly singular and an update from a
             # converged iterate can raise max|F| above tol again (the update along B's
             # near-kernel is inaccurate); iterating on would bounce there until max_iter.
             # Such an update is undone and the converged iterate is the result.
-            undo = converged_before & ~(jnp.max(jnp.abs(f_new)) <= tol)
-            z_new = jnp.where(undo, z, z_new)
-            f_new = jnp.where(undo, f, f_new)
-            extra = jnp.where(undo, jnp.maximum(polish, extra + 1), jnp.where(converged_before, extra + 1, extra))
-            return z_new, f_new, k + 1, extra, b, lu, piv
+            converged_before = r <= tol
+            undo = (mode == NEWTON) & converged_before & ~(r_new <= tol)
+            keep = undo | ((mode == CHORD) & ~chord_ok)
+            z_out = jnp.where(keep, z, z_new)
+            f_out = jnp.where(keep, f_at_z, f_new)
+            is_newton = mode == NEWTON
+            extra = jnp.where(is_newton & undo, jnp.maximum(polish, extra + 1),
+                              jnp.where(is_newton & converged_before, extra + 1, extra))
+            return (z_out, f_out, k + is_newton.astype(k.dtype), j + ((mode == CHORD) & chord_ok).astype(j.dtype),
+                    extra, chording & (((mode == EVALUATE) & jnp.isfinite(r_new)) | ((mode == CHORD) & chord_ok)),
+                    b, lu, piv)
 
         eye = jnp.eye(n1)
-        init = (z_chord, jnp.full((self.n,), jnp.nan), jnp.asarray(0), jnp.asarray(0), eye, eye,
-                jnp.arange(n1, dtype=jnp.int32))
-        z, f, k, _, b, lu, piv = jax.lax.while_loop(cond, body, init)
+        init = (z_pred, jnp.full((self.n,), jnp.nan), jnp.asarray(0), jnp.asarray(0), jnp.asarray(0),
+                chord_max > 0, eye, eye, jnp.arange(n1, dtype=jnp.int32))
+        z, f, k, chord_its, _, _, b, lu, piv = jax.lax.while_loop(cond, body, init)
         r = jnp.max(jnp.abs(f))
         correction = Correction(z, (r <= tol) & jnp.all(jnp.isfinite(z)), k, r, chord_its)
 
