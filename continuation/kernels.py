@@ -260,8 +260,11 @@ class ContinuationKernels:
                     b, lu, piv)
 
         eye = jnp.eye(n1)
-        init = (z_pred, jnp.full((self.n,), jnp.nan), jnp.asarray(0), jnp.asarray(0), jnp.asarray(0),
-                chord_max > 0, eye, eye, jnp.arange(n1, dtype=jnp.int32))
+        # counters int32 like max_iter and polish, so that the body's carry keeps its types
+        # (a promoted counter would make JAX trace the whole body, integrations included, twice)
+        zero = jnp.asarray(0, dtype=jnp.int32)
+        init = (z_pred, jnp.full((self.n,), jnp.nan), zero, zero, zero, chord_max > 0, eye, eye,
+                jnp.arange(n1, dtype=jnp.int32))
         z, f, k, chord_its, _, _, b, lu, piv = jax.lax.while_loop(cond, body, init)
         r = jnp.max(jnp.abs(f))
         correction = Correction(z, (r <= tol) & jnp.all(jnp.isfinite(z)), k, r, chord_its)

@@ -83,3 +83,30 @@ def test_engine_errors_of_input_share_one_family():
     with pytest.raises(C.LabelError, match="has no special point 'B3'; it has: none") as err:
         b.find("B3")
     assert isinstance(err.value, KeyError) and str(err.value).startswith("branch 'b' has no special point")
+
+
+def test_a_state_round_trips_with_its_chord_factors_and_without_them():
+    # A checkpoint carries the LU on which the next step's chord updates are made; one written
+    # before those arrays existed still rebuilds a state, whose next correction takes no chord.
+    from continuation.detect import Tracer, state_from_arrays, state_to_arrays
+    from continuation.options import ContinuationOptions
+
+    prob = pitchfork()
+    tr = Tracer(prob, "lam", {"lam": -1.0}, ContinuationOptions(tol=1e-12), None)
+    e = np.array([0.0, 1.0])
+    s = tr.evaluate(np.array([0.1, -1.0]), e, e)
+    assert s.lu.shape == (2, 2) and s.pivots.shape == (2,)
+    arrays = state_to_arrays(s, prob.measures)
+    back = state_from_arrays(arrays, prob.measures)
+    np.testing.assert_array_equal(back.lu, s.lu)
+    np.testing.assert_array_equal(back.pivots, s.pivots)
+    assert back.chord_iterations == s.chord_iterations
+    old = state_from_arrays({k: v for k, v in arrays.items() if k not in ("lu", "pivots", "chord_iterations")},
+                            prob.measures)
+    assert old.lu is None and old.chord_iterations == 0
+    # from either, the step to lam = -0.9 lands on the branch x = 0 (the chord only with the factors)
+    z_pred = np.array([0.0, -0.9])
+    with_chord = tr.evaluate(z_pred + np.array([1e-3, 0.0]), e, e, warm=back, chord=True)
+    without = tr.evaluate(z_pred + np.array([1e-3, 0.0]), e, e, warm=old, chord=True)
+    assert with_chord.chord_iterations > 0 and without.chord_iterations == 0
+    assert abs(with_chord.z[0]) < 1e-12 and abs(without.z[0]) < 1e-12
