@@ -396,16 +396,17 @@ def arc_states(q0, x0, curvature, s):
 
 def _arcs(q0, x0, curvature, s_starts):
     """:func:`arc_states` of every strip at once: ``q0 (K, 4)``, ``x0 (K, 3)``, ``curvature``
-    three ``(K,)`` arrays, ``s_starts (M,)`` -> ``(K, M, 13)``. One batched evaluation: run
-    strip by strip, the few hundred small eager operations of a ring's start cost more than
-    a warm trace's kernel calls."""
+    three ``(K,)`` arrays, ``s_starts (M,)`` -> ``(K, M, 13)``, in one batched evaluation."""
     return jax.vmap(arc_states, in_axes=(0, 0, 0, None))(q0, x0, jnp.stack(curvature, axis=1), s_starts)
 
 
+@functools.partial(jax.jit, static_argnums=(0, 1))
 def _circle_guess(n: int, M: int, g) -> jax.Array:
     """Arcs of the doubly covered circle with the bigon's in-plane curvature ``-+gamma``:
     ``u0`` float64 in :class:`rodnet.shooting.Shooting`'s layout (``2 n`` strips, ``M``
-    segments, the ``3 (n - 1)`` Euler angles of nodes ``1 .. n-1``)."""
+    segments, the ``3 (n - 1)`` Euler angles of nodes ``1 .. n-1``). Compiled once per
+    ``(n, M)``: run operation by operation, a ring's start cost more than a warm trace's
+    kernel calls."""
     g = jnp.asarray(g, dtype=jnp.float64)
     c = 2.0 * np.pi / n
     R = n / (2.0 * np.pi)
@@ -422,6 +423,7 @@ def _circle_guess(n: int, M: int, g) -> jax.Array:
     return jnp.concatenate([Y.reshape(-1), jnp.zeros(2 * n), jnp.asarray(node_u).reshape(-1)])
 
 
+@functools.partial(jax.jit, static_argnums=(0, 1))
 def _three_loop_guess(n: int, M: int, g) -> jax.Array:
     """The exact spherical three-loop state (``n`` even), any ``gamma``; layout as
     :func:`_circle_guess`."""
