@@ -13,6 +13,7 @@ import json
 import math
 import os
 import sys
+import threading
 import time
 from importlib.metadata import PackageNotFoundError, version
 
@@ -461,9 +462,15 @@ def cmd_demo(args) -> int:
         os.remove(h5)
     t0 = time.perf_counter()
     scene = build_scene("bigon", w_over_t=2.0)
-    branches = trace_tree(scene, "gamma", math.radians(1.0), math.radians(180.0), path=h5, name="main",
+    # the pictures' sampling kernel compiles on a second thread while the trace runs (XLA
+    # compiles without holding the GIL): from an empty cache it would otherwise come after
+    g0 = math.radians(1.0)
+    drawer = threading.Thread(target=scene.centerlines, args=(scene.start(g0), scene.params(gamma=g0)), daemon=True)
+    drawer.start()
+    branches = trace_tree(scene, "gamma", g0, math.radians(180.0), path=h5, name="main",
                           switch="all", depth=1, log=lambda m: print(m, file=sys.stderr))
     elapsed = time.perf_counter() - t0
+    drawer.join()
     fig = plt.figure(figsize=(11, 7.5))
     ax1 = fig.add_subplot(2, 3, (1, 2))
     ax2 = fig.add_subplot(2, 3, 3)
