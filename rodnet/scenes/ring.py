@@ -401,12 +401,11 @@ def _arcs(q0, x0, curvature, s_starts):
 
 
 @functools.partial(jax.jit, static_argnums=(0, 1))
-def _circle_guess(n: int, M: int, g) -> jax.Array:
+def _circle_guess(n: int, M: int, g) -> tuple[jax.Array, jax.Array]:
     """Arcs of the doubly covered circle with the bigon's in-plane curvature ``-+gamma``:
-    ``u0`` float64 in :class:`rodnet.shooting.Shooting`'s layout (``2 n`` strips, ``M``
-    segments, the ``3 (n - 1)`` Euler angles of nodes ``1 .. n-1``). Compiled once per
-    ``(n, M)``: run operation by operation, a ring's start cost more than a warm trace's
-    kernel calls."""
+    the segment start states ``Y (2 n, M, 13)`` and the Euler angles of nodes ``1 .. n-1``,
+    ``(n - 1, 3)``, for :meth:`rodnet.shooting.Shooting.pack`. Compiled once per ``(n, M)``:
+    run operation by operation, a ring's start cost more than a warm trace's kernel calls."""
     g = jnp.asarray(g, dtype=jnp.float64)
     c = 2.0 * np.pi / n
     R = n / (2.0 * np.pi)
@@ -419,14 +418,13 @@ def _circle_guess(n: int, M: int, g) -> jax.Array:
     Y = _arcs(q0, x0, (jnp.full(2 * n, c), -sign * g, jnp.zeros(2 * n)), jnp.arange(M, dtype=jnp.float64) / M)
     # node j's frame: turned by c j about z, i.e. Euler angles (c j, 0, 0), the angle kept
     # unwrapped so the quaternions follow the strips continuously
-    node_u = np.stack([c * np.arange(1, n), np.zeros(n - 1), np.zeros(n - 1)], axis=1)
-    return jnp.concatenate([Y.reshape(-1), jnp.zeros(2 * n), jnp.asarray(node_u).reshape(-1)])
+    return Y, jnp.asarray(np.stack([c * np.arange(1, n), np.zeros(n - 1), np.zeros(n - 1)], axis=1))
 
 
 @functools.partial(jax.jit, static_argnums=(0, 1))
-def _three_loop_guess(n: int, M: int, g) -> jax.Array:
-    """The exact spherical three-loop state (``n`` even), any ``gamma``; layout as
-    :func:`_circle_guess`."""
+def _three_loop_guess(n: int, M: int, g) -> tuple[jax.Array, jax.Array]:
+    """The exact spherical three-loop state (``n`` even), any ``gamma``: ``(Y, node angles)``
+    as :func:`_circle_guess` gives them."""
     g = jnp.asarray(g, dtype=jnp.float64)
     # node i-1 of cell i turned by pi (i-1) about z (the quaternion sign kept continuous),
     # even nodes at the origin, odd ones opposite
@@ -437,8 +435,7 @@ def _three_loop_guess(n: int, M: int, g) -> jax.Array:
     q0 = quat_mul(axis_angle(jnp.array([0.0, 0.0, 1.0]), turn), about_d2(sign * 0.5 * g))
     Y = _arcs(q0, x0, (jnp.full(2 * n, np.pi), jnp.zeros(2 * n), jnp.zeros(2 * n)),
               jnp.arange(M, dtype=jnp.float64) / M)
-    node_u = np.stack([np.pi * np.arange(1, n), np.zeros(n - 1), np.zeros(n - 1)], axis=1)
-    return jnp.concatenate([Y.reshape(-1), jnp.zeros(2 * n), jnp.asarray(node_u).reshape(-1)])
+    return Y, jnp.asarray(np.stack([np.pi * np.arange(1, n), np.zeros(n - 1), np.zeros(n - 1)], axis=1))
 
 
 @takes_shooting_options(RING_SHOOTING)
@@ -534,17 +531,19 @@ def _ring_core(n, w_over_t, a, b, shooting_options, gamma, load_cells, gravity, 
                            spring_nodes=spring_nodes or None, charts=charts or None)
     network.check_params(params)
     shooting = shooting_options.shooting(network)
-    M = shooting.M
+    K, M = shooting.K, shooting.M
     last = network.node_unknown_offset[network.node_index(str(n - 1))]
 
     def circle_guess(g):
-        return _circle_guess(n, M, g)
+        Y, node_u = _circle_guess(n, M, g)
+        return shooting.pack(Y, jnp.zeros(K), node_u)
 
     def three_loop(g):
         """The exact spherical three-loop state (``n`` even), any ``gamma``."""
         if n % 2:
             raise SceneError(f"the three-loop (spherical) state needs an even number of cells, got n = {n}")
-        return _three_loop_guess(n, M, g)
+        Y, node_u = _three_loop_guess(n, M, g)
+        return shooting.pack(Y, jnp.zeros(K), node_u)
 
     def start(gamma_value, state: str = "circle"):
         """``u0`` float64 ``(n_unknowns,)``: ``state="circle"`` (a guess near the doubly
