@@ -181,7 +181,8 @@ class Tracer:
         arguments go in as NumPy arrays of the kernel's dtypes, so that no conversion runs in
         Python between calls).
         """
-        if chord and warm is not None and warm.lu is not None and self.options.chord_max > 0:
+        # chord_max = 0 (the option, or no factors to chord on) makes the kernel skip the chord
+        if chord and warm is not None and warm.lu is not None:
             factors, chord_max = (warm.lu, warm.pivots), self.chord_max
         else:
             factors, chord_max = self.k.no_chord(), self.no_chord_max
