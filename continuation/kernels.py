@@ -34,6 +34,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .exported import ExportedKernel
 from .linalg import det_sign_logabs, eigs_nearest_zero, lu_factor, lu_solve, smallest_singular_triplets
 from .problem import Problem
 
@@ -69,6 +70,11 @@ class Analysis(NamedTuple):
     pivots: jax.Array  # (n+1,) int32 its row pivots
 
 
+# the step kernel returns these: named for jax.export's serialisation of its output tree
+jax.export.register_namedtuple_serialization(Correction, serialized_name="continuation.kernels.Correction")
+jax.export.register_namedtuple_serialization(Analysis, serialized_name="continuation.kernels.Analysis")
+
+
 class ContinuationKernels:
     """Jitted functions for continuing ``problem`` in the parameter ``param``."""
 
@@ -77,7 +83,9 @@ class ContinuationKernels:
         self.problem = problem
         self.param = param
         self.n = problem.n_unknowns
-        self.step = jax.jit(self._step, static_argnames=("with_eigs",))
+        # traced once per process, or loaded from the problem's exported programs (kernel_key)
+        self.step = ExportedKernel(self._step, name=f"step-{param}", key=problem.kernel_key,
+                                   static_argnames=("with_eigs",))
         self.residual = jax.jit(self._residual)
         self.jac_z = jax.jit(self._jac_z)
         # (p, with_eigs) of the step kernel a tracer compiled; jacobian() calls that variant

@@ -85,6 +85,13 @@ class Problem:
             refuse values outside it. Parameters not named are unrestricted.
         residual_and_jacobian: optional ``(u, p) -> (F (n,), F_u (n, n))`` from one pass,
             equal to ``(residual, jacobian)`` to rounding (see :meth:`linearize`).
+        kernel_key: optional string that identifies the traced computation of ``residual``,
+            ``jacobian``, ``residual_and_jacobian`` and ``measures`` completely: two problems with
+            equal keys must trace to the same programs. With it, the continuation kernels'
+            lowered programs are kept on disk and a later process loads them instead of
+            tracing (:mod:`continuation.exported`); ``None`` (the default) stores nothing. A
+            problem derived from another (a phase condition, a locus) has its own residual and
+            so no key unless it is given one.
     """
 
     residual: Callable[[jax.Array, dict], jax.Array]
@@ -101,6 +108,7 @@ class Problem:
     describe_kernel: Callable[[Any, dict, Any], Mapping[str, Any]] | None = None
     domains: Mapping[str, tuple[float, float]] = dataclasses.field(default_factory=dict)
     residual_and_jacobian: Callable[[jax.Array, dict], tuple[jax.Array, jax.Array]] | None = None
+    kernel_key: str | None = None
     # Compiled kernels, one set per continued parameter (never part of equality).
     _kernels: dict = dataclasses.field(default_factory=dict, repr=False, compare=False)
 
@@ -112,6 +120,8 @@ class Problem:
                 raise ProblemError(f"parameter name {name!r} is not an identifier")
             if not math.isfinite(float(value)):
                 raise ProblemError(f"parameter {name!r} has non-finite default {value!r}")
+        if self.kernel_key is not None and not isinstance(self.kernel_key, str):
+            raise ProblemError(f"kernel_key must be a string or None, got {type(self.kernel_key).__name__}")
         clash = set(self.params) & set(self.measures)
         if clash:
             raise ProblemError(f"names used both as parameter and measure: {sorted(clash)}")

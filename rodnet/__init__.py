@@ -35,13 +35,17 @@ import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 
+from continuation.exported import set_store  # noqa: E402
+
 
 def _enable_compilation_cache() -> None:
     """JAX's persistent compilation cache in a user cache directory.
 
     A scene compiles its residual, Jacobian and continuation kernels once per
-    problem structure (seconds); the cache lets a new process reuse them.
-    ``RODNET_JAX_CACHE=off`` disables it; ``RODNET_JAX_CACHE=DIR`` moves it.
+    problem structure (seconds); the cache lets a new process reuse them. The
+    scenes' exported step kernels (:mod:`continuation.exported`) are kept in its
+    subdirectory ``exported``, so that a new process need not trace them either.
+    ``RODNET_JAX_CACHE=off`` disables both; ``RODNET_JAX_CACHE=DIR`` moves both.
     """
     setting = os.environ.get("RODNET_JAX_CACHE", "")
     if setting.lower() in ("off", "0", "no"):
@@ -52,6 +56,7 @@ def _enable_compilation_cache() -> None:
         jax.config.update("jax_compilation_cache_dir", path)
         # every kernel, the small eager ones too: reading one back is cheaper than compiling it
         jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+        set_store(os.path.join(path, "exported"))
     except (OSError, AttributeError):  # a read-only home or an older JAX: run without the cache
         pass
 

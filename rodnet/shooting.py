@@ -37,12 +37,18 @@ Parameters stay in ``p`` (traced); nothing continuous is static.
 from __future__ import annotations
 
 import dataclasses
+import json
+import os
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
+import diffrax
+import equinox
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from continuation.exported import source_digest
 from continuation.problem import Problem
 from rodnet.integrate import Integrator
 from rodnet.network import Network, NetworkError
@@ -323,3 +329,27 @@ class Shooting:
 
     def to_json(self) -> dict[str, Any]:
         return {"segments": self.segments, "integrator": self.integrator.to_json(), "network": self.network.to_json()}
+
+    def kernel_key(self, description: Mapping[str, Any]) -> str:
+        """A :attr:`continuation.problem.Problem.kernel_key` for a scene of this system whose
+        measures are rodnet's own code (a builder of :mod:`rodnet.scenes`).
+
+        JSON of this system (:meth:`to_json`: network, integrator, segments), the scene's
+        ``description`` (the builder's options, which its measures depend on), a digest of
+        rodnet's sources and the versions of diffrax, equinox and NumPy: what the traced
+        residual, Jacobian and measures are made of. A scene whose code is not all rodnet's
+        (a network with plugins, measures written by a user) must not use it.
+        """
+        return json.dumps({"shooting": self.to_json(), "description": description,
+                           "rodnet": source_digest(os.path.dirname(os.path.abspath(__file__))),
+                           "diffrax": diffrax.__version__, "equinox": equinox.__version__, "numpy": np.__version__},
+                          sort_keys=True, default=_json_value)
+
+
+def _json_value(obj: Any) -> Any:
+    """A value JSON cannot write, for a kernel key: arrays in full (their ``repr`` elides
+    entries), anything else by ``repr`` (an object's address makes its key unique to the
+    process, so it can only miss the store, never hit a wrong program)."""
+    if hasattr(obj, "tolist"):
+        return obj.tolist()
+    return repr(obj)

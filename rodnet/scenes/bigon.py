@@ -209,6 +209,7 @@ def bigon(
         measures=measures,
         units=units,
         description=description,
+        kernel_key=shooting.kernel_key(description),
         describe_kernel=describe_kernel,
         domains={"gamma": (0.0, math.pi)},  # the angle between the strips at their crossing
     )

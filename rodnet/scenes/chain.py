@@ -277,7 +277,8 @@ def _chain_core(n, w_over_t, a, b, ends, shooting_options, gamma) -> Scene:
     if ends == "arch":
         units["end_angle"] = "rad"
     description = {"scene": "chain", "n": n, "ends": ends, **rig, **shooting_options.to_json()}
-    problem = shooting.problem(params, measures=measures, units=units, description=description)
+    problem = shooting.problem(params, measures=measures, units=units, description=description,
+                               kernel_key=shooting.kernel_key(description))
 
     def start(*args, **kwargs):
         raise SceneError("a bigon chain is started by rodnet.scenes.chain.chain_start (free, arch) "

@@ -114,10 +114,12 @@ def _closed_core(w_over_t, a, b, shooting_options, overcurvature) -> Scene:
     def mu_max(u, p):
         return jnp.max(jnp.abs(shooting.unpack(u)[1]))
 
+    description = {"scene": "closed-strip", **rig, **shooting_options.to_json()}
     problem = shooting.problem(
         params,
         measures={"epsilon": epsilon, "z_max": z_max, "tau_0": tau_0, "mu_max": mu_max},
         units={},
-        description={"scene": "closed-strip", **rig, **shooting_options.to_json()},
+        description=description,
+        kernel_key=shooting.kernel_key(description),
     )
     return Scene("closed-strip", problem, shooting, start)

@@ -121,5 +121,6 @@ def column(
         {"P": float(P)},
         measures=measures,
         description=description,
+        kernel_key=shooting.kernel_key(description),
     )
     return Scene("column", problem, shooting, start)

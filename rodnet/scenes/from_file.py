@@ -401,10 +401,13 @@ def network_scene(description: Mapping, *, shooting_options: ShootingOptions) ->
             measures[key] = (lambda idx: lambda u, p: u[idx])(ny + j)
             units[key] = "rad"
     units.update({k: str(v) for k, v in description.get("units", {}).items()})
+    stored = {"scene": "network", "description": description, **shooting_options.to_json()}
     problem = shooting.problem(
         params,
         measures=measures,
         units=units,
-        description={"scene": "network", "description": description, **shooting_options.to_json()},
+        description=stored,
+        # node kinds from plugins are code outside rodnet: such a network's kernels are not stored
+        kernel_key=None if description.get("plugins") else shooting.kernel_key(stored),
     )
     return Scene("network", problem, shooting, start)

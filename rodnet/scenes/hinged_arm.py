@@ -160,6 +160,7 @@ def hinged_arm(
         measures=measures,
         units=units,
         description=description,
+        kernel_key=shooting.kernel_key(description),
     )
 
     def extras(u, p):

@@ -641,6 +641,7 @@ def _ring_core(n, w_over_t, a, b, shooting_options, gamma, load_cells, gravity, 
         measures=measures,
         units=units,
         description=description,
+        kernel_key=shooting.kernel_key(description),
         describe_kernel=describe_kernel if free else None,
     )
     return Scene("ring", problem, shooting, start)

@@ -1,0 +1,178 @@
+r"""Kernels that a later process loads instead of tracing: ``jax.export`` programs on disk.
+
+A jitted kernel's first call in a process traces its Python function to a jaxpr and lowers
+the jaxpr to StableHLO; only then can the persistent compilation cache be asked for the
+executable, since its key is a hash of that program. For a strip network's continuation
+step kernel the tracing and lowering take about 1.3 s, a third of a ``rodnet trace`` whose
+executables are all in the cache. An :class:`ExportedKernel` keeps each lowered program on
+disk (:func:`jax.export.export`, serialised) under a key made of what determines it:
+
+* the problem's ``kernel_key``, a string whose author guarantees that two problems with equal
+  keys trace to the same program (``None``: nothing is stored);
+* the kernel's name, the values of its static arguments and the tree structure, shapes,
+  dtypes and weak types of its array arguments;
+* a digest of this package's sources, the versions of jax and jaxlib, the default backend and
+  ``jax_enable_x64``.
+
+A later process with the same key deserialises the program (milliseconds) and runs it as
+``jax.jit(exported.call)``, whose lowering is a thin wrapper and whose compilation is a hit in
+the persistent compilation cache. The process that wrote the file runs the same
+``exported.call``, so a kernel's results do not depend on whether its file existed.
+
+Without a key, or without a store (:func:`set_store` ``(None)``, the default), a kernel is the
+plain :func:`jax.jit` of its function. A file is written once and atomically (a temporary file
+renamed onto its name), so a killed process leaves either no file or a whole one; a file that
+cannot be read back is removed and the program exported again.
+
+Usage::
+
+    set_store("/path/to/dir")
+    step = ExportedKernel(f, name="step", key=problem.kernel_key, static_argnames=("with_eigs",))
+    step(x, y, with_eigs=True)
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+import threading
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import jax
+import jaxlib
+
+__all__ = ["ExportedKernel", "set_store", "store_dir", "source_digest"]
+
+_STORE: list[str | None] = [None]
+_LOCK = threading.Lock()
+
+
+def set_store(path: str | None) -> None:
+    """Keep exported programs in the directory ``path`` (created on first write); ``None``
+    stores nothing (every kernel is a plain :func:`jax.jit`)."""
+    _STORE[0] = None if path is None else os.fspath(path)
+
+
+def store_dir() -> str | None:
+    """The directory set by :func:`set_store`, or ``None``."""
+    return _STORE[0]
+
+
+_DIGESTS: dict[str, str] = {}
+
+
+def source_digest(package_dir: str) -> str:
+    """SHA-256 of the ``.py`` files under ``package_dir`` (paths and contents, sorted), computed
+    once per process: a changed line of a package changes the keys of the kernels it traces."""
+    digest = _DIGESTS.get(package_dir)
+    if digest is None:
+        h = hashlib.sha256()
+        for root, dirs, files in os.walk(package_dir):
+            dirs.sort()
+            for name in sorted(f for f in files if f.endswith(".py")):
+                path = os.path.join(root, name)
+                h.update(os.path.relpath(path, package_dir).encode())
+                with open(path, "rb") as fh:
+                    h.update(fh.read())
+        digest = _DIGESTS[package_dir] = h.hexdigest()
+    return digest
+
+
+def _environment() -> str:
+    """What, besides the problem and the arguments, determines a lowered program."""
+    return "|".join([source_digest(os.path.dirname(os.path.abspath(__file__))), jax.__version__,
+                     jaxlib.__version__, jax.default_backend(), str(jax.config.read("jax_enable_x64"))])
+
+
+def _signature(args: Sequence[Any], static: dict[str, Any]) -> str:
+    """The abstract signature of a call: static values, tree structure, and per array leaf its
+    shape, dtype and weak type (``jax.typeof``)."""
+    leaves, tree = jax.tree_util.tree_flatten(tuple(args))
+    avals = [jax.typeof(leaf) for leaf in leaves]
+    return repr((sorted(static.items()), str(tree),
+                 [(tuple(a.shape), str(a.dtype), bool(getattr(a, "weak_type", False))) for a in avals]))
+
+
+class ExportedKernel:
+    """``jax.jit(fun, static_argnames=...)`` whose lowered programs are kept on disk.
+
+    Args:
+        fun: the kernel, a JAX-traceable function of positional array arguments (pytrees)
+            and keyword static arguments.
+        name: the kernel's name in its store key (two kernels of one problem differ by it).
+        key: the problem's ``kernel_key``; ``None`` stores nothing.
+        static_argnames: the keyword arguments that are static (hashable Python values).
+
+    Calling it with positional arrays and keyword statics returns what ``fun`` returns.
+    """
+
+    def __init__(self, fun: Callable, *, name: str, key: str | None, static_argnames: Sequence[str] = ()):
+        self.fun = fun
+        self.name = name
+        self.key = key
+        self.static_argnames = tuple(static_argnames)
+        self.jitted = jax.jit(fun, static_argnames=self.static_argnames)
+        self._calls: dict[str, Callable] = {}
+
+    def __call__(self, *args, **static):
+        if self.key is None or store_dir() is None:
+            return self.jitted(*args, **static)
+        signature = _signature(args, static)
+        call = self._calls.get(signature)
+        if call is None:
+            with _LOCK:
+                call = self._calls.get(signature)
+                if call is None:
+                    call = self._calls[signature] = jax.jit(self._exported(args, static, signature).call)
+        return call(*args)
+
+    def path_for(self, args: Sequence[Any], static: dict[str, Any]) -> str | None:
+        """The file that holds (or would hold) the program for this call; ``None`` without a
+        key or a store."""
+        if self.key is None or store_dir() is None:
+            return None
+        return self._path(_signature(args, static))
+
+    def _path(self, signature: str) -> str:
+        digest = hashlib.sha256("\n".join([self.key, self.name, signature, _environment()]).encode()).hexdigest()
+        return os.path.join(store_dir(), f"{self.name}-{digest[:40]}.jaxexport")
+
+    def _exported(self, args, static, signature: str) -> jax.export.Exported:
+        path = self._path(signature)
+        try:
+            with open(path, "rb") as fh:
+                return jax.export.deserialize(bytearray(fh.read()))
+        except FileNotFoundError:
+            pass
+        except Exception:  # a foreign or damaged file: export again over it
+            _remove(path)
+        exported = jax.export.export(self.jitted)(*args, **static)
+        _write_atomically(path, exported.serialize())
+        return exported
+
+
+def _remove(path: str) -> None:
+    try:
+        os.remove(path)
+    except OSError:
+        pass
+
+
+def _write_atomically(path: str, blob: bytes | bytearray) -> None:
+    """Write ``blob`` to ``path`` through a temporary file in the same directory renamed onto it
+    (a reader sees no file or the whole one). A store that cannot be written (read-only, full)
+    is skipped: the kernel still runs from the program in memory."""
+    try:
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=os.path.dirname(path), prefix=".tmp-", suffix=".jaxexport")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(blob)
+            os.replace(tmp, path)
+        except BaseException:
+            _remove(tmp)
+            raise
+    except OSError:
+        pass
