@@ -20,7 +20,8 @@ the persistent compilation cache. The process that wrote the file runs the same
 ``exported.call``, so a kernel's results do not depend on whether its file existed.
 
 Without a key, or without a store (:func:`set_store` ``(None)``, the default), a kernel is the
-plain :func:`jax.jit` of its function. A file is written once and atomically (a temporary file
+plain :func:`jax.jit` of its function; so it is when called on tracers (inside another
+``jit``, ``vmap`` or ``jvp``), where it becomes part of the enclosing program. A file is written once and atomically (a temporary file
 renamed onto its name), so a killed process leaves either no file or a whole one; a file that
 cannot be read back is removed and the program exported again.
 
@@ -117,7 +118,8 @@ class ExportedKernel:
         self._calls: dict[str, Callable] = {}
 
     def __call__(self, *args, **static):
-        if self.key is None or store_dir() is None:
+        if self.key is None or store_dir() is None or _traced(args):
+            # under an outer transformation (jit, vmap, jvp) the kernel is part of that trace
             return self.jitted(*args, **static)
         signature = _signature(args, static)
         call = self._calls.get(signature)
@@ -151,6 +153,10 @@ class ExportedKernel:
         exported = jax.export.export(self.jitted)(*args, **static)
         _write_atomically(path, exported.serialize())
         return exported
+
+
+def _traced(args) -> bool:
+    return any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree_util.tree_leaves(args))
 
 
 def _remove(path: str) -> None:

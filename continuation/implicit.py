@@ -40,11 +40,12 @@ import jax.numpy as jnp
 import numpy as np
 from jax.custom_derivatives import SymbolicZero
 
+from .kernels import jacobian_kernel
 from .locus import _augmented_start, augmented_problem, locus_data
 from .newton import newton_kernel
 from .problem import Problem
 
-__all__ = ["Equilibrium", "equilibrium", "jacobian_kernel", "special_point", "special_point_inputs"]
+__all__ = ["Equilibrium", "equilibrium", "special_point", "special_point_inputs"]
 
 
 class Equilibrium(NamedTuple):
@@ -61,15 +62,6 @@ class Equilibrium(NamedTuple):
     residual_norm: jax.Array
     iterations: jax.Array
     converged: jax.Array
-
-
-def jacobian_kernel(problem: Problem):
-    """The compiled ``F_u(u, p)`` of ``problem`` (structured when it has one), cached on it."""
-    kernel = problem._kernels.get("jac_u")
-    if kernel is None:
-        kernel = jax.jit(problem.jac_u)
-        problem._kernels["jac_u"] = kernel
-    return kernel
 
 
 def _implicit_solve(problem: Problem, tol: float, max_iter: int):

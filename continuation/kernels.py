@@ -38,7 +38,7 @@ from .exported import ExportedKernel
 from .linalg import det_sign_logabs, eigs_nearest_zero, lu_factor, lu_solve, smallest_singular_triplets
 from .problem import Problem
 
-__all__ = ["Analysis", "Correction", "ContinuationKernels", "kernels_for", "CHORD_CONTRACTION"]
+__all__ = ["Analysis", "Correction", "ContinuationKernels", "kernels_for", "jacobian_kernel", "CHORD_CONTRACTION"]
 
 #: a chord update is kept only if it reduces ``max|F|`` at least this many times; a slower
 #: contraction is left to Newton (one Jacobian gains more than a few slow chord updates)
@@ -295,6 +295,15 @@ class ContinuationKernels:
             sv, su, svv = jnp.full((eig_start.shape[1],), jnp.nan), sing_start, sing_start
         measures = self.problem.eval_measures(z[:-1], self.params_at(z, pfixed))
         return correction, Analysis(t, s * sign, logabs, lam, q, y, res, sv, su, svv, measures, b[:-1], lu, piv)
+
+
+def jacobian_kernel(problem: Problem) -> ExportedKernel:
+    """The compiled ``F_u(u, p)``, ``(n,) x params -> (n, n)``, of ``problem`` (structured when it
+    has one), cached on it and stored with its exported programs (:mod:`continuation.exported`)."""
+    kernel = problem._kernels.get("jac_u")
+    if kernel is None:
+        kernel = problem._kernels["jac_u"] = ExportedKernel(problem.jac_u, name="jac_u", key=problem.kernel_key)
+    return kernel
 
 
 def kernels_for(problem: Problem, param: str) -> ContinuationKernels:

@@ -24,10 +24,10 @@ compiled kernels::
 
 from __future__ import annotations
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .kernels import jacobian_kernel
 from .problem import Problem, as_param_dict
 
 __all__ = ["phase_fixed", "phase_data"]
@@ -69,6 +69,6 @@ def phase_data(problem: Problem, u, params) -> dict[str, np.ndarray]:
     """``{"phase_l", "phase_r", "phase_u0"}`` (float64 ``(n,)``) for :func:`phase_fixed`: the left
     and right singular vectors of the smallest singular value of ``F_u`` at the solution ``u``
     of ``problem`` at ``params``, and ``u`` itself."""
-    J = np.asarray(jax.jit(problem.jac_u)(np.asarray(u), as_param_dict(problem.param_values(params))))
+    J = np.asarray(jacobian_kernel(problem)(np.asarray(u), as_param_dict(problem.param_values(params))))
     U, s, Vt = np.linalg.svd(J)
     return {"phase_l": U[:, -1], "phase_r": Vt[-1], "phase_u0": np.asarray(u, dtype=np.float64)}

@@ -64,6 +64,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from continuation.kernels import jacobian_kernel
 from rodnet.errors import SceneError
 from rodnet.material import scene_material
 from rodnet.network import Attach, Clamped, FrameSpring, FreeRigid, Network, NetworkError, Node, PrescribedFrame, \
@@ -615,7 +616,6 @@ def _ring_core(n, w_over_t, a, b, shooting_options, gamma, load_cells, gravity, 
     free = not any(k in description for k in BROKEN_BY)
     if free:
         mirror_signs_, mirror_perm_ = mirror_arrays(shooting)
-        jitted = {}  # describe_kernel's compiled F_u
 
     def describe_kernel(u, p_values, kernel):
         # the mode's parity under the mirror z -> -z that swaps each cell's strips (a symmetry of
@@ -627,11 +627,9 @@ def _ring_core(n, w_over_t, a, b, shooting_options, gamma, load_cells, gravity, 
         image = mirror_signs_ * u[mirror_perm_]
         if np.max(np.abs(image - u)) > 1e-4 * max(1.0, float(np.max(np.abs(u)))):
             return mirror_mode(shooting, kernel)  # not a symmetric state: the vectors as they are
-        if "jac_u" not in jitted:
-            # compiled once per scene: called eagerly, the integrator's scan was traced and its
-            # executable fetched again at every branch point
-            jitted["jac_u"] = jax.jit(problem.jac_u)
-        fu = np.asarray(jitted["jac_u"](0.5 * (u + image), problem.inputs(problem.param_values(dict(p_values)))))
+        # compiled once per scene (called eagerly, the integrator's scan was traced and its
+        # executable fetched again at every branch point) and stored with the step kernel
+        fu = np.asarray(jacobian_kernel(problem)(0.5 * (u + image), problem.inputs(problem.param_values(dict(p_values)))))
         m = np.asarray(kernel).shape[1]
         null = np.linalg.svd(fu)[2][-m:].T  # (n, m) the m smallest right singular vectors
         return mirror_mode(shooting, np.vstack([null, np.zeros((1, m))]))

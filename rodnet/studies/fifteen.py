@@ -28,8 +28,8 @@ A leg of the cascade is identified by physics, not by its position in a list:
 
 * ``m+`` is the first branch point of the planar ``m``-loop above its start;
 * the out-of-plane branch arrives at ``(m+2)-`` at its first branch point at which
-  the ring is nearly planar again (``z_max`` below ``planar_tol``, 0.02 against
-  ``z_max ~ 2`` on the folded branch); the point itself, ``(m+2)-``, is then located
+  the ring is nearly planar again (``z_max`` below ``planar_tol``, :data:`PLANAR_TOL` = 0.1
+  against ``z_max ~ 2`` on the folded branch and ``z_max ~ h`` at the arrival, below); the point itself, ``(m+2)-``, is then located
   on the planar ``(m+2)``-loop, where it is a double branch point of the plain
   problem (:attr:`CascadeLeg.junction`). The phase-fixed branch cannot locate it:
   near the junction the family of solutions at fixed ``gamma`` is a small closed
@@ -49,11 +49,11 @@ import math
 import time
 from collections.abc import Callable
 
-import jax
 import numpy as np
 
 import continuation as C
 from continuation.join import join_halves
+from continuation.kernels import jacobian_kernel
 from continuation.newton import newton
 from continuation.phase import phase_data, phase_fixed
 from continuation.problem import as_param_dict
@@ -202,6 +202,13 @@ def _junction(planar: C.Branch, minus, delta: float):
     return min(near, key=lambda s: abs(s.params["gamma"] - g)) if near else None
 
 
+PLANAR_TOL = 0.1
+"""``z_max`` below which a branch point of a folded branch is its arrival at the planar loop.
+The phase-fixed branch turns ``z_max ~ h`` off the plane, ``h`` set by where the phase
+hyperplane was fixed (the switched lead's last point, itself ``z_max ~ 0.02`` off the plane):
+arrivals at 3- measured at ``z_max`` 0.025-0.034 (docs/findings/2026-12-22-exported-kernels.md),
+against ``z_max`` >= 2 on the folded branch elsewhere."""
+
 PLANAR_STOP = "planar branch point"
 """``info["reason"]`` of the ``end`` point of a folded branch that :func:`_trace_to_planar` ended."""
 
@@ -219,7 +226,7 @@ def _trace_to_planar(X, w0, values, data, direction, bounds, planar_tol, opts, n
 
 
 def fold_cascade(scene=None, *, n: int = 15, w_over_t: float = 8.0, max_loops: int = 7,
-                 gamma_lo: float = math.radians(2.0), gamma_hi: float = math.pi, planar_tol: float = 0.02,
+                 gamma_lo: float = math.radians(2.0), gamma_hi: float = math.pi, planar_tol: float = PLANAR_TOL,
                  offset: float = 0.1, lead_points: int = 6, delta: float = 1e-3, options=None, path=None, first=None,
                  log: Callable[[str], None] | None = None) -> Cascade:
     """The folding cascade of the all-``I`` ring ``scene`` (default ``ring(n, w_over_t)``), without gravity.
@@ -325,7 +332,7 @@ def _newton_at(P, u, values, what):
 
 def gravity_route(*, n: int = 15, w_over_t: float = 8.0, g_on: float = 3e-5, gamma_on: float = math.radians(40.0),
                   gamma_off: float = math.radians(30.0), gamma_lo: float = math.radians(2.0), u_on=None,
-                  trace_down: bool = True, planar_tol: float = 0.02, delta: float = 1e-3, options=None, path=None,
+                  trace_down: bool = True, planar_tol: float = PLANAR_TOL, delta: float = 1e-3, options=None, path=None,
                   log: Callable[[str], None] | None = None) -> GravityRoute:
     """The paper's route to the out-of-plane branch of the all-``I`` ring.
 
@@ -651,14 +658,14 @@ class OCellCascade:
 def _relative_smin(problem, u, values) -> float:
     """``s_min / s_max`` of ``F_u`` at ``u``: ~1e-9 or below on a continuous family of solutions."""
 
-    J = np.asarray(jax.jit(problem.jac_u)(np.asarray(u), as_param_dict(problem.param_values(values))))
+    J = np.asarray(jacobian_kernel(problem)(np.asarray(u), as_param_dict(problem.param_values(values))))
     s = np.linalg.svd(J, compute_uv=False)
     return float(s[-1] / s[0])
 
 
 def o_cell_cascade(cells: str, *, n: int = 15, w_over_t: float = 8.0, legs: int = 2, fold_last: bool = True,
                    skip: tuple[int, ...] = (), near: tuple[float, ...] = (), gamma_start: float = math.radians(30.0), gamma_lo: float = math.radians(2.0),
-                   gamma_hi: float = math.pi, planar_tol: float = 0.02, offset: float = 0.1, lead_points: int = 6,
+                   gamma_hi: float = math.pi, planar_tol: float = PLANAR_TOL, offset: float = 0.1, lead_points: int = 6,
                    delta: float = 1e-3, phase: bool = False, folded_points: int = 600, u0=None, options=None,
                    log: Callable[[str], None] | None = None) -> OCellCascade:
     """The folding of a ring with ``O`` cells (pattern ``cells``), without gravity.
