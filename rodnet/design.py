@@ -333,6 +333,9 @@ def minimize(design: Design, start: Mapping[str, float], u_guess, *, optimizer=N
     hist.u = u
     hist.append(value, np.max(np.abs(grad)), 0.0, its, time.perf_counter() - t0, design.values(z))
     state = opt.init(z)
+    # one compiled update: run eagerly, L-BFGS's few dozen small operations were each compiled
+    # (or read back from the persistent cache) in every process
+    update = jax.jit(opt.update)
     if save_to:
         hist.save(save_to)
     if callback:
@@ -344,7 +347,7 @@ def minimize(design: Design, start: Mapping[str, float], u_guess, *, optimizer=N
         if value <= ftol:
             hist.status = f"converged: loss <= {ftol:g}"
             break
-        updates, state = opt.update(jnp.asarray(grad), state, z)
+        updates, state = update(jnp.asarray(grad), state, z)
         d = np.asarray(updates)
         slope = float(np.dot(grad, d))
         if not slope < 0:  # not a descent direction: steepest descent instead
