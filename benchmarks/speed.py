@@ -18,8 +18,14 @@ The goal of each row (issue 20) is printed beside it. AUTO-07P is timed beside t
 bigon and 6-ring rows when ``auto`` is on the PATH (``../shared/anchors/auto07p/``
 says how to build it); otherwise the table says it is not installed.
 
-Run:  python benchmarks/speed.py [--quick] [--repeat 3] [--refine] [--json FILE]
-      (--quick: the bigon and demo rows, about 2 minutes on 2 cores; all rows about 10)
+``--long`` adds the rows that take minutes each: the 15-ring all-I folding cascade
+(``rodnet.studies.fifteen.fold_cascade``, 1+ ... 7-, switching included; empty cache, then once
+more in the same process: warm), notebook 04 (design) executed as the tests execute it, and the
+default test suite (``python -m pytest -q``), both from an empty cache.
+
+Run:  python benchmarks/speed.py [--quick] [--long] [--repeat 3] [--refine] [--json FILE]
+      (--quick: the bigon and demo rows, about 2 minutes on 2 cores; all rows about 10;
+      --long about 25 more)
 """
 
 from __future__ import annotations
@@ -99,7 +105,31 @@ GOALS = {
     "ring_three_loop": "warm <= 0.5 s",
     "locus": "empty cache <= 15 s in all",
     "design": "empty cache <= 20 s, cache <= 5 s",
+    "cascade": "warm <= 90 s",
+    "notebook04": "<= 5 min",
+    "suite": "<= 8 min from an empty cache",
 }
+
+_CASCADE = """
+import json, math, time
+from rodnet.studies.fifteen import fold_cascade
+walls, points = [], None
+for _ in range(2):
+    t0 = time.perf_counter(); c = fold_cascade(); walls.append(time.perf_counter() - t0)
+    points = {k: round(v, 7) for k, v in c.points_deg().items()}
+print("RESULT " + json.dumps({"cold": walls[0], "warm": walls[1], "points": points}))
+"""
+
+_NOTEBOOK = """
+import sys, tempfile, time
+import nbclient, nbformat
+nb = nbformat.read(sys.argv[1], as_version=4)
+with tempfile.TemporaryDirectory() as tmp:
+    t0 = time.perf_counter()
+    nbclient.NotebookClient(nb, kernel_name="python3", timeout=1800, allow_errors=False,
+                            resources={"metadata": {"path": tmp}}).execute()
+    print(f"RESULT {time.perf_counter() - t0}")
+"""
 
 
 def _env(cache: str) -> dict:
@@ -134,7 +164,35 @@ def _auto_note() -> str:
                            else "not installed (auto not on the PATH)")
 
 
-def measure(quick: bool, repeat: int, refine: bool) -> list[dict]:
+def _long_rows(tmp: str) -> list[dict]:
+    """The cascade, notebook 04 and the test suite, each from its own empty cache."""
+    rows = []
+    proc = subprocess.run([sys.executable, "-c", _CASCADE], env=_env(os.path.join(tmp, "c-cascade")),
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError(f"the cascade failed:\n{proc.stderr[-3000:]}")
+    r = json.loads(next(ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT "))[len("RESULT "):])
+    rows.append({"job": "15-ring all-I cascade 1+ ... 7- (fold_cascade)", "key": "cascade", "empty_s": r["cold"],
+                 "compile_s": r["cold"] - r["warm"], "warm_s": r["warm"],
+                 "result": ", ".join(f"{k} {v:.7f}" for k, v in r["points"].items())})
+    notebook = os.path.join(os.path.dirname(HERE), "notebooks", "04_design.ipynb")
+    proc = subprocess.run([sys.executable, "-c", _NOTEBOOK, notebook], env=_env(os.path.join(tmp, "c-nb04")),
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError(f"notebook 04 failed:\n{proc.stderr[-3000:]}")
+    wall = float(next(ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")).split()[1])
+    rows.append({"job": "notebook 04 (design), executed", "key": "notebook04", "empty_s": wall})
+    t0 = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-m", "pytest", "-q"], env=_env(os.path.join(tmp, "c-suite")),
+                          cwd=os.path.dirname(HERE), capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    summary = proc.stdout.strip().splitlines()[-1] if proc.stdout.strip() else proc.stderr[-300:]
+    rows.append({"job": "default test suite (python -m pytest -q)", "key": "suite", "empty_s": wall,
+                 "result": summary})
+    return rows
+
+
+def measure(quick: bool, repeat: int, refine: bool, long: bool = False) -> list[dict]:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         # the bigon branch, in Python and from the command line
@@ -182,6 +240,8 @@ def measure(quick: bool, repeat: int, refine: bool) -> list[dict]:
                 raise RuntimeError(f"design failed:\n{proc.stderr[-3000:]}")
         rows.append({"job": "design: B1 at 30 deg (b1_at)", "key": "design", "empty_s": walls[0], "cache_s": walls[1],
                      "result": proc.stdout.strip().splitlines()[-1]})
+        if long:
+            rows.extend(_long_rows(tmp))
     return rows
 
 
@@ -201,13 +261,14 @@ def table(rows: list[dict]) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="the bigon and demo rows only")
+    ap.add_argument("--long", action="store_true", help="also the cascade, notebook 04 and test-suite rows")
     ap.add_argument("--repeat", type=int, default=3, help="warm runs per in-process row (median)")
     ap.add_argument("--refine", action="store_true", help="the bigon's branch points against (8 segments, 16 steps)")
     ap.add_argument("--json", default=None, help="also write the rows to this JSON file")
     args = ap.parse_args(argv)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
-    rows = measure(args.quick, args.repeat, args.refine)
+    rows = measure(args.quick, args.repeat, args.refine, long=args.long)
     print(f"speed.py, {started}, {os.cpu_count()} cores, load average {load:.2f} at the start")
     print(table(rows))
     print(_auto_note())

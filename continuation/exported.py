@@ -87,13 +87,26 @@ def _environment() -> str:
                      jaxlib.__version__, jax.default_backend(), str(jax.config.read("jax_enable_x64"))])
 
 
-def _signature(args: Sequence[Any], static: dict[str, Any]) -> str:
-    """The abstract signature of a call: static values, tree structure, and per array leaf its
-    shape, dtype and weak type (``jax.typeof``)."""
+def _leaf_type(leaf) -> tuple:
+    """``(shape, dtype, weak_type)`` of an argument leaf: read off a JAX array directly (the
+    common case, about a microsecond), else through :func:`jax.typeof` (NumPy arrays, scalars)."""
+    try:
+        return leaf.shape, leaf.dtype, leaf.weak_type
+    except AttributeError:
+        aval = jax.typeof(leaf)
+        return tuple(aval.shape), aval.dtype, bool(getattr(aval, "weak_type", False))
+
+
+def _signature(args: Sequence[Any], static: dict[str, Any]) -> tuple:
+    """The abstract signature of a call, hashable: static values, tree structure, and per array
+    leaf its shape, dtype and weak type."""
     leaves, tree = jax.tree_util.tree_flatten(tuple(args))
-    avals = [jax.typeof(leaf) for leaf in leaves]
-    return repr((sorted(static.items()), str(tree),
-                 [(tuple(a.shape), str(a.dtype), bool(getattr(a, "weak_type", False))) for a in avals]))
+    return tuple(sorted(static.items())), tree, tuple(_leaf_type(leaf) for leaf in leaves)
+
+
+def _signature_text(signature: tuple) -> str:
+    static, tree, leaves = signature
+    return repr((list(static), str(tree), [(tuple(shape), str(dtype), bool(weak)) for shape, dtype, weak in leaves]))
 
 
 class ExportedKernel:
@@ -115,7 +128,7 @@ class ExportedKernel:
         self.key = key
         self.static_argnames = tuple(static_argnames)
         self.jitted = jax.jit(fun, static_argnames=self.static_argnames)
-        self._calls: dict[str, Callable] = {}
+        self._calls: dict[tuple, Callable] = {}
 
     def __call__(self, *args, **static):
         if self.key is None or store_dir() is None or _traced(args):
@@ -137,11 +150,12 @@ class ExportedKernel:
             return None
         return self._path(_signature(args, static))
 
-    def _path(self, signature: str) -> str:
-        digest = hashlib.sha256("\n".join([self.key, self.name, signature, _environment()]).encode()).hexdigest()
+    def _path(self, signature: tuple) -> str:
+        text = "\n".join([self.key, self.name, _signature_text(signature), _environment()])
+        digest = hashlib.sha256(text.encode()).hexdigest()
         return os.path.join(store_dir(), f"{self.name}-{digest[:40]}.jaxexport")
 
-    def _exported(self, args, static, signature: str) -> jax.export.Exported:
+    def _exported(self, args, static, signature: tuple) -> jax.export.Exported:
         path = self._path(signature)
         try:
             with open(path, "rb") as fh:
