@@ -20,12 +20,12 @@ says how to build it); otherwise the table says it is not installed.
 
 ``--long`` adds the rows that take minutes each: the 15-ring all-I folding cascade
 (``rodnet.studies.fifteen.fold_cascade``, 1+ ... 7-, switching included; empty cache, then once
-more in the same process: warm), notebook 04 (design) executed as the tests execute it, and the
-default test suite (``python -m pytest -q``), both from an empty cache.
+more in the same process: warm) and notebook 04 (design) executed as the tests execute it, from
+an empty cache; ``--suite`` the default test suite (``python -m pytest -q``) from an empty cache.
 
-Run:  python benchmarks/speed.py [--quick] [--long] [--repeat 3] [--refine] [--json FILE]
+Run:  python benchmarks/speed.py [--quick] [--long] [--suite] [--repeat 3] [--refine] [--json FILE]
       (--quick: the bigon and demo rows, about 2 minutes on 2 cores; all rows about 10;
-      --long about 25 more)
+      --long about 10 more, --suite about 10 more)
 """
 
 from __future__ import annotations
@@ -164,8 +164,8 @@ def _auto_note() -> str:
                            else "not installed (auto not on the PATH)")
 
 
-def _long_rows(tmp: str) -> list[dict]:
-    """The cascade, notebook 04 and the test suite, each from its own empty cache."""
+def _long_rows(tmp: str, suite: bool) -> list[dict]:
+    """The cascade and notebook 04 (and with ``suite`` the test suite), each from its own empty cache."""
     rows = []
     proc = subprocess.run([sys.executable, "-c", _CASCADE], env=_env(os.path.join(tmp, "c-cascade")),
                           capture_output=True, text=True)
@@ -182,6 +182,8 @@ def _long_rows(tmp: str) -> list[dict]:
         raise RuntimeError(f"notebook 04 failed:\n{proc.stderr[-3000:]}")
     wall = float(next(ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")).split()[1])
     rows.append({"job": "notebook 04 (design), executed", "key": "notebook04", "empty_s": wall})
+    if not suite:
+        return rows
     t0 = time.perf_counter()
     proc = subprocess.run([sys.executable, "-m", "pytest", "-q"], env=_env(os.path.join(tmp, "c-suite")),
                           cwd=os.path.dirname(HERE), capture_output=True, text=True)
@@ -192,7 +194,7 @@ def _long_rows(tmp: str) -> list[dict]:
     return rows
 
 
-def measure(quick: bool, repeat: int, refine: bool, long: bool = False) -> list[dict]:
+def measure(quick: bool, repeat: int, refine: bool, long: bool = False, suite: bool = False) -> list[dict]:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         # the bigon branch, in Python and from the command line
@@ -240,8 +242,8 @@ def measure(quick: bool, repeat: int, refine: bool, long: bool = False) -> list[
                 raise RuntimeError(f"design failed:\n{proc.stderr[-3000:]}")
         rows.append({"job": "design: B1 at 30 deg (b1_at)", "key": "design", "empty_s": walls[0], "cache_s": walls[1],
                      "result": proc.stdout.strip().splitlines()[-1]})
-        if long:
-            rows.extend(_long_rows(tmp))
+        if long or suite:
+            rows.extend(_long_rows(tmp, suite))
     return rows
 
 
@@ -261,14 +263,15 @@ def table(rows: list[dict]) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="the bigon and demo rows only")
-    ap.add_argument("--long", action="store_true", help="also the cascade, notebook 04 and test-suite rows")
+    ap.add_argument("--long", action="store_true", help="also the cascade and notebook 04 rows")
+    ap.add_argument("--suite", action="store_true", help="also the cascade, notebook 04 and test-suite rows")
     ap.add_argument("--repeat", type=int, default=3, help="warm runs per in-process row (median)")
     ap.add_argument("--refine", action="store_true", help="the bigon's branch points against (8 segments, 16 steps)")
     ap.add_argument("--json", default=None, help="also write the rows to this JSON file")
     args = ap.parse_args(argv)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
-    rows = measure(args.quick, args.repeat, args.refine, long=args.long)
+    rows = measure(args.quick, args.repeat, args.refine, long=args.long, suite=args.suite)
     print(f"speed.py, {started}, {os.cpu_count()} cores, load average {load:.2f} at the start")
     print(table(rows))
     print(_auto_note())
