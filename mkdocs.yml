@@ -65,6 +65,7 @@ nav:
       - findings/2026-12-22-ring-census.md
       - findings/2026-12-22-step-kernel-compile.md
       - findings/2026-12-22-chord-and-startup.md
+      - findings/2026-12-22-exported-kernels.md
       - findings/batch.md
       - findings/design.md
       - findings/fifteen-refinement.md
