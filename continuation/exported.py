@@ -21,9 +21,10 @@ the persistent compilation cache. The process that wrote the file runs the same
 
 Without a key, or without a store (:func:`set_store` ``(None)``, the default), a kernel is the
 plain :func:`jax.jit` of its function; so it is when called on tracers (inside another
-``jit``, ``vmap`` or ``jvp``), where it becomes part of the enclosing program. A file is written once and atomically (a temporary file
-renamed onto its name), so a killed process leaves either no file or a whole one; a file that
-cannot be read back is removed and the program exported again.
+``jit``, ``vmap`` or ``jvp``), where it becomes part of the enclosing program, and for a
+function that ``jax.export`` cannot serialise (a host callback). A file is written once and
+atomically (a temporary file renamed onto its name), so a killed process leaves either no file
+or a whole one; a file that cannot be read back is removed and the program exported again.
 
 Usage::
 
@@ -34,6 +35,7 @@ Usage::
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import tempfile
@@ -97,10 +99,13 @@ def _leaf_type(leaf) -> tuple:
         return tuple(aval.shape), aval.dtype, bool(getattr(aval, "weak_type", False))
 
 
-def _signature(args: Sequence[Any], static: dict[str, Any]) -> tuple:
+def _signature(args: Sequence[Any], static: dict[str, Any]) -> tuple | None:
     """The abstract signature of a call, hashable: static values, tree structure, and per array
-    leaf its shape, dtype and weak type."""
+    leaf its shape, dtype and weak type; ``None`` when an argument is a tracer (the call is
+    inside another transformation)."""
     leaves, tree = jax.tree_util.tree_flatten(tuple(args))
+    if any(isinstance(leaf, jax.core.Tracer) for leaf in leaves):
+        return None
     return tuple(sorted(static.items())), tree, tuple(_leaf_type(leaf) for leaf in leaves)
 
 
@@ -131,31 +136,36 @@ class ExportedKernel:
         self._calls: dict[tuple, Callable] = {}
 
     def __call__(self, *args, **static):
-        if self.key is None or store_dir() is None or _traced(args):
-            # under an outer transformation (jit, vmap, jvp) the kernel is part of that trace
+        signature = None if self.key is None or store_dir() is None else _signature(args, static)
+        if signature is None:
+            # no store, or under an outer transformation (jit, vmap, jvp): the kernel is then
+            # part of that trace
             return self.jitted(*args, **static)
-        signature = _signature(args, static)
         call = self._calls.get(signature)
         if call is None:
             with _LOCK:
                 call = self._calls.get(signature)
                 if call is None:
-                    call = self._calls[signature] = jax.jit(self._exported(args, static, signature).call)
+                    exported = self._exported(args, static, signature)
+                    call = (functools.partial(self.jitted, **static) if exported is None
+                            else jax.jit(exported.call))
+                    self._calls[signature] = call
         return call(*args)
 
     def path_for(self, args: Sequence[Any], static: dict[str, Any]) -> str | None:
         """The file that holds (or would hold) the program for this call; ``None`` without a
         key or a store."""
-        if self.key is None or store_dir() is None:
-            return None
-        return self._path(_signature(args, static))
+        signature = None if self.key is None or store_dir() is None else _signature(args, static)
+        return None if signature is None else self._path(signature)
 
     def _path(self, signature: tuple) -> str:
         text = "\n".join([self.key, self.name, _signature_text(signature), _environment()])
         digest = hashlib.sha256(text.encode()).hexdigest()
         return os.path.join(store_dir(), f"{self.name}-{digest[:40]}.jaxexport")
 
-    def _exported(self, args, static, signature: tuple) -> jax.export.Exported:
+    def _exported(self, args, static, signature: tuple) -> jax.export.Exported | None:
+        """The stored program, or a new export written to the store; ``None`` if the function
+        cannot be exported (e.g. a host callback in it): it then runs as the plain jit."""
         path = self._path(signature)
         try:
             with open(path, "rb") as fh:
@@ -164,13 +174,13 @@ class ExportedKernel:
             pass
         except Exception:  # a foreign or damaged file: export again over it
             _remove(path)
-        exported = jax.export.export(self.jitted)(*args, **static)
-        _write_atomically(path, exported.serialize())
+        try:
+            exported = jax.export.export(self.jitted)(*args, **static)
+            blob = exported.serialize()
+        except Exception:  # not exportable; a genuine error in fun is raised by the plain jit
+            return None
+        _write_atomically(path, blob)
         return exported
-
-
-def _traced(args) -> bool:
-    return any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree_util.tree_leaves(args))
 
 
 def _remove(path: str) -> None:

@@ -125,3 +125,19 @@ def test_a_scene_key_names_its_whole_system():
     assert C.Problem(lambda u, p: u, 1, {"lam": 0.0}).kernel_key is None
     with pytest.raises(C.ProblemError, match="kernel_key"):
         C.Problem(lambda u, p: u, 1, {"lam": 0.0}, kernel_key=3)
+
+
+def test_a_kernel_that_cannot_be_exported_runs_as_the_plain_jit(store):
+    """A host callback has no serialisable form: the step kernel then runs as jax.jit and
+    nothing is stored."""
+    import jax
+
+    def cube_root_residual(u, p):
+        cube = jax.pure_callback(lambda x: np.asarray(x) ** 3, jax.ShapeDtypeStruct(u.shape, u.dtype), u)
+        return cube - p["lam"]
+
+    prob = C.Problem(cube_root_residual, 1, {"lam": 1.0}, jacobian=lambda u, p: jnp.diag(3 * u**2),
+                     kernel_key="callback")
+    b = C.trace(prob, np.array([1.0]), "lam", bounds=(1.0, 2.0), max_points=20)
+    np.testing.assert_allclose(b.u[:, 0], b.params["lam"] ** (1 / 3), rtol=1e-10)
+    assert not store.exists() or os.listdir(store) == []
