@@ -86,8 +86,8 @@ class ContinuationKernels:
         # traced once per process, or loaded from the problem's exported programs (kernel_key)
         self.step = ExportedKernel(self._step, name=f"step-{param}", key=problem.kernel_key,
                                    static_argnames=("with_eigs",))
-        self.residual = jax.jit(self._residual)
-        self.jac_z = jax.jit(self._jac_z)
+        self.residual = ExportedKernel(self._residual, name=f"residual-{param}", key=problem.kernel_key)
+        self.jac_z = ExportedKernel(self._jac_z, name=f"jac_z-{param}", key=problem.kernel_key)
         # (p, with_eigs) of the step kernel a tracer compiled; jacobian() calls that variant
         self.step_shape: tuple[int, bool] | None = None
         self._no_chord = None
