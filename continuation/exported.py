@@ -19,6 +19,11 @@ A later process with the same key deserialises the program (milliseconds) and ru
 the persistent compilation cache. The process that wrote the file runs the same
 ``exported.call``, so a kernel's results do not depend on whether its file existed.
 
+The source digests are taken once per process, at a package's first kernel: they describe the
+code loaded, as long as its files are not edited while the process runs. A session that edits
+and reloads modules (IPython's ``autoreload``) must run without a store (``set_store(None)``;
+rodnet: ``RODNET_JAX_CACHE=off``) or restart, or a reloaded kernel may be given its old program.
+
 Without a key, or without a store (:func:`set_store` ``(None)``, the default), a kernel is the
 plain :func:`jax.jit` of its function; so it is when called on tracers (inside another
 ``jit``, ``vmap`` or ``jvp``), where it becomes part of the enclosing program, and for a
