@@ -2,10 +2,10 @@ r"""Kernels that a later process loads instead of tracing: ``jax.export`` progra
 
 A jitted kernel's first call in a process traces its Python function to a jaxpr and lowers
 the jaxpr to StableHLO; only then can the persistent compilation cache be asked for the
-executable, since its key is a hash of that program. For a strip network's continuation
-step kernel the tracing and lowering take about 1.3 s, a third of a ``rodnet trace`` whose
-executables are all in the cache. An :class:`ExportedKernel` keeps each lowered program on
-disk (:func:`jax.export.export`, serialised) under a key made of what determines it:
+executable, since its key is a hash of that program; for a strip network's step kernel that
+is a large part of a short job whose executables are all in the cache
+(docs/findings/2026-12-22-exported-kernels.md). An :class:`ExportedKernel` keeps each lowered
+program on disk (:func:`jax.export.export`, serialised) under a key made of what determines it:
 
 * the problem's ``kernel_key``, a string whose author guarantees that two problems with equal
   keys trace to the same program (``None``: nothing is stored);
@@ -96,7 +96,7 @@ def _environment() -> str:
 
 def _leaf_type(leaf) -> tuple:
     """``(shape, dtype, weak_type)`` of an argument leaf: read off a JAX array directly (the
-    common case, about a microsecond), else through :func:`jax.typeof` (NumPy arrays, scalars)."""
+    common case, cheap on the hot path), else through :func:`jax.typeof` (NumPy arrays, scalars)."""
     try:
         return leaf.shape, leaf.dtype, leaf.weak_type
     except AttributeError:
@@ -133,7 +133,6 @@ class ExportedKernel:
     """
 
     def __init__(self, fun: Callable, *, name: str, key: str | None, static_argnames: Sequence[str] = ()):
-        self.fun = fun
         self.name = name
         self.key = key
         self.static_argnames = tuple(static_argnames)

@@ -28,11 +28,11 @@ A leg of the cascade is identified by physics, not by its position in a list:
 
 * ``m+`` is the first branch point of the planar ``m``-loop above its start;
 * the out-of-plane branch arrives at ``(m+2)-`` at its first branch point at which
-  the ring is nearly planar again (``z_max`` below ``planar_tol``, :data:`PLANAR_TOL` = 0.1
-  against ``z_max ~ 2`` on the folded branch and ``z_max ~ h`` at the arrival, below); the point itself, ``(m+2)-``, is then located
-  on the planar ``(m+2)``-loop, where it is a double branch point of the plain
-  problem (:attr:`CascadeLeg.junction`). The phase-fixed branch cannot locate it:
-  near the junction the family of solutions at fixed ``gamma`` is a small closed
+  the ring is nearly planar again (``z_max`` below ``planar_tol``, :data:`PLANAR_TOL` = 0.1,
+  against ``z_max ~ 2`` on the folded branch and ``z_max ~ h`` at the arrival, below); the
+  point itself, ``(m+2)-``, is then located on the planar ``(m+2)``-loop, where it is a
+  double branch point of the plain problem (:attr:`CascadeLeg.junction`). The phase-fixed
+  branch cannot locate it: near the junction the family of solutions at fixed ``gamma`` is a small closed
   orbit around the planar state, and the phase hyperplane, fixed far away, stops
   cutting it before it shrinks to a point. The phase-fixed curve turns there, at a
   fold ``z_max ~ h`` off the plane (``h`` the hyperplane's offset from the planar
@@ -205,9 +205,9 @@ def _junction(planar: C.Branch, minus, delta: float):
 PLANAR_TOL = 0.1
 """``z_max`` below which a branch point of a folded branch is its arrival at the planar loop.
 The phase-fixed branch turns ``z_max ~ h`` off the plane, ``h`` set by where the phase
-hyperplane was fixed (the switched lead's last point, itself ``z_max ~ 0.02`` off the plane):
-arrivals at 3- measured at ``z_max`` 0.025-0.034 (docs/findings/2026-12-22-exported-kernels.md),
-against ``z_max`` >= 2 on the folded branch elsewhere."""
+hyperplane was fixed (the switched lead's last point, a few hundredths off the plane), so the
+threshold must sit well above ``h`` and well below the folded branch's ``z_max`` of order 1
+elsewhere (the arrivals measured: docs/findings/2026-12-22-exported-kernels.md)."""
 
 PLANAR_STOP = "planar branch point"
 """``info["reason"]`` of the ``end`` point of a folded branch that :func:`_trace_to_planar` ended."""
