@@ -136,15 +136,21 @@ def _env(cache: str) -> dict:
     return {**os.environ, "RODNET_JAX_CACHE": cache, "JAX_PLATFORMS": "cpu"}
 
 
-def _python_row(name: str, repeat: int, cache: str, **fmt) -> dict:
-    code = _PRELUDE + (_JOBS[name].format(**fmt) if fmt else _JOBS[name]) + _TIMER.format(repeat=repeat)
+def _result(code: str, cache: str, what: str, *args: str):
+    """Run the Python snippet ``code`` (with ``args``) in a new process with the cache ``cache``;
+    the JSON after its ``RESULT `` line, and the process's wall time."""
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-c", code], env=_env(cache), capture_output=True, text=True)
+    proc = subprocess.run([sys.executable, "-c", code, *args], env=_env(cache), capture_output=True, text=True)
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
-        raise RuntimeError(f"row {name} failed:\n{proc.stderr[-3000:]}")
+        raise RuntimeError(f"{what} failed:\n{proc.stderr[-3000:]}")
     line = next(ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT "))
-    out = json.loads(line[len("RESULT "):])
+    return json.loads(line[len("RESULT "):]), wall
+
+
+def _python_row(name: str, repeat: int, cache: str, **fmt) -> dict:
+    code = _PRELUDE + (_JOBS[name].format(**fmt) if fmt else _JOBS[name]) + _TIMER.format(repeat=repeat)
+    out, wall = _result(code, cache, f"row {name}")
     out["process_s"] = wall
     return out
 
@@ -167,20 +173,12 @@ def _auto_note() -> str:
 def _long_rows(tmp: str, suite: bool) -> list[dict]:
     """The cascade and notebook 04 (and with ``suite`` the test suite), each from its own empty cache."""
     rows = []
-    proc = subprocess.run([sys.executable, "-c", _CASCADE], env=_env(os.path.join(tmp, "c-cascade")),
-                          capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise RuntimeError(f"the cascade failed:\n{proc.stderr[-3000:]}")
-    r = json.loads(next(ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT "))[len("RESULT "):])
+    r, _ = _result(_CASCADE, os.path.join(tmp, "c-cascade"), "the cascade")
     rows.append({"job": "15-ring all-I cascade 1+ ... 7- (fold_cascade)", "key": "cascade", "empty_s": r["cold"],
                  "compile_s": r["cold"] - r["warm"], "warm_s": r["warm"],
                  "result": ", ".join(f"{k} {v:.7f}" for k, v in r["points"].items())})
     notebook = os.path.join(os.path.dirname(HERE), "notebooks", "04_design.ipynb")
-    proc = subprocess.run([sys.executable, "-c", _NOTEBOOK, notebook], env=_env(os.path.join(tmp, "c-nb04")),
-                          capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise RuntimeError(f"notebook 04 failed:\n{proc.stderr[-3000:]}")
-    wall = float(next(ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")).split()[1])
+    wall, _ = _result(_NOTEBOOK, os.path.join(tmp, "c-nb04"), "notebook 04", notebook)
     rows.append({"job": "notebook 04 (design), executed", "key": "notebook04", "empty_s": wall})
     if not suite:
         return rows
