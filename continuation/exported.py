@@ -140,7 +140,7 @@ class ExportedKernel:
         self._calls: dict[tuple, Callable] = {}
 
     def __call__(self, *args, **static):
-        signature = None if self.key is None or store_dir() is None else _signature(args, static)
+        signature = self._stored_signature(args, static)
         if signature is None:
             # no store, or under an outer transformation (jit, vmap, jvp): the kernel is then
             # part of that trace
@@ -159,8 +159,13 @@ class ExportedKernel:
     def path_for(self, args: Sequence[Any], static: dict[str, Any]) -> str | None:
         """The file that holds (or would hold) the program for this call; ``None`` without a
         key or a store."""
-        signature = None if self.key is None or store_dir() is None else _signature(args, static)
+        signature = self._stored_signature(args, static)
         return None if signature is None else self._path(signature)
+
+    def _stored_signature(self, args, static) -> tuple | None:
+        """The call's signature when its program is stored; ``None`` without a key or a store,
+        or on tracers."""
+        return None if self.key is None or store_dir() is None else _signature(args, static)
 
     def _path(self, signature: tuple) -> str:
         text = "\n".join([self.key, self.name, _signature_text(signature), _environment()])
