@@ -524,7 +524,7 @@ def cmd_discover(args) -> int:
         raise CliError(f"--connect-to {connect_to:g} deg: it must lie in [--at = {args.at:g}, 180) deg")
     result = census(n, w, math.radians(args.at), a=args.a, b=args.b, segments=args.segments or 2,
                     steps=args.steps or 8, n_singular=args.singular, rounds=args.rounds,
-                    stability=not args.no_stability,
+                    stability=not args.no_stability, flips=not args.no_flips,
                     connect_depth=None if args.no_continuation else args.connect_depth,
                     connect_from=math.radians(args.connect_from), connect_to=math.radians(connect_to),
                     max_branches=args.max_branches,
@@ -624,6 +624,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rounds", type=positive_int, default=2,
                    help="search rounds (each after the first starts from the states the last one found)")
     p.add_argument("--no-stability", action="store_true", help="skip the stability index of each state")
+    p.add_argument("--no-flips", action="store_true",
+                   help="skip the flip stage (guesses with cells of the all-I state bent outward, and half "
+                        "bent: S cells)")
     p.add_argument("--connect-depth", type=int, default=1,
                    help="continuation stage: trace every state found in gamma, switching at its branch points "
                         "this many levels deep, and keep every crossing of --at (default 1)")

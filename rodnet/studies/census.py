@@ -50,6 +50,7 @@ from continuation.problem import as_param_dict
 from continuation.store import save_branch
 from rodnet.material import scene_material
 from rodnet.scenes.ring import cell_pattern, ring
+from rodnet.scenes.ring_flip import flip_guesses, half_flip_guesses
 from rodnet.scenes.ring_states import build_state
 from rodnet.scenes.ring_symmetry import canonical_cells, mirror, ring_symmetries, rotate_cells
 from rodnet.scenes.scene import DEFAULT_OPTIONS
@@ -75,6 +76,11 @@ CONNECT_MAX_POINTS = 300
 CONNECT_MIN_STEP = 1e-4
 """Smallest step of the continuation stage's traces (a trace whose corrector fails next to a
 degenerate branch point ends there sooner than at the engine's default 1e-6)."""
+
+FLIP_SHIFT = 100.0
+"""Deflation shift of the flip stage. A large shift keeps the deflation operator near
+``shift^m`` far from the known states, so the Newton path from a flipped guess is nearly
+undeflated (docs/findings/2026-12-22-ring-census.md, "Cell flips")."""
 
 _SAME_TOL = 1e-6  # RMS distance below which two states (or a state and its image) are one
 
@@ -131,9 +137,11 @@ def _rms(a, b) -> float:
     return float(np.sqrt(np.mean((np.asarray(a) - np.asarray(b)) ** 2)))
 
 
-def read_state(scene, u, params: dict, *, stability: bool = True, elements: int = 64) -> RingState:
+def read_state(scene, u, params: dict, *, stability: bool = True, elements: int = 64,
+               index: int | None = None) -> RingState:
     """Name, planarity, symmetry, stability index and energy of the equilibrium ``u`` of the
-    free ring ``scene`` at ``params`` (``{"gamma": rad, "w_over_t": ...}``)."""
+    free ring ``scene`` at ``params`` (``{"gamma": rad, "w_over_t": ...}``); ``index``, when
+    given, is the stability index already computed (``stability`` is then not consulted)."""
     problem = scene.problem
     values = problem.param_values(params)
     p = as_param_dict(values)
@@ -155,7 +163,8 @@ def read_state(scene, u, params: dict, *, stability: bool = True, elements: int 
         name = "three-loop"
     else:
         name = canonical_cells(cells) + ("" if planar else " twisted")
-    index = int(stability_of(scene, (u, values), elements=elements).index) if stability else -1
+    if index is None:
+        index = int(stability_of(scene, (u, values), elements=elements).index) if stability else -1
     g_deg = math.degrees(values["gamma"])
     paper = {("three-loop" if k == "three-loop" else canonical_cells(k)): v for k, v in PAPER_STABLE_DEG.items()}
     in_paper = (n == 6 and index == 0 and (three or planar) and
@@ -249,7 +258,7 @@ def _perturbed(problem, u, values, n_singular: int, perturbation: float):
 def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians(60.0), *, a=None, b=None,
            segments: int = 2, steps: int = 8, n_singular: int = 10, perturbation: float = 0.5,
            rounds: int = 2, rotation: bool = True, stability: bool = True, options: DeflationOptions | None = None,
-           bases=None, connect_depth: int | None = 1, connect_from: float = math.radians(5.0),
+           bases=None, flips: bool = True, connect_depth: int | None = 1, connect_from: float = math.radians(5.0),
            connect_to: float | None = None, max_branches: int = 13, log=None) -> Census:
     """Deflated search for the free ``n``-cell ring's equilibria at ``gamma`` (rad); see the module docstring.
 
@@ -272,9 +281,16 @@ def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians
         bases: ``[(label, u)]``, equilibria of ``ring(n, ...)`` at ``gamma`` to use
             instead of the all-``I`` and three-loop states (e.g. a ring with ``O`` cells built
             by a homotopy); solved first and perturbed in round 1 like them.
+        flips: run the flip stage after the rounds: deflated Newton (shift
+            :data:`FLIP_SHIFT`) from the cell flips of every planar all-``I`` base
+            (:func:`rodnet.scenes.ring_flip.flip_guesses`), then from the half flips
+            (:func:`rodnet.scenes.ring_flip.half_flip_guesses`) of those bases and of the
+            stable planar states the flips found (``stability``; without it, of every planar
+            state they found).
         connect_depth: levels of branch-point switching of the continuation stage
             (:func:`continuation.connected.connected_solutions`; 0: the found states'
-            own branches only), or ``None`` to skip the stage.
+            own branches only), or ``None`` to skip the stage. Its seeds are the bases and
+            the rounds' states; the flip stage's states count as known there.
         connect_from: the lowest ``gamma`` (rad) of the continuation stage's traces.
         connect_to: the highest ``gamma`` (rad) of those traces (``None``: ``gamma``, so they
             run below ``gamma`` only); above ``gamma``, every state is traced both ways.
@@ -295,7 +311,7 @@ def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians
     params = {**rig, "gamma": float(gamma)}
     values = problem.param_values(params)
     options = options or DeflationOptions(tol=1e-10, max_iterations=100, search_max_iterations=80, max_step=0.3,
-                                          min_capacity=256)
+                                          min_capacity=512)
     if bases is not None:
         bases = [(str(label), _vector(u, problem.n_unknowns, f"base {label!r}")) for label, u in bases]
         if not bases:
@@ -334,8 +350,16 @@ def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians
                  if all(_rms(u, b) > _SAME_TOL for _, b in bases)]
         if not seeds:
             break
-    search = SearchResult(tuple(found), (), tuple(solves), time.perf_counter() - t_search)
     found_by = ["guess" if k < len(bases) else "deflation" for k in range(len(found))]
+    n_seeds = len(found)  # the continuation stage's seeds: the bases and the rounds' states
+    indices: dict[int, int] = {}  # state number -> stability index, computed once
+    if flips:
+        flip_solves, flip_found, flip_by = _flip_stage(scene, params, bases, found, symmetries, options,
+                                                       stability, indices, names, log)
+        solves += flip_solves
+        found += flip_found
+        found_by += flip_by
+    search = SearchResult(tuple(found), (), tuple(solves), time.perf_counter() - t_search)
     connected = None
     if connect_depth is not None:
         def on_new(s):
@@ -344,8 +368,9 @@ def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians
                 log(f"new at {math.degrees(gamma):g} deg on {s.branch}: {cell_pattern(scene, s.u, as_param_dict(values))} "
                     f"epsilon {float(m['epsilon']):.6f} z_max {float(m['z_max']):.4f}")
 
-        connected = connected_solutions(problem, "gamma", float(gamma), found, bounds=(float(connect_from), connect_to),
-                                        params=params, symmetries=symmetries, depth=int(connect_depth),
+        connected = connected_solutions(problem, "gamma", float(gamma), found[:n_seeds],
+                                        bounds=(float(connect_from), connect_to), params=params,
+                                        known=found[n_seeds:], symmetries=symmetries, depth=int(connect_depth),
                                         max_branches=max_branches, newton_tol=options.tol, distinct_tol=options.distinct_tol,
                                         log=log, on_new=on_new, **{**DEFAULT_OPTIONS, "max_points": CONNECT_MAX_POINTS,
                                                                    "ds_min": CONNECT_MIN_STEP})
@@ -355,8 +380,8 @@ def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians
         if log:
             log(f"continuation: {connected.summary()}")
     states = []
-    for u in list(search.solutions) + ([s.u for s in connected.solutions] if connected else []):
-        s = read_state(scene, u, params, stability=stability)
+    for k, u in enumerate(list(search.solutions) + ([s.u for s in connected.solutions] if connected else [])):
+        s = read_state(scene, u, params, stability=stability, index=indices.get(k))
         for k, (_, t) in enumerate(states, start=1):
             if (t.name, t.index) == (s.name, s.index) and abs(t.energy - s.energy) <= 1e-9 * abs(t.energy) \
                     and not t.image_of:
@@ -365,3 +390,52 @@ def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians
         states.append((u, s))
     return Census(scene, params, states, search, names, time.perf_counter() - t0, found_by, connected)
 
+
+
+def _planar(scene, u, values) -> bool:
+    return float(scene.problem.eval_measures(jnp.asarray(u), scene.problem.inputs(values))["z_max"]) < PLANAR_TOL
+
+
+def _flip_stage(scene, params, bases, found, symmetries, options, stability, indices, names, log):
+    """The census's flip stage (see :func:`census`, ``flips``): ``(solves, states, found_by)``.
+
+    ``names`` (the guess labels) is extended; ``indices`` gets the stability index of every
+    flip state whose index was computed, keyed by its position in ``found + states``.
+    """
+    problem = scene.problem
+    values = problem.param_values(params)
+    n = int(problem.description["n"])
+    flip_options = options.replace(shift=FLIP_SHIFT)
+    all_inward = [(label, u) for label, u in bases
+                  if _planar(scene, u, values) and cell_pattern(scene, u, as_param_dict(values)) == "I" * n]
+    solves, states, found_by = [], [], []
+
+    def search(guesses, stage):
+        t = time.perf_counter()
+        names.extend(label for label, _ in guesses)
+        result = deflated_search(problem, params, [g for _, g in guesses], known=found + states,
+                                 symmetries=symmetries, options=flip_options)
+        solves.extend(result.solves)
+        labels = [guesses[s.guess][0] for s in result.solves if s.new]
+        states.extend(result.solutions)
+        found_by.extend(f"deflation from {label}" for label in labels)
+        if log:
+            log(f"{stage}: {len(guesses)} guesses, {result.n_solves} solves, {len(result.solutions)} new, "
+                f"{time.perf_counter() - t:.1f} s")
+        return list(zip(labels, result.solutions))
+
+    flipped = search([(f"{label} {g_label}", g) for label, u in all_inward for g_label, g in flip_guesses(scene, u)],
+                     "cell flips")
+    pressed = []
+    for k, (label, u) in enumerate(flipped):
+        if not _planar(scene, u, values):
+            continue
+        if stability:
+            number = len(found) + k
+            indices[number] = int(stability_of(scene, (u, values), elements=64).index)
+            if indices[number] != 0:
+                continue
+        pressed.append((f"state-{len(found) + k + 1}", u))
+    search([(f"{label} {g_label}", g) for label, u in all_inward + pressed for g_label, g in half_flip_guesses(scene, u)],
+           "half flips")
+    return solves, states, found_by
