@@ -77,7 +77,12 @@ Symmetry
 ``(n,) -> (n,)``), generators of a group acting on the unknowns that maps
 solutions to solutions. The orbit of a solution is closed under the generators
 (breadth first, images closer than ``distinct_tol`` identified), and the whole
-orbit is deflated. A problem may carry its generators as an attribute
+orbit is deflated. A generator that is a :class:`Symmetry` declares its order
+``k`` (``g^k = id``); when every generator does, they are taken to commute and the
+orbit is the set of products ``g_1^{a_1} ... g_m^{a_m}`` (``0 <= a_i < k_i``) of
+``u``, at most ``k_1 ... k_m`` elements, whether or not ``g^k(u)`` returns to ``u``
+within ``distinct_tol``: a map that is a symmetry only up to a discretisation
+error then still gives a finite orbit. A problem may carry its generators as an attribute
 ``symmetries`` (e.g. a :class:`SymmetricProblem`); an explicit argument overrides it.
 
 Run the tests with ``pytest tests/test_deflation.py``.
@@ -103,6 +108,7 @@ from .trace import BranchStart
 __all__ = [
     "DeflationOptions",
     "SymmetricProblem",
+    "Symmetry",
     "DeflatedSolve",
     "SearchResult",
     "FoundBranch",
@@ -230,6 +236,31 @@ class DeflationOptions:
         if w.shape != (n,):
             raise ProblemError(f"deflation weights have shape {w.shape}, the problem has {n} unknowns")
         return w
+
+
+@dataclasses.dataclass(frozen=True)
+class Symmetry:
+    """A generator of a problem's symmetry group with its order.
+
+    Attributes:
+        map: ``g(u) -> u``, shape ``(n,) -> (n,)`` (NumPy or JAX), with ``F(g(u), p) = 0``
+            whenever ``F(u, p) = 0``.
+        order: the least ``k >= 1`` with ``g^k = id`` on exact solutions. When every
+            generator of a group is a ``Symmetry``, they must commute; :func:`orbit` then
+            enumerates the ``prod k_i`` products instead of closing the orbit by distance.
+    """
+
+    map: Callable
+    order: int
+
+    def __post_init__(self):
+        if not callable(self.map):
+            raise ProblemError(f"a symmetry's map must be a callable u -> g(u), got {self.map!r}")
+        if isinstance(self.order, bool) or not isinstance(self.order, int) or self.order < 1:
+            raise ProblemError(f"a symmetry's order must be a positive integer, got {self.order!r}")
+
+    def __call__(self, u):
+        return self.map(u)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -408,11 +439,17 @@ def orbit(u, symmetries: Sequence[Callable], *, distance: Callable | None = None
     within ``tol`` of an element already found (``distance(a, b)``, default the
     RMS norm) being that element. Refuses an orbit larger than ``max_size``
     (the generators then do not generate a finite group at this tolerance).
+
+    When every generator is a :class:`Symmetry` (commuting, of declared orders
+    ``k_i``), the orbit is instead the products ``g_1^{a_1} ... g_m^{a_m} u``,
+    ``0 <= a_i < k_i``, in that order, an element within ``tol`` of an earlier one dropped.
     """
     u = np.asarray(u, dtype=np.float64)
     if distance is None:
         def distance(a, b):
             return float(np.sqrt(np.mean((a - b) ** 2)))
+    if symmetries and all(isinstance(g, Symmetry) for g in symmetries):
+        return _orbit_by_orders(u, symmetries, distance, tol, max_size)
     found = [u]
     frontier = [u]
     while frontier:
@@ -428,6 +465,28 @@ def orbit(u, symmetries: Sequence[Callable], *, distance: Callable | None = None
                     if len(found) > max_size:
                         raise ProblemError(f"the orbit under the symmetries exceeds {max_size} elements")
         frontier = nxt
+    return found
+
+
+def _orbit_by_orders(u, symmetries, distance, tol: float, max_size: int) -> list[np.ndarray]:
+    size = math.prod(g.order for g in symmetries)
+    if size > max_size:
+        raise ProblemError(f"the symmetry group has {size} elements (the product of the generators' orders), "
+                           f"more than the orbit limit {max_size}")
+    words = [u]
+    for g in symmetries:
+        powers = []
+        for w in words:
+            for _ in range(g.order - 1):
+                w = np.asarray(g(w), dtype=np.float64)
+                if w.shape != u.shape:
+                    raise ProblemError(f"a symmetry maps shape {u.shape} to {w.shape}")
+                powers.append(w)
+        words = words + powers
+    found: list[np.ndarray] = []
+    for w in words:
+        if all(distance(w, x) > tol for x in found):
+            found.append(w)
     return found
 
 

@@ -277,6 +277,35 @@ def test_orbit_closes_under_the_generators():
         orbit(u, (lambda v: v + 1.0,), max_size=16)  # translation: no finite group
 
 
+def test_an_orbit_of_declared_orders_is_finite_where_the_map_returns_only_approximately():
+    """A rotation by 2 pi / 3 that misses by 1e-6 rad (a symmetry only up to a discretisation
+    error): closed by distance at tol 1e-6 the orbit never closes; with the order declared it
+    is the 3 rotations (times the 2 of a commuting reflection)."""
+    angle = 2.0 * math.pi / 3.0 + 1e-6
+
+    def rotate(v):
+        c, s = math.cos(angle), math.sin(angle)
+        return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]])
+
+    def flip_z(v):
+        return v * np.array([1.0, 1.0, -1.0])
+
+    u = np.array([1.0, 0.0, 0.5])
+    with pytest.raises(C.ProblemError, match="exceeds 64 elements"):
+        orbit(u, (rotate,), max_size=64)
+    group = (C.Symmetry(flip_z, 2), C.Symmetry(rotate, 3))
+    images = orbit(u, group)
+    assert len(images) == 6
+    expected = [np.array([math.cos(a * angle), math.sin(a * angle), z]) for z in (0.5, -0.5) for a in range(3)]
+    for e in expected:
+        assert min(np.max(np.abs(e - w)) for w in images) < 1e-15
+    assert len(orbit(np.array([0.0, 0.0, 0.0]), group)) == 1  # a fixed point of both
+    with pytest.raises(C.ProblemError, match="has 6 elements .* more than the orbit limit 4"):
+        orbit(u, group, max_size=4)
+    with pytest.raises(C.ProblemError, match="order must be a positive integer, got 0"):
+        C.Symmetry(rotate, 0)
+
+
 # -- (d) deflated continuation of Bratu and the fold -------------------------------------------------
 def test_deflated_continuation_bratu_finds_both_branches_and_the_fold(tmp_path):
     n = 31

@@ -66,6 +66,7 @@ import math
 import jax.numpy as jnp
 import numpy as np
 
+from continuation.deflation import Symmetry
 from rodnet.errors import SceneError
 from rodnet.rotations import euler312_to_quat, quat_conj, quat_mul, quat_to_euler312_same_sign, rotation_matrix
 
@@ -201,13 +202,18 @@ def rotate_cells(scene, u) -> np.ndarray:
 
 
 def ring_symmetries(scene, *, rotation: bool = True) -> tuple:
-    """Generators for :mod:`continuation.deflation`: the mirror and (``rotation``) the cell rotation.
+    """Generators for :mod:`continuation.deflation`: the mirror (order 2) and (``rotation``) the
+    cell rotation (order ``n``), as :class:`continuation.deflation.Symmetry`.
 
-    Together they generate ``Z_2 x C_n`` (order ``2 n`` on a generic state).
+    They commute and generate ``Z_2 x C_n``, so an orbit is the ``2 n`` images
+    ``mirror^a rotation^b u`` (fewer where images coincide), however far the ``n``-th
+    rotation of a discretised state lands from it (the clamp's balance rows hold only to the
+    integration error, module docstring).
     """
-    gens = [mirror(scene)]
+    n = check_free_ring(scene)
+    gens = [Symmetry(mirror(scene), 2)]
     if rotation:
-        gens.append(lambda u: rotate_cells(scene, u))
+        gens.append(Symmetry(lambda u: rotate_cells(scene, u), n))
     return tuple(gens)
 
 
