@@ -10,7 +10,7 @@ import pytest
 from continuation.deflation import orbit
 from continuation.newton import newton
 from rodnet.scenes.ring_states import build_state
-from rodnet.scenes.ring_symmetry import mirror, ring_symmetries, rotate_cells
+from rodnet.scenes.ring_symmetry import canonical_cells, mirror, ring_symmetries, rotate_cells
 from rodnet.studies.census import census
 
 GAMMA = math.radians(60.0)
@@ -18,8 +18,9 @@ GAMMA = math.radians(60.0)
 
 @pytest.fixture(scope="module")
 def result():
-    # the defaults: 13 traces in the continuation stage (the 9 found states and the two pitchforks
-    # of simple kernel they meet first; IIIIIO is reached at the first); its time is in docs/findings/2026-12-22-ring-census.md
+    # the defaults: the rounds, the flip stage, 13 traces in the continuation stage (the 9 states of
+    # the rounds and the two pitchforks of simple kernel they meet first); its time is in
+    # docs/findings/2026-12-22-ring-census.md
     return census(6, 8.0, GAMMA)
 
 
@@ -41,20 +42,29 @@ def matching_states(scene, params, states, reference, tol=1e-8):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name, how", [("IIIIII", "guess"), ("three-loop", "guess"), ("IIIIIO", "continuation")])
+@pytest.mark.parametrize("name, how", [("IIIIII", "guess"), ("three-loop", "guess"),
+                                       ("IIIIIO", "deflation from IIIIII flip"), ("IOIIIO", "deflation from IIIIII flip"),
+                                       ("IIOIIO", "deflation from IIIIII flip"), ("IOIOIO", "deflation from IIIIII flip"),
+                                       ("IOOIOO", "deflation from IIIIII flip"), ("ISIIIO", "deflation from state-")])
 def test_census_finds_the_paper_state_built_by_build_state(result, name, how):
-    """IIIIII and the three-loop are the guesses; IIIIIO is reached by the continuation stage (the
-    index-1 IIIIII state found by deflation has a pitchfork at 16.39 deg on IIIIIO's branch)."""
+    """IIIIII and the three-loop are the guesses; the states with O cells are reached by the
+    flip stage from the all-I state's cell flips, ISIIIO from a half flip of a stable state
+    the flips found (build_state reaches each by its load homotopy: an independent construction)."""
     matches = matching_states(result.scene, result.params, result.states, build_state(6, name, GAMMA))
     assert len(matches) == 1, [s.name for _, s in result.states]
     state = result.states[matches[0]][1]
-    assert state.name == name and state.in_paper and state.index == 0
-    assert result.found_by[matches[0]].startswith(how)
+    assert state.name == (name if name == "three-loop" else canonical_cells(name))
+    assert state.covering == (3 if name == "three-loop" else 1)
+    assert state.in_paper and state.index == 0
+    assert result.found_by[matches[0]].startswith(how), result.found_by[matches[0]]
+    if name == "ISIIIO":
+        assert "half flip" in result.found_by[matches[0]]
 
 
 @pytest.mark.slow
 def test_the_continuation_stage_switches_at_the_pitchfork_that_leads_to_IIIIIO(result):
-    """IIIIIO is met through the index-1 IIIIII state's pitchfork, located at 16.3908 deg in the
+    """IIIIIO's branch (IIIIIO itself is known from the flip stage by then) is met through the
+    index-1 IIIIII state's pitchfork, located at 16.3908 deg in the
     exploration of docs/findings/2026-12-22-ring-census.md (600-point traces, 300 here); every trace
     of the stage ended inside its bounds, at a bound, or where it closed, none failed."""
     stage = result.connected

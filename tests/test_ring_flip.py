@@ -8,7 +8,7 @@ import pytest
 
 from continuation.deflation import DeflationOptions, deflated_newton
 from rodnet.errors import SceneError
-from rodnet.scenes.ring import cell_curvatures, cell_pattern, ring
+from rodnet.scenes.ring import cell_curvatures, cell_pattern, cell_turning, covering, ring
 from rodnet.scenes.ring_flip import flip_cells, flip_guesses, flip_patterns, half_flip_cell, half_flip_guesses
 from rodnet.scenes.ring_states import build_state
 from rodnet.scenes.ring_symmetry import mirror
@@ -93,3 +93,15 @@ def test_newton_closes_the_kinks_of_a_one_cell_flip_into_the_IIIIIO_state(rig):
     assert np.sqrt(np.mean((mirror(scene)(v) - v) ** 2)) < 1e-8
     # the guess was not the solution: Newton moved it by an O(1) distance
     assert np.sqrt(np.mean((v - guess) ** 2)) > 0.05
+
+
+def test_cells_turn_by_two_pi_over_n_on_the_ring_and_three_times_that_on_the_three_loop(rig):
+    """The C_6-symmetric states: every cell turns by exactly 2 pi k / 6 (k = 1, 3) in the plane;
+    a flipped cell of the all-I state turns the other way (about -60 deg, less its kinks)."""
+    scene, u, p = rig["scene"], rig["u"], rig["p"]
+    np.testing.assert_allclose(cell_turning(scene, u, p), np.full(6, math.pi / 3), atol=1e-9)
+    three = np.asarray(scene.start(GAMMA, "three-loop"))
+    np.testing.assert_allclose(cell_turning(scene, three, p), np.full(6, math.pi), atol=1e-9)
+    assert covering(scene, u, p) == 1 and covering(scene, three, p) == 3
+    turned = cell_turning(scene, flip_cells(scene, u, [2]), p)
+    assert turned[2] < -0.5 and np.allclose(np.delete(turned, 2), math.pi / 3, atol=1e-9)

@@ -75,7 +75,7 @@ from rodnet.scenes.ring_symmetry import BROKEN_BY, mirror_arrays, mirror_mode
 from rodnet.scenes.scene import Scene, takes_shooting_options
 from rodnet.shooting import ShootingOptions
 
-__all__ = ["ring", "ring_network", "arc_states", "cell_signs", "CELL_KINDS", "RING_SHOOTING"]
+__all__ = ["ring", "ring_network", "arc_states", "cell_signs", "cell_turning", "covering", "CELL_KINDS", "RING_SHOOTING"]
 
 CELL_KINDS = {"I": 0, "O": 1, "S": 2}
 """Cell letters of a ring pattern: inward, outward, S (bigon second mode)."""
@@ -675,3 +675,27 @@ def cell_pattern(scene: Scene, u, p, *, s_ratio: float = 0.25) -> str:
         else:
             out.append("I" if k50 > 0 else "O")
     return "".join(out)
+
+
+def cell_turning(scene: Scene, u, p, samples: int = 17) -> np.ndarray:
+    r"""The turning angle of every cell in the ring's plane, ``(n,)`` float64 (rad).
+
+    The tangent ``d3`` of each strip, sampled at ``samples`` equally spaced points of its
+    arc length, projected on the plane ``z = 0``: its polar angle, unwrapped along the
+    strip (consecutive samples turn by less than ``pi``), gives the strip's turning
+    ``angle(1) - angle(0)``; a cell's is the mean of its two strips'. On the all-``I``
+    ring every cell turns by ``2 pi / n``; an ``O`` cell turns the other way.
+    """
+    s = jnp.asarray(np.linspace(0.0, 1.0, int(samples)))
+    ys = np.asarray(scene.jitted("sample")(jnp.asarray(u, dtype=jnp.float64), p, s))  # (K, samples, 13)
+    q1, q2, q3, q4 = (ys[..., 6 + i] for i in range(4))
+    tx, ty = 2 * (q1 * q1 + q2 * q2) - 1, 2 * (q2 * q3 + q1 * q4)  # d3 = R e1 (rodnet.rotations.tangent)
+    angle = np.unwrap(np.arctan2(ty, tx), axis=-1)
+    turn = angle[:, -1] - angle[:, 0]
+    return 0.5 * (turn[0::2] + turn[1::2])
+
+
+def covering(scene: Scene, u, p) -> int:
+    """How many times the ring's centreline winds round: the cells' total turning
+    (:func:`cell_turning`) over ``2 pi``, rounded (1 for the all-``I`` ring, 3 for the three-loop)."""
+    return int(round(float(np.sum(cell_turning(scene, u, p))) / (2.0 * math.pi)))

@@ -13,7 +13,14 @@ r"""A census of the free bigon ring's equilibria at one ``gamma`` by deflation.
   moved the same way,
 
 deflating every found state's orbit under the ring's mirror and cell rotation
-(:func:`rodnet.scenes.ring_symmetry.ring_symmetries`). Then every state found is
+(:func:`rodnet.scenes.ring_symmetry.ring_symmetries`). The flip stage then searches
+(deflation shift :data:`FLIP_SHIFT`) from the cell flips of every planar base whose cells
+read all-``I`` (the all-``I`` state, and the three-loop, whose cells read so too):
+every ``I``/``O`` pattern up to rotation and reversal, at each of its ``n`` positions
+relative to the clamp (:func:`rodnet.scenes.ring_flip.flip_guesses`), what the paper's
+experimenters do by pressing cells outward; then from the half flips (``S`` cells,
+:func:`rodnet.scenes.ring_flip.half_flip_guesses`) of those bases and of the stable
+planar states the flips found. Then every state of the bases and the rounds is
 traced in ``gamma`` over ``[connect_from, connect_to]`` (down to ``connect_from``,
 and up to ``connect_to`` when it lies above ``gamma``; folds followed, branch points
 detected), the branches crossing it at its branch points are traced too
@@ -45,11 +52,11 @@ import numpy as np
 
 from continuation.branch import Branch, Point
 from continuation.connected import connected_solutions
-from continuation.deflation import DeflationOptions, SearchResult, _analysis_kernel, _vector, deflated_search
+from continuation.deflation import DeflationOptions, SearchResult, _analysis_kernel, _vector, deflated_search, orbit
 from continuation.problem import as_param_dict
 from continuation.store import save_branch
 from rodnet.material import scene_material
-from rodnet.scenes.ring import cell_pattern, ring
+from rodnet.scenes.ring import cell_pattern, covering, ring
 from rodnet.scenes.ring_flip import flip_guesses, half_flip_guesses
 from rodnet.scenes.ring_states import build_state
 from rodnet.scenes.ring_symmetry import canonical_cells, mirror, ring_symmetries, rotate_cells
@@ -91,7 +98,8 @@ class RingState:
 
     Attributes:
         name: ``"three-loop"``, the canonical cell pattern of a planar state, or the
-            pattern with ``" twisted"`` for a state with nodes out of the ring's plane.
+            pattern with ``" twisted"`` for a state with nodes out of the ring's plane;
+            with ``" k-covered"`` added when the centreline winds ``k != 1`` times round.
         cells: the cell pattern as read (:func:`rodnet.scenes.ring.cell_pattern`).
         planar: ``z_max < PLANAR_TOL``: every node in the ring's plane (the strips
             between them leave it at ``+-gamma/2``, as in every state; the three-loop's
@@ -104,7 +112,10 @@ class RingState:
         energy: the measure ``epsilon``.
         in_paper: the paper shows this state at this ``gamma`` (``n = 6``, index 0,
             and its name, up to rotation and reversal of the cells, stable at ``gamma``
-            by :data:`PAPER_STABLE_DEG`); out-of-plane states are not matched by name.
+            by :data:`PAPER_STABLE_DEG`); out-of-plane states and planar ones that wind
+            round other than once (but the three-loop) are not matched by name.
+        covering: how many times the centreline winds round
+            (:func:`rodnet.scenes.ring.covering`; the three-loop's is 3).
         image_of: ``k > 0`` when an earlier state ``state-k`` of the census has the same
             name, index and energy (to ``1e-9`` relative): the image of it under the
             reversal of the cell order, which is not a map on the unknowns
@@ -121,6 +132,7 @@ class RingState:
     energy: float
     in_paper: bool
     image_of: int = 0
+    covering: int = 1
 
     @property
     def symmetry(self) -> str:
@@ -163,13 +175,17 @@ def read_state(scene, u, params: dict, *, stability: bool = True, elements: int 
         name = "three-loop"
     else:
         name = canonical_cells(cells) + ("" if planar else " twisted")
+    winds = covering(scene, u, p)
+    if winds != 1 and not three:
+        name += f" {winds}-covered"
     if index is None:
         index = int(stability_of(scene, (u, values), elements=elements).index) if stability else -1
     g_deg = math.degrees(values["gamma"])
     paper = {("three-loop" if k == "three-loop" else canonical_cells(k)): v for k, v in PAPER_STABLE_DEG.items()}
-    in_paper = (n == 6 and index == 0 and (three or planar) and
+    in_paper = (n == 6 and index == 0 and (three or (planar and winds == 1)) and
                 any(lo <= g_deg <= hi for lo, hi in paper.get(name, ())))
-    return RingState(name, cells, planar, z_max, mirror_symmetric, order, index, measures["epsilon"], in_paper)
+    return RingState(name, cells, planar, z_max, mirror_symmetric, order, index, measures["epsilon"], in_paper,
+                     covering=winds)
 
 
 @dataclasses.dataclass
@@ -203,12 +219,12 @@ class Census:
 
     def table(self) -> str:
         """A text table: name, energy, unstable directions, planar, symmetry, in the paper."""
-        head = f"{'state':<8} {'name':<18} {'cells':<7} {'energy':>10} {'unstable':>8} {'planar':>6} " \
+        head = f"{'state':<8} {'name':<24} {'cells':<7} {'energy':>10} {'unstable':>8} {'planar':>6} " \
                f"{'z_max':>8} {'symmetry':<12} {'paper':<5} found by"
         rows = [head]
         found_by = self.found_by or [""] * len(self.states)
         for k, ((_, s), how) in enumerate(zip(self.states, found_by), start=1):
-            rows.append(f"{'state-' + str(k):<8} {s.name:<18} {s.cells:<7} {s.energy:>10.6f} {s.index:>8d} "
+            rows.append(f"{'state-' + str(k):<8} {s.name:<24} {s.cells:<7} {s.energy:>10.6f} {s.index:>8d} "
                         f"{'yes' if s.planar else 'no':>6} {s.z_max:>8.4f} {s.symmetry:<12} "
                         f"{'yes' if s.in_paper else 'no':<5} {how}" +
                         (f" (reversal image of state-{s.image_of})" if s.image_of else ""))
@@ -282,7 +298,7 @@ def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians
             instead of the all-``I`` and three-loop states (e.g. a ring with ``O`` cells built
             by a homotopy); solved first and perturbed in round 1 like them.
         flips: run the flip stage after the rounds: deflated Newton (shift
-            :data:`FLIP_SHIFT`) from the cell flips of every planar all-``I`` base
+            :data:`FLIP_SHIFT`) from the cell flips of every planar base whose cells read all-``I``
             (:func:`rodnet.scenes.ring_flip.flip_guesses`), then from the half flips
             (:func:`rodnet.scenes.ring_flip.half_flip_guesses`) of those bases and of the
             stable planar states the flips found (``stability``; without it, of every planar
@@ -399,8 +415,13 @@ def _planar(scene, u, values) -> bool:
 def _flip_stage(scene, params, bases, found, symmetries, options, stability, indices, names, log):
     """The census's flip stage (see :func:`census`, ``flips``): ``(solves, states, found_by)``.
 
-    ``names`` (the guess labels) is extended; ``indices`` gets the stability index of every
-    flip state whose index was computed, keyed by its position in ``found + states``.
+    The guesses come in groups (one ``I``/``O`` pattern at its ``n`` positions, or the half
+    flips of one state); each group is searched deflating the states known when the stage
+    began (and the group's own finds), so that what a group finds does not depend on the
+    groups before it. A find is kept when it is not within ``distinct_tol`` of an image of
+    a state kept before. ``names`` (the guess labels) is extended; ``indices`` gets the
+    stability index of every flip state whose index was computed, keyed by its position
+    in ``found + states``.
     """
     problem = scene.problem
     values = problem.param_values(params)
@@ -409,23 +430,33 @@ def _flip_stage(scene, params, bases, found, symmetries, options, stability, ind
     all_inward = [(label, u) for label, u in bases
                   if _planar(scene, u, values) and cell_pattern(scene, u, as_param_dict(values)) == "I" * n]
     solves, states, found_by = [], [], []
+    images = [w for u in found for w in orbit(u, symmetries, tol=options.distinct_tol)]
 
-    def search(guesses, stage):
-        t = time.perf_counter()
-        names.extend(label for label, _ in guesses)
-        result = deflated_search(problem, params, [g for _, g in guesses], known=found + states,
-                                 symmetries=symmetries, options=flip_options)
-        solves.extend(result.solves)
-        labels = [guesses[s.guess][0] for s in result.solves if s.new]
-        states.extend(result.solutions)
-        found_by.extend(f"deflation from {label}" for label in labels)
+    def search(groups, stage):
+        t, n_solves, known, kept = time.perf_counter(), 0, found + states, []
+        for guesses in groups:
+            names.extend(label for label, _ in guesses)
+            result = deflated_search(problem, params, [g for _, g in guesses], known=known,
+                                     symmetries=symmetries, options=flip_options)
+            solves.extend(result.solves)
+            n_solves += result.n_solves
+            labels = [guesses[s.guess][0] for s in result.solves if s.new]
+            for label, u in zip(labels, result.solutions):
+                if min((_rms(u, w) for w in images), default=math.inf) > options.distinct_tol:
+                    images.extend(orbit(u, symmetries, tol=options.distinct_tol))
+                    states.append(u)
+                    found_by.append(f"deflation from {label}")
+                    kept.append((label, u))
         if log:
-            log(f"{stage}: {len(guesses)} guesses, {result.n_solves} solves, {len(result.solutions)} new, "
-                f"{time.perf_counter() - t:.1f} s")
-        return list(zip(labels, result.solutions))
+            log(f"{stage}: {sum(len(g) for g in groups)} guesses in {len(groups)} groups, {n_solves} solves, "
+                f"{len(kept)} new, {time.perf_counter() - t:.1f} s")
+        return kept
 
-    flipped = search([(f"{label} {g_label}", g) for label, u in all_inward for g_label, g in flip_guesses(scene, u)],
-                     "cell flips")
+    flip_groups = []
+    for label, u in all_inward:
+        guesses = flip_guesses(scene, u)
+        flip_groups += [[(f"{label} {g_label}", g) for g_label, g in guesses[i:i + n]] for i in range(0, len(guesses), n)]
+    flipped = search(flip_groups, "cell flips")
     pressed = []
     for k, (label, u) in enumerate(flipped):
         if not _planar(scene, u, values):
@@ -436,6 +467,6 @@ def _flip_stage(scene, params, bases, found, symmetries, options, stability, ind
             if indices[number] != 0:
                 continue
         pressed.append((f"state-{len(found) + k + 1}", u))
-    search([(f"{label} {g_label}", g) for label, u in all_inward + pressed for g_label, g in half_flip_guesses(scene, u)],
+    search([[(f"{label} {g_label}", g) for g_label, g in half_flip_guesses(scene, u)] for label, u in all_inward + pressed],
            "half flips")
     return solves, states, found_by
