@@ -99,7 +99,8 @@ class RingState:
     Attributes:
         name: ``"three-loop"``, the canonical cell pattern of a planar state, or the
             pattern with ``" twisted"`` for a state with nodes out of the ring's plane;
-            with ``" k-covered"`` added when the centreline winds ``k != 1`` times round.
+            with ``" k-covered"`` added when a planar state's centreline winds ``k != 1``
+            times round.
         cells: the cell pattern as read (:func:`rodnet.scenes.ring.cell_pattern`).
         planar: ``z_max < PLANAR_TOL``: every node in the ring's plane (the strips
             between them leave it at ``+-gamma/2``, as in every state; the three-loop's
@@ -115,7 +116,9 @@ class RingState:
             by :data:`PAPER_STABLE_DEG`); out-of-plane states and planar ones that wind
             round other than once (but the three-loop) are not matched by name.
         covering: how many times the centreline winds round
-            (:func:`rodnet.scenes.ring.covering`; the three-loop's is 3).
+            (:func:`rodnet.scenes.ring.covering`; the three-loop's is 3). Out of the plane it
+            is the winding of the centreline's projection, which need not be 1 (``T2``
+            reads 0), and the name does not show it.
         image_of: ``k > 0`` when an earlier state ``state-k`` of the census has the same
             name, index and energy (to ``1e-9`` relative): the image of it under the
             reversal of the cell order, which is not a map on the unknowns
@@ -176,7 +179,7 @@ def read_state(scene, u, params: dict, *, stability: bool = True, elements: int 
     else:
         name = canonical_cells(cells) + ("" if planar else " twisted")
     winds = covering(scene, u, p)
-    if winds != 1 and not three:
+    if winds != 1 and planar and not three:
         name += f" {winds}-covered"
     if index is None:
         index = int(stability_of(scene, (u, values), elements=elements).index) if stability else -1
