@@ -304,8 +304,7 @@ def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians
             :data:`FLIP_SHIFT`) from the cell flips of every planar base whose cells read all-``I``
             (:func:`rodnet.scenes.ring_flip.flip_guesses`), then from the half flips
             (:func:`rodnet.scenes.ring_flip.half_flip_guesses`) of those bases and of the
-            stable planar states the flips found (``stability``; without it, of every planar
-            state they found).
+            stable planar states the flips found (without ``stability``, of the bases only).
         connect_depth: levels of branch-point switching of the continuation stage
             (:func:`continuation.connected.connected_solutions`; 0: the found states'
             own branches only), or ``None`` to skip the stage. Its seeds are the bases and
@@ -462,14 +461,12 @@ def _flip_stage(scene, params, bases, found, symmetries, options, stability, ind
     flipped = search(flip_groups, "cell flips")
     pressed = []
     for k, (label, u) in enumerate(flipped):
-        if not _planar(scene, u, values):
+        if not (stability and _planar(scene, u, values)):
             continue
-        if stability:
-            number = len(found) + k
-            indices[number] = int(stability_of(scene, (u, values), elements=64).index)
-            if indices[number] != 0:
-                continue
-        pressed.append((f"state-{len(found) + k + 1}", u))
+        number = len(found) + k
+        indices[number] = int(stability_of(scene, (u, values), elements=64).index)
+        if indices[number] == 0:
+            pressed.append((f"state-{number + 1}", u))
     search([[(f"{label} {g_label}", g) for g_label, g in half_flip_guesses(scene, u)] for label, u in all_inward + pressed],
            "half flips")
     return solves, states, found_by
