@@ -456,9 +456,7 @@ def orbit(u, symmetries: Sequence[Callable], *, distance: Callable | None = None
         nxt = []
         for v in frontier:
             for g in symmetries:
-                w = np.asarray(g(v), dtype=np.float64)
-                if w.shape != u.shape:
-                    raise ProblemError(f"a symmetry maps shape {u.shape} to {w.shape}")
+                w = _image(g, v)
                 if all(distance(w, x) > tol for x in found):
                     found.append(w)
                     nxt.append(w)
@@ -466,6 +464,14 @@ def orbit(u, symmetries: Sequence[Callable], *, distance: Callable | None = None
                         raise ProblemError(f"the orbit under the symmetries exceeds {max_size} elements")
         frontier = nxt
     return found
+
+
+def _image(g, v: np.ndarray) -> np.ndarray:
+    """``g(v)`` as float64, refused unless it has ``v``'s shape."""
+    w = np.asarray(g(v), dtype=np.float64)
+    if w.shape != v.shape:
+        raise ProblemError(f"a symmetry maps shape {v.shape} to {w.shape}")
+    return w
 
 
 def _orbit_by_orders(u, symmetries, distance, tol: float, max_size: int) -> list[np.ndarray]:
@@ -478,9 +484,7 @@ def _orbit_by_orders(u, symmetries, distance, tol: float, max_size: int) -> list
         powers = []
         for w in words:
             for _ in range(g.order - 1):
-                w = np.asarray(g(w), dtype=np.float64)
-                if w.shape != u.shape:
-                    raise ProblemError(f"a symmetry maps shape {u.shape} to {w.shape}")
+                w = _image(g, w)
                 powers.append(w)
         words = words + powers
     found: list[np.ndarray] = []

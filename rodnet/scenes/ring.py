@@ -70,7 +70,7 @@ from rodnet.material import scene_material
 from rodnet.network import Attach, Clamped, FrameSpring, FreeRigid, Network, NetworkError, Node, PrescribedFrame, \
     RotationControl, Strip
 from rodnet.params import Expr
-from rodnet.rotations import about_d2, axis_angle, quat_mul, quat_to_euler312, rotation_matrix
+from rodnet.rotations import about_d2, axis_angle, quat_mul, quat_to_euler312, rotation_matrix, tangent
 from rodnet.scenes.ring_symmetry import BROKEN_BY, mirror_arrays, mirror_mode
 from rodnet.scenes.scene import Scene, takes_shooting_options
 from rodnet.shooting import ShootingOptions
@@ -687,10 +687,9 @@ def cell_turning(scene: Scene, u, p, samples: int = 17) -> np.ndarray:
     ring every cell turns by ``2 pi / n``; an ``O`` cell turns the other way.
     """
     s = jnp.asarray(np.linspace(0.0, 1.0, int(samples)))
-    ys = np.asarray(scene.jitted("sample")(jnp.asarray(u, dtype=jnp.float64), p, s))  # (K, samples, 13)
-    q1, q2, q3, q4 = (ys[..., 6 + i] for i in range(4))
-    tx, ty = 2 * (q1 * q1 + q2 * q2) - 1, 2 * (q2 * q3 + q1 * q4)  # d3 = R e1 (rodnet.rotations.tangent)
-    angle = np.unwrap(np.arctan2(ty, tx), axis=-1)
+    ys = scene.jitted("sample")(jnp.asarray(u, dtype=jnp.float64), p, s)  # (K, samples, 13)
+    d3 = np.asarray(tangent(ys[..., 6:10]))
+    angle = np.unwrap(np.arctan2(d3[..., 1], d3[..., 0]), axis=-1)
     turn = angle[:, -1] - angle[:, 0]
     return 0.5 * (turn[0::2] + turn[1::2])
 

@@ -398,8 +398,8 @@ def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians
         if log:
             log(f"continuation: {connected.summary()}")
     states = []
-    for k, u in enumerate(list(search.solutions) + ([s.u for s in connected.solutions] if connected else [])):
-        s = read_state(scene, u, params, stability=stability, index=indices.get(k))
+    for number, u in enumerate(list(search.solutions) + ([s.u for s in connected.solutions] if connected else [])):
+        s = read_state(scene, u, params, stability=stability, index=indices.get(number))
         for k, (_, t) in enumerate(states, start=1):
             if (t.name, t.index) == (s.name, s.index) and abs(t.energy - s.energy) <= 1e-9 * abs(t.energy) \
                     and not t.image_of:
@@ -407,7 +407,6 @@ def census(n: int = 6, w_over_t: float | None = 8.0, gamma: float = math.radians
                 break
         states.append((u, s))
     return Census(scene, params, states, search, names, time.perf_counter() - t0, found_by, connected)
-
 
 
 def _planar(scene, u, values) -> bool:
