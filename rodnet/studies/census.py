@@ -87,7 +87,7 @@ degenerate branch point ends there sooner than at the engine's default 1e-6)."""
 FLIP_SHIFT = 100.0
 """Deflation shift of the flip stage. A large shift keeps the deflation operator near
 ``shift^m`` far from the known states, so the Newton path from a flipped guess is nearly
-undeflated (docs/findings/2026-12-22-ring-census.md, "Cell flips")."""
+undeflated (docs/findings/2026-12-22-ring-census.md, the section on cell flips)."""
 
 _SAME_TOL = 1e-6  # RMS distance below which two states (or a state and its image) are one
 
